@@ -1,0 +1,4 @@
+# Google Benchmark programs; they measure, they never assert on time.
+smnet_add_executable(codec_bench
+  SOURCES codec_bench.cc
+  LINKS smnet_common smnet_testing benchmark::benchmark)

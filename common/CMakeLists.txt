@@ -1,0 +1,37 @@
+# The common layer: types, geometry, codec, IO, options, logging and the worker pool.
+set(SMNET_COMMON_SOURCES
+  box3.cc
+  box_iou.cc
+  draco_codec.cc
+  error.cc
+  file_io.cc
+  ids.cc
+  json_io.cc
+  logging.cc
+  nms.cc
+  object_map.cc
+  options.cc
+  ply_io.cc
+  point_cloud.cc
+  point_cloud_ops.cc
+  rigid_transform.cc
+  worker_pool.cc
+)
+set(SMNET_COMMON_LINKS Eigen3::Eigen spdlog::spdlog)
+set(SMNET_COMMON_PRIVATE_LINKS draco::draco ZLIB::ZLIB yaml-cpp nlohmann_json::nlohmann_json TBB::tbb)
+
+smnet_add_library(smnet_common
+  SOURCES ${SMNET_COMMON_SOURCES}
+  LINKS ${SMNET_COMMON_LINKS}
+  PRIVATE_LINKS ${SMNET_COMMON_PRIVATE_LINKS})
+
+# The same sources under AddressSanitizer, for the corruption tests (tests/common, label asan).
+if(SMNET_BUILD_TESTS AND SMNET_ASAN_TESTS)
+  list(TRANSFORM SMNET_COMMON_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+  smnet_add_library(smnet_common_asan
+    SOURCES ${SMNET_COMMON_SOURCES}
+    LINKS ${SMNET_COMMON_LINKS}
+    PRIVATE_LINKS ${SMNET_COMMON_PRIVATE_LINKS})
+  target_compile_options(smnet_common_asan PUBLIC -fsanitize=address -fno-omit-frame-pointer)
+  target_link_options(smnet_common_asan PUBLIC -fsanitize=address)
+endif()

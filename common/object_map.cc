@@ -1,0 +1,27 @@
+#include "common/object_map.h"
+
+#include <cmath>
+
+#include "common/error.h"
+
+namespace smnet {
+
+void ObjectMap::Check() const {
+  if (descriptor_dim < 0) throw InputError("object map: descriptor_dim " + std::to_string(descriptor_dim) + " < 0");
+  for (size_t i = 0; i < objects.size(); ++i) {
+    const MapObject& o = objects[i];
+    const std::string where = "object map: objects[" + std::to_string(i) + "]";
+    if (!o.box.IsValid()) throw InputError(where + ": box must be finite with sizes > 0");
+    if (!(o.score >= 0.0 && o.score <= 1.0)) throw InputError(where + ": score must be in [0, 1]");
+    if (o.label.empty()) throw InputError(where + ": label is empty");
+    if (static_cast<int>(o.descriptor.size()) != descriptor_dim) {
+      throw InputError(where + ": descriptor has " + std::to_string(o.descriptor.size()) + " values, expected " +
+                       std::to_string(descriptor_dim));
+    }
+    for (float v : o.descriptor) {
+      if (!std::isfinite(v)) throw InputError(where + ": descriptor has a non-finite value");
+    }
+  }
+}
+
+}  // namespace smnet

@@ -1,0 +1,40 @@
+// The objects found in one tour of an environment: boxes, labels, scores and re-identification descriptors.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "common/box3.h"
+#include "common/ids.h"
+
+namespace smnet {
+
+// Default descriptor length: the 256-d PointNet++ seed feature of the paper (section 4.1).
+constexpr int kDefaultDescriptorDim = 256;
+
+struct MapObject {
+  // Identity across tours; invalid (0) until the server assigns one.
+  ObjectUid uid;
+  // Gravity-aligned box in the tour's frame.
+  Box3 box;
+  // Class name, as listed in configs/categories.yaml.
+  std::string label;
+  // Detection confidence in [0, 1].
+  double score = 1.0;
+  // Re-identification descriptor; its length is the owning map's descriptor_dim.
+  std::vector<float> descriptor;
+};
+
+struct ObjectMap {
+  EnvId env;
+  TourId tour;
+  // Length of every object's descriptor; 0 when the map carries none.
+  int descriptor_dim = kDefaultDescriptorDim;
+  std::vector<MapObject> objects;
+
+  // Throws InputError naming the first object whose box is invalid, whose score is outside [0, 1],
+  // whose label is empty, or whose descriptor length differs from descriptor_dim or is non-finite.
+  void Check() const;
+};
+
+}  // namespace smnet

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package smnet needs to build, test and run; safe to re-run.
+set -euo pipefail
+
+packages=(
+  # toolchain
+  build-essential cmake ninja-build pkg-config git
+  # common layer
+  libeigen3-dev libdraco-dev zlib1g-dev libyaml-cpp-dev nlohmann-json3-dev
+  libspdlog-dev libfmt-dev libtbb-dev libcli11-dev
+  # proto / server / client
+  cyclonedds-dev cyclonedds-tools
+  # sim
+  libembree-dev libopencv-dev libassimp-dev assimp-testmodels
+  # detect / match
+  libtorch-dev libopenblas0-pthread libpcl-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ "${#missing[@]}" -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+sudo_cmd=()
+if [ "$(id -u)" -ne 0 ]; then sudo_cmd=(sudo); fi
+echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+"${sudo_cmd[@]}" apt-get update -q
+DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
+echo "install-deps: done"
