@@ -26,6 +26,10 @@ find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(TBB REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(assimp REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
 if(SMNET_BUILD_TESTS)
   find_package(GTest REQUIRED)
@@ -34,6 +38,7 @@ if(SMNET_BUILD_TESTS)
 endif()
 
 add_subdirectory(common)
+add_subdirectory(sim)
 
 if(SMNET_BUILD_TESTS)
   add_subdirectory(tests)

@@ -60,6 +60,12 @@ bool OptionsNode::Has(const std::string& key) const {
   return static_cast<bool>(impl_->node[key]);
 }
 
+std::vector<std::string> OptionsNode::Keys() const {
+  std::vector<std::string> keys;
+  for (const auto& entry : impl_->node) keys.push_back(entry.first.as<std::string>());
+  return keys;
+}
+
 OptionsNode OptionsNode::Child(const std::string& key) const {
   impl_->asked.insert(key);
   const YAML::Node child = impl_->node[key];

@@ -29,6 +29,8 @@ class OptionsNode {
   ~OptionsNode();
 
   bool Has(const std::string& key) const;
+  // The keys of this mapping in file order (does not mark them as asked for).
+  std::vector<std::string> Keys() const;
   // The nested mapping under `key`; throws when it is absent or not a mapping.
   OptionsNode Child(const std::string& key) const;
 

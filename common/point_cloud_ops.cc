@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <unordered_map>
 #include <utility>
 
 #include "common/error.h"
@@ -59,6 +60,78 @@ PointCloud VoxelDownsample(const PointCloud& cloud, const VoxelGridOptions& opti
     out.positions.push_back((sum_position / count).cast<float>());
     if (colored) out.colors.push_back((sum_color / count).array().round().cast<uint8_t>().matrix());
     begin = end;
+  }
+  return out;
+}
+
+struct VoxelGridAccumulator::Impl {
+  struct Sum {
+    Eigen::Vector3d position = Eigen::Vector3d::Zero();
+    Eigen::Vector3d color = Eigen::Vector3d::Zero();
+    uint32_t count = 0;
+  };
+  double inv_size = 0.0;
+  int colored = -1;  // -1 until the first non-empty cloud fixes the colour mode
+  std::unordered_map<uint64_t, Sum> voxels;
+};
+
+namespace {
+
+// Voxel indices biased by 2^20 and packed 21 bits per axis, z most significant, so key order is
+// VoxelDownsample's order.
+constexpr int64_t kAccumulatorBias = int64_t{1} << 20;
+
+}  // namespace
+
+VoxelGridAccumulator::VoxelGridAccumulator(const VoxelGridOptions& options) : impl_(std::make_unique<Impl>()) {
+  options.Check();
+  impl_->inv_size = 1.0 / options.voxel_size;
+}
+VoxelGridAccumulator::~VoxelGridAccumulator() = default;
+VoxelGridAccumulator::VoxelGridAccumulator(VoxelGridAccumulator&&) noexcept = default;
+VoxelGridAccumulator& VoxelGridAccumulator::operator=(VoxelGridAccumulator&&) noexcept = default;
+
+void VoxelGridAccumulator::Add(const PointCloud& cloud) {
+  cloud.CheckConsistent();
+  if (cloud.empty()) return;
+  const int colored = cloud.HasColors() ? 1 : 0;
+  if (impl_->colored >= 0 && impl_->colored != colored) {
+    throw InputError("voxel grid: a cloud " + std::string(colored ? "with" : "without") +
+                     " colours added to a grid of clouds " + (colored ? "without" : "with") + " them");
+  }
+  const int64_t bad = cloud.FirstNonFinite();
+  if (bad >= 0) throw InputError("voxel grid: point " + std::to_string(bad) + " is not finite");
+  // Check every point before changing the grid, so a rejected cloud leaves it untouched.
+  std::vector<uint64_t> keys(cloud.size());
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3d v = (cloud.positions[i].cast<double>() * impl_->inv_size).array().floor();
+    if ((v.array().abs() >= static_cast<double>(kAccumulatorBias)).any()) {
+      throw InputError("voxel grid: point " + std::to_string(i) + " is more than 2^20 voxels from the origin");
+    }
+    const Eigen::Matrix<uint64_t, 3, 1> k = (v.array() + static_cast<double>(kAccumulatorBias)).cast<uint64_t>();
+    keys[i] = (k.z() << 42) | (k.y() << 21) | k.x();
+  }
+  impl_->colored = colored;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    Impl::Sum& sum = impl_->voxels[keys[i]];
+    sum.position += cloud.positions[i].cast<double>();
+    if (colored) sum.color += cloud.colors[i].cast<double>();
+    ++sum.count;
+  }
+}
+
+size_t VoxelGridAccumulator::num_voxels() const { return impl_->voxels.size(); }
+
+PointCloud VoxelGridAccumulator::Result() const {
+  std::vector<std::pair<uint64_t, const Impl::Sum*>> sorted;
+  sorted.reserve(impl_->voxels.size());
+  for (const auto& [key, sum] : impl_->voxels) sorted.emplace_back(key, &sum);
+  std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  PointCloud out;
+  out.Reserve(sorted.size(), impl_->colored == 1);
+  for (const auto& [key, sum] : sorted) {
+    out.positions.push_back((sum->position / sum->count).cast<float>());
+    if (impl_->colored == 1) out.colors.push_back((sum->color / sum->count).array().round().cast<uint8_t>().matrix());
   }
   return out;
 }

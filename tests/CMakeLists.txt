@@ -1,2 +1,3 @@
 add_subdirectory(testing)
 add_subdirectory(common)
+add_subdirectory(sim)

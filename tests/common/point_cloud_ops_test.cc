@@ -155,3 +155,42 @@ TEST(Crop, IncludesPointsExactlyOnFaces) {
 
 }  // namespace
 }  // namespace smnet
+
+namespace smnet {
+namespace {
+
+TEST(VoxelGridAccumulator, StreamingEqualsDownsamplingEverything) {
+  PointCloud all;
+  VoxelGridAccumulator accumulator;
+  for (uint32_t part = 0; part < 5; ++part) {
+    const PointCloud cloud = RandomCloud(8000, 20 + part, 1.5f);
+    accumulator.Add(cloud);
+    all.Append(cloud);
+  }
+  const PointCloud streamed = accumulator.Result();
+  const PointCloud batch = VoxelDownsample(all);
+  ASSERT_EQ(streamed.size(), batch.size());
+  EXPECT_EQ(accumulator.num_voxels(), batch.size());
+  for (size_t i = 0; i < batch.size(); ++i) {
+    EXPECT_LT((streamed.positions[i] - batch.positions[i]).norm(), 1e-5f);
+    EXPECT_LE((streamed.colors[i].cast<int>() - batch.colors[i].cast<int>()).cwiseAbs().maxCoeff(), 1);
+  }
+}
+
+TEST(VoxelGridAccumulator, RejectedCloudsLeaveTheGridUntouched) {
+  VoxelGridAccumulator accumulator;
+  accumulator.Add(RandomCloud(100, 30, 1.0f));
+  const size_t before = accumulator.num_voxels();
+  PointCloud bad = RandomCloud(100, 31, 1.0f);
+  bad.positions[50].x() = 1e9f;
+  EXPECT_THROW(accumulator.Add(bad), InputError);
+  bad.positions[50].x() = std::nanf("");
+  EXPECT_THROW(accumulator.Add(bad), InputError);
+  PointCloud uncoloured = RandomCloud(10, 32, 1.0f);
+  uncoloured.colors.clear();
+  EXPECT_THROW(accumulator.Add(uncoloured), InputError);
+  EXPECT_EQ(accumulator.num_voxels(), before);
+}
+
+}  // namespace
+}  // namespace smnet

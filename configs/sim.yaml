@@ -1,0 +1,94 @@
+# Options of the episode generator (sim/).
+
+# Procedural environments (sim/environment.h, EnvironmentOptions): rooms from a recursive split of a
+# rectangular footprint (aspect 1-2, room sides >= 2.5 m), joined by doorways, with furniture and clutter.
+# The floor area (sum of the room interiors) is uniform in [min_area_m2, max_area_m2].
+
+# Small flats, for tests and the demo; 30 objects of 1-1.5 m crowd them, so tours use tour_small.
+environment_small:
+  min_area_m2: 100
+  max_area_m2: 140
+  min_rooms: 3
+  max_rooms: 5
+  wall_thickness: 0.12      # metres
+  wall_height: 2.6          # metres; doorways are open up to 2.1 m
+  door_width: 1.1           # metres
+  ceiling: true
+  furniture_per_10m2: 1.2   # static pieces (tables, counters, shelves, cabinets, desks, wardrobes)
+  clutter_per_room: 4       # small boxes and cylinders on the floor and on furniture tops
+
+# Houses.
+environment_medium:
+  min_area_m2: 200
+  max_area_m2: 350
+  min_rooms: 5
+  max_rooms: 8
+  wall_thickness: 0.12
+  wall_height: 2.6
+  door_width: 1.1
+  ceiling: true
+  furniture_per_10m2: 1.2
+  clutter_per_room: 4
+
+# Building-scale, as the paper's Matterport3D scenes (517 m^2 of floor on average).
+environment_paper:
+  min_area_m2: 400
+  max_area_m2: 600
+  min_rooms: 8
+  max_rooms: 12
+  wall_thickness: 0.12
+  wall_height: 2.6
+  door_width: 1.1
+  ceiling: true
+  furniture_per_10m2: 1.2
+  clutter_per_room: 4
+
+# Navigation grid (sim/navigation.h): a downward ray per cell gives floor, supports and clearance.
+navigation:
+  cell_size: 0.05             # metres
+  floor_tolerance: 0.03       # metres
+  min_support_height: 0.25    # metres above the floor
+  max_support_height: 1.3
+  min_support_normal_z: 0.95
+
+# Layouts (sim/layout.h, paper section 3.2): 30 objects, then 1/3 moved, 1/3 removed, as many added.
+layout:
+  initial_objects: 30
+  moved_fraction: 0.3333333333
+  removed_fraction: 0.3333333333
+  support_probability: 0.4
+  min_gap: 0.05               # metres between footprints
+  max_translation: 10.0       # metres, the random motion of the modified environment
+
+# Tours (sim/tour.h, paper section 3.2).
+tour:
+  num_candidates: 1000
+  min_clearance: 1.0          # metres from any obstacle
+  min_hop: 2.0                # metres
+  path_clearance: 0.35        # metres; lower than min_clearance so doorways pass
+  step_forward: 0.25          # metres
+  turn_min_degrees: 10
+  turn_max_degrees: 15
+  max_steps: 3000
+
+# The small preset's flats leave almost no floor 1 m from the 30 objects; its candidates keep 0.75 m.
+tour_small:
+  min_clearance: 0.75
+  path_clearance: 0.3
+
+# Camera (paper: tilted 22.5 degrees down).
+camera:
+  width: 320                  # pixels
+  height: 240
+  hfov_degrees: 90
+  height_above_floor: 1.5     # metres
+  tilt_down_degrees: 22.5
+
+# Point clouds and ground truth of an episode.
+episode:
+  max_height_above_camera: 0.5  # metres; higher points (mostly ceiling) are dropped
+  voxel_size: 0.03              # metres
+  min_observed_voxels: 20       # an object with fewer seen voxels is not observed
+  depth_noise: false            # range-dependent noise and grazing dropouts, for robustness runs
+  depth_noise_sigma_at_1m: 0.0025
+  depth_noise_dropout_grazing_degrees: 78

@@ -1,0 +1,20 @@
+# The episode generator: environments, object assets, layouts, tours, Embree rendering, episodes on disk.
+smnet_add_library(smnet_sim
+  SOURCES
+    assets.cc
+    environment.cc
+    episode.cc
+    episode_io.cc
+    layout.cc
+    mesh.cc
+    mesh_io.cc
+    navigation.cc
+    renderer.cc
+    topdown.cc
+    tour.cc
+  LINKS smnet_common
+  PRIVATE_LINKS embree assimp::assimp ${OpenCV_LIBS} TBB::tbb nlohmann_json::nlohmann_json yaml-cpp)
+
+smnet_add_executable(smnet-sim
+  SOURCES tools/sim_main.cc
+  LINKS smnet_sim CLI11::CLI11 TBB::tbb)

@@ -1,0 +1,912 @@
+#include "sim/environment.h"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <numeric>
+#include <random>
+#include <sstream>
+
+#include <Eigen/Geometry>
+
+#include "common/error.h"
+#include "common/options.h"
+#include "sim/mesh_io.h"
+
+namespace smnet::sim {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// Least interior side of a room, metres.
+constexpr double kMinRoomSide = 2.5;
+// Doorways are open from the floor to this height; a lintel closes the wall above.
+constexpr double kDoorHeight = 2.1;
+// Depth of the zone kept free of furniture on both sides of a doorway, and its margin along the wall, metres.
+constexpr double kDoorKeepFree = 1.2;
+constexpr double kDoorSideMargin = 0.1;
+constexpr double kFloorThickness = 0.05;
+constexpr double kCeilingThickness = 0.05;
+// Furniture tops in this height range are receptacles, metres.
+constexpr double kMinReceptacleHeight = 0.4;
+constexpr double kMaxReceptacleHeight = 1.1;
+// Gap between furniture pieces and from walls, and the clearance around free-standing tables, metres.
+constexpr double kFurnitureGap = 0.05;
+constexpr double kWallGap = 0.02;
+constexpr double kTableClearance = 0.8;
+constexpr double kEps = 1e-6;
+
+using Rng = std::mt19937_64;
+using V = Eigen::Vector3d;
+
+double U(Rng& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
+int UniformInt(Rng& rng, int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); }
+bool Chance(Rng& rng, double p) { return U(rng, 0.0, 1.0) < p; }
+
+// An axis-aligned rectangle in the floor plane, metres.
+struct Rect {
+  double x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  double Width() const { return x1 - x0; }
+  double Height() const { return y1 - y0; }
+  double Area() const { return Width() * Height(); }
+  Rect Grown(double d) const { return Rect{x0 - d, y0 - d, x1 + d, y1 + d}; }
+  bool Overlaps(const Rect& o) const { return x0 < o.x1 && o.x0 < x1 && y0 < o.y1 && o.y0 < y1; }
+  bool Contains(const Rect& o) const {
+    return o.x0 >= x0 - kEps && o.x1 <= x1 + kEps && o.y0 >= y0 - kEps && o.y1 <= y1 + kEps;
+  }
+};
+
+Rect RectAround(double cx, double cy, double hx, double hy) { return Rect{cx - hx, cy - hy, cx + hx, cy + hy}; }
+
+Rgb Hsv(double h, double s, double v) {
+  h = std::fmod(h, 360.0);
+  if (h < 0.0) h += 360.0;
+  const double c = v * s, x = c * (1.0 - std::abs(std::fmod(h / 60.0, 2.0) - 1.0)), m = v - c;
+  const int sector = static_cast<int>(h / 60.0) % 6;
+  const double r[6] = {c, x, 0, 0, x, c}, g[6] = {x, c, c, x, 0, 0}, b[6] = {0, 0, x, c, c, x};
+  auto q = [](double t) { return static_cast<uint8_t>(std::clamp(std::lround(t * 255.0), 0L, 255L)); };
+  return Rgb(q(r[sector] + m), q(g[sector] + m), q(b[sector] + m));
+}
+
+Material MakeMaterial(const Rgb& base, const Rgb& accent, Pattern pattern, double period) {
+  Material material;
+  material.base = base;
+  material.accent = accent;
+  material.pattern = pattern;
+  material.period = static_cast<float>(period);
+  return material;
+}
+
+// Wood: warm browns with grain stripes (or plain).
+Material Wood(Rng& rng) {
+  const double h = U(rng, 18, 40), s = U(rng, 0.35, 0.7), v = U(rng, 0.3, 0.8);
+  return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * U(rng, 0.6, 0.85)),
+                      Chance(rng, 0.7) ? Pattern::kStripes : Pattern::kSolid, U(rng, 0.03, 0.12));
+}
+
+// Painted or laminated surfaces: any hue, mostly light, mostly plain.
+Material Painted(Rng& rng) {
+  const double h = U(rng, 0, 360), s = U(rng, 0.0, 0.5), v = U(rng, 0.35, 0.95);
+  return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * 0.8), Chance(rng, 0.8) ? Pattern::kSolid : Pattern::kNoise,
+                      U(rng, 0.05, 0.2));
+}
+
+// Stone worktops: grey or tinted noise.
+Material Stone(Rng& rng) {
+  const double h = U(rng, 0, 360), s = U(rng, 0.0, 0.2), v = U(rng, 0.3, 0.9);
+  return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * U(rng, 0.6, 0.9)), Pattern::kNoise, U(rng, 0.01, 0.05));
+}
+
+Material Metal(Rng& rng) {
+  const double v = U(rng, 0.4, 0.9);
+  return MakeMaterial(Hsv(0, 0, v), Hsv(0, 0, v), Pattern::kSolid, 0.1);
+}
+
+// A room's floor: wood stripes, checker tiles or carpet noise.
+Material FloorMaterial(Rng& rng) {
+  switch (UniformInt(rng, 0, 2)) {
+    case 0: {
+      const double h = U(rng, 18, 40), s = U(rng, 0.35, 0.7), v = U(rng, 0.3, 0.75);
+      return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * U(rng, 0.65, 0.85)), Pattern::kStripes, U(rng, 0.08, 0.2));
+    }
+    case 1: {
+      const double h = U(rng, 0, 360), s = U(rng, 0.0, 0.35), v = U(rng, 0.6, 0.95);
+      const Rgb accent =
+          Chance(rng, 0.5) ? Hsv(h, s, v * U(rng, 0.5, 0.8)) : Hsv(U(rng, 0, 360), U(rng, 0, 0.5), U(rng, 0.2, 0.9));
+      return MakeMaterial(Hsv(h, s, v), accent, Pattern::kChecker, U(rng, 0.3, 0.6));
+    }
+    default: {
+      const double h = U(rng, 0, 360), s = U(rng, 0.2, 0.6), v = U(rng, 0.3, 0.7);
+      return MakeMaterial(Hsv(h, s, v), Hsv(h + U(rng, -20, 20), s, v * U(rng, 0.6, 0.85)), Pattern::kNoise,
+                          U(rng, 0.03, 0.1));
+    }
+  }
+}
+
+// A room's walls: light colours, plain, plaster noise or wallpaper stripes.
+Material WallMaterial(Rng& rng) {
+  const double h = U(rng, 0, 360), s = U(rng, 0.03, 0.35), v = U(rng, 0.65, 0.97);
+  const int kind = UniformInt(rng, 0, 5);
+  const Pattern pattern = kind < 4 ? Pattern::kSolid : kind == 4 ? Pattern::kNoise : Pattern::kStripes;
+  return MakeMaterial(Hsv(h, s, v), Hsv(h + U(rng, -30, 30), s + 0.1, v * U(rng, 0.8, 0.92)), pattern,
+                      U(rng, 0.1, 0.3));
+}
+
+// Adds an axis-aligned box spanning [lo, hi] (metres) in the mesh frame.
+void AddSpan(TriangleMesh* mesh, const V& lo, const V& hi, uint16_t material) {
+  AddBox(mesh, (hi - lo).cast<float>(), material, Rigid3d(Eigen::Quaterniond::Identity(), 0.5 * (lo + hi)));
+}
+
+void AddBoxAt(TriangleMesh* mesh, const V& size, uint16_t material, const V& center) {
+  AddBox(mesh, size.cast<float>(), material, Rigid3d(Eigen::Quaterniond::Identity(), center));
+}
+
+// ---- Room layout ----
+
+double MinCell(const EnvironmentOptions& options) { return kMinRoomSide + options.wall_thickness; }
+double DoorMargin(const EnvironmentOptions& options) { return options.wall_thickness / 2 + 0.15; }
+
+// Rooms of side >= m that fit side by side along `length`.
+int Fit(double length, double m) { return static_cast<int>(std::floor(length / m + 1e-9)); }
+int Capacity(double w, double h, double m) { return Fit(w, m) * Fit(h, m); }
+
+// The footprint (width >= height) of `area` m^2 with aspect ratio `aspect`.
+void Footprint(double area, double aspect, double* w, double* h) {
+  *w = std::sqrt(area * aspect);
+  *h = area / *w;
+}
+
+// Most rooms a footprint of `area` holds as a grid over the aspects in [1, 2], and the aspect that does.
+int MaxRoomsFitting(double area, double m, double* best_aspect) {
+  int best = 0;
+  for (int i = 0; i <= 100; ++i) {
+    const double aspect = 1.0 + i / 100.0;
+    double w, h;
+    Footprint(area, aspect, &w, &h);
+    const int c = Capacity(w, h, m);
+    if (c > best) {
+      best = c;
+      if (best_aspect) *best_aspect = aspect;
+    }
+  }
+  return best;
+}
+
+// Splits `r` recursively (guillotine cuts) into `k` cells with sides >= m; requires Capacity(r) >= k.
+void Partition(const Rect& r, int k, double m, Rng& rng, std::vector<Rect>* cells) {
+  if (k == 1) {
+    cells->push_back(r);
+    return;
+  }
+  // Mostly cut across the longer side, so rooms stay compact.
+  const bool cut_x_first = (r.Width() >= r.Height()) != Chance(rng, 0.15);
+  const double fraction = U(rng, 0.35, 0.65), jitter = U(rng, -0.1, 0.1);
+  for (int pass = 0; pass < 2; ++pass) {
+    const bool cut_x = (pass == 0) == cut_x_first;
+    const double length = cut_x ? r.Width() : r.Height(), across = cut_x ? r.Height() : r.Width();
+    const int per_strip = Fit(across, m);
+    if (per_strip < 1) continue;
+    const int target = std::clamp(static_cast<int>(std::lround(k * fraction)), 1, k - 1);
+    std::vector<int> counts(k - 1);
+    std::iota(counts.begin(), counts.end(), 1);
+    std::stable_sort(counts.begin(), counts.end(),
+                     [&](int a, int b) { return std::abs(a - target) < std::abs(b - target); });
+    for (int k1 : counts) {
+      // Each side must hold its rooms as a grid: enough whole strips of width m.
+      const double lo = m * std::ceil(k1 / static_cast<double>(per_strip));
+      const double hi = length - m * std::ceil((k - k1) / static_cast<double>(per_strip));
+      if (lo > hi) continue;
+      const double cut = std::clamp(length * (static_cast<double>(k1) / k + jitter), lo, hi);
+      Rect a = r, b = r;
+      if (cut_x) {
+        a.x1 = b.x0 = r.x0 + cut;
+      } else {
+        a.y1 = b.y0 = r.y0 + cut;
+      }
+      Partition(a, k1, m, rng, cells);
+      Partition(b, k - k1, m, rng, cells);
+      return;
+    }
+  }
+  SMNET_CHECK_MSG(false, "room partition found no cut although the rectangle holds the rooms");
+}
+
+struct Door {
+  int room_a = 0;
+  int room_b = 0;
+  // True when the wall runs along y (constant x = line).
+  bool along_y = false;
+  double line = 0.0;
+  // Centre of the opening along the wall.
+  double center = 0.0;
+};
+
+struct Layout {
+  double width = 0.0;
+  double height = 0.0;
+  std::vector<Rect> cells;
+  std::vector<Door> doors;
+};
+
+// Interior of a cell: walls take half their thickness from each side shared with another room; the
+// outer walls stand outside the footprint.
+Rect Interior(const Rect& cell, const Rect& outer, double t) {
+  Rect in = cell;
+  if (cell.x0 > outer.x0 + kEps) in.x0 += t / 2;
+  if (cell.y0 > outer.y0 + kEps) in.y0 += t / 2;
+  if (cell.x1 < outer.x1 - kEps) in.x1 -= t / 2;
+  if (cell.y1 < outer.y1 - kEps) in.y1 -= t / 2;
+  return in;
+}
+
+int FindRoot(std::vector<int>* parent, int i) {
+  while ((*parent)[i] != i) i = (*parent)[i] = (*parent)[(*parent)[i]];
+  return i;
+}
+
+// Rooms and doorways: a random partition scaled so the room interiors sum to `area`, a random
+// spanning tree of doors between adjacent rooms plus some extra doors. Returns false when the
+// rooms that share enough wall for a door are not all connected.
+bool TryLayout(const EnvironmentOptions& options, double area, double aspect, int rooms, Rng& rng, Layout* layout) {
+  const double t = options.wall_thickness, m = MinCell(options);
+  double w, h;
+  Footprint(area, aspect, &w, &h);
+  layout->cells.clear();
+  layout->doors.clear();
+  Partition(Rect{0, 0, w, h}, rooms, m, rng, &layout->cells);
+  layout->width = w;
+  layout->height = h;
+  // Interior area at scale s is P s^2 - Q s + R; solve for `area` so the sampled area is the floor area.
+  double p = 0, q = 0, r = 0;
+  for (const Rect& cell : layout->cells) {
+    const Rect in = Interior(cell, Rect{0, 0, w, h}, t);
+    const double a = cell.Width() - in.Width(), b = cell.Height() - in.Height();
+    p += cell.Area();
+    q += a * cell.Height() + b * cell.Width();
+    r += a * b;
+  }
+  const double s = (q + std::sqrt(q * q - 4 * p * (r - area))) / (2 * p);
+  for (Rect& cell : layout->cells) cell = Rect{cell.x0 * s, cell.y0 * s, cell.x1 * s, cell.y1 * s};
+  layout->width *= s;
+  layout->height *= s;
+
+  const double need = options.door_width + 2 * DoorMargin(options);
+  std::vector<Door> candidates;
+  std::vector<std::pair<double, double>> spans;
+  const int n = static_cast<int>(layout->cells.size());
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      const Rect &a = layout->cells[i], &b = layout->cells[j];
+      for (int along_y = 0; along_y < 2; ++along_y) {
+        const double a_lo = along_y ? a.x0 : a.y0, a_hi = along_y ? a.x1 : a.y1;
+        const double b_lo = along_y ? b.x0 : b.y0, b_hi = along_y ? b.x1 : b.y1;
+        double line;
+        if (std::abs(a_hi - b_lo) < kEps) {
+          line = a_hi;
+        } else if (std::abs(b_hi - a_lo) < kEps) {
+          line = b_hi;
+        } else {
+          continue;
+        }
+        const double lo = along_y ? std::max(a.y0, b.y0) : std::max(a.x0, b.x0);
+        const double hi = along_y ? std::min(a.y1, b.y1) : std::min(a.x1, b.x1);
+        if (hi - lo < need) continue;
+        candidates.push_back(Door{i, j, along_y == 1, line, 0.0});
+        spans.emplace_back(lo, hi);
+      }
+    }
+  }
+  std::vector<int> order(candidates.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), rng);
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  int components = n;
+  for (int c : order) {
+    const int ra = FindRoot(&parent, candidates[c].room_a), rb = FindRoot(&parent, candidates[c].room_b);
+    const bool tree_edge = ra != rb;
+    if (tree_edge) {
+      parent[ra] = rb;
+      --components;
+    }
+    if (tree_edge || Chance(rng, 0.25)) {
+      Door door = candidates[c];
+      const double half = options.door_width / 2 + DoorMargin(options);
+      door.center = U(rng, spans[c].first + half, spans[c].second - half);
+      layout->doors.push_back(door);
+    }
+  }
+  return components == 1;
+}
+
+// Walls of one room on one side of its cell, with openings for its doors and lintels above them.
+// `along_y` walls stand at constant x = line; the wall occupies [t0, t1] across and [s0, s1] along.
+void AddWallSide(TriangleMesh* mesh, uint16_t material, bool along_y, double t0, double t1, double s0, double s1,
+                 std::vector<double> door_centers, const EnvironmentOptions& options) {
+  std::sort(door_centers.begin(), door_centers.end());
+  auto span = [&](double a0, double a1, double z0, double z1) {
+    if (a1 - a0 < kEps || z1 - z0 < kEps) return;
+    if (along_y) {
+      AddSpan(mesh, V(t0, a0, z0), V(t1, a1, z1), material);
+    } else {
+      AddSpan(mesh, V(a0, t0, z0), V(a1, t1, z1), material);
+    }
+  };
+  double start = s0;
+  for (double c : door_centers) {
+    const double g0 = c - options.door_width / 2, g1 = c + options.door_width / 2;
+    span(start, g0, 0.0, options.wall_height);
+    span(g0, g1, kDoorHeight, options.wall_height);
+    start = g1;
+  }
+  span(start, s1, 0.0, options.wall_height);
+}
+
+// ---- Furniture ----
+
+struct Piece {
+  std::string kind;
+  TriangleMesh mesh;
+  // Full extents: width along the wall (x), depth (y, back at +y), height; the mesh fills
+  // [-w/2, w/2] x [-d/2, d/2] x [0, h].
+  V size = V::Ones();
+  // Thickness of the top board when the top is a receptacle, 0 otherwise.
+  double top_thickness = 0.0;
+};
+
+void AddLegs(TriangleMesh* mesh, uint16_t material, double w, double d, double leg_h, double leg, bool round,
+             double inset) {
+  for (int sx : {-1, 1}) {
+    for (int sy : {-1, 1}) {
+      const double x = sx * (w / 2 - inset - leg / 2), y = sy * (d / 2 - inset - leg / 2);
+      if (round) {
+        AddCylinder(mesh, static_cast<float>(leg / 2), static_cast<float>(leg / 2), static_cast<float>(leg_h), 12,
+                    material, Rigid3d(Eigen::Quaterniond::Identity(), V(x, y, 0)));
+      } else {
+        AddBoxAt(mesh, V(leg, leg, leg_h), material, V(x, y, leg_h / 2));
+      }
+    }
+  }
+}
+
+Piece MakeTable(Rng& rng) {
+  Piece p;
+  p.kind = "table";
+  const double w = U(rng, 0.8, 1.8), d = U(rng, 0.6, 1.0), h = U(rng, 0.72, 0.78), tt = U(rng, 0.03, 0.05);
+  const uint16_t top = p.mesh.AddMaterial(Chance(rng, 0.7) ? Wood(rng) : Painted(rng));
+  const uint16_t legs = Chance(rng, 0.5) ? top : p.mesh.AddMaterial(Chance(rng, 0.5) ? Metal(rng) : Wood(rng));
+  AddBoxAt(&p.mesh, V(w, d, tt), top, V(0, 0, h - tt / 2));
+  const double leg = U(rng, 0.04, 0.07), inset = U(rng, 0.02, 0.08);
+  AddLegs(&p.mesh, legs, w, d, h - tt, leg, Chance(rng, 0.4), inset);
+  if (Chance(rng, 0.5)) {
+    for (int sy : {-1, 1})
+      AddBoxAt(&p.mesh, V(w - 2 * inset - 2 * leg, 0.02, 0.08), legs,
+               V(0, sy * (d / 2 - inset - leg / 2), h - tt - 0.04));
+  }
+  p.size = V(w, d, h);
+  p.top_thickness = tt;
+  return p;
+}
+
+Piece MakeCounter(Rng& rng) {
+  Piece p;
+  p.kind = "counter";
+  const double w = U(rng, 1.2, 2.6), d = U(rng, 0.58, 0.65), h = U(rng, 0.88, 0.94), tt = 0.03, plinth = 0.1;
+  const uint16_t body = p.mesh.AddMaterial(Chance(rng, 0.4) ? Wood(rng) : Painted(rng));
+  const uint16_t front = p.mesh.AddMaterial(Chance(rng, 0.5) ? Wood(rng) : Painted(rng));
+  const uint16_t top = p.mesh.AddMaterial(Stone(rng));
+  const uint16_t metal = p.mesh.AddMaterial(Metal(rng));
+  AddBoxAt(&p.mesh, V(w, d - 0.1, plinth), body, V(0, 0.05, plinth / 2));
+  const double body_h = h - tt - plinth;
+  AddBoxAt(&p.mesh, V(w, d - 0.03, body_h), body, V(0, 0.015, plinth + body_h / 2));
+  const int doors = std::max(1, static_cast<int>(std::lround(w / 0.5)));
+  const double dw = w / doors;
+  for (int i = 0; i < doors; ++i) {
+    const double x = -w / 2 + dw * (i + 0.5);
+    AddBoxAt(&p.mesh, V(dw - 0.01, 0.01, body_h - 0.04), front, V(x, -d / 2 + 0.025, plinth + body_h / 2));
+    AddBoxAt(&p.mesh, V(0.1, 0.015, 0.015), metal, V(x, -d / 2 + 0.0125, plinth + body_h - 0.08));
+  }
+  AddBoxAt(&p.mesh, V(w, d, tt), top, V(0, 0, h - tt / 2));
+  p.size = V(w, d, h);
+  p.top_thickness = tt;
+  return p;
+}
+
+Piece MakeShelf(Rng& rng, double wall_height) {
+  Piece p;
+  p.kind = "shelf";
+  const double w = U(rng, 0.6, 1.2), d = U(rng, 0.28, 0.4), panel = 0.02, board = 0.02;
+  const double h = Chance(rng, 0.5) ? U(rng, 0.6, 1.05) : std::min(U(rng, 1.5, 2.0), wall_height - 0.2);
+  const uint16_t wood = p.mesh.AddMaterial(Chance(rng, 0.7) ? Wood(rng) : Painted(rng));
+  for (int sx : {-1, 1})
+    AddBoxAt(&p.mesh, V(panel, d, h - board), wood, V(sx * (w / 2 - panel / 2), 0, (h - board) / 2));
+  AddBoxAt(&p.mesh, V(w - 2 * panel, 0.01, h - board), wood, V(0, d / 2 - 0.005, (h - board) / 2));
+  const int levels = std::max(2, static_cast<int>(std::lround(h / 0.35)));
+  const double pitch = (h - board) / levels;
+  for (int i = 0; i < levels; ++i) {
+    const double z = i * pitch;
+    AddBoxAt(&p.mesh, V(w - 2 * panel, d - 0.01, board), wood, V(0, -0.005, z + board / 2));
+    // A row of books on some boards.
+    if (!Chance(rng, 0.6)) continue;
+    double x = -w / 2 + panel + 0.01;
+    const double room = pitch - board - 0.02;
+    while (room > 0.1) {
+      const double bt = U(rng, 0.02, 0.05), bh = std::min(U(rng, 0.15, 0.28), room);
+      if (x + bt > w / 2 - panel - 0.01 || Chance(rng, 0.1)) break;
+      const double v = U(rng, 0.2, 0.8);
+      const uint16_t book = p.mesh.AddMaterial(
+          MakeMaterial(Hsv(U(rng, 0, 360), U(rng, 0.3, 0.9), v), Hsv(0, 0, v), Pattern::kSolid, 0.1));
+      AddBoxAt(&p.mesh, V(bt, d * 0.7, bh), book, V(x + bt / 2, -0.005, z + board + bh / 2));
+      x += bt + 0.002;
+    }
+  }
+  AddBoxAt(&p.mesh, V(w, d, board), wood, V(0, 0, h - board / 2));
+  p.size = V(w, d, h);
+  p.top_thickness = h <= kMaxReceptacleHeight ? board : 0.0;
+  return p;
+}
+
+Piece MakeCabinet(Rng& rng) {
+  Piece p;
+  p.kind = "cabinet";
+  const double w = U(rng, 0.5, 1.2), d = U(rng, 0.4, 0.6), h = U(rng, 0.6, 1.0), tt = 0.025, foot = 0.06;
+  const uint16_t body = p.mesh.AddMaterial(Chance(rng, 0.6) ? Wood(rng) : Painted(rng));
+  const uint16_t front = Chance(rng, 0.5) ? body : p.mesh.AddMaterial(Painted(rng));
+  const uint16_t metal = p.mesh.AddMaterial(Metal(rng));
+  AddLegs(&p.mesh, body, w, d - 0.02, foot, 0.04, Chance(rng, 0.5), 0.03);
+  const double body_h = h - tt - foot;
+  AddBoxAt(&p.mesh, V(w, d - 0.02, body_h), body, V(0, 0.01, foot + body_h / 2));
+  const bool drawers = Chance(rng, 0.5);
+  const int panels = drawers ? UniformInt(rng, 2, 4) : (w > 0.8 ? 2 : 1);
+  for (int i = 0; i < panels; ++i) {
+    if (drawers) {
+      const double ph = body_h / panels, z = foot + ph * (i + 0.5);
+      AddBoxAt(&p.mesh, V(w - 0.02, 0.01, ph - 0.01), front, V(0, -d / 2 + 0.015, z));
+      AddBoxAt(&p.mesh, V(0.12, 0.01, 0.015), metal, V(0, -d / 2 + 0.005, z));
+    } else {
+      const double pw = w / panels, x = -w / 2 + pw * (i + 0.5);
+      AddBoxAt(&p.mesh, V(pw - 0.01, 0.01, body_h - 0.02), front, V(x, -d / 2 + 0.015, foot + body_h / 2));
+      AddBoxAt(&p.mesh, V(0.015, 0.01, 0.1), metal,
+               V(x + (i % 2 ? -1 : 1) * (pw / 2 - 0.05), -d / 2 + 0.005, foot + body_h * 0.7));
+    }
+  }
+  AddBoxAt(&p.mesh, V(w, d, tt), body, V(0, 0, h - tt / 2));
+  p.size = V(w, d, h);
+  p.top_thickness = tt;
+  return p;
+}
+
+Piece MakeDesk(Rng& rng) {
+  Piece p;
+  p.kind = "desk";
+  const double w = U(rng, 1.0, 1.6), d = U(rng, 0.6, 0.8), h = U(rng, 0.72, 0.77), tt = 0.03;
+  const uint16_t top = p.mesh.AddMaterial(Chance(rng, 0.6) ? Wood(rng) : Painted(rng));
+  const uint16_t frame = Chance(rng, 0.5) ? top : p.mesh.AddMaterial(Chance(rng, 0.5) ? Metal(rng) : Painted(rng));
+  AddBoxAt(&p.mesh, V(w, d, tt), top, V(0, 0, h - tt / 2));
+  const double under = h - tt;
+  if (Chance(rng, 0.5)) {
+    for (int sx : {-1, 1}) AddBoxAt(&p.mesh, V(0.03, d - 0.04, under), frame, V(sx * (w / 2 - 0.015), 0, under / 2));
+  } else {
+    AddLegs(&p.mesh, frame, w, d, under, 0.04, Chance(rng, 0.5), 0.02);
+  }
+  AddBoxAt(&p.mesh, V(w - 0.1, 0.02, 0.35), frame, V(0, d / 2 - 0.03, under - 0.175));
+  if (Chance(rng, 0.6)) {
+    const double side = Chance(rng, 0.5) ? 1.0 : -1.0;
+    AddBoxAt(&p.mesh, V(0.4, d - 0.06, under - 0.02), frame, V(side * (w / 2 - 0.25), 0, (under - 0.02) / 2));
+  }
+  p.size = V(w, d, h);
+  p.top_thickness = tt;
+  return p;
+}
+
+Piece MakeWardrobe(Rng& rng, double wall_height) {
+  Piece p;
+  p.kind = "wardrobe";
+  const double w = U(rng, 0.9, 1.6), d = U(rng, 0.55, 0.65), h = std::min(U(rng, 1.8, 2.2), wall_height - 0.15);
+  const double plinth = 0.08, crown = 0.04;
+  const uint16_t body = p.mesh.AddMaterial(Chance(rng, 0.6) ? Wood(rng) : Painted(rng));
+  const uint16_t front = Chance(rng, 0.5) ? body : p.mesh.AddMaterial(Painted(rng));
+  const uint16_t metal = p.mesh.AddMaterial(Metal(rng));
+  AddBoxAt(&p.mesh, V(w - 0.04, d - 0.06, plinth), body, V(0, 0.03, plinth / 2));
+  const double body_h = h - plinth - crown;
+  AddBoxAt(&p.mesh, V(w, d - 0.02, body_h), body, V(0, 0.01, plinth + body_h / 2));
+  const int doors = w > 1.3 ? 3 : 2;
+  const double dw = w / doors;
+  for (int i = 0; i < doors; ++i) {
+    const double x = -w / 2 + dw * (i + 0.5);
+    AddBoxAt(&p.mesh, V(dw - 0.01, 0.01, body_h - 0.02), front, V(x, -d / 2 + 0.015, plinth + body_h / 2));
+    AddBoxAt(&p.mesh, V(0.015, 0.01, 0.25), metal,
+             V(x + (i % 2 ? -1 : 1) * (dw / 2 - 0.05), -d / 2 + 0.005, plinth + body_h / 2));
+  }
+  AddBoxAt(&p.mesh, V(w, d, crown), body, V(0, 0, h - crown / 2));
+  p.size = V(w, d, h);
+  return p;
+}
+
+Piece MakePiece(Rng& rng, double wall_height) {
+  // Weights of tables, counters, shelves, cabinets, desks and wardrobes.
+  const double weights[6] = {0.22, 0.12, 0.18, 0.18, 0.15, 0.15};
+  switch (std::discrete_distribution<int>(std::begin(weights), std::end(weights))(rng)) {
+    case 0:
+      return MakeTable(rng);
+    case 1:
+      return MakeCounter(rng);
+    case 2:
+      return MakeShelf(rng, wall_height);
+    case 3:
+      return MakeCabinet(rng);
+    case 4:
+      return MakeDesk(rng);
+    default:
+      return MakeWardrobe(rng, wall_height);
+  }
+}
+
+// A footprint already taken, with the clearance it asks of its neighbours.
+struct Taken {
+  Rect rect;
+  double clearance = 0.0;
+};
+
+bool Collides(const Rect& rect, double clearance, const std::vector<Taken>& taken, const std::vector<Rect>& keep_free) {
+  for (const Taken& t : taken) {
+    if (rect.Grown(std::max(clearance, t.clearance)).Overlaps(t.rect)) return true;
+  }
+  for (const Rect& k : keep_free) {
+    if (rect.Overlaps(k)) return true;
+  }
+  return false;
+}
+
+// A placement against the wall on `side` (0: y min, 1: y max, 2: x min, 3: x max) of `interior`
+// for a piece of width w and depth d, its back to the wall; false when the side is too short.
+bool WallPlacement(Rng& rng, const Rect& interior, int side, double w, double d, double gap, double* cx, double* cy,
+                   double* yaw) {
+  const bool along_x = side < 2;
+  const double length = along_x ? interior.Width() : interior.Height();
+  if (length < w + 2 * gap) return false;
+  const double s = U(rng, w / 2 + gap, length - w / 2 - gap);
+  switch (side) {
+    case 0:
+      *cx = interior.x0 + s, *cy = interior.y0 + gap + d / 2, *yaw = kPi;
+      break;
+    case 1:
+      *cx = interior.x0 + s, *cy = interior.y1 - gap - d / 2, *yaw = 0.0;
+      break;
+    case 2:
+      *cx = interior.x0 + gap + d / 2, *cy = interior.y0 + s, *yaw = kPi / 2;
+      break;
+    default:
+      *cx = interior.x1 - gap - d / 2, *cy = interior.y0 + s, *yaw = -kPi / 2;
+      break;
+  }
+  return true;
+}
+
+// Clutter: a small box or cylinder, base at z = 0, centred; `radius` bounds its footprint.
+struct ClutterItem {
+  std::shared_ptr<TriangleMesh> mesh;
+  V size;
+  double radius = 0.0;
+  bool round = false;
+};
+
+ClutterItem MakeClutter(Rng& rng) {
+  ClutterItem item;
+  item.mesh = std::make_shared<TriangleMesh>();
+  const double v = U(rng, 0.25, 0.95);
+  const uint16_t material =
+      item.mesh->AddMaterial(MakeMaterial(Hsv(U(rng, 0, 360), U(rng, 0.1, 0.9), v), Hsv(U(rng, 0, 360), 0.5, v * 0.7),
+                                          Chance(rng, 0.6) ? Pattern::kSolid : Pattern::kStripes, U(rng, 0.02, 0.08)));
+  const double h = U(rng, 0.1, 0.4);
+  item.round = Chance(rng, 0.4);
+  if (item.round) {
+    const double r = U(rng, 0.05, 0.2);
+    AddCylinder(item.mesh.get(), static_cast<float>(r), static_cast<float>(r * U(rng, 0.7, 1.0)), static_cast<float>(h),
+                16, material);
+    item.size = V(2 * r, 2 * r, h);
+    item.radius = r;
+  } else {
+    item.size = V(U(rng, 0.1, 0.4), U(rng, 0.1, 0.4), h);
+    AddBoxAt(item.mesh.get(), item.size, material, V(0, 0, h / 2));
+    item.radius = 0.5 * std::hypot(item.size.x(), item.size.y());
+  }
+  return item;
+}
+
+SceneInstance Instance(std::shared_ptr<const TriangleMesh> mesh, const Yaw3d& pose, bool is_ceiling = false) {
+  SceneInstance instance;
+  instance.mesh = std::move(mesh);
+  instance.world_from_mesh = pose;
+  instance.object_uid = -1;
+  instance.is_ceiling = is_ceiling;
+  return instance;
+}
+
+Box3 MakeBox3(const V& center, const V& size, double yaw) {
+  Box3 box;
+  box.center = center;
+  box.size = size;
+  box.yaw = yaw;
+  return box;
+}
+
+}  // namespace
+
+void EnvironmentOptions::Check() const {
+  CheckOptionRange("EnvironmentOptions", "min_area_m2", min_area_m2, 10.0, 100000.0);
+  if (!(max_area_m2 >= min_area_m2 && max_area_m2 <= 100000.0)) {
+    throw OptionsError("EnvironmentOptions.max_area_m2 = " + std::to_string(max_area_m2) +
+                       ": must be >= min_area_m2 (" + std::to_string(min_area_m2) + ") and <= 100000");
+  }
+  CheckOptionRange("EnvironmentOptions", "min_rooms", min_rooms, 1, 1000);
+  if (!(max_rooms >= min_rooms && max_rooms <= 1000)) {
+    throw OptionsError("EnvironmentOptions.max_rooms = " + std::to_string(max_rooms) + ": must be >= min_rooms (" +
+                       std::to_string(min_rooms) + ") and <= 1000");
+  }
+  CheckOptionRange("EnvironmentOptions", "wall_thickness", wall_thickness, 0.02, 0.5);
+  CheckOptionRange("EnvironmentOptions", "wall_height", wall_height, kDoorHeight + 0.1, 6.0);
+  CheckOptionRange("EnvironmentOptions", "door_width", door_width, 0.6, kMinRoomSide - 2 * DoorMargin(*this));
+  CheckOptionRange("EnvironmentOptions", "furniture_per_10m2", furniture_per_10m2, 0.0, 10.0);
+  CheckOptionRange("EnvironmentOptions", "clutter_per_room", clutter_per_room, 0, 100);
+  const int fit = MaxRoomsFitting(min_area_m2, MinCell(*this), nullptr);
+  if (fit < min_rooms) {
+    throw OptionsError("EnvironmentOptions.min_rooms = " + std::to_string(min_rooms) +
+                       ": min_area_m2 = " + std::to_string(min_area_m2) + " holds at most " + std::to_string(fit) +
+                       " rooms with sides >= " + std::to_string(kMinRoomSide) + " m");
+  }
+}
+
+void ReadOptions(const OptionsNode& node, EnvironmentOptions* options) {
+  node.Get("min_area_m2", &options->min_area_m2);
+  node.Get("max_area_m2", &options->max_area_m2);
+  node.Get("min_rooms", &options->min_rooms);
+  node.Get("max_rooms", &options->max_rooms);
+  node.Get("wall_thickness", &options->wall_thickness);
+  node.Get("wall_height", &options->wall_height);
+  node.Get("door_width", &options->door_width);
+  node.Get("ceiling", &options->ceiling);
+  node.Get("furniture_per_10m2", &options->furniture_per_10m2);
+  node.Get("clutter_per_room", &options->clutter_per_room);
+}
+
+Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed) {
+  options.Check();
+  Rng rng(static_cast<uint64_t>(seed) * 0x9E3779B97F4A7C15ull + 0x5EED);
+  const double t = options.wall_thickness, m = MinCell(options);
+  const double area = U(rng, options.min_area_m2, options.max_area_m2);
+  int rooms = UniformInt(rng, options.min_rooms, options.max_rooms);
+  double best_aspect = 2.0;
+  rooms = std::min(rooms, MaxRoomsFitting(area, m, &best_aspect));
+  Layout layout;
+  bool connected = false;
+  for (int attempt = 0; attempt < 64 && !connected; ++attempt) {
+    // A random aspect when it holds the rooms, otherwise the one that holds the most.
+    double aspect = U(rng, 1.0, 2.0), w, h;
+    Footprint(area, aspect, &w, &h);
+    if (Capacity(w, h, m) < rooms) aspect = best_aspect;
+    connected = TryLayout(options, area, aspect, rooms, rng, &layout);
+  }
+  if (!connected) {
+    std::ostringstream message;
+    message << "GenerateEnvironment: no layout of " << rooms << " rooms in " << area
+            << " m^2 joins every room by doors " << options.door_width << " m wide (seed " << seed << ")";
+    throw Error(message.str());
+  }
+
+  Environment env;
+  env.seed = seed;
+  env.floor_z = 0.0;
+  env.ceiling_z = options.wall_height;
+  // The footprint is centred on the origin.
+  const V shift(-layout.width / 2, -layout.height / 2, 0.0);
+  const int n = static_cast<int>(layout.cells.size());
+  std::vector<Rect> interiors(n);
+  for (int i = 0; i < n; ++i) {
+    const Rect c = layout.cells[i];
+    layout.cells[i] = Rect{c.x0 + shift.x(), c.y0 + shift.y(), c.x1 + shift.x(), c.y1 + shift.y()};
+  }
+  for (Door& door : layout.doors) {
+    door.line += door.along_y ? shift.x() : shift.y();
+    door.center += door.along_y ? shift.y() : shift.x();
+  }
+  const Rect outer{shift.x(), shift.y(), shift.x() + layout.width, shift.y() + layout.height};
+
+  // Doorways and the zones kept free in front of them.
+  std::vector<Rect> keep_free;
+  for (const Door& door : layout.doors) {
+    const double half_gap = options.door_width / 2, half_zone = half_gap + kDoorSideMargin,
+                 depth = t / 2 + kDoorKeepFree;
+    if (door.along_y) {
+      env.doors.push_back(
+          MakeBox3(V(door.line, door.center, kDoorHeight / 2), V(t, options.door_width, kDoorHeight), 0.0));
+      keep_free.push_back(RectAround(door.line, door.center, depth, half_zone));
+    } else {
+      env.doors.push_back(
+          MakeBox3(V(door.center, door.line, kDoorHeight / 2), V(options.door_width, t, kDoorHeight), 0.0));
+      keep_free.push_back(RectAround(door.center, door.line, half_zone, depth));
+    }
+  }
+
+  // Structure: per room one mesh with its floor and its side of every wall, in the room's colours.
+  for (int i = 0; i < n; ++i) {
+    const Rect& cell = layout.cells[i];
+    const Rect in = interiors[i] = Interior(cell, outer, t);
+    const bool out_x0 = in.x0 == cell.x0, out_x1 = in.x1 == cell.x1, out_y0 = in.y0 == cell.y0,
+               out_y1 = in.y1 == cell.y1;
+    env.rooms.push_back(MakeBox3(V((in.x0 + in.x1) / 2, (in.y0 + in.y1) / 2, options.wall_height / 2),
+                                 V(in.Width(), in.Height(), options.wall_height), 0.0));
+    env.floor_area_m2 += in.Area();
+
+    auto mesh = std::make_shared<TriangleMesh>();
+    const uint16_t floor = mesh->AddMaterial(FloorMaterial(rng));
+    const uint16_t wall = mesh->AddMaterial(WallMaterial(rng));
+    // The floor covers the cell and, at the outer boundary, the outer wall's footprint.
+    const double fx0 = cell.x0 - (out_x0 ? t : 0), fx1 = cell.x1 + (out_x1 ? t : 0);
+    const double fy0 = cell.y0 - (out_y0 ? t : 0), fy1 = cell.y1 + (out_y1 ? t : 0);
+    AddSpan(mesh.get(), V(fx0, fy0, -kFloorThickness), V(fx1, fy1, 0.0), floor);
+    auto doors_on = [&](bool along_y, double line) {
+      std::vector<double> centers;
+      for (const Door& door : layout.doors) {
+        if ((door.room_a == i || door.room_b == i) && door.along_y == along_y && std::abs(door.line - line) < kEps) {
+          centers.push_back(door.center);
+        }
+      }
+      return centers;
+    };
+    // Inner sides take half the wall; outer sides the whole wall, outside the cell, closing the corners.
+    AddWallSide(mesh.get(), wall, false, out_y0 ? cell.y0 - t : cell.y0, in.y0, fx0, fx1, doors_on(false, cell.y0),
+                options);
+    AddWallSide(mesh.get(), wall, false, in.y1, out_y1 ? cell.y1 + t : cell.y1, fx0, fx1, doors_on(false, cell.y1),
+                options);
+    AddWallSide(mesh.get(), wall, true, out_x0 ? cell.x0 - t : cell.x0, in.x0, fy0, fy1, doors_on(true, cell.x0),
+                options);
+    AddWallSide(mesh.get(), wall, true, in.x1, out_x1 ? cell.x1 + t : cell.x1, fy0, fy1, doors_on(true, cell.x1),
+                options);
+    env.scene.instances.push_back(Instance(mesh, Yaw3d()));
+  }
+  if (options.ceiling) {
+    auto mesh = std::make_shared<TriangleMesh>();
+    const double v = U(rng, 0.8, 0.97);
+    const uint16_t material = mesh->AddMaterial(MakeMaterial(Hsv(0, 0, v), Hsv(0, 0, v), Pattern::kSolid, 0.1));
+    AddSpan(mesh.get(), V(outer.x0 - t, outer.y0 - t, options.wall_height),
+            V(outer.x1 + t, outer.y1 + t, options.wall_height + kCeilingThickness), material);
+    env.scene.instances.push_back(Instance(mesh, Yaw3d(), true));
+  }
+
+  // Furniture, mostly against walls, clear of doorways and of each other.
+  std::vector<std::vector<int>> room_receptacles(n);
+  std::vector<std::vector<Taken>> taken(n);
+  for (int i = 0; i < n; ++i) {
+    const Rect& in = interiors[i];
+    const int count = static_cast<int>(std::floor(options.furniture_per_10m2 * in.Area() / 10.0 + U(rng, 0.0, 1.0)));
+    for (int k = 0; k < count; ++k) {
+      Piece piece = MakePiece(rng, options.wall_height);
+      const double w = piece.size.x(), d = piece.size.y();
+      for (int attempt = 0; attempt < 30; ++attempt) {
+        double cx = 0, cy = 0, yaw = 0, clearance = kFurnitureGap;
+        if (piece.kind == "table" && std::min(in.Width(), in.Height()) >= 3.4 && Chance(rng, 0.5)) {
+          // Free-standing table with room to walk around it.
+          yaw = Chance(rng, 0.5) ? 0.0 : kPi / 2;
+          const double hx = yaw == 0.0 ? w / 2 : d / 2, hy = yaw == 0.0 ? d / 2 : w / 2, c = kTableClearance;
+          if (in.Width() < 2 * (hx + c) || in.Height() < 2 * (hy + c)) continue;
+          cx = U(rng, in.x0 + c + hx, in.x1 - c - hx);
+          cy = U(rng, in.y0 + c + hy, in.y1 - c - hy);
+          clearance = kTableClearance;
+        } else if (!WallPlacement(rng, in, UniformInt(rng, 0, 3), w, d, kWallGap, &cx, &cy, &yaw)) {
+          continue;
+        }
+        const bool turned = std::abs(std::sin(yaw)) > 0.5;
+        const Rect rect = RectAround(cx, cy, turned ? d / 2 : w / 2, turned ? w / 2 : d / 2);
+        if (!in.Contains(rect) || Collides(rect, clearance, taken[i], keep_free)) continue;
+        taken[i].push_back(Taken{rect, clearance});
+        env.furniture.push_back(MakeBox3(V(cx, cy, piece.size.z() / 2), piece.size, yaw));
+        const double top = piece.size.z();
+        if (piece.top_thickness > 0.0 && top >= kMinReceptacleHeight && top <= kMaxReceptacleHeight) {
+          Receptacle receptacle;
+          receptacle.kind = piece.kind;
+          receptacle.surface = MakeBox3(V(cx, cy, top - piece.top_thickness / 2), V(w, d, piece.top_thickness), yaw);
+          room_receptacles[i].push_back(static_cast<int>(env.receptacles.size()));
+          env.receptacles.push_back(receptacle);
+        }
+        env.scene.instances.push_back(
+            Instance(std::make_shared<TriangleMesh>(std::move(piece.mesh)), Yaw3d(yaw, V(cx, cy, 0.0))));
+        break;
+      }
+    }
+  }
+
+  // Clutter on furniture tops and on the floor along the walls, partly hiding what is behind it.
+  std::vector<std::vector<std::pair<Eigen::Vector2d, double>>> on_top(env.receptacles.size());
+  for (int i = 0; i < n; ++i) {
+    const Rect& in = interiors[i];
+    for (int k = 0; k < options.clutter_per_room; ++k) {
+      ClutterItem item = MakeClutter(rng);
+      const double yaw = item.round ? 0.0 : U(rng, -kPi, kPi), r = item.radius;
+      const bool try_top = !room_receptacles[i].empty() && Chance(rng, 0.5);
+      for (int attempt = 0; attempt < 20; ++attempt) {
+        if (try_top) {
+          const int ri = room_receptacles[i][UniformInt(rng, 0, static_cast<int>(room_receptacles[i].size()) - 1)];
+          const Box3& s = env.receptacles[ri].surface;
+          if (s.size.x() < 2 * r + 0.02 || s.size.y() < 2 * r + 0.02) continue;
+          const double u = U(rng, -s.size.x() / 2 + r + 0.01, s.size.x() / 2 - r - 0.01);
+          const double v = U(rng, -s.size.y() / 2 + r + 0.01, s.size.y() / 2 - r - 0.01);
+          const Eigen::Vector2d c = s.center.head<2>() + Eigen::Rotation2Dd(s.yaw) * Eigen::Vector2d(u, v);
+          bool free = true;
+          for (const auto& [other, other_r] : on_top[ri]) free = free && (c - other).norm() >= r + other_r + 0.02;
+          if (!free) continue;
+          on_top[ri].emplace_back(c, r);
+          env.clutter.push_back(MakeBox3(V(c.x(), c.y(), s.ZMax() + item.size.z() / 2), item.size, yaw));
+          env.scene.instances.push_back(Instance(item.mesh, Yaw3d(yaw, V(c.x(), c.y(), s.ZMax()))));
+          break;
+        }
+        double cx, cy, unused_yaw;
+        if (!WallPlacement(rng, in, UniformInt(rng, 0, 3), 2 * r, 2 * r + U(rng, 0.0, 0.3), kWallGap, &cx, &cy,
+                           &unused_yaw))
+          continue;
+        // The extra depth given to WallPlacement sets the item up to 0.15 m off the wall.
+        const Rect rect = RectAround(cx, cy, r, r);
+        if (!in.Contains(rect) || Collides(rect, kFurnitureGap, taken[i], keep_free)) continue;
+        taken[i].push_back(Taken{rect, kFurnitureGap});
+        env.clutter.push_back(MakeBox3(V(cx, cy, item.size.z() / 2), item.size, yaw));
+        env.scene.instances.push_back(Instance(item.mesh, Yaw3d(yaw, V(cx, cy, 0.0))));
+        break;
+      }
+    }
+  }
+  return env;
+}
+
+Environment LoadEnvironment(const std::string& path, const std::string& up_axis, double scale) {
+  if (up_axis != "y" && up_axis != "z") throw InputError(path + ": up axis '" + up_axis + "' must be y or z");
+  if (!(scale > 0.0 && std::isfinite(scale)))
+    throw InputError(path + ": scale " + std::to_string(scale) + " must be > 0");
+  auto mesh = std::make_shared<TriangleMesh>(LoadMeshFile(path));
+  const float s = static_cast<float>(scale);
+  // y-up to z-up maps (x, y, z) to (x, -z, y), a rotation, so the winding is kept.
+  for (Eigen::Vector3f& v : mesh->vertices) v = up_axis == "y" ? Eigen::Vector3f(v.x(), -v.z(), v.y()) * s : v * s;
+  for (Material& material : mesh->materials) material.period *= s;
+  const Eigen::Vector3f lo = mesh->MinBound(), hi = mesh->MaxBound();
+
+  // Horizontal triangles of either winding (scans are not consistently oriented), binned by height.
+  constexpr double kBin = 0.02, kHorizontal = 0.9, kFloorShare = 0.25, kFloorTolerance = 0.05;
+  const int bins = std::max(1, static_cast<int>(std::ceil((hi.z() - lo.z()) / kBin)) + 1);
+  std::vector<double> area(bins, 0.0);
+  std::vector<std::pair<double, double>> horizontal;  // (centroid z, area)
+  for (const Eigen::Vector3i& tri : mesh->triangles) {
+    const Eigen::Vector3d a = mesh->vertices[tri[0]].cast<double>(), b = mesh->vertices[tri[1]].cast<double>();
+    const Eigen::Vector3d c = mesh->vertices[tri[2]].cast<double>();
+    const Eigen::Vector3d normal = (b - a).cross(c - a);
+    const double twice_area = normal.norm();
+    if (!(twice_area > 0.0) || std::abs(normal.z()) < kHorizontal * twice_area) continue;
+    const double z = (a.z() + b.z() + c.z()) / 3.0;
+    horizontal.emplace_back(z, 0.5 * twice_area);
+    area[std::clamp(static_cast<int>((z - lo.z()) / kBin), 0, bins - 1)] += 0.5 * twice_area;
+  }
+  if (horizontal.empty()) throw InputError(path + ": the mesh has no horizontal surface to serve as floor");
+  // The lowest height whose (3-bin) horizontal area is a large share of the largest, then its local peak.
+  std::vector<double> smooth(bins, 0.0);
+  for (int b = 0; b < bins; ++b) {
+    for (int k = std::max(0, b - 1); k <= std::min(bins - 1, b + 1); ++k) smooth[b] += area[k];
+  }
+  const double peak = *std::max_element(smooth.begin(), smooth.end());
+  int floor_bin = 0;
+  while (smooth[floor_bin] < kFloorShare * peak) ++floor_bin;
+  while (floor_bin + 1 < bins && smooth[floor_bin + 1] > smooth[floor_bin]) ++floor_bin;
+  const double bin_lo = lo.z() + (floor_bin - 1) * kBin, bin_hi = lo.z() + (floor_bin + 2) * kBin;
+  double weighted = 0.0, total = 0.0;
+  for (const auto& [z, a] : horizontal) {
+    if (z >= bin_lo && z < bin_hi) weighted += z * a, total += a;
+  }
+  Environment env;
+  env.floor_z = weighted / total;
+  env.ceiling_z = hi.z();
+  for (const auto& [z, a] : horizontal) {
+    if (std::abs(z - env.floor_z) <= kFloorTolerance) env.floor_area_m2 += a;
+  }
+  env.rooms.push_back(MakeBox3(V(0.5 * (lo.x() + hi.x()), 0.5 * (lo.y() + hi.y()), 0.5 * (env.floor_z + env.ceiling_z)),
+                               V(hi.x() - lo.x(), hi.y() - lo.y(), std::max(env.ceiling_z - env.floor_z, 1e-3)), 0.0));
+  env.scene.instances.push_back(Instance(mesh, Yaw3d()));
+  return env;
+}
+
+}  // namespace smnet::sim

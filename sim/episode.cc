@@ -1,0 +1,227 @@
+#include "sim/episode.h"
+
+#include <algorithm>
+#include <atomic>
+#include <map>
+#include <memory>
+
+#include <tbb/parallel_for.h>
+
+#include "common/error.h"
+#include "common/options.h"
+
+namespace smnet::sim {
+namespace {
+
+// Frames rendered at once before their points are added, in order, to the clouds.
+constexpr size_t kFrameBatch = 16;
+
+void ReadCameraOptions(const OptionsNode& node, EpisodeOptions* options) {
+  int width = options->camera.width;
+  int height = options->camera.height;
+  double hfov = 90.0;
+  node.Get("width", &width);
+  node.Get("height", &height);
+  node.Get("hfov_degrees", &hfov);
+  CheckOptionRange("camera", "hfov_degrees", hfov, 10.0, 170.0);
+  options->camera = PinholeCamera::FromFov(width, height, hfov);
+  node.Get("height_above_floor", &options->camera_height);
+  node.Get("tilt_down_degrees", &options->tilt_down_degrees);
+}
+
+void ReadEpisodeSection(const OptionsNode& node, EpisodeOptions* options) {
+  node.Get("max_height_above_camera", &options->max_height_above_camera);
+  node.Get("voxel_size", &options->voxel_grid.voxel_size);
+  node.Get("min_observed_voxels", &options->min_observed_voxels);
+  node.Get("keep_frames", &options->keep_frames);
+  node.Get("depth_noise", &options->depth_noise.enabled);
+  node.Get("depth_noise_sigma_at_1m", &options->depth_noise.sigma_at_1m);
+  node.Get("depth_noise_dropout_grazing_degrees", &options->depth_noise.dropout_grazing_degrees);
+}
+
+// Reads one section with `read`, rejects unknown keys and names the section in errors from Check().
+template <typename Read, typename Check>
+void LoadSection(const OptionsNode& root, const std::string& section, Read read, Check check) {
+  if (!root.Has(section)) return;
+  const OptionsNode node = root.Child(section);
+  read(node);
+  node.CheckNoUnknownKeys();
+  try {
+    check();
+  } catch (const OptionsError& e) {
+    throw OptionsError(node.Where("") + e.what());
+  }
+}
+
+// Renders a tour of `scene` and accumulates its cloud and the voxels seen of each object.
+TourRecord RenderTour(const Scene& scene, const NavigationMap& nav, const EpisodeOptions& options, double floor_z,
+                      std::mt19937_64* rng, std::map<int64_t, int>* observed_voxels,
+                      const std::function<void(double)>& progress, double progress_offset) {
+  TourRecord record;
+  const Tour tour = PlanTour(nav, options.tour, rng);
+  record.agent = tour.poses;
+  for (const AgentPose& pose : tour.poses) {
+    record.world_from_camera.push_back(AgentCameraPose(pose.xy.x(), pose.xy.y(), pose.heading, floor_z,
+                                                       options.camera_height, options.tilt_down_degrees));
+  }
+  const EmbreeRenderer renderer(scene);
+  VoxelGridAccumulator cloud(options.voxel_grid);
+  std::map<int64_t, VoxelGridAccumulator> object_voxels;
+  const size_t n = record.world_from_camera.size();
+  for (size_t begin = 0; begin < n; begin += kFrameBatch) {
+    const size_t end = std::min(n, begin + kFrameBatch);
+    std::vector<RgbdFrame> frames(end - begin);
+    std::vector<PointCloud> points(end - begin);
+    std::vector<std::vector<int32_t>> instances(end - begin);
+    tbb::parallel_for(begin, end, [&](size_t i) {
+      frames[i - begin] = renderer.Render(options.camera, record.world_from_camera[i], options.depth_noise, i);
+      points[i - begin] = UnprojectFrame(frames[i - begin], options.camera, record.world_from_camera[i],
+                                         options.max_height_above_camera, &instances[i - begin]);
+    });
+    for (size_t k = 0; k < frames.size(); ++k) {
+      cloud.Add(points[k]);
+      std::map<int64_t, PointCloud> per_object;
+      for (size_t p = 0; p < points[k].size(); ++p) {
+        const int32_t instance = instances[k][p];
+        if (instance < 0) continue;
+        const int64_t uid = scene.instances[instance].object_uid;
+        if (uid < 0) continue;
+        per_object[uid].Add(points[k].positions[p], points[k].colors[p]);
+      }
+      for (const auto& [uid, object_points] : per_object) {
+        auto it = object_voxels.try_emplace(uid, options.voxel_grid).first;
+        it->second.Add(object_points);
+      }
+      if (options.keep_frames) record.frames.push_back(std::move(frames[k]));
+    }
+    if (progress) progress(progress_offset + 0.5 * static_cast<double>(end) / static_cast<double>(n));
+  }
+  record.cloud = cloud.Result();
+  record.num_points = static_cast<int64_t>(record.cloud.size());
+  for (const auto& [uid, voxels] : object_voxels) (*observed_voxels)[uid] = static_cast<int>(voxels.num_voxels());
+  return record;
+}
+
+}  // namespace
+
+void EpisodeOptions::Check() const {
+  environment.Check();
+  navigation.Check();
+  layout.Check();
+  tour.Check();
+  camera.Check();
+  CheckOptionRange("EpisodeOptions", "camera_height", camera_height, 0.2, 3.0);
+  CheckOptionRange("EpisodeOptions", "tilt_down_degrees", tilt_down_degrees, -89.0, 89.0);
+  CheckOptionRange("EpisodeOptions", "max_height_above_camera", max_height_above_camera, -1.0, 10.0);
+  voxel_grid.Check();
+  depth_noise.Check();
+  CheckOptionRange("EpisodeOptions", "min_observed_voxels", min_observed_voxels, 1, 1000000);
+}
+
+EpisodeOptions LoadEpisodeOptions(const std::string& path, const std::string& preset) {
+  EpisodeOptions options;
+  const OptionsNode root = OptionsNode::LoadFile(path);
+  const std::string environment_section = "environment_" + preset;
+  if (!root.Has(environment_section)) {
+    throw OptionsError(path + ": no section '" + environment_section + "' for preset '" + preset + "'");
+  }
+  LoadOptions(root.Child(environment_section), &options.environment);
+  if (root.Has("navigation")) LoadOptions(root.Child("navigation"), &options.navigation);
+  if (root.Has("layout")) LoadOptions(root.Child("layout"), &options.layout);
+  if (root.Has("tour")) LoadOptions(root.Child("tour"), &options.tour);
+  // A preset may override tour options, for flats too small for the paper's clearances.
+  if (root.Has("tour_" + preset)) LoadOptions(root.Child("tour_" + preset), &options.tour);
+  LoadSection(root, "camera", [&](const OptionsNode& n) { ReadCameraOptions(n, &options); },
+              [&] { options.Check(); });
+  LoadSection(root, "episode", [&](const OptionsNode& n) { ReadEpisodeSection(n, &options); },
+              [&] { options.Check(); });
+  // Sections of other presets are known keys this preset does not read.
+  for (const std::string& key : root.Keys()) {
+    if (key.rfind("environment_", 0) == 0 || key.rfind("tour_", 0) == 0) root.Has(key);
+  }
+  root.CheckNoUnknownKeys();
+  options.Check();
+  return options;
+}
+
+EpisodeWorld BuildEpisodeWorld(const EpisodeOptions& options, const AssetLibrary& assets, Split split, uint64_t seed) {
+  options.Check();
+  // Independent streams for the environment, the layouts and each tour, so one part changing
+  // its number of draws does not change the others.
+  std::mt19937_64 seeder(seed);
+  EpisodeWorld world;
+  const uint32_t environment_seed = static_cast<uint32_t>(seeder());
+  std::mt19937_64 layout_rng(seeder());
+  world.tour_seed_a = seeder();
+  world.tour_seed_b = seeder();
+  world.environment = GenerateEnvironment(options.environment, environment_seed);
+  const NavigationMap empty_nav(world.environment.scene, world.environment, options.navigation);
+  world.layouts = SampleLayouts(world.environment, empty_nav, assets, split, options.layout, &layout_rng);
+  world.scene_a = SceneWithObjects(world.environment, world.layouts.initial, assets, Yaw3d());
+  world.scene_b = SceneWithObjects(world.environment, world.layouts.modified_in_a, assets, world.layouts.b_from_a);
+  return world;
+}
+
+Episode GenerateEpisode(const EpisodeOptions& options, const AssetLibrary& assets, Split split, uint64_t seed,
+                        const std::string& id, const std::function<void(double)>& progress) {
+  const EpisodeWorld world = BuildEpisodeWorld(options, assets, split, seed);
+  const Environment& environment = world.environment;
+  const LayoutPair& layouts = world.layouts;
+  Episode episode;
+  episode.id = id;
+  episode.split = split;
+  episode.seed = seed;
+  episode.camera = options.camera;
+  episode.floor_area_m2 = environment.floor_area_m2;
+  episode.num_rooms = static_cast<int>(environment.rooms.size());
+  episode.b_from_a = layouts.b_from_a;
+
+  // Tours walk among the objects of their own layout, in their own frame, on independent paths.
+  std::map<int64_t, int> seen_a, seen_b;
+  {
+    const NavigationMap nav_a(world.scene_a, environment, options.navigation);
+    std::mt19937_64 rng(world.tour_seed_a);
+    episode.a = RenderTour(world.scene_a, nav_a, options, environment.floor_z, &rng, &seen_a, progress, 0.0);
+  }
+  {
+    const NavigationMap nav_b(world.scene_b, environment, options.navigation, layouts.b_from_a);
+    std::mt19937_64 rng(world.tour_seed_b);
+    episode.b = RenderTour(world.scene_b, nav_b, options, environment.floor_z, &rng, &seen_b, progress, 0.5);
+  }
+
+  std::map<int64_t, ObjectTruth> truths;
+  for (const auto& [uid, state] : layouts.states) {
+    ObjectTruth& truth = truths[uid];
+    truth.uid = uid;
+    truth.state = state;
+  }
+  const auto fill = [&](const Layout& layout, bool in_a) {
+    for (const PlacedObject& object : layout.objects) {
+      ObjectTruth& truth = truths.at(object.uid);
+      truth.category = object.category;
+      truth.instance = object.instance;
+      truth.label = assets.CategoryName(object.category);
+      const std::map<int64_t, int>& seen = in_a ? seen_a : seen_b;
+      const auto it = seen.find(object.uid);
+      const int voxels = it == seen.end() ? 0 : it->second;
+      if (in_a) {
+        truth.in_a = true;
+        truth.box_a = object.box;
+        truth.observed_voxels_a = voxels;
+        truth.observed_a = voxels >= options.min_observed_voxels;
+      } else {
+        truth.in_b = true;
+        truth.box_b = object.box;
+        truth.observed_voxels_b = voxels;
+        truth.observed_b = voxels >= options.min_observed_voxels;
+      }
+    }
+  };
+  fill(layouts.initial, true);
+  fill(layouts.modified, false);
+  for (auto& [uid, truth] : truths) episode.objects.push_back(std::move(truth));
+  if (progress) progress(1.0);
+  return episode;
+}
+
+}  // namespace smnet::sim

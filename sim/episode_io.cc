@@ -1,0 +1,388 @@
+#include "sim/episode_io.h"
+
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "common/draco_codec.h"
+#include "common/error.h"
+#include "common/file_io.h"
+#include "common/json_io.h"
+
+namespace smnet::sim {
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+constexpr const char* kEpisodeSchema = "smnet.episode";
+constexpr const char* kManifestSchema = "smnet.dataset";
+constexpr int kFormatVersion = 1;
+
+// Stored clouds keep 14-bit positions (about 2 mm over 30 m) and let Draco reorder points.
+DracoEncodeOptions StoredCloudEncoding() {
+  DracoEncodeOptions options;
+  options.position_bits = 14;
+  options.speed = 5;
+  return options;
+}
+
+json PoseJson(const Rigid3d& pose) {
+  return json::array({pose.translation.x(), pose.translation.y(), pose.translation.z(), pose.rotation.w(),
+                      pose.rotation.x(), pose.rotation.y(), pose.rotation.z()});
+}
+
+json TourJson(const TourRecord& tour) {
+  json agent = json::array(), cameras = json::array();
+  for (const AgentPose& pose : tour.agent) agent.push_back({pose.xy.x(), pose.xy.y(), pose.heading});
+  for (const Rigid3d& pose : tour.world_from_camera) cameras.push_back(PoseJson(pose));
+  return json{{"steps", tour.agent.size()}, {"points", tour.num_points}, {"agent", agent},
+              {"world_from_camera", cameras}};
+}
+
+json PresenceJson(bool present, const Box3& box, int voxels, bool observed) {
+  if (!present) return nullptr;
+  return json{{"box", json::parse(BoxToJson(box))}, {"observed_voxels", voxels}, {"observed", observed}};
+}
+
+// Reads fields with errors that name the file and the JSON path.
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void Fail(const std::string& path, const std::string& what) const {
+    throw InputError(file_ + ": " + path + ": " + what);
+  }
+  const json& At(const json& object, const std::string& path, const char* key) const {
+    if (!object.is_object()) Fail(path, "expected an object");
+    const auto it = object.find(key);
+    if (it == object.end()) Fail(path, std::string("missing field '") + key + "'");
+    return *it;
+  }
+  double Number(const json& value, const std::string& path) const {
+    if (!value.is_number()) Fail(path, "expected a number");
+    return value.get<double>();
+  }
+  int64_t Integer(const json& value, const std::string& path) const {
+    if (!value.is_number_integer()) Fail(path, "expected an integer");
+    return value.get<int64_t>();
+  }
+  uint64_t Unsigned(const json& value, const std::string& path) const {
+    if (!value.is_number_unsigned()) Fail(path, "expected a non-negative integer");
+    return value.get<uint64_t>();
+  }
+  std::string String(const json& value, const std::string& path) const {
+    if (!value.is_string()) Fail(path, "expected a string");
+    return value.get<std::string>();
+  }
+  bool Bool(const json& value, const std::string& path) const {
+    if (!value.is_boolean()) Fail(path, "expected true or false");
+    return value.get<bool>();
+  }
+  const json& Array(const json& value, const std::string& path, size_t size = 0) const {
+    if (!value.is_array() || (size > 0 && value.size() != size)) {
+      Fail(path, size > 0 ? "expected an array of " + std::to_string(size) + " numbers" : "expected an array");
+    }
+    return value;
+  }
+  Box3 Box(const json& value, const std::string& path) const {
+    try {
+      return BoxFromJson(value.dump());
+    } catch (const InputError& e) {
+      Fail(path, e.what());
+    }
+  }
+  void CheckSchema(const json& doc, const char* schema) const {
+    if (String(At(doc, "$", "schema"), "$.schema") != schema) Fail("$.schema", std::string("expected ") + schema);
+    if (Integer(At(doc, "$", "version"), "$.version") != kFormatVersion) {
+      Fail("$.version", "unsupported version (this build reads " + std::to_string(kFormatVersion) + ")");
+    }
+  }
+
+ private:
+  std::string file_;
+};
+
+json ParseFile(const std::string& path) {
+  const std::string text = ReadFileToString(path);
+  try {
+    return json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw InputError(path + ": not valid JSON: " + e.what());
+  }
+}
+
+ObjectState ParseState(const Reader& reader, const std::string& name, const std::string& path) {
+  for (ObjectState state : {ObjectState::kUnchanged, ObjectState::kMoved, ObjectState::kRemoved, ObjectState::kAdded}) {
+    if (name == ObjectStateName(state)) return state;
+  }
+  reader.Fail(path, "unknown state '" + name + "' (unchanged, moved, removed, added)");
+}
+
+TourRecord ReadTour(const Reader& reader, const json& value, const std::string& path) {
+  TourRecord tour;
+  tour.num_points = reader.Integer(reader.At(value, path, "points"), path + ".points");
+  const json& agent = reader.Array(reader.At(value, path, "agent"), path + ".agent");
+  for (size_t i = 0; i < agent.size(); ++i) {
+    const std::string p = path + ".agent[" + std::to_string(i) + "]";
+    const json& a = reader.Array(agent[i], p, 3);
+    AgentPose pose;
+    pose.xy = Eigen::Vector2d(reader.Number(a[0], p), reader.Number(a[1], p));
+    pose.heading = reader.Number(a[2], p);
+    tour.agent.push_back(pose);
+  }
+  const json& cameras = reader.Array(reader.At(value, path, "world_from_camera"), path + ".world_from_camera");
+  if (cameras.size() != agent.size()) reader.Fail(path + ".world_from_camera", "not one pose per agent step");
+  for (size_t i = 0; i < cameras.size(); ++i) {
+    const std::string p = path + ".world_from_camera[" + std::to_string(i) + "]";
+    const json& c = reader.Array(cameras[i], p, 7);
+    double v[7];
+    for (int k = 0; k < 7; ++k) v[k] = reader.Number(c[k], p);
+    tour.world_from_camera.emplace_back(Eigen::Quaterniond(v[3], v[4], v[5], v[6]), Eigen::Vector3d(v[0], v[1], v[2]));
+  }
+  return tour;
+}
+
+std::string FramePath(const std::string& dir, const char* layout, size_t index, const char* kind) {
+  char name[64];
+  std::snprintf(name, sizeof(name), "frames_%s/%06zu_%s.png", layout, index, kind);
+  return (fs::path(dir) / name).string();
+}
+
+void WriteFrames(const TourRecord& tour, const std::string& dir, const char* layout) {
+  fs::create_directories(fs::path(dir) / (std::string("frames_") + layout));
+  for (size_t i = 0; i < tour.frames.size(); ++i) {
+    const RgbdFrame& frame = tour.frames[i];
+    cv::Mat depth(frame.height, frame.width, CV_16UC1);
+    cv::Mat color(frame.height, frame.width, CV_8UC3);
+    for (int y = 0; y < frame.height; ++y) {
+      for (int x = 0; x < frame.width; ++x) {
+        const size_t p = static_cast<size_t>(y) * frame.width + x;
+        depth.at<uint16_t>(y, x) = static_cast<uint16_t>(std::min(65535.0, std::round(frame.depth[p] * 1000.0)));
+        const Rgb& c = frame.color[p];
+        color.at<cv::Vec3b>(y, x) = cv::Vec3b(c[2], c[1], c[0]);
+      }
+    }
+    std::vector<uint8_t> png;
+    cv::imencode(".png", depth, png);
+    WriteFileAtomically(FramePath(dir, layout, i, "depth"), png.data(), png.size());
+    cv::imencode(".png", color, png);
+    WriteFileAtomically(FramePath(dir, layout, i, "color"), png.data(), png.size());
+  }
+}
+
+std::vector<RgbdFrame> ReadFrames(const std::string& dir, const char* layout, size_t count) {
+  std::vector<RgbdFrame> frames(count);
+  for (size_t i = 0; i < count; ++i) {
+    const std::string depth_path = FramePath(dir, layout, i, "depth");
+    const std::string color_path = FramePath(dir, layout, i, "color");
+    const cv::Mat depth = cv::imread(depth_path, cv::IMREAD_UNCHANGED);
+    const cv::Mat color = cv::imread(color_path, cv::IMREAD_COLOR);
+    if (depth.empty() || depth.type() != CV_16UC1) throw InputError(depth_path + ": not a 16-bit depth PNG");
+    if (color.empty() || color.size() != depth.size()) throw InputError(color_path + ": missing or not the depth's size");
+    RgbdFrame& frame = frames[i];
+    frame.width = depth.cols;
+    frame.height = depth.rows;
+    for (int y = 0; y < depth.rows; ++y) {
+      for (int x = 0; x < depth.cols; ++x) {
+        frame.depth.push_back(depth.at<uint16_t>(y, x) / 1000.0f);
+        const cv::Vec3b c = color.at<cv::Vec3b>(y, x);
+        frame.color.emplace_back(c[2], c[1], c[0]);
+        frame.instance.push_back(-1);
+      }
+    }
+  }
+  return frames;
+}
+
+}  // namespace
+
+void WriteEpisode(const Episode& episode, const std::string& dir) {
+  fs::create_directories(dir);
+  json objects = json::array(), matches = json::array();
+  for (const ObjectTruth& o : episode.objects) {
+    objects.push_back(json{{"uid", o.uid},
+                           {"label", o.label},
+                           {"category", o.category},
+                           {"instance", o.instance},
+                           {"state", ObjectStateName(o.state)},
+                           {"a", PresenceJson(o.in_a, o.box_a, o.observed_voxels_a, o.observed_a)},
+                           {"b", PresenceJson(o.in_b, o.box_b, o.observed_voxels_b, o.observed_b)}});
+    if (o.in_a && o.in_b) matches.push_back(o.uid);
+  }
+  const PinholeCamera& c = episode.camera;
+  const json doc{{"schema", kEpisodeSchema},
+                 {"version", kFormatVersion},
+                 {"id", episode.id},
+                 {"split", SplitName(episode.split)},
+                 {"seed", episode.seed},
+                 {"preset", episode.preset},
+                 {"floor_area_m2", episode.floor_area_m2},
+                 {"num_rooms", episode.num_rooms},
+                 {"camera", {{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}}},
+                 {"b_from_a",
+                  {{"yaw", episode.b_from_a.yaw},
+                   {"translation", {episode.b_from_a.translation.x(), episode.b_from_a.translation.y(),
+                                    episode.b_from_a.translation.z()}}}},
+                 {"objects", objects},
+                 {"matches", matches},
+                 {"frames", !episode.a.frames.empty()},
+                 {"tours", {{"a", TourJson(episode.a)}, {"b", TourJson(episode.b)}}}};
+  WriteDrc((fs::path(dir) / "a.drc").string(), episode.a.cloud, StoredCloudEncoding());
+  WriteDrc((fs::path(dir) / "b.drc").string(), episode.b.cloud, StoredCloudEncoding());
+  if (!episode.a.frames.empty()) WriteFrames(episode.a, dir, "a");
+  if (!episode.b.frames.empty()) WriteFrames(episode.b, dir, "b");
+  // The episode file goes last, so a directory with an episode.json is complete.
+  WriteFileAtomically((fs::path(dir) / "episode.json").string(), doc.dump(1));
+}
+
+Episode ReadEpisode(const std::string& dir, bool load_clouds, bool load_frames) {
+  const std::string path = (fs::path(dir) / "episode.json").string();
+  const json doc = ParseFile(path);
+  const Reader reader(path);
+  reader.CheckSchema(doc, kEpisodeSchema);
+  Episode episode;
+  episode.id = reader.String(reader.At(doc, "$", "id"), "$.id");
+  try {
+    episode.split = ParseSplit(reader.String(reader.At(doc, "$", "split"), "$.split"));
+  } catch (const InputError& e) {
+    reader.Fail("$.split", e.what());
+  }
+  episode.seed = reader.Unsigned(reader.At(doc, "$", "seed"), "$.seed");
+  episode.preset = reader.String(reader.At(doc, "$", "preset"), "$.preset");
+  episode.floor_area_m2 = reader.Number(reader.At(doc, "$", "floor_area_m2"), "$.floor_area_m2");
+  episode.num_rooms = static_cast<int>(reader.Integer(reader.At(doc, "$", "num_rooms"), "$.num_rooms"));
+  const json& camera = reader.At(doc, "$", "camera");
+  episode.camera.width = static_cast<int>(reader.Integer(reader.At(camera, "$.camera", "width"), "$.camera.width"));
+  episode.camera.height = static_cast<int>(reader.Integer(reader.At(camera, "$.camera", "height"), "$.camera.height"));
+  episode.camera.fx = reader.Number(reader.At(camera, "$.camera", "fx"), "$.camera.fx");
+  episode.camera.fy = reader.Number(reader.At(camera, "$.camera", "fy"), "$.camera.fy");
+  episode.camera.cx = reader.Number(reader.At(camera, "$.camera", "cx"), "$.camera.cx");
+  episode.camera.cy = reader.Number(reader.At(camera, "$.camera", "cy"), "$.camera.cy");
+  try {
+    episode.camera.Check();
+  } catch (const OptionsError& e) {
+    reader.Fail("$.camera", e.what());
+  }
+  const json& b_from_a = reader.At(doc, "$", "b_from_a");
+  episode.b_from_a.yaw = reader.Number(reader.At(b_from_a, "$.b_from_a", "yaw"), "$.b_from_a.yaw");
+  const json& t = reader.Array(reader.At(b_from_a, "$.b_from_a", "translation"), "$.b_from_a.translation", 3);
+  episode.b_from_a.translation = Eigen::Vector3d(reader.Number(t[0], "$.b_from_a.translation"),
+                                                 reader.Number(t[1], "$.b_from_a.translation"),
+                                                 reader.Number(t[2], "$.b_from_a.translation"));
+  const json& objects = reader.Array(reader.At(doc, "$", "objects"), "$.objects");
+  for (size_t i = 0; i < objects.size(); ++i) {
+    const std::string p = "$.objects[" + std::to_string(i) + "]";
+    const json& o = objects[i];
+    ObjectTruth truth;
+    truth.uid = reader.Integer(reader.At(o, p, "uid"), p + ".uid");
+    truth.label = reader.String(reader.At(o, p, "label"), p + ".label");
+    truth.category = static_cast<int>(reader.Integer(reader.At(o, p, "category"), p + ".category"));
+    truth.instance = static_cast<int>(reader.Integer(reader.At(o, p, "instance"), p + ".instance"));
+    truth.state = ParseState(reader, reader.String(reader.At(o, p, "state"), p + ".state"), p + ".state");
+    for (const char* layout : {"a", "b"}) {
+      const json& presence = reader.At(o, p, layout);
+      if (presence.is_null()) continue;
+      const std::string q = p + "." + layout;
+      const Box3 box = reader.Box(reader.At(presence, q, "box"), q + ".box");
+      const int voxels = static_cast<int>(reader.Integer(reader.At(presence, q, "observed_voxels"), q + ".observed_voxels"));
+      const bool observed = reader.Bool(reader.At(presence, q, "observed"), q + ".observed");
+      if (layout[0] == 'a') {
+        truth.in_a = true;
+        truth.box_a = box;
+        truth.observed_voxels_a = voxels;
+        truth.observed_a = observed;
+      } else {
+        truth.in_b = true;
+        truth.box_b = box;
+        truth.observed_voxels_b = voxels;
+        truth.observed_b = observed;
+      }
+    }
+    const bool consistent = (truth.state == ObjectState::kRemoved && truth.in_a && !truth.in_b) ||
+                            (truth.state == ObjectState::kAdded && !truth.in_a && truth.in_b) ||
+                            ((truth.state == ObjectState::kMoved || truth.state == ObjectState::kUnchanged) &&
+                             truth.in_a && truth.in_b);
+    if (!consistent) reader.Fail(p, "state " + std::string(ObjectStateName(truth.state)) + " disagrees with a/b presence");
+    episode.objects.push_back(truth);
+  }
+  const json& tours = reader.At(doc, "$", "tours");
+  episode.a = ReadTour(reader, reader.At(tours, "$.tours", "a"), "$.tours.a");
+  episode.b = ReadTour(reader, reader.At(tours, "$.tours", "b"), "$.tours.b");
+  if (load_clouds) {
+    const DecodeLimits limits;
+    episode.a.cloud = ReadDrc((fs::path(dir) / "a.drc").string(), limits);
+    episode.b.cloud = ReadDrc((fs::path(dir) / "b.drc").string(), limits);
+    for (const TourRecord* tour : {&episode.a, &episode.b}) {
+      if (static_cast<int64_t>(tour->cloud.size()) != tour->num_points) {
+        throw InputError(dir + ": a cloud holds " + std::to_string(tour->cloud.size()) + " points, episode.json says " +
+                         std::to_string(tour->num_points));
+      }
+    }
+  }
+  if (load_frames) {
+    if (!reader.Bool(reader.At(doc, "$", "frames"), "$.frames")) {
+      throw InputError(path + ": the episode was generated without frames (smnet-sim generate --frames)");
+    }
+    episode.a.frames = ReadFrames(dir, "a", episode.a.agent.size());
+    episode.b.frames = ReadFrames(dir, "b", episode.b.agent.size());
+  }
+  return episode;
+}
+
+std::vector<ManifestEntry> DatasetManifest::OfSplit(Split split) const {
+  std::vector<ManifestEntry> out;
+  for (const ManifestEntry& entry : episodes) {
+    if (entry.split == split) out.push_back(entry);
+  }
+  return out;
+}
+
+void WriteManifest(const DatasetManifest& manifest, const std::string& dataset_dir) {
+  fs::create_directories(dataset_dir);
+  json episodes = json::array();
+  for (const ManifestEntry& e : manifest.episodes) {
+    episodes.push_back(json{{"id", e.id}, {"split", SplitName(e.split)}, {"seed", e.seed}});
+  }
+  const json doc{{"schema", kManifestSchema}, {"version", kFormatVersion}, {"preset", manifest.preset},
+                 {"seed", manifest.seed}, {"episodes", episodes}};
+  WriteFileAtomically((fs::path(dataset_dir) / "manifest.json").string(), doc.dump(1));
+}
+
+DatasetManifest ReadManifest(const std::string& dataset_dir) {
+  const std::string path = (fs::path(dataset_dir) / "manifest.json").string();
+  const json doc = ParseFile(path);
+  const Reader reader(path);
+  reader.CheckSchema(doc, kManifestSchema);
+  DatasetManifest manifest;
+  manifest.preset = reader.String(reader.At(doc, "$", "preset"), "$.preset");
+  manifest.seed = reader.Unsigned(reader.At(doc, "$", "seed"), "$.seed");
+  const json& episodes = reader.Array(reader.At(doc, "$", "episodes"), "$.episodes");
+  for (size_t i = 0; i < episodes.size(); ++i) {
+    const std::string p = "$.episodes[" + std::to_string(i) + "]";
+    ManifestEntry entry;
+    entry.id = reader.String(reader.At(episodes[i], p, "id"), p + ".id");
+    if (entry.id.empty() || entry.id.find('/') != std::string::npos || entry.id[0] == '.') {
+      reader.Fail(p + ".id", "'" + entry.id + "' is not a plain directory name");
+    }
+    try {
+      entry.split = ParseSplit(reader.String(reader.At(episodes[i], p, "split"), p + ".split"));
+    } catch (const InputError& e) {
+      reader.Fail(p + ".split", e.what());
+    }
+    entry.seed = reader.Unsigned(reader.At(episodes[i], p, "seed"), p + ".seed");
+    manifest.episodes.push_back(entry);
+  }
+  return manifest;
+}
+
+Dataset::Dataset(std::string dir) : dir_(std::move(dir)), manifest_(ReadManifest(dir_)) {}
+
+Episode Dataset::Load(const std::string& id, bool load_clouds, bool load_frames) const {
+  Episode episode = ReadEpisode((fs::path(dir_) / id).string(), load_clouds, load_frames);
+  if (episode.id != id) throw InputError(dir_ + "/" + id + "/episode.json: its id is '" + episode.id + "'");
+  return episode;
+}
+
+}  // namespace smnet::sim

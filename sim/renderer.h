@@ -1,0 +1,85 @@
+// Pinhole RGB-D rendering of a Scene with Embree, and unprojection of frames into world points.
+// Camera frame: x right, y down, z forward (OpenCV), metres.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "common/point_cloud.h"
+#include "common/rigid_transform.h"
+#include "sim/mesh.h"
+
+namespace smnet::sim {
+
+struct PinholeCamera {
+  int width = 320;
+  int height = 240;
+  // Focal lengths and principal point, pixels.
+  double fx = 160.0;
+  double fy = 160.0;
+  double cx = 159.5;
+  double cy = 119.5;
+  // A camera of `width` x `height` pixels with horizontal field of view `hfov_degrees`, square pixels.
+  static PinholeCamera FromFov(int width, int height, double hfov_degrees);
+  // Throws OptionsError naming the bad field (sizes > 0 and <= 8192, focal lengths > 0).
+  void Check() const;
+};
+
+// Range-dependent depth noise and dropouts for robustness experiments (off by default).
+struct DepthNoiseOptions {
+  bool enabled = false;
+  // Standard deviation of depth noise at 1 m, metres; it grows with the square of the range.
+  double sigma_at_1m = 0.0025;
+  // Pixels whose surface is seen at more than this angle from its normal drop out, degrees.
+  double dropout_grazing_degrees = 78.0;
+  // Seed of the noise; a frame's noise also depends on its index.
+  uint32_t seed = 0;
+  void Check() const;
+};
+
+struct RgbdFrame {
+  int width = 0;
+  int height = 0;
+  // Depth along the optical axis per pixel, row-major, metres; 0 where nothing was hit.
+  std::vector<float> depth;
+  // Albedo with simple shading per pixel, row-major.
+  std::vector<Rgb> color;
+  // Index into Scene::instances of the surface seen per pixel, -1 where nothing was hit.
+  std::vector<int32_t> instance;
+};
+
+// Renders one Scene; building it makes the BVH once, Render may be called from many threads.
+class EmbreeRenderer {
+ public:
+  // `include_ceiling` false leaves instances with is_ceiling out (for top-down maps and navigation).
+  explicit EmbreeRenderer(const Scene& scene, bool include_ceiling = true);
+  ~EmbreeRenderer();
+  EmbreeRenderer(const EmbreeRenderer&) = delete;
+  EmbreeRenderer& operator=(const EmbreeRenderer&) = delete;
+
+  RgbdFrame Render(const PinholeCamera& camera, const Rigid3d& world_from_camera,
+                   const DepthNoiseOptions& noise = {}, uint64_t frame_index = 0) const;
+
+  // First hit of the ray origin + t * direction (world, direction need not be unit) for t in
+  // (0, max_t]; returns false when nothing is hit. `t`, `instance` and the unit `normal` may be null.
+  bool CastRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_t, double* t,
+               int32_t* instance, Eigen::Vector3d* normal) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The world points of a frame, keeping points at most `max_height_above_camera` metres above the
+// camera centre (the paper drops higher points, mostly ceiling). `instances`, when not null,
+// receives the Scene instance index of each kept point.
+PointCloud UnprojectFrame(const RgbdFrame& frame, const PinholeCamera& camera, const Rigid3d& world_from_camera,
+                          double max_height_above_camera = 0.5, std::vector<int32_t>* instances = nullptr);
+
+// The camera pose of an agent standing at (x, y) on a floor at height `floor_z` facing `heading`
+// (radians about +z from +x), camera `camera_height` metres up and tilted `tilt_down_degrees` down.
+Rigid3d AgentCameraPose(double x, double y, double heading, double floor_z, double camera_height,
+                        double tilt_down_degrees);
+
+}  // namespace smnet::sim

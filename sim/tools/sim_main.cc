@@ -1,0 +1,297 @@
+// smnet-sim: generates paired-tour episodes, draws them from above, and summarises datasets.
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+
+#include "common/error.h"
+#include "common/logging.h"
+#include "common/options.h"
+#include "common/worker_pool.h"
+#include "sim/episode.h"
+#include "sim/episode_io.h"
+#include "sim/topdown.h"
+
+namespace smnet::sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The seed of episode `index` of `split` in a dataset seeded with `seed` (SplitMix64 mixing), so
+// every episode is reproducible alone and splits never share a seed.
+uint64_t EpisodeSeed(uint64_t seed, Split split, int index) {
+  uint64_t z = seed + 0x9E3779B97F4A7C15ull * (static_cast<uint64_t>(split) * 1000003ull + index + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+std::string EpisodeId(Split split, int index) {
+  char id[32];
+  std::snprintf(id, sizeof(id), "%s-%05d", SplitName(split), index);
+  return id;
+}
+
+std::string FormatSeconds(double seconds) {
+  const int s = static_cast<int>(std::round(seconds));
+  char text[32];
+  std::snprintf(text, sizeof(text), "%dm%02ds", s / 60, s % 60);
+  return text;
+}
+
+// A one-line progress bar on stderr, redrawn twice a second until Stop().
+class ProgressBar {
+ public:
+  ProgressBar(std::string what, int total) : what_(std::move(what)), total_(total), start_(Clock::now()) {
+    thread_ = std::thread([this] {
+      std::unique_lock<std::mutex> lock(mutex_);
+      while (!stop_) {
+        Draw();
+        wake_.wait_for(lock, std::chrono::milliseconds(500));
+      }
+      Draw();
+      std::fprintf(stderr, "\n");
+    });
+  }
+  ~ProgressBar() { Stop(); }
+
+  // Adds `delta` to the fraction of the work done, in episodes.
+  void Advance(double delta) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    done_ += delta;
+  }
+  void Stop() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (stop_) return;
+      stop_ = true;
+    }
+    wake_.notify_all();
+    thread_.join();
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  void Draw() const {
+    const double fraction = total_ > 0 ? std::min(1.0, done_ / total_) : 1.0;
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+    const int filled = static_cast<int>(fraction * 30);
+    std::string bar(filled, '#');
+    bar.resize(30, '.');
+    const std::string eta = fraction > 0.0 ? FormatSeconds(elapsed / fraction - elapsed) : "?";
+    std::fprintf(stderr, "\r%s [%s] %5.1f%%  %d/%d  elapsed %s  eta %s ", what_.c_str(), bar.c_str(), 100 * fraction,
+                 static_cast<int>(done_ + 1e-9), total_, FormatSeconds(elapsed).c_str(), eta.c_str());
+    std::fflush(stderr);
+  }
+
+  std::string what_;
+  int total_;
+  Clock::time_point start_;
+  double done_ = 0.0;
+  bool stop_ = false;
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::thread thread_;
+};
+
+struct GenerateArgs {
+  std::string split = "train";
+  int episodes = 10;
+  int first = 0;
+  uint64_t seed = 0;
+  std::string out;
+  bool frames = false;
+  std::string preset = "small";
+  std::string config = "configs/sim.yaml";
+  std::string categories = "configs/categories.yaml";
+  int threads = 0;
+};
+
+int Generate(const GenerateArgs& args) {
+  const Split split = ParseSplit(args.split);
+  EpisodeOptions options = LoadEpisodeOptions(args.config, args.preset);
+  options.keep_frames = args.frames;
+  const AssetLibrary assets(LoadOptionsFile<CategoryCatalogOptions>(args.categories, "catalog"));
+  fs::create_directories(args.out);
+
+  // Episodes already on disk with the same seed are kept, so a stopped run resumes where it was.
+  DatasetManifest manifest;
+  if (fs::exists(fs::path(args.out) / "manifest.json")) {
+    manifest = ReadManifest(args.out);
+    if (manifest.preset != args.preset || manifest.seed != args.seed) {
+      throw InputError(args.out + ": holds a dataset of preset '" + manifest.preset + "' seed " +
+                       std::to_string(manifest.seed) + "; use another --out or the same --preset and --seed");
+    }
+  }
+  manifest.preset = args.preset;
+  manifest.seed = args.seed;
+  std::vector<ManifestEntry> todo;
+  std::map<std::string, ManifestEntry> entries;
+  for (const ManifestEntry& e : manifest.episodes) entries[e.id] = e;
+  int skipped = 0;
+  for (int i = args.first; i < args.first + args.episodes; ++i) {
+    const ManifestEntry entry{EpisodeId(split, i), split, EpisodeSeed(args.seed, split, i)};
+    const auto known = entries.find(entry.id);
+    if (known != entries.end() && known->second.seed == entry.seed &&
+        fs::exists(fs::path(args.out) / entry.id / "episode.json")) {
+      ++skipped;
+      continue;
+    }
+    todo.push_back(entry);
+  }
+  if (skipped > 0) spdlog::info("{} episodes already generated, {} to go", skipped, todo.size());
+
+  WorkerPool pool(args.threads);
+  ProgressBar bar("generate " + args.split, static_cast<int>(todo.size()));
+  std::mutex manifest_mutex;
+  std::atomic<int> failures{0};
+  const auto start = std::chrono::steady_clock::now();
+  pool.ParallelFor(todo.size(), [&](size_t k) {
+    const ManifestEntry& entry = todo[k];
+    double reported = 0.0;
+    try {
+      Episode episode = GenerateEpisode(options, assets, split, entry.seed, entry.id, [&](double fraction) {
+        bar.Advance(fraction - reported);
+        reported = fraction;
+      });
+      episode.preset = args.preset;
+      WriteEpisode(episode, (fs::path(args.out) / entry.id).string());
+      std::lock_guard<std::mutex> lock(manifest_mutex);
+      entries[entry.id] = entry;
+      manifest.episodes.clear();
+      for (const auto& [id, e] : entries) manifest.episodes.push_back(e);
+      WriteManifest(manifest, args.out);
+    } catch (const std::exception& e) {
+      ++failures;
+      spdlog::error("{} (seed {}): {}", entry.id, entry.seed, e.what());
+    }
+    bar.Advance(1.0 - reported);
+  });
+  bar.Stop();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  spdlog::info("generated {} episodes of preset {} in {:.1f} s ({:.1f} s per episode on {} threads) into {}",
+               todo.size() - failures, args.preset, seconds, todo.empty() ? 0.0 : seconds / todo.size(),
+               pool.num_threads(), args.out);
+  return failures > 0 ? 1 : 0;
+}
+
+// Mean and standard deviation of a list, for the stats table.
+struct Summary {
+  double sum = 0.0, sum_sq = 0.0, min = INFINITY, max = -INFINITY;
+  int n = 0;
+  void Add(double v) {
+    sum += v;
+    sum_sq += v * v;
+    min = std::min(min, v);
+    max = std::max(max, v);
+    ++n;
+  }
+  std::string Format(const char* unit) const {
+    if (n == 0) return "-";
+    const double mean = sum / n;
+    const double sd = std::sqrt(std::max(0.0, sum_sq / n - mean * mean));
+    char text[128];
+    std::snprintf(text, sizeof(text), "%.1f +- %.1f %s (min %.0f, max %.0f)", mean, sd, unit, min, max);
+    return text;
+  }
+};
+
+int Stats(const std::string& dir) {
+  const Dataset dataset(dir);
+  std::printf("dataset %s: preset %s, seed %llu\n", dir.c_str(), dataset.manifest().preset.c_str(),
+              static_cast<unsigned long long>(dataset.manifest().seed));
+  std::printf("%-6s %9s %-40s %-18s %-44s %-38s %-36s\n", "split", "episodes", "objects / episode (A u B)",
+              "observed", "points / layout", "steps / tour", "floor area");
+  for (Split split : {Split::kTrain, Split::kVal, Split::kTest}) {
+    const auto entries = dataset.Episodes(split);
+    if (entries.empty()) continue;
+    Summary objects, points, steps, area;
+    int seen = 0, total = 0;
+    for (const ManifestEntry& entry : entries) {
+      const Episode episode = dataset.Load(entry.id, /*load_clouds=*/false);
+      objects.Add(static_cast<double>(episode.objects.size()));
+      for (const ObjectTruth& o : episode.objects) {
+        for (int layout = 0; layout < 2; ++layout) {
+          const bool present = layout == 0 ? o.in_a : o.in_b;
+          if (!present) continue;
+          ++total;
+          seen += (layout == 0 ? o.observed_a : o.observed_b) ? 1 : 0;
+        }
+      }
+      // The tours' point counts are stored in episode.json, so stats need not decode clouds.
+      points.Add(static_cast<double>(episode.a.num_points));
+      points.Add(static_cast<double>(episode.b.num_points));
+      steps.Add(static_cast<double>(episode.a.agent.size()));
+      steps.Add(static_cast<double>(episode.b.agent.size()));
+      area.Add(episode.floor_area_m2);
+    }
+    char observed[64];
+    std::snprintf(observed, sizeof(observed), "%.1f%% of %d", total ? 100.0 * seen / total : 0.0, total);
+    std::printf("%-6s %9zu %-40s %-18s %-44s %-38s %-36s\n", SplitName(split), entries.size(),
+                objects.Format("").c_str(), observed, points.Format("").c_str(), steps.Format("").c_str(),
+                area.Format("m2").c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace smnet::sim
+
+int main(int argc, char** argv) {
+  using namespace smnet::sim;
+  CLI::App app("smnet-sim: paired-tour episodes for multi-object re-identification (3D-SMNet, section 3)");
+  app.require_subcommand(1);
+  std::string log_level = "info";
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error or off");
+
+  GenerateArgs gen;
+  CLI::App* generate = app.add_subcommand("generate", "generate episodes into a dataset directory (resumable)");
+  generate->add_option("--split", gen.split, "train, val or test")->capture_default_str();
+  generate->add_option("--episodes", gen.episodes, "number of episodes")->check(CLI::Range(1, 100000))->capture_default_str();
+  generate->add_option("--first", gen.first, "index of the first episode")->check(CLI::Range(0, 10000000));
+  generate->add_option("--seed", gen.seed, "dataset seed; each episode's seed derives from it")->required();
+  generate->add_option("--out", gen.out, "dataset directory")->required();
+  generate->add_flag("--frames", gen.frames, "also store the RGB-D frames (16-bit depth PNG, colour PNG)");
+  generate->add_option("--preset", gen.preset, "environment preset in the config: small, medium or paper")
+      ->capture_default_str();
+  generate->add_option("--config", gen.config, "generator options")->capture_default_str();
+  generate->add_option("--categories", gen.categories, "object classes")->capture_default_str();
+  generate->add_option("--threads", gen.threads, "episodes in parallel; 0 uses every core")->check(CLI::Range(0, 256));
+
+  std::string episode_dir, png;
+  TopdownOptions topdown_options;
+  CLI::App* topdown = app.add_subcommand("topdown", "draw both layouts of an episode from above");
+  topdown->add_option("episode", episode_dir, "episode directory")->required();
+  topdown->add_option("--out", png, "PNG to write")->required();
+  topdown->add_option("--pixels-per-metre", topdown_options.pixels_per_metre)->capture_default_str();
+
+  std::string dataset_dir;
+  CLI::App* stats = app.add_subcommand("stats", "summarise a dataset as the paper does");
+  stats->add_option("dataset", dataset_dir, "dataset directory")->required();
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    smnet::InitLogging(log_level);
+    if (generate->parsed()) return Generate(gen);
+    if (topdown->parsed()) {
+      WriteTopdownPng(ReadEpisode(episode_dir), png, topdown_options);
+      spdlog::info("wrote {}", png);
+      return 0;
+    }
+    if (stats->parsed()) return Stats(dataset_dir);
+  } catch (const smnet::Error& e) {
+    std::fprintf(stderr, "smnet-sim: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "smnet-sim: unexpected error: %s\n", e.what());
+    return 3;
+  }
+  return 0;
+}
