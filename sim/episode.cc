@@ -116,6 +116,10 @@ void EpisodeOptions::Check() const {
   voxel_grid.Check();
   depth_noise.Check();
   CheckOptionRange("EpisodeOptions", "min_observed_voxels", min_observed_voxels, 1, 1000000);
+  if (environment_up_axis != "y" && environment_up_axis != "z") {
+    throw OptionsError("EpisodeOptions.environment_up_axis = " + environment_up_axis + ": must be y or z");
+  }
+  CheckOptionPositive("EpisodeOptions", "environment_scale", environment_scale);
 }
 
 EpisodeOptions LoadEpisodeOptions(const std::string& path, const std::string& preset) {
@@ -154,7 +158,10 @@ EpisodeWorld BuildEpisodeWorld(const EpisodeOptions& options, const AssetLibrary
   std::mt19937_64 layout_rng(seeder());
   world.tour_seed_a = seeder();
   world.tour_seed_b = seeder();
-  world.environment = GenerateEnvironment(options.environment, environment_seed);
+  world.environment = options.environment_mesh.empty()
+                          ? GenerateEnvironment(options.environment, environment_seed)
+                          : LoadEnvironment(options.environment_mesh, options.environment_up_axis,
+                                            options.environment_scale);
   const NavigationMap empty_nav(world.environment.scene, world.environment, options.navigation);
   world.layouts = SampleLayouts(world.environment, empty_nav, assets, split, options.layout, &layout_rng);
   world.scene_a = SceneWithObjects(world.environment, world.layouts.initial, assets, Yaw3d());

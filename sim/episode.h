@@ -39,6 +39,11 @@ struct EpisodeOptions {
   DepthNoiseOptions depth_noise;
   // An object counts as observed when at least this many 3 cm voxels of it were seen.
   int min_observed_voxels = 20;
+  // When set, the environment is this mesh file (OBJ, PLY, glTF) instead of a procedural one.
+  std::string environment_mesh;
+  // Its up axis ("y" or "z") and the scale that turns its units into metres.
+  std::string environment_up_axis = "z";
+  double environment_scale = 1.0;
   // Keep the rendered frames in the episode (for the RGB-D upload path); they are large.
   bool keep_frames = false;
   void Check() const;

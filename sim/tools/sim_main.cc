@@ -112,12 +112,21 @@ struct GenerateArgs {
   std::string config = "configs/sim.yaml";
   std::string categories = "configs/categories.yaml";
   int threads = 0;
+  bool depth_noise = false;
+  std::string environment_mesh;
+  std::string up_axis = "z";
+  double scale = 1.0;
 };
 
 int Generate(const GenerateArgs& args) {
   const Split split = ParseSplit(args.split);
   EpisodeOptions options = LoadEpisodeOptions(args.config, args.preset);
   options.keep_frames = args.frames;
+  options.depth_noise.enabled = options.depth_noise.enabled || args.depth_noise;
+  options.environment_mesh = args.environment_mesh;
+  options.environment_up_axis = args.up_axis;
+  options.environment_scale = args.scale;
+  options.Check();
   const AssetLibrary assets(LoadOptionsFile<CategoryCatalogOptions>(args.categories, "catalog"));
   fs::create_directories(args.out);
 
@@ -263,6 +272,14 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   generate->add_option("--config", gen.config, "generator options")->capture_default_str();
   generate->add_option("--categories", gen.categories, "object classes")->capture_default_str();
+  generate->add_flag("--depth-noise", gen.depth_noise, "range-dependent depth noise and grazing dropouts");
+  generate->add_option("--environment-mesh", gen.environment_mesh,
+                       "use this mesh (OBJ, PLY, glTF) as the environment instead of a procedural one")
+      ->check(CLI::ExistingFile);
+  generate->add_option("--up-axis", gen.up_axis, "up axis of --environment-mesh: y or z")
+      ->check(CLI::IsMember({"y", "z"}))
+      ->capture_default_str();
+  generate->add_option("--scale", gen.scale, "metres per unit of --environment-mesh")->capture_default_str();
   generate->add_option("--threads", gen.threads, "episodes in parallel; 0 uses every core")->check(CLI::Range(0, 256));
 
   std::string episode_dir, png;

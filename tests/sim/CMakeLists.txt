@@ -10,3 +10,8 @@ smnet_add_test(smnet_sim_test
     renderer_test.cc
     tour_test.cc
   LINKS smnet_sim)
+
+# The smnet-sim command line, end to end.
+add_test(NAME smnet_sim_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sim_cli_test.sh $<TARGET_FILE:smnet-sim>
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(smnet_sim_cli PROPERTIES LABELS "cli" TIMEOUT 300)
