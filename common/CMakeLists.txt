@@ -7,6 +7,7 @@ set(SMNET_COMMON_SOURCES
   file_io.cc
   ids.cc
   json_io.cc
+  json_reader.cc
   logging.cc
   nms.cc
   object_map.cc

@@ -2,10 +2,9 @@
 
 #include <cmath>
 
-#include <nlohmann/json.hpp>
-
 #include "common/error.h"
 #include "common/file_io.h"
+#include "common/json_reader.h"
 
 namespace smnet {
 namespace {
@@ -15,76 +14,13 @@ using nlohmann::json;
 constexpr const char* kObjectMapSchema = "smnet.object_map";
 constexpr int kObjectMapVersion = 1;
 
-json BoxJson(const Box3& box) {
-  return json{{"center", {box.center.x(), box.center.y(), box.center.z()}},
-              {"size", {box.size.x(), box.size.y(), box.size.z()}},
-              {"yaw", box.yaw}};
-}
-
-// Reads JSON values with errors that name the path inside the document.
-class Reader {
- public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
-
-  [[noreturn]] void Fail(const std::string& path, const std::string& what) const {
-    throw InputError(source_ + ": " + path + ": " + what);
-  }
-
-  const json& Field(const json& object, const std::string& path, const char* key) const {
-    if (!object.is_object()) Fail(path, "expected an object");
-    const auto it = object.find(key);
-    if (it == object.end()) Fail(path, std::string("missing field '") + key + "'");
-    return *it;
-  }
-
-  double Number(const json& value, const std::string& path) const {
-    if (!value.is_number()) Fail(path, "expected a number");
-    const double v = value.get<double>();
-    if (!std::isfinite(v)) Fail(path, "must be finite");
-    return v;
-  }
-
-  std::string String(const json& value, const std::string& path) const {
-    if (!value.is_string()) Fail(path, "expected a string");
-    return value.get<std::string>();
-  }
-
-  Eigen::Vector3d Vector3(const json& value, const std::string& path) const {
-    if (!value.is_array() || value.size() != 3) Fail(path, "expected an array of 3 numbers");
-    return Eigen::Vector3d(Number(value[0], path + "[0]"), Number(value[1], path + "[1]"),
-                           Number(value[2], path + "[2]"));
-  }
-
-  Box3 Box(const json& value, const std::string& path) const {
-    Box3 box;
-    box.center = Vector3(Field(value, path, "center"), path + ".center");
-    box.size = Vector3(Field(value, path, "size"), path + ".size");
-    box.yaw = Number(Field(value, path, "yaw"), path + ".yaw");
-    for (int i = 0; i < 3; ++i) {
-      if (box.size[i] <= 0.0) Fail(path + ".size[" + std::to_string(i) + "]", "must be > 0");
-    }
-    return box;
-  }
-
- private:
-  std::string source_;
-};
-
-json Parse(const std::string& text, const std::string& source) {
-  try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw InputError(source + ": not valid JSON: " + e.what());
-  }
-}
-
 }  // namespace
 
-std::string BoxToJson(const Box3& box) { return BoxJson(box).dump(); }
+std::string BoxToJson(const Box3& box) { return BoxToJsonValue(box).dump(); }
 
 Box3 BoxFromJson(const std::string& text) {
-  const Reader reader("box");
-  return reader.Box(Parse(text, "box"), "$");
+  const JsonReader reader("box");
+  return reader.Box(reader.Parse(text), "$");
 }
 
 std::string ObjectMapToJson(const ObjectMap& map, int indent) {
@@ -93,7 +29,7 @@ std::string ObjectMapToJson(const ObjectMap& map, int indent) {
     objects.push_back(json{{"uid", o.uid.value()},
                            {"label", o.label},
                            {"score", o.score},
-                           {"box", BoxJson(o.box)},
+                           {"box", BoxToJsonValue(o.box)},
                            {"descriptor", o.descriptor}});
   }
   const json doc{{"schema", kObjectMapSchema},
@@ -106,16 +42,9 @@ std::string ObjectMapToJson(const ObjectMap& map, int indent) {
 }
 
 ObjectMap ObjectMapFromJson(const std::string& text, const std::string& source) {
-  const Reader reader(source);
-  const json doc = Parse(text, source);
-  if (reader.String(reader.Field(doc, "$", "schema"), "$.schema") != kObjectMapSchema) {
-    reader.Fail("$.schema", std::string("expected \"") + kObjectMapSchema + "\"");
-  }
-  const json& version = reader.Field(doc, "$", "version");
-  if (!version.is_number_integer() || version.get<int>() != kObjectMapVersion) {
-    reader.Fail("$.version", "unsupported version (this build reads version " + std::to_string(kObjectMapVersion) +
-                                 ")");
-  }
+  const JsonReader reader(source);
+  const json doc = reader.Parse(text);
+  reader.CheckSchema(doc, kObjectMapSchema, kObjectMapVersion);
   ObjectMap map;
   try {
     const std::string env = reader.String(reader.Field(doc, "$", "env"), "$.env");

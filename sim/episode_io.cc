@@ -8,7 +8,7 @@
 #include "common/draco_codec.h"
 #include "common/error.h"
 #include "common/file_io.h"
-#include "common/json_io.h"
+#include "common/json_reader.h"
 
 namespace smnet::sim {
 namespace {
@@ -43,87 +43,22 @@ json TourJson(const TourRecord& tour) {
 
 json PresenceJson(bool present, const Box3& box, int voxels, bool observed) {
   if (!present) return nullptr;
-  return json{{"box", json::parse(BoxToJson(box))}, {"observed_voxels", voxels}, {"observed", observed}};
+  return json{{"box", BoxToJsonValue(box)}, {"observed_voxels", voxels}, {"observed", observed}};
 }
 
-// Reads fields with errors that name the file and the JSON path.
-class Reader {
- public:
-  explicit Reader(std::string file) : file_(std::move(file)) {}
+json ParseFile(const std::string& path) { return JsonReader(path).Parse(ReadFileToString(path)); }
 
-  [[noreturn]] void Fail(const std::string& path, const std::string& what) const {
-    throw InputError(file_ + ": " + path + ": " + what);
-  }
-  const json& At(const json& object, const std::string& path, const char* key) const {
-    if (!object.is_object()) Fail(path, "expected an object");
-    const auto it = object.find(key);
-    if (it == object.end()) Fail(path, std::string("missing field '") + key + "'");
-    return *it;
-  }
-  double Number(const json& value, const std::string& path) const {
-    if (!value.is_number()) Fail(path, "expected a number");
-    return value.get<double>();
-  }
-  int64_t Integer(const json& value, const std::string& path) const {
-    if (!value.is_number_integer()) Fail(path, "expected an integer");
-    return value.get<int64_t>();
-  }
-  uint64_t Unsigned(const json& value, const std::string& path) const {
-    if (!value.is_number_unsigned()) Fail(path, "expected a non-negative integer");
-    return value.get<uint64_t>();
-  }
-  std::string String(const json& value, const std::string& path) const {
-    if (!value.is_string()) Fail(path, "expected a string");
-    return value.get<std::string>();
-  }
-  bool Bool(const json& value, const std::string& path) const {
-    if (!value.is_boolean()) Fail(path, "expected true or false");
-    return value.get<bool>();
-  }
-  const json& Array(const json& value, const std::string& path, size_t size = 0) const {
-    if (!value.is_array() || (size > 0 && value.size() != size)) {
-      Fail(path, size > 0 ? "expected an array of " + std::to_string(size) + " numbers" : "expected an array");
-    }
-    return value;
-  }
-  Box3 Box(const json& value, const std::string& path) const {
-    try {
-      return BoxFromJson(value.dump());
-    } catch (const InputError& e) {
-      Fail(path, e.what());
-    }
-  }
-  void CheckSchema(const json& doc, const char* schema) const {
-    if (String(At(doc, "$", "schema"), "$.schema") != schema) Fail("$.schema", std::string("expected ") + schema);
-    if (Integer(At(doc, "$", "version"), "$.version") != kFormatVersion) {
-      Fail("$.version", "unsupported version (this build reads " + std::to_string(kFormatVersion) + ")");
-    }
-  }
-
- private:
-  std::string file_;
-};
-
-json ParseFile(const std::string& path) {
-  const std::string text = ReadFileToString(path);
-  try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw InputError(path + ": not valid JSON: " + e.what());
-  }
-}
-
-ObjectState ParseState(const Reader& reader, const std::string& name, const std::string& path) {
+ObjectState ParseState(const JsonReader& reader, const std::string& name, const std::string& path) {
   for (ObjectState state : {ObjectState::kUnchanged, ObjectState::kMoved, ObjectState::kRemoved, ObjectState::kAdded}) {
     if (name == ObjectStateName(state)) return state;
   }
   reader.Fail(path, "unknown state '" + name + "' (unchanged, moved, removed, added)");
 }
 
-TourRecord ReadTour(const Reader& reader, const json& value, const std::string& path) {
+TourRecord ReadTour(const JsonReader& reader, const json& value, const std::string& path) {
   TourRecord tour;
-  tour.num_points = reader.Integer(reader.At(value, path, "points"), path + ".points");
-  const json& agent = reader.Array(reader.At(value, path, "agent"), path + ".agent");
+  tour.num_points = reader.Integer(reader.Field(value, path, "points"), path + ".points");
+  const json& agent = reader.Array(reader.Field(value, path, "agent"), path + ".agent");
   for (size_t i = 0; i < agent.size(); ++i) {
     const std::string p = path + ".agent[" + std::to_string(i) + "]";
     const json& a = reader.Array(agent[i], p, 3);
@@ -132,7 +67,7 @@ TourRecord ReadTour(const Reader& reader, const json& value, const std::string& 
     pose.heading = reader.Number(a[2], p);
     tour.agent.push_back(pose);
   }
-  const json& cameras = reader.Array(reader.At(value, path, "world_from_camera"), path + ".world_from_camera");
+  const json& cameras = reader.Array(reader.Field(value, path, "world_from_camera"), path + ".world_from_camera");
   if (cameras.size() != agent.size()) reader.Fail(path + ".world_from_camera", "not one pose per agent step");
   for (size_t i = 0; i < cameras.size(); ++i) {
     const std::string p = path + ".world_from_camera[" + std::to_string(i) + "]";
@@ -240,54 +175,54 @@ void WriteEpisode(const Episode& episode, const std::string& dir) {
 Episode ReadEpisode(const std::string& dir, bool load_clouds, bool load_frames) {
   const std::string path = (fs::path(dir) / "episode.json").string();
   const json doc = ParseFile(path);
-  const Reader reader(path);
-  reader.CheckSchema(doc, kEpisodeSchema);
+  const JsonReader reader(path);
+  reader.CheckSchema(doc, kEpisodeSchema, kFormatVersion);
   Episode episode;
-  episode.id = reader.String(reader.At(doc, "$", "id"), "$.id");
+  episode.id = reader.String(reader.Field(doc, "$", "id"), "$.id");
   try {
-    episode.split = ParseSplit(reader.String(reader.At(doc, "$", "split"), "$.split"));
+    episode.split = ParseSplit(reader.String(reader.Field(doc, "$", "split"), "$.split"));
   } catch (const InputError& e) {
     reader.Fail("$.split", e.what());
   }
-  episode.seed = reader.Unsigned(reader.At(doc, "$", "seed"), "$.seed");
-  episode.preset = reader.String(reader.At(doc, "$", "preset"), "$.preset");
-  episode.floor_area_m2 = reader.Number(reader.At(doc, "$", "floor_area_m2"), "$.floor_area_m2");
-  episode.num_rooms = static_cast<int>(reader.Integer(reader.At(doc, "$", "num_rooms"), "$.num_rooms"));
-  const json& camera = reader.At(doc, "$", "camera");
-  episode.camera.width = static_cast<int>(reader.Integer(reader.At(camera, "$.camera", "width"), "$.camera.width"));
-  episode.camera.height = static_cast<int>(reader.Integer(reader.At(camera, "$.camera", "height"), "$.camera.height"));
-  episode.camera.fx = reader.Number(reader.At(camera, "$.camera", "fx"), "$.camera.fx");
-  episode.camera.fy = reader.Number(reader.At(camera, "$.camera", "fy"), "$.camera.fy");
-  episode.camera.cx = reader.Number(reader.At(camera, "$.camera", "cx"), "$.camera.cx");
-  episode.camera.cy = reader.Number(reader.At(camera, "$.camera", "cy"), "$.camera.cy");
+  episode.seed = reader.Unsigned(reader.Field(doc, "$", "seed"), "$.seed");
+  episode.preset = reader.String(reader.Field(doc, "$", "preset"), "$.preset");
+  episode.floor_area_m2 = reader.Number(reader.Field(doc, "$", "floor_area_m2"), "$.floor_area_m2");
+  episode.num_rooms = static_cast<int>(reader.Integer(reader.Field(doc, "$", "num_rooms"), "$.num_rooms"));
+  const json& camera = reader.Field(doc, "$", "camera");
+  episode.camera.width = static_cast<int>(reader.Integer(reader.Field(camera, "$.camera", "width"), "$.camera.width"));
+  episode.camera.height = static_cast<int>(reader.Integer(reader.Field(camera, "$.camera", "height"), "$.camera.height"));
+  episode.camera.fx = reader.Number(reader.Field(camera, "$.camera", "fx"), "$.camera.fx");
+  episode.camera.fy = reader.Number(reader.Field(camera, "$.camera", "fy"), "$.camera.fy");
+  episode.camera.cx = reader.Number(reader.Field(camera, "$.camera", "cx"), "$.camera.cx");
+  episode.camera.cy = reader.Number(reader.Field(camera, "$.camera", "cy"), "$.camera.cy");
   try {
     episode.camera.Check();
   } catch (const OptionsError& e) {
     reader.Fail("$.camera", e.what());
   }
-  const json& b_from_a = reader.At(doc, "$", "b_from_a");
-  episode.b_from_a.yaw = reader.Number(reader.At(b_from_a, "$.b_from_a", "yaw"), "$.b_from_a.yaw");
-  const json& t = reader.Array(reader.At(b_from_a, "$.b_from_a", "translation"), "$.b_from_a.translation", 3);
+  const json& b_from_a = reader.Field(doc, "$", "b_from_a");
+  episode.b_from_a.yaw = reader.Number(reader.Field(b_from_a, "$.b_from_a", "yaw"), "$.b_from_a.yaw");
+  const json& t = reader.Array(reader.Field(b_from_a, "$.b_from_a", "translation"), "$.b_from_a.translation", 3);
   episode.b_from_a.translation = Eigen::Vector3d(reader.Number(t[0], "$.b_from_a.translation"),
                                                  reader.Number(t[1], "$.b_from_a.translation"),
                                                  reader.Number(t[2], "$.b_from_a.translation"));
-  const json& objects = reader.Array(reader.At(doc, "$", "objects"), "$.objects");
+  const json& objects = reader.Array(reader.Field(doc, "$", "objects"), "$.objects");
   for (size_t i = 0; i < objects.size(); ++i) {
     const std::string p = "$.objects[" + std::to_string(i) + "]";
     const json& o = objects[i];
     ObjectTruth truth;
-    truth.uid = reader.Integer(reader.At(o, p, "uid"), p + ".uid");
-    truth.label = reader.String(reader.At(o, p, "label"), p + ".label");
-    truth.category = static_cast<int>(reader.Integer(reader.At(o, p, "category"), p + ".category"));
-    truth.instance = static_cast<int>(reader.Integer(reader.At(o, p, "instance"), p + ".instance"));
-    truth.state = ParseState(reader, reader.String(reader.At(o, p, "state"), p + ".state"), p + ".state");
+    truth.uid = reader.Integer(reader.Field(o, p, "uid"), p + ".uid");
+    truth.label = reader.String(reader.Field(o, p, "label"), p + ".label");
+    truth.category = static_cast<int>(reader.Integer(reader.Field(o, p, "category"), p + ".category"));
+    truth.instance = static_cast<int>(reader.Integer(reader.Field(o, p, "instance"), p + ".instance"));
+    truth.state = ParseState(reader, reader.String(reader.Field(o, p, "state"), p + ".state"), p + ".state");
     for (const char* layout : {"a", "b"}) {
-      const json& presence = reader.At(o, p, layout);
+      const json& presence = reader.Field(o, p, layout);
       if (presence.is_null()) continue;
       const std::string q = p + "." + layout;
-      const Box3 box = reader.Box(reader.At(presence, q, "box"), q + ".box");
-      const int voxels = static_cast<int>(reader.Integer(reader.At(presence, q, "observed_voxels"), q + ".observed_voxels"));
-      const bool observed = reader.Bool(reader.At(presence, q, "observed"), q + ".observed");
+      const Box3 box = reader.Box(reader.Field(presence, q, "box"), q + ".box");
+      const int voxels = static_cast<int>(reader.Integer(reader.Field(presence, q, "observed_voxels"), q + ".observed_voxels"));
+      const bool observed = reader.Bool(reader.Field(presence, q, "observed"), q + ".observed");
       if (layout[0] == 'a') {
         truth.in_a = true;
         truth.box_a = box;
@@ -307,9 +242,9 @@ Episode ReadEpisode(const std::string& dir, bool load_clouds, bool load_frames) 
     if (!consistent) reader.Fail(p, "state " + std::string(ObjectStateName(truth.state)) + " disagrees with a/b presence");
     episode.objects.push_back(truth);
   }
-  const json& tours = reader.At(doc, "$", "tours");
-  episode.a = ReadTour(reader, reader.At(tours, "$.tours", "a"), "$.tours.a");
-  episode.b = ReadTour(reader, reader.At(tours, "$.tours", "b"), "$.tours.b");
+  const json& tours = reader.Field(doc, "$", "tours");
+  episode.a = ReadTour(reader, reader.Field(tours, "$.tours", "a"), "$.tours.a");
+  episode.b = ReadTour(reader, reader.Field(tours, "$.tours", "b"), "$.tours.b");
   if (load_clouds) {
     const DecodeLimits limits;
     episode.a.cloud = ReadDrc((fs::path(dir) / "a.drc").string(), limits);
@@ -322,7 +257,7 @@ Episode ReadEpisode(const std::string& dir, bool load_clouds, bool load_frames) 
     }
   }
   if (load_frames) {
-    if (!reader.Bool(reader.At(doc, "$", "frames"), "$.frames")) {
+    if (!reader.Bool(reader.Field(doc, "$", "frames"), "$.frames")) {
       throw InputError(path + ": the episode was generated without frames (smnet-sim generate --frames)");
     }
     episode.a.frames = ReadFrames(dir, "a", episode.a.agent.size());
@@ -353,25 +288,25 @@ void WriteManifest(const DatasetManifest& manifest, const std::string& dataset_d
 DatasetManifest ReadManifest(const std::string& dataset_dir) {
   const std::string path = (fs::path(dataset_dir) / "manifest.json").string();
   const json doc = ParseFile(path);
-  const Reader reader(path);
-  reader.CheckSchema(doc, kManifestSchema);
+  const JsonReader reader(path);
+  reader.CheckSchema(doc, kManifestSchema, kFormatVersion);
   DatasetManifest manifest;
-  manifest.preset = reader.String(reader.At(doc, "$", "preset"), "$.preset");
-  manifest.seed = reader.Unsigned(reader.At(doc, "$", "seed"), "$.seed");
-  const json& episodes = reader.Array(reader.At(doc, "$", "episodes"), "$.episodes");
+  manifest.preset = reader.String(reader.Field(doc, "$", "preset"), "$.preset");
+  manifest.seed = reader.Unsigned(reader.Field(doc, "$", "seed"), "$.seed");
+  const json& episodes = reader.Array(reader.Field(doc, "$", "episodes"), "$.episodes");
   for (size_t i = 0; i < episodes.size(); ++i) {
     const std::string p = "$.episodes[" + std::to_string(i) + "]";
     ManifestEntry entry;
-    entry.id = reader.String(reader.At(episodes[i], p, "id"), p + ".id");
+    entry.id = reader.String(reader.Field(episodes[i], p, "id"), p + ".id");
     if (entry.id.empty() || entry.id.find('/') != std::string::npos || entry.id[0] == '.') {
       reader.Fail(p + ".id", "'" + entry.id + "' is not a plain directory name");
     }
     try {
-      entry.split = ParseSplit(reader.String(reader.At(episodes[i], p, "split"), p + ".split"));
+      entry.split = ParseSplit(reader.String(reader.Field(episodes[i], p, "split"), p + ".split"));
     } catch (const InputError& e) {
       reader.Fail(p + ".split", e.what());
     }
-    entry.seed = reader.Unsigned(reader.At(episodes[i], p, "seed"), p + ".seed");
+    entry.seed = reader.Unsigned(reader.Field(episodes[i], p, "seed"), p + ".seed");
     manifest.episodes.push_back(entry);
   }
   return manifest;
