@@ -30,6 +30,7 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(Torch REQUIRED)
 
 if(SMNET_BUILD_TESTS)
   find_package(GTest REQUIRED)
@@ -39,6 +40,7 @@ endif()
 
 add_subdirectory(common)
 add_subdirectory(sim)
+add_subdirectory(server)
 
 if(SMNET_BUILD_TESTS)
   add_subdirectory(tests)

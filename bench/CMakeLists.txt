@@ -2,3 +2,6 @@
 smnet_add_executable(codec_bench
   SOURCES codec_bench.cc
   LINKS smnet_common smnet_testing benchmark::benchmark)
+smnet_add_executable(pointnet_ops_bench
+  SOURCES pointnet_ops_bench.cc
+  LINKS smnet_detect benchmark::benchmark)

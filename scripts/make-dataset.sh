@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 out=${1:-data/smnet-medium-2024}
 sim=build/bin/smnet-sim
 [ -x "$sim" ] || bash scripts/build.sh
-"$sim" generate --split train --episodes 300 --seed 2024 --preset medium --out "$out"
-"$sim" generate --split val --episodes 40 --seed 2024 --preset medium --out "$out"
 "$sim" generate --split test --episodes 80 --seed 2024 --preset medium --out "$out"
+"$sim" generate --split val --episodes 40 --seed 2024 --preset medium --out "$out"
+"$sim" generate --split train --episodes 300 --seed 2024 --preset medium --out "$out"
 "$sim" stats "$out"

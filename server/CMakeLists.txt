@@ -1,0 +1,2 @@
+# The service layer and the processing stages under it.
+add_subdirectory(detect)

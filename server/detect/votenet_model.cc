@@ -1,0 +1,415 @@
+#include "server/detect/votenet_model.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <string>
+
+#include "common/error.h"
+#include "common/options.h"
+#include "server/detect/pointnet_ops.h"
+
+namespace smnet::detect {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// Floats in the largest temporary of one eval-mode set-abstraction block (8 MB): fresh pages cost
+// about 3 ms per MB in page faults on the 2-core VMs, reused heap blocks nothing.
+constexpr int64_t kEvalBlockFloats = int64_t{1} << 21;
+
+void CheckWidths(const char* owner, const char* field, const std::vector<int>& widths) {
+  CheckOptionRange(owner, (std::string(field) + ".size()").c_str(), widths.size(), size_t{1}, size_t{16});
+  for (int w : widths) CheckOptionRange(owner, field, w, 1, 4096);
+}
+
+// Reads a list of integers, rejecting a value that is not a whole number.
+void GetInts(const OptionsNode& node, const std::string& key, std::vector<int>* value) {
+  if (!node.Has(key)) return;
+  std::vector<double> numbers;
+  node.Get(key, &numbers);
+  std::vector<int> ints;
+  for (double x : numbers) {
+    if (x != std::floor(x) || std::abs(x) > 1e9) throw OptionsError(node.Where(key) + "expected whole numbers");
+    ints.push_back(static_cast<int>(x));
+  }
+  *value = ints;
+}
+
+void ReadSetAbstraction(const OptionsNode& node, SetAbstractionOptions* options) {
+  node.Get("num_centroids", &options->num_centroids);
+  node.Get("radius", &options->radius);
+  node.Get("num_samples", &options->num_samples);
+  GetInts(node, "mlp", &options->mlp);
+  node.Get("normalize_xyz", &options->normalize_xyz);
+  node.CheckNoUnknownKeys();
+}
+
+// Copies xyz [B, N, 3] to a contiguous float CPU tensor for the index ops.
+torch::Tensor CpuXyz(const torch::Tensor& xyz) {
+  return xyz.detach().to(torch::kCPU, torch::kFloat).contiguous();
+}
+
+// Furthest point sampling of each cloud of xyz [B, N, 3]: [B, m] int64 on xyz's device.
+torch::Tensor BatchFurthestPointSample(const torch::Tensor& xyz, int m) {
+  const torch::Tensor cpu = CpuXyz(xyz);
+  const int64_t b = cpu.size(0), n = cpu.size(1);
+  torch::Tensor out = torch::empty({b, m}, torch::kInt64);
+  const float* data = cpu.data_ptr<float>();
+  int64_t* result = out.data_ptr<int64_t>();
+  // One cloud per task: FurthestPointSample is sequential.
+  at::parallel_for(0, b, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      const std::vector<int32_t> idx = FurthestPointSample(data + i * n * 3, static_cast<int>(n), m);
+      std::copy(idx.begin(), idx.end(), result + i * m);
+    }
+  });
+  return out.to(xyz.device());
+}
+
+// Ball query of centres [B, M, 3] in xyz [B, N, 3]: [B, M, k] int64 on xyz's device.
+torch::Tensor BatchBallQuery(const torch::Tensor& xyz, const torch::Tensor& centres, double radius, int k) {
+  const torch::Tensor points = CpuXyz(xyz), queries = CpuXyz(centres);
+  const int64_t b = points.size(0), n = points.size(1), m = queries.size(1);
+  torch::Tensor out32 = torch::empty({b, m, k}, torch::kInt32);
+  const float* p = points.data_ptr<float>();
+  const float* q = queries.data_ptr<float>();
+  int32_t* result = out32.data_ptr<int32_t>();
+  // BallQuery parallelises over the centres itself.
+  for (int64_t i = 0; i < b; ++i) {
+    BallQuery(p + i * n * 3, static_cast<int>(n), q + i * m * 3, static_cast<int>(m), static_cast<float>(radius), k,
+              result + i * m * k);
+  }
+  return out32.to(torch::kInt64).to(xyz.device());
+}
+
+// Three nearest known points of each unknown point and their inverse-distance weights:
+// indices [B, n, 3] int64 and weights [B, n, 3] float, on unknown's device.
+std::pair<torch::Tensor, torch::Tensor> BatchThreeNearest(const torch::Tensor& unknown, const torch::Tensor& known) {
+  const torch::Tensor u = CpuXyz(unknown), k = CpuXyz(known);
+  const int64_t b = u.size(0), n = u.size(1), m = k.size(1);
+  torch::Tensor idx32 = torch::empty({b, n, 3}, torch::kInt32);
+  torch::Tensor weight = torch::empty({b, n, 3}, torch::kFloat);
+  const float* up = u.data_ptr<float>();
+  const float* kp = k.data_ptr<float>();
+  int32_t* ip = idx32.data_ptr<int32_t>();
+  float* wp = weight.data_ptr<float>();
+  // ThreeNearest parallelises over the unknown points itself.
+  std::vector<float> dist2(n * 3);
+  for (int64_t i = 0; i < b; ++i) {
+    ThreeNearest(up + i * n * 3, static_cast<int>(n), kp + i * m * 3, static_cast<int>(m), ip + i * n * 3,
+                 dist2.data());
+    ThreeInterpolationWeights(dist2.data(), static_cast<int>(n), wp + i * n * 3);
+  }
+  return {idx32.to(torch::kInt64).to(unknown.device()), weight.to(unknown.device())};
+}
+
+// Rows of points [B, N, C] at idx [B, M]: [B, M, C].
+torch::Tensor GatherPoints(const torch::Tensor& points, const torch::Tensor& idx) {
+  return points.gather(1, idx.unsqueeze(-1).expand({-1, -1, points.size(2)}));
+}
+
+// Columns of features [B, C, N] at idx [B, M, K]: [B, C, M, K].
+torch::Tensor GroupFeatures(const torch::Tensor& features, const torch::Tensor& idx) {
+  const int64_t b = features.size(0), c = features.size(1), m = idx.size(1), k = idx.size(2);
+  const torch::Tensor flat = idx.reshape({b, 1, m * k}).expand({b, c, m * k});
+  return features.gather(2, flat).view({b, c, m, k});
+}
+
+}  // namespace
+
+void SetAbstractionOptions::Check() const {
+  CheckOptionPositive("SetAbstractionOptions", "num_centroids", num_centroids);
+  CheckOptionPositive("SetAbstractionOptions", "radius", radius);
+  CheckOptionRange("SetAbstractionOptions", "num_samples", num_samples, 1, 1024);
+  CheckWidths("SetAbstractionOptions", "mlp", mlp);
+}
+
+VoteNetOptions VoteNetOptions::Cpu() { return VoteNetOptions(); }
+
+VoteNetOptions VoteNetOptions::Reference() {
+  VoteNetOptions options;
+  options.sa = {{
+      {2048, 0.2, 64, {64, 64, 128}, true},
+      {1024, 0.4, 32, {128, 128, 256}, true},
+      {512, 0.8, 16, {128, 128, 256}, true},
+      {256, 1.2, 16, {128, 128, 256}, true},
+  }};
+  options.fp1_mlp = {256, 256};
+  options.fp2_mlp = {256, 256};
+  options.num_proposals = 256;
+  options.proposal_radius = 0.3;
+  options.proposal_num_samples = 16;
+  options.proposal_mlp = {128, 128, 128};
+  return options;
+}
+
+void VoteNetOptions::Check() const {
+  for (size_t i = 0; i < sa.size(); ++i) {
+    try {
+      sa[i].Check();
+    } catch (const OptionsError& e) {
+      throw OptionsError("VoteNetOptions.sa" + std::to_string(i + 1) + ": " + e.what());
+    }
+    if (i > 0) {
+      CheckOptionRange("VoteNetOptions", ("sa" + std::to_string(i + 1) + ".num_centroids").c_str(),
+                       sa[i].num_centroids, 1, sa[i - 1].num_centroids);
+    }
+  }
+  // Feature propagation interpolates from the three nearest of the last layer's centroids.
+  CheckOptionRange("VoteNetOptions", "sa4.num_centroids", sa[3].num_centroids, 3, sa[2].num_centroids);
+  CheckWidths("VoteNetOptions", "fp1_mlp", fp1_mlp);
+  CheckWidths("VoteNetOptions", "fp2_mlp", fp2_mlp);
+  CheckOptionRange("VoteNetOptions", "num_proposals", num_proposals, 1, sa[1].num_centroids);
+  CheckOptionPositive("VoteNetOptions", "proposal_radius", proposal_radius);
+  CheckOptionRange("VoteNetOptions", "proposal_num_samples", proposal_num_samples, 1, 1024);
+  CheckWidths("VoteNetOptions", "proposal_mlp", proposal_mlp);
+  CheckOptionRange("VoteNetOptions", "num_heading_bins", num_heading_bins, 1, 360);
+  CheckOptionRange("VoteNetOptions", "mean_sizes.size()", mean_sizes.size(), size_t{1}, size_t{1000});
+  for (const auto& size : mean_sizes) {
+    for (double s : size) CheckOptionPositive("VoteNetOptions", "mean_sizes", s);
+  }
+}
+
+void ReadOptions(const OptionsNode& node, VoteNetOptions* options) {
+  if (node.Has("preset")) {
+    std::string preset;
+    node.Get("preset", &preset);
+    if (preset == "cpu") {
+      *options = VoteNetOptions::Cpu();
+    } else if (preset == "reference") {
+      *options = VoteNetOptions::Reference();
+    } else {
+      throw OptionsError(node.Where("preset") + "'" + preset + "' is not a preset (cpu, reference)");
+    }
+  }
+  node.Get("use_color", &options->use_color);
+  for (size_t i = 0; i < options->sa.size(); ++i) {
+    const std::string key = "sa" + std::to_string(i + 1);
+    if (node.Has(key)) ReadSetAbstraction(node.Child(key), &options->sa[i]);
+  }
+  GetInts(node, "fp1_mlp", &options->fp1_mlp);
+  GetInts(node, "fp2_mlp", &options->fp2_mlp);
+  node.Get("num_proposals", &options->num_proposals);
+  node.Get("proposal_radius", &options->proposal_radius);
+  node.Get("proposal_num_samples", &options->proposal_num_samples);
+  GetInts(node, "proposal_mlp", &options->proposal_mlp);
+  node.Get("num_heading_bins", &options->num_heading_bins);
+  if (node.Has("mean_sizes")) {
+    std::vector<double> flat;
+    node.Get("mean_sizes", &flat);
+    if (flat.empty() || flat.size() % 3 != 0) {
+      throw OptionsError(node.Where("mean_sizes") + "expected x y z for each class, a multiple of 3 numbers");
+    }
+    options->mean_sizes.clear();
+    for (size_t i = 0; i < flat.size(); i += 3) options->mean_sizes.push_back({flat[i], flat[i + 1], flat[i + 2]});
+  }
+}
+
+void AngleToHeadingBin(double angle, int num_bins, int* bin, double* residual) {
+  const double per_bin = 2.0 * kPi / num_bins;
+  double shifted = std::fmod(std::fmod(angle, 2.0 * kPi) + 2.0 * kPi + 0.5 * per_bin, 2.0 * kPi);
+  *bin = std::min(static_cast<int>(shifted / per_bin), num_bins - 1);
+  *residual = shifted - (*bin * per_bin + 0.5 * per_bin);
+}
+
+double HeadingBinToAngle(int bin, double residual, int num_bins) {
+  double angle = bin * (2.0 * kPi / num_bins) + residual;
+  angle = std::fmod(angle + kPi, 2.0 * kPi);
+  if (angle < 0.0) angle += 2.0 * kPi;
+  return angle - kPi;
+}
+
+SharedMlp2dImpl::SharedMlp2dImpl(int in_channels, const std::vector<int>& widths) {
+  int in = in_channels;
+  for (int width : widths) {
+    layers_->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, width, 1).bias(false)));
+    layers_->push_back(torch::nn::BatchNorm2d(width));
+    layers_->push_back(torch::nn::ReLU(torch::nn::ReLUOptions().inplace(true)));
+    in = width;
+  }
+  register_module("layers", layers_);
+}
+
+torch::Tensor SharedMlp2dImpl::forward(const torch::Tensor& x) { return layers_->forward(x); }
+
+SetAbstractionImpl::SetAbstractionImpl(const SetAbstractionOptions& options, int in_features)
+    : options_(options), in_features_(in_features) {
+  mlp_ = register_module("mlp", SharedMlp2d(3 + in_features, options.mlp));
+}
+
+SetAbstractionOutput SetAbstractionImpl::forward(const torch::Tensor& xyz, const torch::Tensor& features) {
+  SetAbstractionOutput out;
+  out.indices = BatchFurthestPointSample(xyz, options_.num_centroids);
+  out.xyz = GatherPoints(xyz, out.indices);
+  out.grouped = BatchBallQuery(xyz, out.xyz, options_.radius, options_.num_samples);
+  // Batch norm in training needs the whole batch at once.
+  if (is_training()) {
+    out.features = GroupAndPool(xyz, features, out.xyz, out.grouped);
+    return out;
+  }
+  // In eval mode the result is the same computed per crop and block of centroids, and each block's
+  // temporaries stay small enough for the allocator to reuse instead of mapping fresh pages.
+  const int64_t widest = std::max(3 + in_features_, *std::max_element(options_.mlp.begin(), options_.mlp.end()));
+  const int64_t block = std::max<int64_t>(1, kEvalBlockFloats / (widest * options_.num_samples));
+  std::vector<torch::Tensor> crops;
+  for (int64_t b = 0; b < xyz.size(0); ++b) {
+    const torch::Tensor crop_xyz = xyz.slice(0, b, b + 1);
+    const torch::Tensor crop_features = features.defined() ? features.slice(0, b, b + 1) : features;
+    std::vector<torch::Tensor> blocks;
+    for (int64_t m = 0; m < options_.num_centroids; m += block) {
+      const int64_t end = std::min<int64_t>(m + block, options_.num_centroids);
+      blocks.push_back(GroupAndPool(crop_xyz, crop_features, out.xyz.slice(0, b, b + 1).slice(1, m, end),
+                                    out.grouped.slice(0, b, b + 1).slice(1, m, end)));
+    }
+    crops.push_back(torch::cat(blocks, 2));
+  }
+  out.features = torch::cat(crops, 0);
+  return out;
+}
+
+torch::Tensor SetAbstractionImpl::GroupAndPool(const torch::Tensor& xyz, const torch::Tensor& features,
+                                               const torch::Tensor& centroids, const torch::Tensor& grouped) {
+  torch::Tensor grouped_xyz = GroupFeatures(xyz.transpose(1, 2), grouped) - centroids.transpose(1, 2).unsqueeze(-1);
+  if (options_.normalize_xyz) grouped_xyz = grouped_xyz / options_.radius;
+  const torch::Tensor x =
+      features.defined() ? torch::cat({grouped_xyz, GroupFeatures(features, grouped)}, 1) : grouped_xyz;
+  return std::get<0>(mlp_(x).max(3));
+}
+
+FeaturePropagationImpl::FeaturePropagationImpl(int known_features, int skip_features, const std::vector<int>& widths) {
+  mlp_ = register_module("mlp", SharedMlp2d(known_features + skip_features, widths));
+}
+
+torch::Tensor FeaturePropagationImpl::forward(const torch::Tensor& unknown_xyz, const torch::Tensor& known_xyz,
+                                              const torch::Tensor& skip, const torch::Tensor& known_features) {
+  const auto [idx, weight] = BatchThreeNearest(unknown_xyz, known_xyz);
+  const torch::Tensor interpolated = (GroupFeatures(known_features, idx) * weight.unsqueeze(1)).sum(3);
+  return mlp_(torch::cat({interpolated, skip}, 1).unsqueeze(-1)).squeeze(-1);
+}
+
+VotingModuleImpl::VotingModuleImpl(int feature_dim) : feature_dim_(feature_dim) {
+  conv1_ = register_module("conv1", torch::nn::Conv1d(torch::nn::Conv1dOptions(feature_dim, feature_dim, 1)));
+  conv2_ = register_module("conv2", torch::nn::Conv1d(torch::nn::Conv1dOptions(feature_dim, feature_dim, 1)));
+  conv3_ = register_module("conv3", torch::nn::Conv1d(torch::nn::Conv1dOptions(feature_dim, 3 + feature_dim, 1)));
+  bn1_ = register_module("bn1", torch::nn::BatchNorm1d(feature_dim));
+  bn2_ = register_module("bn2", torch::nn::BatchNorm1d(feature_dim));
+}
+
+std::pair<torch::Tensor, torch::Tensor> VotingModuleImpl::forward(const torch::Tensor& seed_xyz,
+                                                                  const torch::Tensor& seed_features) {
+  torch::Tensor x = torch::relu(bn1_(conv1_(seed_features)));
+  x = torch::relu(bn2_(conv2_(x)));
+  x = conv3_(x);
+  const torch::Tensor vote_xyz = seed_xyz + x.slice(1, 0, 3).transpose(1, 2);
+  const torch::Tensor features = seed_features + x.slice(1, 3, 3 + feature_dim_);
+  // The reference divides by the norm alone; the floor only keeps an all-zero vector finite.
+  return {vote_xyz, features / features.norm(2, 1, true).clamp_min(1e-6)};
+}
+
+ProposalModuleImpl::ProposalModuleImpl(const VoteNetOptions& options)
+    : num_heading_bins_(options.num_heading_bins), num_classes_(options.NumClasses()) {
+  SetAbstractionOptions aggregation;
+  aggregation.num_centroids = options.num_proposals;
+  aggregation.radius = options.proposal_radius;
+  aggregation.num_samples = options.proposal_num_samples;
+  aggregation.mlp = options.proposal_mlp;
+  aggregation.normalize_xyz = true;
+  aggregation_ = register_module("aggregation", SetAbstraction(aggregation, options.SeedFeatureDim()));
+  const int width = options.proposal_mlp.back();
+  const int num_size_clusters = options.NumClasses();
+  const int num_outputs = 2 + 3 + 2 * num_heading_bins_ + 4 * num_size_clusters + num_classes_;
+  conv1_ = register_module("conv1", torch::nn::Conv1d(torch::nn::Conv1dOptions(width, width, 1)));
+  conv2_ = register_module("conv2", torch::nn::Conv1d(torch::nn::Conv1dOptions(width, width, 1)));
+  conv3_ = register_module("conv3", torch::nn::Conv1d(torch::nn::Conv1dOptions(width, num_outputs, 1)));
+  bn1_ = register_module("bn1", torch::nn::BatchNorm1d(width));
+  bn2_ = register_module("bn2", torch::nn::BatchNorm1d(width));
+  std::vector<float> sizes;
+  for (const auto& size : options.mean_sizes) sizes.insert(sizes.end(), size.begin(), size.end());
+  mean_sizes_ = register_buffer("mean_sizes", torch::tensor(sizes).view({num_size_clusters, 3}));
+}
+
+ProposalOutput ProposalModuleImpl::forward(const torch::Tensor& vote_xyz, const torch::Tensor& vote_features) {
+  const SetAbstractionOutput clusters = aggregation_(vote_xyz, vote_features);
+  ProposalOutput out;
+  out.proposal_xyz = clusters.xyz;
+  out.proposal_seed_indices = clusters.grouped;
+  out.proposal_seed_mask = clusters.grouped != clusters.grouped.slice(2, 0, 1);
+  out.proposal_seed_mask.select(2, 0).fill_(true);
+  torch::Tensor x = torch::relu(bn1_(conv1_(clusters.features)));
+  x = torch::relu(bn2_(conv2_(x)));
+  out.proposal_features = x;
+  const torch::Tensor net = conv3_(x).transpose(1, 2);  // [B, P, outputs]
+  const int64_t b = net.size(0), p = net.size(1), nh = num_heading_bins_, ns = mean_sizes_.size(0);
+  int64_t at = 0;
+  auto take = [&](int64_t width) {
+    const torch::Tensor part = net.slice(2, at, at + width);
+    at += width;
+    return part;
+  };
+  out.objectness_logits = take(2);
+  out.center = clusters.xyz + take(3);
+  out.heading_scores = take(nh);
+  out.heading_residuals_normalized = take(nh);
+  out.heading_residuals = out.heading_residuals_normalized * (kPi / static_cast<double>(nh));
+  out.size_scores = take(ns);
+  out.size_residuals_normalized = take(3 * ns).reshape({b, p, ns, 3});
+  out.size_residuals = out.size_residuals_normalized * mean_sizes_.view({1, 1, ns, 3});
+  out.semantic_scores = take(num_classes_);
+  return out;
+}
+
+VoteNetImpl::VoteNetImpl(const VoteNetOptions& options) : options_(options) {
+  options_.Check();
+  const int in_features = options_.use_color ? 4 : 1;
+  sa1_ = register_module("sa1", SetAbstraction(options_.sa[0], in_features));
+  sa2_ = register_module("sa2", SetAbstraction(options_.sa[1], sa1_->out_features()));
+  sa3_ = register_module("sa3", SetAbstraction(options_.sa[2], sa2_->out_features()));
+  sa4_ = register_module("sa4", SetAbstraction(options_.sa[3], sa3_->out_features()));
+  fp1_ = register_module("fp1", FeaturePropagation(sa4_->out_features(), sa3_->out_features(), options_.fp1_mlp));
+  fp2_ = register_module("fp2", FeaturePropagation(options_.fp1_mlp.back(), sa2_->out_features(), options_.fp2_mlp));
+  voting_ = register_module("voting", VotingModule(options_.SeedFeatureDim()));
+  proposal_ = register_module("proposal", ProposalModule(options_));
+}
+
+VoteNetOutput VoteNetImpl::forward(const torch::Tensor& points) {
+  if (!points.defined() || points.dim() != 3 || points.size(2) != kVoteNetInputColumns) {
+    std::ostringstream message;
+    message << "VoteNet input must be [batch, points, " << kVoteNetInputColumns << "] (x y z r g b h), got ";
+    if (points.defined()) {
+      message << points.sizes();
+    } else {
+      message << "an undefined tensor";
+    }
+    throw InputError(message.str());
+  }
+  if (points.scalar_type() != torch::kFloat) {
+    throw InputError(std::string("VoteNet input must be float32, got ") + c10::toString(points.scalar_type()));
+  }
+  if (points.size(0) == 0 || points.size(1) == 0) throw InputError("VoteNet input is empty (no crops or no points)");
+  if (points.size(1) < options_.sa[0].num_centroids) {
+    throw InputError("VoteNet input has " + std::to_string(points.size(1)) + " points per crop, fewer than the " +
+                     std::to_string(options_.sa[0].num_centroids) +
+                     " centroids of the first layer: resample the crop with replacement");
+  }
+  if (!torch::isfinite(points).all().item<bool>()) throw InputError("VoteNet input has a NaN or infinite value");
+
+  const torch::Tensor xyz = points.slice(2, 0, 3).contiguous();
+  const torch::Tensor features =
+      (options_.use_color ? points.slice(2, 3, 7) : points.slice(2, 6, 7)).transpose(1, 2).contiguous();
+  const SetAbstractionOutput l1 = sa1_(xyz, features);
+  const SetAbstractionOutput l2 = sa2_(l1.xyz, l1.features);
+  const SetAbstractionOutput l3 = sa3_(l2.xyz, l2.features);
+  const SetAbstractionOutput l4 = sa4_(l3.xyz, l3.features);
+  const torch::Tensor f3 = fp1_(l3.xyz, l4.xyz, l3.features, l4.features);
+  const torch::Tensor f2 = fp2_(l2.xyz, l3.xyz, l2.features, f3);
+
+  VoteNetOutput out;
+  out.seed_xyz = l2.xyz;
+  out.seed_features = f2;
+  out.seed_indices = l1.indices.gather(1, l2.indices);
+  std::tie(out.vote_xyz, out.vote_features) = voting_(out.seed_xyz, out.seed_features);
+  static_cast<ProposalOutput&>(out) = proposal_(out.vote_xyz, out.vote_features);
+  return out;
+}
+
+}  // namespace smnet::detect
