@@ -9,6 +9,8 @@
 #include <mutex>
 #include <thread>
 
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 
 #include "common/error.h"
@@ -46,18 +48,21 @@ std::string FormatSeconds(double seconds) {
   return text;
 }
 
-// A one-line progress bar on stderr, redrawn twice a second until Stop().
+// A progress bar on stderr: one line redrawn twice a second on a terminal, a new line every
+// 30 s when stderr goes to a log file.
 class ProgressBar {
  public:
-  ProgressBar(std::string what, int total) : what_(std::move(what)), total_(total), start_(Clock::now()) {
+  ProgressBar(std::string what, int total)
+      : what_(std::move(what)), total_(total), start_(Clock::now()), terminal_(isatty(fileno(stderr)) != 0) {
     thread_ = std::thread([this] {
       std::unique_lock<std::mutex> lock(mutex_);
+      const auto period = terminal_ ? std::chrono::milliseconds(500) : std::chrono::milliseconds(30000);
       while (!stop_) {
         Draw();
-        wake_.wait_for(lock, std::chrono::milliseconds(500));
+        wake_.wait_for(lock, period);
       }
       Draw();
-      std::fprintf(stderr, "\n");
+      if (terminal_) std::fprintf(stderr, "\n");
     });
   }
   ~ProgressBar() { Stop(); }
@@ -86,14 +91,16 @@ class ProgressBar {
     std::string bar(filled, '#');
     bar.resize(30, '.');
     const std::string eta = fraction > 0.0 ? FormatSeconds(elapsed / fraction - elapsed) : "?";
-    std::fprintf(stderr, "\r%s [%s] %5.1f%%  %d/%d  elapsed %s  eta %s ", what_.c_str(), bar.c_str(), 100 * fraction,
-                 static_cast<int>(done_ + 1e-9), total_, FormatSeconds(elapsed).c_str(), eta.c_str());
+    std::fprintf(stderr, "%s%s [%s] %5.1f%%  %d/%d  elapsed %s  eta %s %s", terminal_ ? "\r" : "", what_.c_str(),
+                 bar.c_str(), 100 * fraction, static_cast<int>(done_ + 1e-9), total_, FormatSeconds(elapsed).c_str(),
+                 eta.c_str(), terminal_ ? "" : "\n");
     std::fflush(stderr);
   }
 
   std::string what_;
   int total_;
   Clock::time_point start_;
+  bool terminal_;
   double done_ = 0.0;
   bool stop_ = false;
   mutable std::mutex mutex_;
