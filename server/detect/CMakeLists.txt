@@ -2,6 +2,7 @@
 smnet_add_library(smnet_detect
   SOURCES
     pointnet_ops.cc
+    training_crops.cc
     votenet_loss.cc
     votenet_model.cc
   LINKS smnet_common ${TORCH_LIBRARIES}
