@@ -13,6 +13,7 @@
 #include "common/error.h"
 #include "common/options.h"
 #include "sim/mesh_io.h"
+#include "sim/sampling.h"
 
 namespace smnet::sim {
 namespace {
@@ -23,25 +24,13 @@ constexpr int kSegments = 16;
 constexpr int kRings = 8;
 constexpr int kRingSegments = 12;
 
-using Rng = std::mt19937_64;
 using V = Eigen::Vector3d;
 using Q = Eigen::Quaterniond;
 
-double U(Rng& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
-int UniformInt(Rng& rng, int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); }
-bool Chance(Rng& rng, double p) { return U(rng, 0.0, 1.0) < p; }
 
 Q RotX(double a) { return Q(Eigen::AngleAxisd(a, V::UnitX())); }
 Q RotY(double a) { return Q(Eigen::AngleAxisd(a, V::UnitY())); }
 Q RotZ(double a) { return Q(Eigen::AngleAxisd(a, V::UnitZ())); }
-
-// splitmix64: a full-avalanche mix, so nearby (seed, class, instance) give unrelated streams.
-uint64_t Mix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
 
 // The class enters by name (FNV-1a), so reordering the catalog does not change a class's instances.
 uint64_t InstanceSeed(uint32_t seed, const std::string& name, int instance) {
@@ -51,16 +40,6 @@ uint64_t InstanceSeed(uint32_t seed, const std::string& name, int instance) {
 }
 
 // Colour from hue (degrees), saturation and value in [0, 1].
-Rgb Hsv(double h, double s, double v) {
-  h = std::fmod(h, 360.0);
-  if (h < 0.0) h += 360.0;
-  const double c = v * s, x = c * (1.0 - std::abs(std::fmod(h / 60.0, 2.0) - 1.0)), m = v - c;
-  const int sector = static_cast<int>(h / 60.0) % 6;
-  const double r[6] = {c, x, 0, 0, x, c}, g[6] = {x, c, c, x, 0, 0}, b[6] = {0, 0, x, c, c, x};
-  auto q = [](double t) { return static_cast<uint8_t>(std::clamp(std::lround(t * 255.0), 0L, 255L)); };
-  return Rgb(q(r[sector] + m), q(g[sector] + m), q(b[sector] + m));
-}
-
 // A range of colours in HSV: hue in degrees, saturation and value in [0, 1].
 struct Palette {
   double h0, h1, s0, s1, v0, v1;
@@ -83,13 +62,13 @@ constexpr Palette kGlass{185, 230, 0.1, 0.45, 0.15, 0.5};
 // noise of period in [period_lo, period_hi] metres with an accent that contrasts in hue or in value.
 uint16_t Paint(TriangleMesh* mesh, Rng& rng, const Palette& palette, double solid, double period_lo, double period_hi) {
   Material material;
-  const double h = U(rng, palette.h0, palette.h1), s = U(rng, palette.s0, palette.s1);
-  const double v = U(rng, palette.v0, palette.v1);
+  const double h = Uniform(rng, palette.h0, palette.h1), s = Uniform(rng, palette.s0, palette.s1);
+  const double v = Uniform(rng, palette.v0, palette.v1);
   material.base = Hsv(h, s, v);
-  material.accent = Chance(rng, 0.5) ? Hsv(h + U(rng, 120.0, 240.0), U(rng, 0.3, 0.9), U(rng, 0.3, 0.95))
-                                     : Hsv(h, s, v * U(rng, 0.4, 0.75));
+  material.accent = Chance(rng, 0.5) ? Hsv(h + Uniform(rng, 120.0, 240.0), Uniform(rng, 0.3, 0.9), Uniform(rng, 0.3, 0.95))
+                                     : Hsv(h, s, v * Uniform(rng, 0.4, 0.75));
   material.pattern = Chance(rng, solid) ? Pattern::kSolid : static_cast<Pattern>(UniformInt(rng, 1, 3));
-  material.period = static_cast<float>(U(rng, period_lo, period_hi));
+  material.period = static_cast<float>(Uniform(rng, period_lo, period_hi));
   return mesh->AddMaterial(material);
 }
 
@@ -172,9 +151,9 @@ void RotateAll(TriangleMesh* m, const Q& rotation) { PlaceTail(m, 0, V::Ones(), 
 // Each generator builds one instance at its natural size (metres, z up, standing on z ~ 0).
 
 void MakeChair(Rng& rng, TriangleMesh* m) {
-  const double w = U(rng, 0.40, 0.55), d = U(rng, 0.42, 0.55), seat_h = U(rng, 0.42, 0.48);
-  const double seat_t = U(rng, 0.03, 0.08), back_h = U(rng, 0.35, 0.55), back_t = U(rng, 0.025, 0.06);
-  const double leg = U(rng, 0.025, 0.05);
+  const double w = Uniform(rng, 0.40, 0.55), d = Uniform(rng, 0.42, 0.55), seat_h = Uniform(rng, 0.42, 0.48);
+  const double seat_t = Uniform(rng, 0.03, 0.08), back_h = Uniform(rng, 0.35, 0.55), back_t = Uniform(rng, 0.025, 0.06);
+  const double leg = Uniform(rng, 0.025, 0.05);
   const uint16_t frame = Paint(m, rng, Chance(rng, 0.6) ? kWood : kMetal, 0.6, 0.03, 0.1);
   const uint16_t seat = Paint(m, rng, kFabric, 0.4, 0.02, 0.08);
   const uint16_t back = Chance(rng, 0.5) ? seat : frame;
@@ -183,7 +162,7 @@ void MakeChair(Rng& rng, TriangleMesh* m) {
   const int leg_style = UniformInt(rng, 0, 2);
   if (leg_style == 2) {
     // Office chair: a column on a five-armed base with castors.
-    const double column = U(rng, 0.02, 0.035), arm = std::min(w, d) * U(rng, 0.5, 0.6);
+    const double column = Uniform(rng, 0.02, 0.035), arm = std::min(w, d) * Uniform(rng, 0.5, 0.6);
     Cyl(m, column, column, leg_top - 0.08, 1.0, frame, V(0, 0, 0.08));
     for (int i = 0; i < 5; ++i) {
       const double a = 2.0 * kPi * i / 5.0;
@@ -192,7 +171,7 @@ void MakeChair(Rng& rng, TriangleMesh* m) {
       Ell(m, V(0.025, 0.025, 0.025), frame, dir * arm * 0.95 + V(0, 0, 0.025));
     }
   } else {
-    const double inset = U(rng, 0.0, 0.03);
+    const double inset = Uniform(rng, 0.0, 0.03);
     for (int sx : {-1, 1}) {
       for (int sy : {-1, 1}) {
         const double x = sx * (w / 2 - leg / 2 - inset), y = sy * (d / 2 - leg / 2 - inset);
@@ -215,7 +194,7 @@ void MakeChair(Rng& rng, TriangleMesh* m) {
     Box(m, V(w, back_t, back_h), back, V(0, by, seat_h + back_h / 2));
   } else if (back_style == 1) {
     // Two posts, a top rail and vertical slats.
-    const double rail = U(rng, 0.05, 0.12);
+    const double rail = Uniform(rng, 0.05, 0.12);
     for (int sx : {-1, 1}) Box(m, V(leg, back_t, back_h), frame, V(sx * (w / 2 - leg / 2), by, seat_h + back_h / 2));
     Box(m, V(w, back_t, rail), frame, V(0, by, seat_h + back_h - rail / 2));
     const int slats = UniformInt(rng, 2, 5);
@@ -230,7 +209,7 @@ void MakeChair(Rng& rng, TriangleMesh* m) {
     Cyl(m, back_t, back_t, w * 0.95, 1.0, seat, V(-w * 0.475, by - back_t / 2, seat_h + back_h * 0.85), RotY(kPi / 2));
   }
   if (Chance(rng, 0.35)) {
-    const double arm_z = seat_h + U(rng, 0.18, 0.25);
+    const double arm_z = seat_h + Uniform(rng, 0.18, 0.25);
     for (int sx : {-1, 1}) {
       Box(m, V(0.05, d * 0.85, 0.035), frame, V(sx * (w / 2 - 0.025), -d * 0.05, arm_z));
       Box(m, V(0.03, 0.03, arm_z - seat_h), frame, V(sx * (w / 2 - 0.025), -d * 0.4, seat_h + (arm_z - seat_h) / 2));
@@ -239,8 +218,8 @@ void MakeChair(Rng& rng, TriangleMesh* m) {
 }
 
 void MakeBed(Rng& rng, TriangleMesh* m) {
-  const double w = U(rng, 1.4, 2.0), l = U(rng, 1.95, 2.15), top = U(rng, 0.5, 0.6);
-  const double mattress_h = U(rng, 0.18, 0.28), frame_h = top - mattress_h;
+  const double w = Uniform(rng, 1.4, 2.0), l = Uniform(rng, 1.95, 2.15), top = Uniform(rng, 0.5, 0.6);
+  const double mattress_h = Uniform(rng, 0.18, 0.28), frame_h = top - mattress_h;
   const uint16_t frame = Paint(m, rng, Chance(rng, 0.6) ? kWood : kFabric, 0.6, 0.05, 0.2);
   const uint16_t mattress = Paint(m, rng, kPastel, 0.7, 0.05, 0.2);
   const uint16_t blanket = Paint(m, rng, kFabric, 0.3, 0.08, 0.3);
@@ -248,7 +227,7 @@ void MakeBed(Rng& rng, TriangleMesh* m) {
   if (Chance(rng, 0.5)) {
     Box(m, V(w, l, frame_h), frame, V(0, 0, frame_h / 2));
   } else {
-    const double rail = U(rng, 0.1, 0.15), leg_h = frame_h - rail, leg = U(rng, 0.025, 0.045);
+    const double rail = Uniform(rng, 0.1, 0.15), leg_h = frame_h - rail, leg = Uniform(rng, 0.025, 0.045);
     Box(m, V(w, l, rail), frame, V(0, 0, leg_h + rail / 2));
     for (int sx : {-1, 1}) {
       for (int sy : {-1, 1})
@@ -256,22 +235,22 @@ void MakeBed(Rng& rng, TriangleMesh* m) {
     }
   }
   Box(m, V(w - 0.04, l - 0.04, mattress_h), mattress, V(0, 0, frame_h + mattress_h / 2));
-  const double blanket_l = l * U(rng, 0.5, 0.75), drape = U(rng, 0.1, mattress_h);
+  const double blanket_l = l * Uniform(rng, 0.5, 0.75), drape = Uniform(rng, 0.1, mattress_h);
   Box(m, V(w + 0.02, blanket_l, drape + 0.02), blanket,
       V(0, l / 2 - blanket_l / 2 - 0.01, top + 0.02 - (drape + 0.02) / 2));
   const int pillows = w > 1.6 ? 2 : UniformInt(rng, 1, 2);
   const double pillow_w = (w - 0.2) / pillows;
   for (int i = 0; i < pillows; ++i) {
-    Ell(m, V(pillow_w * 0.45, U(rng, 0.15, 0.2), U(rng, 0.05, 0.08)), pillow,
+    Ell(m, V(pillow_w * 0.45, Uniform(rng, 0.15, 0.2), Uniform(rng, 0.05, 0.08)), pillow,
         V(-w / 2 + 0.1 + pillow_w * (i + 0.5), -l / 2 + 0.28, top + 0.05));
   }
   const int boards = UniformInt(rng, 0, 2);
   if (boards >= 1) {
-    const double t = U(rng, 0.04, 0.08), h = U(rng, 0.9, 1.3);
+    const double t = Uniform(rng, 0.04, 0.08), h = Uniform(rng, 0.9, 1.3);
     Box(m, V(w + 0.04, t, h), frame, V(0, -l / 2 - t / 2, h / 2));
   }
   if (boards == 2) {
-    const double t = U(rng, 0.04, 0.08), h = U(rng, 0.45, 0.7);
+    const double t = Uniform(rng, 0.04, 0.08), h = Uniform(rng, 0.45, 0.7);
     Box(m, V(w + 0.04, t, h), frame, V(0, l / 2 + t / 2, h / 2));
   }
 }
@@ -281,18 +260,18 @@ void MakeToilet(Rng& rng, TriangleMesh* m) {
   const int seat_style = UniformInt(rng, 0, 2);
   const uint16_t seat = seat_style == 0 ? ceramic : Paint(m, rng, seat_style == 1 ? kWood : kAnyColor, 0.8, 0.02, 0.06);
   const uint16_t metal = Paint(m, rng, kMetal, 1.0, 0.01, 0.02);
-  const double seat_h = U(rng, 0.38, 0.43), bowl_rx = U(rng, 0.17, 0.21);
-  const double bowl_ry = Chance(rng, 0.5) ? U(rng, 0.23, 0.25) : U(rng, 0.26, 0.3), bowl_y = -U(rng, 0.02, 0.06);
-  const double ped_h = seat_h * U(rng, 0.5, 0.65);
-  Cyl(m, bowl_rx * U(rng, 0.55, 0.7), bowl_ry * U(rng, 0.6, 0.75), ped_h, U(rng, 0.8, 0.95), ceramic,
+  const double seat_h = Uniform(rng, 0.38, 0.43), bowl_rx = Uniform(rng, 0.17, 0.21);
+  const double bowl_ry = Chance(rng, 0.5) ? Uniform(rng, 0.23, 0.25) : Uniform(rng, 0.26, 0.3), bowl_y = -Uniform(rng, 0.02, 0.06);
+  const double ped_h = seat_h * Uniform(rng, 0.5, 0.65);
+  Cyl(m, bowl_rx * Uniform(rng, 0.55, 0.7), bowl_ry * Uniform(rng, 0.6, 0.75), ped_h, Uniform(rng, 0.8, 0.95), ceramic,
       V(0, bowl_y + 0.05, 0));
   const double bowl_bottom = ped_h * 0.7;
   Cyl(m, bowl_rx * 0.7, bowl_ry * 0.7, seat_h - 0.03 - bowl_bottom, 1.0 / 0.7, ceramic, V(0, bowl_y, bowl_bottom));
   Cyl(m, bowl_rx * 1.02, bowl_ry * 1.02, 0.025, 1.0, seat, V(0, bowl_y, seat_h - 0.03));
   // Tank: a box, a rounded tank or a low one.
   const int tank_style = UniformInt(rng, 0, 2);
-  const double tank_w = U(rng, 0.36, 0.46), tank_d = U(rng, 0.17, 0.22);
-  const double tank_h = tank_style == 2 ? U(rng, 0.22, 0.3) : U(rng, 0.3, 0.42);
+  const double tank_w = Uniform(rng, 0.36, 0.46), tank_d = Uniform(rng, 0.17, 0.22);
+  const double tank_h = tank_style == 2 ? Uniform(rng, 0.22, 0.3) : Uniform(rng, 0.3, 0.42);
   const double tank_y = bowl_y + bowl_ry + tank_d / 2 - 0.04, tank_z = seat_h - 0.05;
   Box(m, V(bowl_rx, tank_d * 0.8, tank_z), ceramic, V(0, tank_y, tank_z / 2));
   if (tank_style == 1) {
@@ -312,11 +291,11 @@ void MakeToilet(Rng& rng, TriangleMesh* m) {
 }
 
 void MakeCouch(Rng& rng, TriangleMesh* m) {
-  const double w = U(rng, 1.6, 2.4), d = U(rng, 0.8, 1.0), h = U(rng, 0.75, 0.9), seat_h = U(rng, 0.4, 0.46);
-  const double leg_h = Chance(rng, 0.7) ? U(rng, 0.05, 0.15) : 0.0;
+  const double w = Uniform(rng, 1.6, 2.4), d = Uniform(rng, 0.8, 1.0), h = Uniform(rng, 0.75, 0.9), seat_h = Uniform(rng, 0.4, 0.46);
+  const double leg_h = Chance(rng, 0.7) ? Uniform(rng, 0.05, 0.15) : 0.0;
   const bool arms = Chance(rng, 0.85), rounded = Chance(rng, 0.5);
-  const double arm_w = arms ? U(rng, 0.1, 0.25) : 0.0, arm_h = U(rng, 0.55, 0.7);
-  const double back_t = U(rng, 0.15, 0.25), cushion_t = U(rng, 0.1, 0.16);
+  const double arm_w = arms ? Uniform(rng, 0.1, 0.25) : 0.0, arm_h = Uniform(rng, 0.55, 0.7);
+  const double back_t = Uniform(rng, 0.15, 0.25), cushion_t = Uniform(rng, 0.1, 0.16);
   const uint16_t cover = Paint(m, rng, kFabric, 0.5, 0.03, 0.12);
   const uint16_t cushion = Chance(rng, 0.6) ? cover : Paint(m, rng, kFabric, 0.5, 0.03, 0.12);
   const uint16_t legs = Paint(m, rng, Chance(rng, 0.5) ? kWood : kMetal, 0.8, 0.02, 0.05);
@@ -340,17 +319,17 @@ void MakeCouch(Rng& rng, TriangleMesh* m) {
   const int seats = w > 2.0 ? UniformInt(rng, 2, 3) : UniformInt(rng, 1, 2);
   const double cw = inner / seats;
   const bool back_cushions = Chance(rng, 0.5);
-  const double bc_t = U(rng, 0.1, 0.16), bc_h = h - seat_h - U(rng, 0.02, 0.1);
+  const double bc_t = Uniform(rng, 0.1, 0.16), bc_h = h - seat_h - Uniform(rng, 0.02, 0.1);
   for (int i = 0; i < seats; ++i) {
     const double x = -inner / 2 + cw * (i + 0.5);
     Box(m, V(cw - 0.01, d - back_t - 0.02, cushion_t), cushion, V(x, -back_t / 2, base_top + cushion_t / 2));
     if (back_cushions) Box(m, V(cw - 0.02, bc_t, bc_h), cushion, V(x, d / 2 - back_t - bc_t / 2, seat_h + bc_h / 2));
   }
   if (leg_h > 0.0) {
-    const double r = U(rng, 0.015, 0.03);
+    const double r = Uniform(rng, 0.015, 0.03);
     for (int sx : {-1, 1}) {
       for (int sy : {-1, 1})
-        Cyl(m, r, r, leg_h, U(rng, 1.0, 1.4), legs, V(sx * (w / 2 - 0.06), sy * (d / 2 - 0.06), 0));
+        Cyl(m, r, r, leg_h, Uniform(rng, 1.0, 1.4), legs, V(sx * (w / 2 - 0.06), sy * (d / 2 - 0.06), 0));
     }
   }
   const int pillows = UniformInt(rng, 0, 2);
@@ -368,7 +347,7 @@ void AddPot(Rng& rng, TriangleMesh* m, double r, double h) {
   const uint16_t soil = Paint(m, rng, Palette{20, 35, 0.4, 0.7, 0.12, 0.3}, 1.0, 0.01, 0.02);
   const int style = UniformInt(rng, 0, 2);
   if (style == 0) {
-    const double ratio = U(rng, 0.65, 0.85);
+    const double ratio = Uniform(rng, 0.65, 0.85);
     Cyl(m, r * ratio, r * ratio, h, 1.0 / ratio, pot, V::Zero());
   } else if (style == 1) {
     Box(m, V(2 * r, 2 * r, h), pot, V(0, 0, h / 2));
@@ -380,8 +359,8 @@ void AddPot(Rng& rng, TriangleMesh* m, double r, double h) {
 }
 
 void MakePottedPlant(Rng& rng, TriangleMesh* m) {
-  const double height = U(rng, 0.6, 1.3), width = U(rng, 0.4, 0.6), radius = width / 2;
-  const double pot_h = std::min(U(rng, 0.2, 0.38), 0.4 * height), pot_r = std::min(U(rng, 0.12, 0.2), radius * 0.8);
+  const double height = Uniform(rng, 0.6, 1.3), width = Uniform(rng, 0.4, 0.6), radius = width / 2;
+  const double pot_h = std::min(Uniform(rng, 0.2, 0.38), 0.4 * height), pot_r = std::min(Uniform(rng, 0.12, 0.2), radius * 0.8);
   AddPot(rng, m, pot_r, pot_h);
   const uint16_t leaf = Paint(m, rng, kLeaf, 0.5, 0.02, 0.08);
   const uint16_t leaf2 = Paint(m, rng, kLeaf, 0.5, 0.02, 0.08);
@@ -391,47 +370,47 @@ void MakePottedPlant(Rng& rng, TriangleMesh* m) {
   if (style == 0) {
     // Bush: a cluster of leafy balls; the first reaches the full height, the next two the full width.
     const int balls = UniformInt(rng, 5, 9);
-    const double a0 = U(rng, 0, 2 * kPi);
+    const double a0 = Uniform(rng, 0, 2 * kPi);
     for (int i = 0; i < balls; ++i) {
-      const double r = std::min(U(rng, 0.35, 0.5) * radius, foliage_h / 2), rz = r * U(rng, 0.8, 1.2);
-      const double a = i == 2 ? a0 + kPi : i == 1 ? a0 : U(rng, 0, 2 * kPi);
-      const double dist = i == 0 ? 0.0 : i <= 2 ? radius - r : U(rng, 0.0, radius - r);
-      const double z = i == 0 ? height - rz : pot_h + U(rng, r * 0.6, std::max(r * 0.6, foliage_h - rz));
+      const double r = std::min(Uniform(rng, 0.35, 0.5) * radius, foliage_h / 2), rz = r * Uniform(rng, 0.8, 1.2);
+      const double a = i == 2 ? a0 + kPi : i == 1 ? a0 : Uniform(rng, 0, 2 * kPi);
+      const double dist = i == 0 ? 0.0 : i <= 2 ? radius - r : Uniform(rng, 0.0, radius - r);
+      const double z = i == 0 ? height - rz : pot_h + Uniform(rng, r * 0.6, std::max(r * 0.6, foliage_h - rz));
       Ell(m, V(r, r, rz), Chance(rng, 0.5) ? leaf : leaf2, V(dist * std::cos(a), dist * std::sin(a), z));
     }
   } else if (style == 1) {
     // Tree: a trunk and a crown of balls at the top.
-    const double r = radius * U(rng, 0.45, 0.6), crown_z = height - r;
-    Rod(m, V(0, 0, pot_h - 0.05), V(0, 0, crown_z), U(rng, 0.015, 0.03), 0.012, trunk);
+    const double r = radius * Uniform(rng, 0.45, 0.6), crown_z = height - r;
+    Rod(m, V(0, 0, pot_h - 0.05), V(0, 0, crown_z), Uniform(rng, 0.015, 0.03), 0.012, trunk);
     const int balls = UniformInt(rng, 3, 5);
     for (int i = 0; i < balls; ++i) {
-      const double a = 2 * kPi * i / balls + U(rng, -0.3, 0.3), dist = radius - r;
-      Ell(m, V(r, r, r * U(rng, 0.7, 1.0)), i % 2 ? leaf : leaf2,
-          V(dist * std::cos(a), dist * std::sin(a), crown_z - U(rng, 0.0, 0.3) * foliage_h * 0.3));
+      const double a = 2 * kPi * i / balls + Uniform(rng, -0.3, 0.3), dist = radius - r;
+      Ell(m, V(r, r, r * Uniform(rng, 0.7, 1.0)), i % 2 ? leaf : leaf2,
+          V(dist * std::cos(a), dist * std::sin(a), crown_z - Uniform(rng, 0.0, 0.3) * foliage_h * 0.3));
     }
   } else if (style == 2) {
     // Leafy: long leaves radiating up and out from the pot, the first one to the full height.
     const int leaves = UniformInt(rng, 6, 11);
     for (int i = 0; i < leaves; ++i) {
-      const double a = 2 * kPi * i / leaves + U(rng, -0.2, 0.2);
-      const double e = i == 0 ? std::atan2(foliage_h, radius * 0.5) : U(rng, 0.5, 1.3);
+      const double a = 2 * kPi * i / leaves + Uniform(rng, -0.2, 0.2);
+      const double e = i == 0 ? std::atan2(foliage_h, radius * 0.5) : Uniform(rng, 0.5, 1.3);
       const V dir(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e));
       const double half = std::min(radius / std::max(std::cos(e), 1e-3), foliage_h / std::sin(e)) / 2;
-      Ell(m, V(U(rng, 0.03, 0.06), 0.01, half), i % 2 ? leaf : leaf2, V(0, 0, pot_h) + dir * half,
+      Ell(m, V(Uniform(rng, 0.03, 0.06), 0.01, half), i % 2 ? leaf : leaf2, V(0, 0, pot_h) + dir * half,
           Q::FromTwoVectors(V::UnitZ(), dir));
     }
   } else {
     // Upright blades (snake plant) leaning out; the first is full height, the first two reach the full width.
     const int blades = UniformInt(rng, 5, 9);
-    const double a0 = U(rng, 0, 2 * kPi);
+    const double a0 = Uniform(rng, 0, 2 * kPi);
     for (int i = 0; i < blades; ++i) {
-      const double bh = i == 0 ? foliage_h : foliage_h * U(rng, 0.6, 1.0);
-      const double a = i <= 1 ? a0 + i * kPi : U(rng, 0, 2 * kPi), reach = (i <= 1 ? 0.9 : U(rng, 0.3, 0.9)) * radius;
+      const double bh = i == 0 ? foliage_h : foliage_h * Uniform(rng, 0.6, 1.0);
+      const double a = i <= 1 ? a0 + i * kPi : Uniform(rng, 0, 2 * kPi), reach = (i <= 1 ? 0.9 : Uniform(rng, 0.3, 0.9)) * radius;
       const V base(0.3 * pot_r * std::cos(a), 0.3 * pot_r * std::sin(a), pot_h - 0.02);
       const V dir = V((reach - 0.3 * pot_r) * std::cos(a), (reach - 0.3 * pot_r) * std::sin(a), bh).normalized();
       const double len = bh / dir.z();
-      Ell(m, V(U(rng, 0.025, 0.045), 0.01, len / 2), i % 2 ? leaf : leaf2, base + dir * len / 2,
-          Q::FromTwoVectors(V::UnitZ(), dir) * RotZ(U(rng, 0, kPi)));
+      Ell(m, V(Uniform(rng, 0.025, 0.045), 0.01, len / 2), i % 2 ? leaf : leaf2, base + dir * len / 2,
+          Q::FromTwoVectors(V::UnitZ(), dir) * RotZ(Uniform(rng, 0, kPi)));
     }
   }
 }
@@ -442,13 +421,13 @@ void MakeBag(Rng& rng, TriangleMesh* m) {
   const int style = UniformInt(rng, 0, 3);
   if (style == 0) {
     // Tote with two strap handles.
-    const double w = U(rng, 0.32, 0.45), d = U(rng, 0.1, 0.18), h = U(rng, 0.28, 0.4);
-    FrustumBox(m, {w * U(rng, 0.8, 1.0), d}, {w, d * 0.9}, h, body, V::Zero());
-    const double hx = w * U(rng, 0.18, 0.3), hz = U(rng, 0.1, 0.2), hr = U(rng, 0.006, 0.012);
+    const double w = Uniform(rng, 0.32, 0.45), d = Uniform(rng, 0.1, 0.18), h = Uniform(rng, 0.28, 0.4);
+    FrustumBox(m, {w * Uniform(rng, 0.8, 1.0), d}, {w, d * 0.9}, h, body, V::Zero());
+    const double hx = w * Uniform(rng, 0.18, 0.3), hz = Uniform(rng, 0.1, 0.2), hr = Uniform(rng, 0.006, 0.012);
     for (int sy : {-1, 1}) Arc(m, V(0, sy * d * 0.3, h), V::UnitX(), V::UnitZ(), hx, hz, hr, trim);
   } else if (style == 1) {
     // Backpack: rounded body, front pocket, shoulder straps and a top loop.
-    const double w = U(rng, 0.26, 0.34), d = U(rng, 0.14, 0.22), h = U(rng, 0.36, 0.48), hb = h - w * 0.3;
+    const double w = Uniform(rng, 0.26, 0.34), d = Uniform(rng, 0.14, 0.22), h = Uniform(rng, 0.36, 0.48), hb = h - w * 0.3;
     Box(m, V(w, d, hb), body, V(0, 0, hb / 2));
     Ell(m, V(w / 2, d / 2, w * 0.3), body, V(0, 0, hb));
     Box(m, V(w * 0.75, d * 0.3, h * 0.35), trim, V(0, -d / 2 - d * 0.15 + 0.005, h * 0.25));
@@ -457,20 +436,20 @@ void MakeBag(Rng& rng, TriangleMesh* m) {
     Arc(m, V(0, 0, h - 0.01), V::UnitX(), V::UnitZ(), 0.04, 0.04, 0.006, trim);
   } else if (style == 2) {
     // Duffel: a lying cylinder with end bands and handles over the top.
-    const double len = U(rng, 0.45, 0.7), r = U(rng, 0.12, 0.18), ry = r * U(rng, 0.85, 1.0);
+    const double len = Uniform(rng, 0.45, 0.7), r = Uniform(rng, 0.12, 0.18), ry = r * Uniform(rng, 0.85, 1.0);
     Cyl(m, r, ry, len, 1.0, body, V(-len / 2, 0, r), RotY(kPi / 2));
     for (double x : {-len / 2 + 0.05, len / 2 - 0.08}) {
       Cyl(m, r * 1.02, ry * 1.02, 0.03, 1.0, trim, V(x, 0, r * 1.02), RotY(kPi / 2));
     }
-    const double hx = len * 0.2, hz = U(rng, 0.08, 0.14);
+    const double hx = len * 0.2, hz = Uniform(rng, 0.08, 0.14);
     for (int sy : {-1, 1}) Arc(m, V(0, sy * ry * 0.3, 2 * r * 0.95), V::UnitX(), V::UnitZ(), hx, hz, 0.01, trim);
   } else {
     // Handbag: a trapezoid with a flap, a clasp and one handle.
-    const double w = U(rng, 0.25, 0.35), d = U(rng, 0.08, 0.13), h = U(rng, 0.16, 0.25);
-    FrustumBox(m, {w, d}, {w * U(rng, 0.7, 0.9), d * 0.6}, h, body, V::Zero());
+    const double w = Uniform(rng, 0.25, 0.35), d = Uniform(rng, 0.08, 0.13), h = Uniform(rng, 0.16, 0.25);
+    FrustumBox(m, {w, d}, {w * Uniform(rng, 0.7, 0.9), d * 0.6}, h, body, V::Zero());
     Box(m, V(w * 0.75, 0.01, h * 0.4), trim, V(0, -0.34 * d - 0.005, h * 0.78));
     Box(m, V(0.025, 0.012, 0.02), trim, V(0, -0.34 * d - 0.012, h * 0.6));
-    Arc(m, V(0, 0, h), V::UnitX(), V::UnitZ(), w * U(rng, 0.25, 0.35), U(rng, 0.08, 0.15), 0.008, trim);
+    Arc(m, V(0, 0, h), V::UnitX(), V::UnitZ(), w * Uniform(rng, 0.25, 0.35), Uniform(rng, 0.08, 0.15), 0.008, trim);
   }
 }
 
@@ -480,66 +459,66 @@ void MakeFigurine(Rng& rng, TriangleMesh* m) {
   const uint16_t statue = Paint(m, rng, palette, 0.6, 0.005, 0.02);
   const uint16_t detail = finish == 2 ? Paint(m, rng, kBright, 0.7, 0.005, 0.02) : statue;
   const uint16_t base = Paint(m, rng, Chance(rng, 0.5) ? kWood : kDark, 0.7, 0.01, 0.03);
-  const double plinth = U(rng, 0.015, 0.04);
+  const double plinth = Uniform(rng, 0.015, 0.04);
   if (Chance(rng, 0.5)) {
-    const double r = U(rng, 0.04, 0.07);
-    Cyl(m, r, r, plinth, U(rng, 0.85, 1.0), base, V::Zero());
+    const double r = Uniform(rng, 0.04, 0.07);
+    Cyl(m, r, r, plinth, Uniform(rng, 0.85, 1.0), base, V::Zero());
   } else {
-    Box(m, V(U(rng, 0.07, 0.14), U(rng, 0.06, 0.12), plinth), base, V(0, 0, plinth / 2));
+    Box(m, V(Uniform(rng, 0.07, 0.14), Uniform(rng, 0.06, 0.12), plinth), base, V(0, 0, plinth / 2));
   }
   const int style = UniformInt(rng, 0, 3);
   if (style == 0) {
     // Standing person with a random arm pose.
-    const double h = U(rng, 0.16, 0.28), head = h * U(rng, 0.06, 0.09), leg = h * U(rng, 0.42, 0.5);
-    const double hip = h * U(rng, 0.08, 0.12), torso = h - leg - 2 * head, stance = U(rng, 0.0, 0.03);
+    const double h = Uniform(rng, 0.16, 0.28), head = h * Uniform(rng, 0.06, 0.09), leg = h * Uniform(rng, 0.42, 0.5);
+    const double hip = h * Uniform(rng, 0.08, 0.12), torso = h - leg - 2 * head, stance = Uniform(rng, 0.0, 0.03);
     for (int sx : {-1, 1})
       Rod(m, V(sx * (hip / 2 + stance), 0, plinth), V(sx * hip / 2, 0, plinth + leg), 0.008, 0.011, statue);
-    Ell(m, V(hip * U(rng, 0.7, 1.0), hip * 0.5, torso / 2), detail, V(0, 0, plinth + leg + torso / 2));
+    Ell(m, V(hip * Uniform(rng, 0.7, 1.0), hip * 0.5, torso / 2), detail, V(0, 0, plinth + leg + torso / 2));
     Ell(m, V(head, head, head * 1.1), statue, V(0, 0, plinth + leg + torso + head));
     const V shoulder(hip * 0.75, 0, plinth + leg + torso * 0.88);
     for (int sx : {-1, 1}) {
-      const double a = U(rng, 0.1, 2.8);
+      const double a = Uniform(rng, 0.1, 2.8);
       const V s(sx * shoulder.x(), 0, shoulder.z());
       Rod(m, s, s + torso * 0.9 * V(sx * std::sin(a), 0, -std::cos(a)), 0.007, 0.006, statue);
     }
     if (Chance(rng, 0.4))
-      Cyl(m, head * 1.1, head * 1.1, head * 0.8, U(rng, 0.0, 1.0), detail, V(0, 0, plinth + leg + torso + head * 1.7));
+      Cyl(m, head * 1.1, head * 1.1, head * 0.8, Uniform(rng, 0.0, 1.0), detail, V(0, 0, plinth + leg + torso + head * 1.7));
   } else if (style == 1) {
     // Four-legged animal.
-    const double l = U(rng, 0.08, 0.14), bw = l * U(rng, 0.2, 0.3), bh = l * U(rng, 0.2, 0.3),
-                 leg = l * U(rng, 0.3, 0.6);
+    const double l = Uniform(rng, 0.08, 0.14), bw = l * Uniform(rng, 0.2, 0.3), bh = l * Uniform(rng, 0.2, 0.3),
+                 leg = l * Uniform(rng, 0.3, 0.6);
     const double z = plinth + leg + bh * 0.6;
     Ell(m, V(l / 2, bw, bh), statue, V(0, 0, z));
     for (int sx : {-1, 1}) {
       for (int sy : {-1, 1})
         Rod(m, V(sx * l * 0.35, sy * bw * 0.6, plinth), V(sx * l * 0.35, sy * bw * 0.6, z), 0.006, 0.009, statue);
     }
-    const double head = bw * U(rng, 0.7, 1.1);
-    const V head_c(l / 2 + head * 0.5, 0, z + bh + head * U(rng, 0.2, 0.8));
+    const double head = bw * Uniform(rng, 0.7, 1.1);
+    const V head_c(l / 2 + head * 0.5, 0, z + bh + head * Uniform(rng, 0.2, 0.8));
     Ell(m, V(head * 1.2, head * 0.8, head * 0.8), detail, head_c);
     for (int sy : {-1, 1})
       Cyl(m, head * 0.3, head * 0.3, head * 0.6, 0.0, statue, head_c + V(-head * 0.3, sy * head * 0.4, head * 0.6));
-    Rod(m, V(-l / 2, 0, z), V(-l / 2 - l * 0.3, 0, z + U(rng, -0.5, 1.0) * bh), 0.005, 0.002, statue);
+    Rod(m, V(-l / 2, 0, z), V(-l / 2 - l * 0.3, 0, z + Uniform(rng, -0.5, 1.0) * bh), 0.005, 0.002, statue);
   } else if (style == 2) {
     // Bust on a column.
-    const double column = U(rng, 0.04, 0.1), cr = U(rng, 0.02, 0.03);
+    const double column = Uniform(rng, 0.04, 0.1), cr = Uniform(rng, 0.02, 0.03);
     Cyl(m, cr, cr, column, 1.0, base, V(0, 0, plinth));
-    const double sw = U(rng, 0.05, 0.07), z = plinth + column;
-    Ell(m, V(sw, U(rng, 0.03, 0.04), U(rng, 0.03, 0.05)), statue, V(0, 0, z + 0.02));
+    const double sw = Uniform(rng, 0.05, 0.07), z = plinth + column;
+    Ell(m, V(sw, Uniform(rng, 0.03, 0.04), Uniform(rng, 0.03, 0.05)), statue, V(0, 0, z + 0.02));
     Cyl(m, 0.012, 0.012, 0.04, 1.0, statue, V(0, 0, z + 0.04));
-    const double head = U(rng, 0.028, 0.04);
+    const double head = Uniform(rng, 0.028, 0.04);
     Ell(m, V(head, head * 1.1, head * 1.25), detail, V(0, 0, z + 0.08 + head));
   } else {
     // Abstract stack of rounded and square pieces.
     const int pieces = UniformInt(rng, 3, 5);
     double z = plinth;
     for (int i = 0; i < pieces; ++i) {
-      const V size(U(rng, 0.03, 0.08), U(rng, 0.03, 0.08), U(rng, 0.03, 0.07));
-      const V c(U(rng, -0.01, 0.01), U(rng, -0.01, 0.01), z + size.z() / 2);
+      const V size(Uniform(rng, 0.03, 0.08), Uniform(rng, 0.03, 0.08), Uniform(rng, 0.03, 0.07));
+      const V c(Uniform(rng, -0.01, 0.01), Uniform(rng, -0.01, 0.01), z + size.z() / 2);
       if (Chance(rng, 0.5)) {
         Ell(m, size / 2, i % 2 ? detail : statue, c);
       } else {
-        Box(m, size, i % 2 ? detail : statue, c, RotZ(U(rng, 0, kPi)));
+        Box(m, size, i % 2 ? detail : statue, c, RotZ(Uniform(rng, 0, kPi)));
       }
       z += size.z() * 0.9;
     }
@@ -547,7 +526,7 @@ void MakeFigurine(Rng& rng, TriangleMesh* m) {
 }
 
 void MakePlant(Rng& rng, TriangleMesh* m) {
-  const double pot_r = U(rng, 0.04, 0.07), pot_h = U(rng, 0.05, 0.1);
+  const double pot_r = Uniform(rng, 0.04, 0.07), pot_h = Uniform(rng, 0.05, 0.1);
   AddPot(rng, m, pot_r, pot_h);
   const uint16_t green = Paint(m, rng, kLeaf, 0.5, 0.005, 0.02);
   const uint16_t green2 = Paint(m, rng, kLeaf, 0.6, 0.005, 0.02);
@@ -557,7 +536,7 @@ void MakePlant(Rng& rng, TriangleMesh* m) {
     const int layers = UniformInt(rng, 2, 3);
     for (int k = 0; k < layers; ++k) {
       const int leaves = UniformInt(rng, 6, 10);
-      const double len = U(rng, 0.04, 0.08) * (1.0 - 0.25 * k), e = 0.3 + 0.35 * k;
+      const double len = Uniform(rng, 0.04, 0.08) * (1.0 - 0.25 * k), e = 0.3 + 0.35 * k;
       for (int i = 0; i < leaves; ++i) {
         const double a = 2 * kPi * (i + 0.5 * k) / leaves;
         const V dir(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e));
@@ -572,11 +551,11 @@ void MakePlant(Rng& rng, TriangleMesh* m) {
     const int stems = UniformInt(rng, 1, 3);
     const int petals = UniformInt(rng, 5, 8);
     for (int s = 0; s < stems; ++s) {
-      const double a = 2 * kPi * s / stems, lean = stems == 1 ? 0.0 : U(rng, 0.02, 0.05);
-      const V top(lean * std::cos(a), lean * std::sin(a), pot_h + U(rng, 0.12, 0.3));
+      const double a = 2 * kPi * s / stems, lean = stems == 1 ? 0.0 : Uniform(rng, 0.02, 0.05);
+      const V top(lean * std::cos(a), lean * std::sin(a), pot_h + Uniform(rng, 0.12, 0.3));
       Rod(m, V(0, 0, pot_h - 0.01), top, 0.003, 0.003, green);
       Ell(m, V(0.02, 0.008, 0.004), green2, (V(0, 0, pot_h) + top) / 2 + V(0.015, 0, 0), RotY(-0.4));
-      const double pr = U(rng, 0.015, 0.03);
+      const double pr = Uniform(rng, 0.015, 0.03);
       for (int p = 0; p < petals; ++p) {
         const double b = 2 * kPi * p / petals;
         Ell(m, V(pr, pr * 0.45, 0.004), petal, top + V(pr * std::cos(b), pr * std::sin(b), 0), RotZ(b));
@@ -587,22 +566,22 @@ void MakePlant(Rng& rng, TriangleMesh* m) {
     // Grass tuft: thin blades leaning outwards.
     const int blades = UniformInt(rng, 10, 18);
     for (int i = 0; i < blades; ++i) {
-      const double a = U(rng, 0, 2 * kPi), e = kPi / 2 - U(rng, 0.0, 0.6), len = U(rng, 0.1, 0.25);
+      const double a = Uniform(rng, 0, 2 * kPi), e = kPi / 2 - Uniform(rng, 0.0, 0.6), len = Uniform(rng, 0.1, 0.25);
       const V dir(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e));
       Ell(m, V(0.006, 0.002, len / 2), i % 2 ? green : green2, V(0, 0, pot_h) + dir * len / 2,
           Q::FromTwoVectors(V::UnitZ(), dir) * RotZ(a));
     }
   } else {
     // Cactus: a column with arms and a flower on top.
-    const double r = U(rng, 0.025, 0.045), h = U(rng, 0.1, 0.25);
+    const double r = Uniform(rng, 0.025, 0.045), h = Uniform(rng, 0.1, 0.25);
     Cyl(m, r, r, h, 1.0, green, V(0, 0, pot_h - 0.01));
     Ell(m, V(r, r, r * 0.8), green, V(0, 0, pot_h - 0.01 + h));
     const int arms = UniformInt(rng, 0, 2);
     for (int i = 0; i < arms; ++i) {
-      const double sx = i == 0 ? 1.0 : -1.0, z = pot_h + h * U(rng, 0.3, 0.6), ar = r * 0.55;
+      const double sx = i == 0 ? 1.0 : -1.0, z = pot_h + h * Uniform(rng, 0.3, 0.6), ar = r * 0.55;
       const V elbow(sx * (r + 0.03), 0, z);
       Rod(m, V(0, 0, z), elbow, ar, ar, green);
-      Rod(m, elbow, elbow + V(0, 0, U(rng, 0.03, 0.08)), ar, ar * 0.9, green);
+      Rod(m, elbow, elbow + V(0, 0, Uniform(rng, 0.03, 0.08)), ar, ar * 0.9, green);
     }
     if (Chance(rng, 0.5))
       Ell(m, V(r * 0.5, r * 0.5, r * 0.3), Paint(m, rng, kBright, 1.0, 0.01, 0.02), V(0, 0, pot_h + h + r * 0.7));
@@ -618,7 +597,7 @@ void MakePuzzleToy(Rng& rng, TriangleMesh* m) {
   if (style == 0) {
     // Twisty cube of n x n x n cubies.
     const int n = UniformInt(rng, 2, 4);
-    const double c = U(rng, 0.015, 0.025), pitch = c * 1.06;
+    const double c = Uniform(rng, 0.015, 0.025), pitch = c * 1.06;
     const uint16_t core = Paint(m, rng, kDark, 1.0, 0.01, 0.02);
     Box(m, V::Constant(n * pitch * 0.98), core, V(0, 0, n * pitch / 2));
     for (int i = 0; i < n; ++i) {
@@ -632,32 +611,32 @@ void MakePuzzleToy(Rng& rng, TriangleMesh* m) {
     }
   } else if (style == 1) {
     // Stacking rings on a pole.
-    const double r0 = U(rng, 0.05, 0.07), base_h = 0.015;
+    const double r0 = Uniform(rng, 0.05, 0.07), base_h = 0.015;
     const uint16_t wood = Paint(m, rng, kWood, 0.7, 0.01, 0.03);
     Cyl(m, r0, r0, base_h, 1.0, wood, V::Zero());
     const int rings = UniformInt(rng, 4, 7);
-    const double t = U(rng, 0.018, 0.028);
+    const double t = Uniform(rng, 0.018, 0.028);
     Cyl(m, 0.008, 0.008, rings * t + 0.02, 1.0, wood, V(0, 0, base_h));
     for (int i = 0; i < rings; ++i) {
       const double r = r0 * (0.95 - 0.5 * i / std::max(1, rings - 1));
-      Cyl(m, r, r, t * 0.95, U(rng, 0.85, 1.0), pick(), V(0, 0, base_h + i * t));
+      Cyl(m, r, r, t * 0.95, Uniform(rng, 0.85, 1.0), pick(), V(0, 0, base_h + i * t));
     }
     Ell(m, V::Constant(0.014), pick(), V(0, 0, base_h + rings * t + 0.02));
   } else if (style == 2) {
     // Shape sorter: a patterned box with shapes on top.
-    const double s = U(rng, 0.12, 0.18), h = s * U(rng, 0.6, 1.0);
+    const double s = Uniform(rng, 0.12, 0.18), h = s * Uniform(rng, 0.6, 1.0);
     const uint16_t box = Paint(m, rng, kBright, 0.2, 0.01, 0.04);
-    Box(m, V(s, s * U(rng, 0.8, 1.0), h), box, V(0, 0, h / 2));
+    Box(m, V(s, s * Uniform(rng, 0.8, 1.0), h), box, V(0, 0, h / 2));
     const int shapes = UniformInt(rng, 3, 4);
     for (int i = 0; i < shapes; ++i) {
       const double a = 2 * kPi * i / shapes, q = s * 0.25;
       const V at(q * std::cos(a), q * std::sin(a), h);
-      const double size = s * U(rng, 0.12, 0.2);
+      const double size = s * Uniform(rng, 0.12, 0.2);
       const int kind = UniformInt(rng, 0, 2);
       if (kind == 0) {
         Cyl(m, size / 2, size / 2, size, 1.0, pick(), at);
       } else if (kind == 1) {
-        Box(m, V::Constant(size), pick(), at + V(0, 0, size / 2), RotZ(U(rng, 0, kPi)));
+        Box(m, V::Constant(size), pick(), at + V(0, 0, size / 2), RotZ(Uniform(rng, 0, kPi)));
       } else {
         AddCylinder(m, static_cast<float>(size / 2), static_cast<float>(size * 0.3), static_cast<float>(size),
                     UniformInt(rng, 3, 6), pick(), Rigid3d(Q::Identity(), at));
@@ -666,7 +645,7 @@ void MakePuzzleToy(Rng& rng, TriangleMesh* m) {
   } else {
     // Block tower: layers of three blocks in alternating directions, some pulled out.
     const int layers = UniformInt(rng, 5, 10);
-    const double len = U(rng, 0.06, 0.08), bw = len / 3, bh = U(rng, 0.012, 0.018);
+    const double len = Uniform(rng, 0.06, 0.08), bw = len / 3, bh = Uniform(rng, 0.012, 0.018);
     const bool colored = Chance(rng, 0.5);
     const uint16_t wood = Paint(m, rng, kWood, 0.5, 0.005, 0.02);
     for (int k = 0; k < layers; ++k) {
@@ -700,27 +679,27 @@ void MakeVehicleToy(Rng& rng, TriangleMesh* m) {
   const int style = UniformInt(rng, 0, 3);
   if (style == 0) {
     // Car: chassis, glass cabin with a roof, headlights, four wheels.
-    const double l = U(rng, 0.14, 0.22), w = l * U(rng, 0.4, 0.5), r = l * U(rng, 0.1, 0.14), tw = r * 0.6;
-    const double ch = l * U(rng, 0.16, 0.22), z0 = r * 0.6;
+    const double l = Uniform(rng, 0.14, 0.22), w = l * Uniform(rng, 0.4, 0.5), r = l * Uniform(rng, 0.1, 0.14), tw = r * 0.6;
+    const double ch = l * Uniform(rng, 0.16, 0.22), z0 = r * 0.6;
     Box(m, V(l, w, ch), body, V(0, 0, z0 + ch / 2));
-    const double cab_h = l * U(rng, 0.14, 0.2), cab_x = l * U(rng, -0.1, 0.05), roof_l = l * U(rng, 0.3, 0.45);
-    FrustumBox(m, {l * U(rng, 0.45, 0.6), w * 0.9}, {roof_l, w * 0.75}, cab_h, glass, V(cab_x, 0, z0 + ch));
+    const double cab_h = l * Uniform(rng, 0.14, 0.2), cab_x = l * Uniform(rng, -0.1, 0.05), roof_l = l * Uniform(rng, 0.3, 0.45);
+    FrustumBox(m, {l * Uniform(rng, 0.45, 0.6), w * 0.9}, {roof_l, w * 0.75}, cab_h, glass, V(cab_x, 0, z0 + ch));
     Box(m, V(roof_l, w * 0.76, 0.004), body, V(cab_x, 0, z0 + ch + cab_h));
     for (int sy : {-1, 1}) Box(m, V(0.004, w * 0.2, ch * 0.25), light, V(l / 2, sy * w * 0.3, z0 + ch * 0.6));
-    const double ax = l * U(rng, 0.3, 0.36);
+    const double ax = l * Uniform(rng, 0.3, 0.36);
     for (double x : {-ax, ax}) {
       for (int sy : {-1, 1}) Wheel(m, x, sy, w / 2, r, tw, tyre, hub);
     }
   } else if (style == 1) {
     // Truck: cab in front, cargo box or flatbed behind, six wheels.
-    const double l = U(rng, 0.18, 0.3), w = l * U(rng, 0.3, 0.4), r = l * U(rng, 0.07, 0.1), tw = r * 0.7, z0 = r * 0.7;
-    const double cab_l = l * U(rng, 0.25, 0.32), cab_h = w * U(rng, 0.9, 1.2);
+    const double l = Uniform(rng, 0.18, 0.3), w = l * Uniform(rng, 0.3, 0.4), r = l * Uniform(rng, 0.07, 0.1), tw = r * 0.7, z0 = r * 0.7;
+    const double cab_l = l * Uniform(rng, 0.25, 0.32), cab_h = w * Uniform(rng, 0.9, 1.2);
     Box(m, V(cab_l, w, cab_h), body, V(l / 2 - cab_l / 2, 0, z0 + cab_h / 2));
     Box(m, V(0.004, w * 0.8, cab_h * 0.35), glass, V(l / 2, 0, z0 + cab_h * 0.7));
     const double bed_l = l - cab_l - 0.005;
     Box(m, V(bed_l, w, 0.01), second, V(-l / 2 + bed_l / 2, 0, z0 + 0.005));
     if (Chance(rng, 0.7)) {
-      const double cargo_h = cab_h * U(rng, 1.0, 1.4);
+      const double cargo_h = cab_h * Uniform(rng, 1.0, 1.4);
       Box(m, V(bed_l, w * 1.05, cargo_h), second, V(-l / 2 + bed_l / 2, 0, z0 + 0.01 + cargo_h / 2));
     }
     for (double x : {l / 2 - cab_l / 2, -l * 0.2, -l * 0.38}) {
@@ -728,7 +707,7 @@ void MakeVehicleToy(Rng& rng, TriangleMesh* m) {
     }
   } else if (style == 2) {
     // Bus: a long body with a band of windows.
-    const double l = U(rng, 0.2, 0.3), w = l * U(rng, 0.25, 0.32), h = w * U(rng, 1.0, 1.3), r = l * U(rng, 0.06, 0.08);
+    const double l = Uniform(rng, 0.2, 0.3), w = l * Uniform(rng, 0.25, 0.32), h = w * Uniform(rng, 1.0, 1.3), r = l * Uniform(rng, 0.06, 0.08);
     const double tw = r * 0.7, z0 = r * 0.7;
     Box(m, V(l, w, h), body, V(0, 0, z0 + h / 2));
     Box(m, V(l * 0.9, w + 0.004, h * 0.28), glass, V(0, 0, z0 + h * 0.68));
@@ -738,11 +717,11 @@ void MakeVehicleToy(Rng& rng, TriangleMesh* m) {
     }
   } else {
     // Tractor: big rear wheels, small front wheels, bonnet, open cabin and exhaust.
-    const double l = U(rng, 0.14, 0.2), track = l * U(rng, 0.55, 0.7), rr = l * U(rng, 0.22, 0.28);
-    const double rf = rr * U(rng, 0.45, 0.6), bw = track * 0.5;
-    const double bonnet_h = rr * U(rng, 0.7, 1.0), z0 = rf * 1.2;
+    const double l = Uniform(rng, 0.14, 0.2), track = l * Uniform(rng, 0.55, 0.7), rr = l * Uniform(rng, 0.22, 0.28);
+    const double rf = rr * Uniform(rng, 0.45, 0.6), bw = track * 0.5;
+    const double bonnet_h = rr * Uniform(rng, 0.7, 1.0), z0 = rf * 1.2;
     Box(m, V(l * 0.75, bw, bonnet_h), body, V(l * 0.1, 0, z0 + bonnet_h / 2));
-    const double cab_x = -l * 0.28, cab_h = rr * U(rng, 1.2, 1.6), cab_w = track * 0.7;
+    const double cab_x = -l * 0.28, cab_h = rr * Uniform(rng, 1.2, 1.6), cab_w = track * 0.7;
     for (int sx : {-1, 1}) {
       for (int sy : {-1, 1}) {
         Rod(m, V(cab_x + sx * l * 0.12, sy * cab_w / 2, z0),
@@ -770,35 +749,35 @@ void MakeLotion(Rng& rng, TriangleMesh* m) {
   const int style = UniformInt(rng, 0, 3);
   if (style == 0) {
     // Round bottle with shoulder, neck and cap.
-    const double r = U(rng, 0.022, 0.035), h = U(rng, 0.1, 0.18);
+    const double r = Uniform(rng, 0.022, 0.035), h = Uniform(rng, 0.1, 0.18);
     Cyl(m, r, r, h * 0.8, 1.0, bottle, V::Zero());
-    Cyl(m, r, r, h * 0.1, U(rng, 0.4, 0.6), bottle, V(0, 0, h * 0.8));
+    Cyl(m, r, r, h * 0.1, Uniform(rng, 0.4, 0.6), bottle, V(0, 0, h * 0.8));
     Cyl(m, r * 0.35, r * 0.35, h * 0.04, 1.0, bottle, V(0, 0, h * 0.9));
-    Cyl(m, r * U(rng, 0.45, 0.8), r * U(rng, 0.45, 0.8), h * U(rng, 0.08, 0.15), U(rng, 0.85, 1.0), cap,
+    Cyl(m, r * Uniform(rng, 0.45, 0.8), r * Uniform(rng, 0.45, 0.8), h * Uniform(rng, 0.08, 0.15), Uniform(rng, 0.85, 1.0), cap,
         V(0, 0, h * 0.94));
-    Label(m, label, r, h * 0.2, h * U(rng, 0.3, 0.5));
+    Label(m, label, r, h * 0.2, h * Uniform(rng, 0.3, 0.5));
   } else if (style == 1) {
     // Oval bottle with a pump.
-    const double rx = U(rng, 0.03, 0.045), ry = rx * U(rng, 0.5, 0.75), h = U(rng, 0.1, 0.17);
+    const double rx = Uniform(rng, 0.03, 0.045), ry = rx * Uniform(rng, 0.5, 0.75), h = Uniform(rng, 0.1, 0.17);
     Cyl(m, rx, ry, h, 1.0, bottle, V::Zero());
-    Cyl(m, rx * 1.02, ry * 1.02, h * U(rng, 0.3, 0.5), 1.0, label, V(0, 0, h * 0.2));
+    Cyl(m, rx * 1.02, ry * 1.02, h * Uniform(rng, 0.3, 0.5), 1.0, label, V(0, 0, h * 0.2));
     Cyl(m, 0.012, 0.012, 0.012, 1.0, cap, V(0, 0, h));
-    const double stem = U(rng, 0.015, 0.03);
+    const double stem = Uniform(rng, 0.015, 0.03);
     Cyl(m, 0.004, 0.004, stem, 1.0, cap, V(0, 0, h + 0.012));
     Box(m, V(0.016, 0.016, 0.01), cap, V(0, 0, h + 0.012 + stem + 0.005));
-    const double nozzle = U(rng, 0.02, 0.03);
+    const double nozzle = Uniform(rng, 0.02, 0.03);
     Box(m, V(nozzle, 0.006, 0.006), cap, V(nozzle / 2 + 0.008, 0, h + 0.012 + stem + 0.006));
   } else if (style == 2) {
     // Tube standing on its cap, flattened and crimped at the top.
-    const double cr = U(rng, 0.012, 0.018), ch = U(rng, 0.012, 0.02), h = U(rng, 0.1, 0.17), tw = U(rng, 0.04, 0.06);
+    const double cr = Uniform(rng, 0.012, 0.018), ch = Uniform(rng, 0.012, 0.02), h = Uniform(rng, 0.1, 0.17), tw = Uniform(rng, 0.04, 0.06);
     Cyl(m, cr, cr, ch, 1.0, cap, V::Zero());
     FrustumBox(m, {cr * 2.6, cr * 2.6}, {tw, 0.006}, h, Chance(rng, 0.5) ? bottle : label, V(0, 0, ch));
     Box(m, V(tw, 0.008, 0.01), bottle, V(0, 0, ch + h));
   } else {
     // Jar with a lid.
-    const double r = U(rng, 0.035, 0.05), h = U(rng, 0.035, 0.06);
+    const double r = Uniform(rng, 0.035, 0.05), h = Uniform(rng, 0.035, 0.06);
     Cyl(m, r, r, h, 1.0, bottle, V::Zero());
-    Cyl(m, r * 1.03, r * 1.03, h * U(rng, 0.3, 0.45), 1.0, cap, V(0, 0, h));
+    Cyl(m, r * 1.03, r * 1.03, h * Uniform(rng, 0.3, 0.45), 1.0, cap, V(0, 0, h));
     Label(m, label, r, h * 0.15, h * 0.6);
   }
 }
@@ -811,8 +790,8 @@ void MakeDollToy(Rng& rng, TriangleMesh* m) {
   if (style == 0 || style == 2) {
     const uint16_t skin = Paint(m, rng, kSkin, 0.95, 0.01, 0.02);
     const uint16_t hair = Paint(m, rng, Chance(rng, 0.8) ? kHair : kBright, 0.8, 0.005, 0.01);
-    const double h = U(rng, 0.2, 0.35), leg = h * U(rng, 0.35, 0.42), head = h * U(rng, 0.1, 0.14);
-    const double torso = h - leg - 2 * head, hip = h * U(rng, 0.06, 0.09);
+    const double h = Uniform(rng, 0.2, 0.35), leg = h * Uniform(rng, 0.35, 0.42), head = h * Uniform(rng, 0.1, 0.14);
+    const double torso = h - leg - 2 * head, hip = h * Uniform(rng, 0.06, 0.09);
     if (style == 0) {
       // Doll: round limbs, a dress or a top with trousers, hair.
       const bool dress = Chance(rng, 0.5);
@@ -826,7 +805,7 @@ void MakeDollToy(Rng& rng, TriangleMesh* m) {
         Ell(m, V(hip * 1.1, hip * 0.7, torso / 2), cloth, V(0, 0, leg + torso / 2));
       }
       for (int sx : {-1, 1}) {
-        const double a = U(rng, 0.1, 0.8);
+        const double a = Uniform(rng, 0.1, 0.8);
         const V s(sx * hip * 1.1, 0, leg + torso * 0.85);
         Rod(m, s, s + torso * 0.85 * V(sx * std::sin(a), 0, -std::cos(a)), 0.008, 0.007, skin);
       }
@@ -850,7 +829,7 @@ void MakeDollToy(Rng& rng, TriangleMesh* m) {
   } else {
     // Plush animal sitting: a teddy bear (round ears) or a bunny (long ears).
     const uint16_t fur = Paint(m, rng, Chance(rng, 0.6) ? kWood : kPastel, 0.5, 0.003, 0.01);
-    const double b = U(rng, 0.06, 0.1), head = b * U(rng, 0.65, 0.8);
+    const double b = Uniform(rng, 0.06, 0.1), head = b * Uniform(rng, 0.65, 0.8);
     Ell(m, V(b, b * 0.8, b * 1.15), fur, V(0, 0, b * 1.15));
     const V hc(0, 0, b * 2.15 + head * 0.8);
     Ell(m, V::Constant(head), fur, hc);
@@ -860,7 +839,7 @@ void MakeDollToy(Rng& rng, TriangleMesh* m) {
       if (style == 1) {
         Ell(m, V(head * 0.3, head * 0.15, head * 0.3), fur, hc + V(sx * head * 0.7, 0, head * 0.7));
       } else {
-        Ell(m, V(head * 0.22, head * 0.1, head * U(rng, 0.8, 1.1)), fur, hc + V(sx * head * 0.4, 0, head * 1.6),
+        Ell(m, V(head * 0.22, head * 0.1, head * Uniform(rng, 0.8, 1.1)), fur, hc + V(sx * head * 0.4, 0, head * 1.6),
             RotY(sx * 0.2));
       }
       Ell(m, V(b * 0.28, b * 0.28, b * 0.6), fur, V(sx * b * 0.95, -b * 0.2, b * 1.3), RotY(sx * 0.5));
@@ -877,7 +856,7 @@ void MakeCartridge(Rng& rng, TriangleMesh* m) {
   const int style = UniformInt(rng, 0, 3);
   if (style == 0) {
     // Game cartridge, standing or lying flat: shell, label, grip ridges, contacts.
-    const double w = U(rng, 0.1, 0.14), t = U(rng, 0.015, 0.025), h = U(rng, 0.07, 0.12), pins = 0.008;
+    const double w = Uniform(rng, 0.1, 0.14), t = Uniform(rng, 0.015, 0.025), h = Uniform(rng, 0.07, 0.12), pins = 0.008;
     Box(m, V(w * 0.8, t * 0.6, pins), metal, V(0, 0, pins / 2));
     Box(m, V(w, t, h), shell, V(0, 0, pins + h / 2));
     Box(m, V(w * 0.8, 0.002, h * 0.55), label, V(0, -t / 2 - 0.001, pins + h * 0.6));
@@ -887,21 +866,21 @@ void MakeCartridge(Rng& rng, TriangleMesh* m) {
     if (Chance(rng, 0.5)) RotateAll(m, RotX(kPi / 2));
   } else if (style == 1) {
     // Ink cartridge: body, nozzle and label.
-    const double w = U(rng, 0.03, 0.05), d = U(rng, 0.04, 0.07), h = U(rng, 0.05, 0.08), nozzle = 0.01;
+    const double w = Uniform(rng, 0.03, 0.05), d = Uniform(rng, 0.04, 0.07), h = Uniform(rng, 0.05, 0.08), nozzle = 0.01;
     FrustumBox(m, {w * 0.4, d * 0.4}, {w * 0.8, d * 0.8}, nozzle, metal, V::Zero());
     Box(m, V(w, d, h), shell, V(0, 0, nozzle + h / 2));
     Box(m, V(0.002, d * 0.8, h * 0.6), label, V(w / 2 + 0.001, 0, nozzle + h * 0.5));
     Box(m, V(w * 0.6, d * 0.3, 0.006), label, V(0, d * 0.2, nozzle + h + 0.003));
   } else if (style == 2) {
     // Retail package standing: printed box, window and hang tab.
-    const double w = U(rng, 0.08, 0.12), d = U(rng, 0.025, 0.045), h = U(rng, 0.12, 0.18);
+    const double w = Uniform(rng, 0.08, 0.12), d = Uniform(rng, 0.025, 0.045), h = Uniform(rng, 0.12, 0.18);
     const uint16_t glass = Paint(m, rng, kGlass, 1.0, 0.01, 0.02);
     Box(m, V(w, d, h), label, V(0, 0, h / 2));
     Box(m, V(w * 0.6, 0.002, h * 0.4), glass, V(0, -d / 2 - 0.001, h * 0.45));
     Box(m, V(w * 0.4, 0.003, h * 0.15), shell, V(0, 0, h + h * 0.075));
   } else {
     // Toner cartridge: a long body with a drum, end caps and a handle.
-    const double l = U(rng, 0.25, 0.35), d = U(rng, 0.06, 0.09), h = U(rng, 0.06, 0.1), r = std::min(d, h) * 0.3;
+    const double l = Uniform(rng, 0.25, 0.35), d = Uniform(rng, 0.06, 0.09), h = Uniform(rng, 0.06, 0.1), r = std::min(d, h) * 0.3;
     Box(m, V(l, d, h), shell, V(0, 0, h / 2));
     Cyl(m, r, r, l * 0.95, 1.0, label, V(-l * 0.475, -d / 2 + r * 0.8, r), RotY(kPi / 2));
     for (int sx : {-1, 1}) Box(m, V(0.012, d * 1.05, h * 1.05), label, V(sx * (l / 2 + 0.006), 0, h * 0.525));
@@ -917,14 +896,14 @@ void MakeSupplement(Rng& rng, TriangleMesh* m) {
   const int style = UniformInt(rng, 0, 3);
   if (style == 0) {
     // Wide jar with a ribbed cap.
-    const double r = U(rng, 0.035, 0.055), h = U(rng, 0.08, 0.13), cr = r * U(rng, 0.8, 0.95);
+    const double r = Uniform(rng, 0.035, 0.055), h = Uniform(rng, 0.08, 0.13), cr = r * Uniform(rng, 0.8, 0.95);
     Cyl(m, r, r, h, 1.0, container, V::Zero());
     Cyl(m, r, r, 0.01, 0.85, container, V(0, 0, h));
-    Cyl(m, cr, cr, U(rng, 0.02, 0.035), 1.0, cap, V(0, 0, h + 0.008));
-    Label(m, label, r, h * 0.12, h * U(rng, 0.5, 0.7));
+    Cyl(m, cr, cr, Uniform(rng, 0.02, 0.035), 1.0, cap, V(0, 0, h + 0.008));
+    Label(m, label, r, h * 0.12, h * Uniform(rng, 0.5, 0.7));
   } else if (style == 1) {
     // Narrow bottle with shoulder, neck and cap.
-    const double r = U(rng, 0.025, 0.035), h = U(rng, 0.1, 0.16);
+    const double r = Uniform(rng, 0.025, 0.035), h = Uniform(rng, 0.1, 0.16);
     Cyl(m, r, r, h * 0.7, 1.0, container, V::Zero());
     Cyl(m, r, r, h * 0.12, 0.45, container, V(0, 0, h * 0.7));
     Cyl(m, r * 0.42, r * 0.42, h * 0.06, 1.0, container, V(0, 0, h * 0.82));
@@ -932,13 +911,13 @@ void MakeSupplement(Rng& rng, TriangleMesh* m) {
     Label(m, label, r, h * 0.1, h * 0.5);
   } else if (style == 2) {
     // Carton with a top flap and a side panel.
-    const double w = U(rng, 0.06, 0.1), d = U(rng, 0.035, 0.06), h = U(rng, 0.1, 0.16);
+    const double w = Uniform(rng, 0.06, 0.1), d = Uniform(rng, 0.035, 0.06), h = Uniform(rng, 0.1, 0.16);
     Box(m, V(w, d, h), label, V(0, 0, h / 2));
     Box(m, V(w, d * 0.5, 0.004), cap, V(0, d * 0.25, h + 0.002));
     Box(m, V(0.002, d * 0.8, h * 0.8), container, V(w / 2 + 0.001, 0, h / 2));
   } else {
     // Standing pouch with a zipper strip and a window.
-    const double w = U(rng, 0.1, 0.16), d = U(rng, 0.03, 0.06), h = U(rng, 0.14, 0.22);
+    const double w = Uniform(rng, 0.1, 0.16), d = Uniform(rng, 0.03, 0.06), h = Uniform(rng, 0.14, 0.22);
     FrustumBox(m, {w, d}, {w, 0.008}, h, label, V::Zero());
     Box(m, V(w, 0.012, 0.012), cap, V(0, 0, h - 0.03));
     Box(m, V(w * 0.4, 0.002, h * 0.3), container, V(0, -d * 0.4 - 0.001, h * 0.3));
@@ -949,7 +928,7 @@ void MakeShoe(Rng& rng, TriangleMesh* m) {
   const uint16_t upper = Paint(m, rng, Chance(rng, 0.4) ? kDark : kFabric, 0.5, 0.005, 0.02);
   const uint16_t sole = Paint(m, rng, Chance(rng, 0.5) ? kCeramic : kDark, 0.9, 0.005, 0.01);
   const uint16_t accent = Paint(m, rng, kBright, 0.7, 0.005, 0.01);
-  const double l = U(rng, 0.24, 0.31), w = l * U(rng, 0.32, 0.4);
+  const double l = Uniform(rng, 0.24, 0.31), w = l * Uniform(rng, 0.32, 0.4);
   const int style = UniformInt(rng, 0, 3);
   // A flat sole from heel (-x) to a rounded toe (+x).
   auto flat_sole = [&](double h) {
@@ -957,12 +936,12 @@ void MakeShoe(Rng& rng, TriangleMesh* m) {
     Cyl(m, w / 2, w / 2, h, 1.0, sole, V(l * 0.3, 0, 0));
   };
   if (style == 0 || style == 1) {
-    const double sole_h = U(rng, 0.02, 0.035), foot_h = U(rng, 0.05, 0.07);
+    const double sole_h = Uniform(rng, 0.02, 0.035), foot_h = Uniform(rng, 0.05, 0.07);
     flat_sole(sole_h);
     Dome(m, V(l * 0.42, w * 0.47, foot_h), upper, V(-l * 0.05, 0, sole_h));
     if (style == 0) {
       // Sneaker: collar, laces and a side stripe.
-      Cyl(m, w * 0.42, w * 0.4, U(rng, 0.03, 0.05), 0.95, upper, V(-l * 0.3, 0, sole_h + 0.02));
+      Cyl(m, w * 0.42, w * 0.4, Uniform(rng, 0.03, 0.05), 0.95, upper, V(-l * 0.3, 0, sole_h + 0.02));
       const int laces = UniformInt(rng, 3, 5);
       for (int i = 0; i < laces; ++i) {
         const double x = -l * 0.1 + l * 0.25 * i / laces, t = (x + l * 0.05) / (l * 0.42);
@@ -971,32 +950,32 @@ void MakeShoe(Rng& rng, TriangleMesh* m) {
       Box(m, V(l * 0.35, w * 0.96, 0.012), accent, V(-l * 0.1, 0, sole_h + foot_h * 0.35));
     } else {
       // Boot: a shaft from the ankle, a rim and a raised heel.
-      const double shaft = U(rng, 0.12, 0.3);
+      const double shaft = Uniform(rng, 0.12, 0.3);
       Cyl(m, w * 0.45, w * 0.43, shaft, 0.98, upper, V(-l * 0.25, 0, sole_h));
       Cyl(m, w * 0.45, w * 0.43, 0.015, 1.0, accent, V(-l * 0.25, 0, sole_h + shaft - 0.005));
-      const double heel = sole_h + U(rng, 0.01, 0.03);
+      const double heel = sole_h + Uniform(rng, 0.01, 0.03);
       Box(m, V(l * 0.22, w * 0.95, heel), sole, V(-l * 0.39, 0, heel / 2));
     }
   } else if (style == 2) {
     // High heel: a heel column, a sloped sole to the ball, a toe cap and a heel counter.
-    const double heel_h = U(rng, 0.05, 0.1), run = l * 0.6, slope = std::atan2(heel_h, run);
+    const double heel_h = Uniform(rng, 0.05, 0.1), run = l * 0.6, slope = std::atan2(heel_h, run);
     FrustumBox(m, {0.012, 0.012}, {0.03, 0.035}, heel_h, sole, V(-l * 0.4, 0, 0));
     Box(m, V(std::hypot(run, heel_h), w * 0.8, 0.008), sole, V(-l * 0.45 + run / 2, 0, heel_h / 2 + 0.004),
         RotY(slope));
     Box(m, V(l * 0.35, w, 0.01), sole, V(l * 0.3, 0, 0.005));
-    Dome(m, V(l * 0.22, w * 0.5, U(rng, 0.03, 0.045)), upper, V(l * 0.28, 0, 0.01));
-    Box(m, V(0.05, w * 0.85, U(rng, 0.04, 0.06)), upper, V(-l * 0.43, 0, heel_h + 0.03));
+    Dome(m, V(l * 0.22, w * 0.5, Uniform(rng, 0.03, 0.045)), upper, V(l * 0.28, 0, 0.01));
+    Box(m, V(0.05, w * 0.85, Uniform(rng, 0.04, 0.06)), upper, V(-l * 0.43, 0, heel_h + 0.03));
     if (Chance(rng, 0.5))
       Arc(m, V(-l * 0.3, 0, heel_h * 0.7 + 0.03), V::UnitY(), V::UnitZ(), w * 0.45, 0.04, 0.003, accent);
   } else {
     // Sandal: a flat sole with straps across and around the heel.
-    flat_sole(U(rng, 0.015, 0.03));
+    flat_sole(Uniform(rng, 0.015, 0.03));
     const int straps = UniformInt(rng, 2, 3);
     for (int i = 0; i < straps; ++i) {
-      Arc(m, V(l * (0.25 - 0.2 * i), 0, 0.02), V::UnitY(), V::UnitZ(), w * 0.48, U(rng, 0.02, 0.04), 0.004,
+      Arc(m, V(l * (0.25 - 0.2 * i), 0, 0.02), V::UnitY(), V::UnitZ(), w * 0.48, Uniform(rng, 0.02, 0.04), 0.004,
           i % 2 ? upper : accent);
     }
-    Arc(m, V(-l * 0.42, 0, 0.02), V::UnitY(), V::UnitZ(), w * 0.45, U(rng, 0.04, 0.07), 0.004, upper);
+    Arc(m, V(-l * 0.42, 0, 0.02), V::UnitY(), V::UnitZ(), w * 0.45, Uniform(rng, 0.04, 0.07), 0.004, upper);
   }
 }
 
@@ -1164,7 +1143,7 @@ ObjectAsset MakeObjectAsset(const CategoryCatalogOptions& options, int category,
   double scale = 1.0;
   if (info.inserted) {
     const Eigen::Vector3f extent = mesh->MaxBound() - mesh->MinBound();
-    scale = U(rng, options.inserted_min_size, options.inserted_max_size) / extent.maxCoeff();
+    scale = Uniform(rng, options.inserted_min_size, options.inserted_max_size) / extent.maxCoeff();
   }
   NormalizeMesh(mesh.get(), scale);
   ObjectAsset asset;

@@ -12,6 +12,7 @@
 #include "common/error.h"
 #include "common/options.h"
 #include "sim/mesh_io.h"
+#include "sim/sampling.h"
 
 namespace smnet::sim {
 namespace {
@@ -35,12 +36,8 @@ constexpr double kWallGap = 0.02;
 constexpr double kTableClearance = 0.8;
 constexpr double kEps = 1e-6;
 
-using Rng = std::mt19937_64;
 using V = Eigen::Vector3d;
 
-double U(Rng& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
-int UniformInt(Rng& rng, int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); }
-bool Chance(Rng& rng, double p) { return U(rng, 0.0, 1.0) < p; }
 
 // An axis-aligned rectangle in the floor plane, metres.
 struct Rect {
@@ -57,16 +54,6 @@ struct Rect {
 
 Rect RectAround(double cx, double cy, double hx, double hy) { return Rect{cx - hx, cy - hy, cx + hx, cy + hy}; }
 
-Rgb Hsv(double h, double s, double v) {
-  h = std::fmod(h, 360.0);
-  if (h < 0.0) h += 360.0;
-  const double c = v * s, x = c * (1.0 - std::abs(std::fmod(h / 60.0, 2.0) - 1.0)), m = v - c;
-  const int sector = static_cast<int>(h / 60.0) % 6;
-  const double r[6] = {c, x, 0, 0, x, c}, g[6] = {x, c, c, x, 0, 0}, b[6] = {0, 0, x, c, c, x};
-  auto q = [](double t) { return static_cast<uint8_t>(std::clamp(std::lround(t * 255.0), 0L, 255L)); };
-  return Rgb(q(r[sector] + m), q(g[sector] + m), q(b[sector] + m));
-}
-
 Material MakeMaterial(const Rgb& base, const Rgb& accent, Pattern pattern, double period) {
   Material material;
   material.base = base;
@@ -78,26 +65,26 @@ Material MakeMaterial(const Rgb& base, const Rgb& accent, Pattern pattern, doubl
 
 // Wood: warm browns with grain stripes (or plain).
 Material Wood(Rng& rng) {
-  const double h = U(rng, 18, 40), s = U(rng, 0.35, 0.7), v = U(rng, 0.3, 0.8);
-  return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * U(rng, 0.6, 0.85)),
-                      Chance(rng, 0.7) ? Pattern::kStripes : Pattern::kSolid, U(rng, 0.03, 0.12));
+  const double h = Uniform(rng, 18, 40), s = Uniform(rng, 0.35, 0.7), v = Uniform(rng, 0.3, 0.8);
+  return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * Uniform(rng, 0.6, 0.85)),
+                      Chance(rng, 0.7) ? Pattern::kStripes : Pattern::kSolid, Uniform(rng, 0.03, 0.12));
 }
 
 // Painted or laminated surfaces: any hue, mostly light, mostly plain.
 Material Painted(Rng& rng) {
-  const double h = U(rng, 0, 360), s = U(rng, 0.0, 0.5), v = U(rng, 0.35, 0.95);
+  const double h = Uniform(rng, 0, 360), s = Uniform(rng, 0.0, 0.5), v = Uniform(rng, 0.35, 0.95);
   return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * 0.8), Chance(rng, 0.8) ? Pattern::kSolid : Pattern::kNoise,
-                      U(rng, 0.05, 0.2));
+                      Uniform(rng, 0.05, 0.2));
 }
 
 // Stone worktops: grey or tinted noise.
 Material Stone(Rng& rng) {
-  const double h = U(rng, 0, 360), s = U(rng, 0.0, 0.2), v = U(rng, 0.3, 0.9);
-  return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * U(rng, 0.6, 0.9)), Pattern::kNoise, U(rng, 0.01, 0.05));
+  const double h = Uniform(rng, 0, 360), s = Uniform(rng, 0.0, 0.2), v = Uniform(rng, 0.3, 0.9);
+  return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * Uniform(rng, 0.6, 0.9)), Pattern::kNoise, Uniform(rng, 0.01, 0.05));
 }
 
 Material Metal(Rng& rng) {
-  const double v = U(rng, 0.4, 0.9);
+  const double v = Uniform(rng, 0.4, 0.9);
   return MakeMaterial(Hsv(0, 0, v), Hsv(0, 0, v), Pattern::kSolid, 0.1);
 }
 
@@ -105,30 +92,30 @@ Material Metal(Rng& rng) {
 Material FloorMaterial(Rng& rng) {
   switch (UniformInt(rng, 0, 2)) {
     case 0: {
-      const double h = U(rng, 18, 40), s = U(rng, 0.35, 0.7), v = U(rng, 0.3, 0.75);
-      return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * U(rng, 0.65, 0.85)), Pattern::kStripes, U(rng, 0.08, 0.2));
+      const double h = Uniform(rng, 18, 40), s = Uniform(rng, 0.35, 0.7), v = Uniform(rng, 0.3, 0.75);
+      return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * Uniform(rng, 0.65, 0.85)), Pattern::kStripes, Uniform(rng, 0.08, 0.2));
     }
     case 1: {
-      const double h = U(rng, 0, 360), s = U(rng, 0.0, 0.35), v = U(rng, 0.6, 0.95);
+      const double h = Uniform(rng, 0, 360), s = Uniform(rng, 0.0, 0.35), v = Uniform(rng, 0.6, 0.95);
       const Rgb accent =
-          Chance(rng, 0.5) ? Hsv(h, s, v * U(rng, 0.5, 0.8)) : Hsv(U(rng, 0, 360), U(rng, 0, 0.5), U(rng, 0.2, 0.9));
-      return MakeMaterial(Hsv(h, s, v), accent, Pattern::kChecker, U(rng, 0.3, 0.6));
+          Chance(rng, 0.5) ? Hsv(h, s, v * Uniform(rng, 0.5, 0.8)) : Hsv(Uniform(rng, 0, 360), Uniform(rng, 0, 0.5), Uniform(rng, 0.2, 0.9));
+      return MakeMaterial(Hsv(h, s, v), accent, Pattern::kChecker, Uniform(rng, 0.3, 0.6));
     }
     default: {
-      const double h = U(rng, 0, 360), s = U(rng, 0.2, 0.6), v = U(rng, 0.3, 0.7);
-      return MakeMaterial(Hsv(h, s, v), Hsv(h + U(rng, -20, 20), s, v * U(rng, 0.6, 0.85)), Pattern::kNoise,
-                          U(rng, 0.03, 0.1));
+      const double h = Uniform(rng, 0, 360), s = Uniform(rng, 0.2, 0.6), v = Uniform(rng, 0.3, 0.7);
+      return MakeMaterial(Hsv(h, s, v), Hsv(h + Uniform(rng, -20, 20), s, v * Uniform(rng, 0.6, 0.85)), Pattern::kNoise,
+                          Uniform(rng, 0.03, 0.1));
     }
   }
 }
 
 // A room's walls: light colours, plain, plaster noise or wallpaper stripes.
 Material WallMaterial(Rng& rng) {
-  const double h = U(rng, 0, 360), s = U(rng, 0.03, 0.35), v = U(rng, 0.65, 0.97);
+  const double h = Uniform(rng, 0, 360), s = Uniform(rng, 0.03, 0.35), v = Uniform(rng, 0.65, 0.97);
   const int kind = UniformInt(rng, 0, 5);
   const Pattern pattern = kind < 4 ? Pattern::kSolid : kind == 4 ? Pattern::kNoise : Pattern::kStripes;
-  return MakeMaterial(Hsv(h, s, v), Hsv(h + U(rng, -30, 30), s + 0.1, v * U(rng, 0.8, 0.92)), pattern,
-                      U(rng, 0.1, 0.3));
+  return MakeMaterial(Hsv(h, s, v), Hsv(h + Uniform(rng, -30, 30), s + 0.1, v * Uniform(rng, 0.8, 0.92)), pattern,
+                      Uniform(rng, 0.1, 0.3));
 }
 
 // Adds an axis-aligned box spanning [lo, hi] (metres) in the mesh frame.
@@ -179,7 +166,7 @@ void Partition(const Rect& r, int k, double m, Rng& rng, std::vector<Rect>* cell
   }
   // Mostly cut across the longer side, so rooms stay compact.
   const bool cut_x_first = (r.Width() >= r.Height()) != Chance(rng, 0.15);
-  const double fraction = U(rng, 0.35, 0.65), jitter = U(rng, -0.1, 0.1);
+  const double fraction = Uniform(rng, 0.35, 0.65), jitter = Uniform(rng, -0.1, 0.1);
   for (int pass = 0; pass < 2; ++pass) {
     const bool cut_x = (pass == 0) == cut_x_first;
     const double length = cut_x ? r.Width() : r.Height(), across = cut_x ? r.Height() : r.Width();
@@ -311,7 +298,7 @@ bool TryLayout(const EnvironmentOptions& options, double area, double aspect, in
     if (tree_edge || Chance(rng, 0.25)) {
       Door door = candidates[c];
       const double half = options.door_width / 2 + DoorMargin(options);
-      door.center = U(rng, spans[c].first + half, spans[c].second - half);
+      door.center = Uniform(rng, spans[c].first + half, spans[c].second - half);
       layout->doors.push_back(door);
     }
   }
@@ -371,11 +358,11 @@ void AddLegs(TriangleMesh* mesh, uint16_t material, double w, double d, double l
 Piece MakeTable(Rng& rng) {
   Piece p;
   p.kind = "table";
-  const double w = U(rng, 0.8, 1.8), d = U(rng, 0.6, 1.0), h = U(rng, 0.72, 0.78), tt = U(rng, 0.03, 0.05);
+  const double w = Uniform(rng, 0.8, 1.8), d = Uniform(rng, 0.6, 1.0), h = Uniform(rng, 0.72, 0.78), tt = Uniform(rng, 0.03, 0.05);
   const uint16_t top = p.mesh.AddMaterial(Chance(rng, 0.7) ? Wood(rng) : Painted(rng));
   const uint16_t legs = Chance(rng, 0.5) ? top : p.mesh.AddMaterial(Chance(rng, 0.5) ? Metal(rng) : Wood(rng));
   AddBoxAt(&p.mesh, V(w, d, tt), top, V(0, 0, h - tt / 2));
-  const double leg = U(rng, 0.04, 0.07), inset = U(rng, 0.02, 0.08);
+  const double leg = Uniform(rng, 0.04, 0.07), inset = Uniform(rng, 0.02, 0.08);
   AddLegs(&p.mesh, legs, w, d, h - tt, leg, Chance(rng, 0.4), inset);
   if (Chance(rng, 0.5)) {
     for (int sy : {-1, 1})
@@ -390,7 +377,7 @@ Piece MakeTable(Rng& rng) {
 Piece MakeCounter(Rng& rng) {
   Piece p;
   p.kind = "counter";
-  const double w = U(rng, 1.2, 2.6), d = U(rng, 0.58, 0.65), h = U(rng, 0.88, 0.94), tt = 0.03, plinth = 0.1;
+  const double w = Uniform(rng, 1.2, 2.6), d = Uniform(rng, 0.58, 0.65), h = Uniform(rng, 0.88, 0.94), tt = 0.03, plinth = 0.1;
   const uint16_t body = p.mesh.AddMaterial(Chance(rng, 0.4) ? Wood(rng) : Painted(rng));
   const uint16_t front = p.mesh.AddMaterial(Chance(rng, 0.5) ? Wood(rng) : Painted(rng));
   const uint16_t top = p.mesh.AddMaterial(Stone(rng));
@@ -414,8 +401,8 @@ Piece MakeCounter(Rng& rng) {
 Piece MakeShelf(Rng& rng, double wall_height) {
   Piece p;
   p.kind = "shelf";
-  const double w = U(rng, 0.6, 1.2), d = U(rng, 0.28, 0.4), panel = 0.02, board = 0.02;
-  const double h = Chance(rng, 0.5) ? U(rng, 0.6, 1.05) : std::min(U(rng, 1.5, 2.0), wall_height - 0.2);
+  const double w = Uniform(rng, 0.6, 1.2), d = Uniform(rng, 0.28, 0.4), panel = 0.02, board = 0.02;
+  const double h = Chance(rng, 0.5) ? Uniform(rng, 0.6, 1.05) : std::min(Uniform(rng, 1.5, 2.0), wall_height - 0.2);
   const uint16_t wood = p.mesh.AddMaterial(Chance(rng, 0.7) ? Wood(rng) : Painted(rng));
   for (int sx : {-1, 1})
     AddBoxAt(&p.mesh, V(panel, d, h - board), wood, V(sx * (w / 2 - panel / 2), 0, (h - board) / 2));
@@ -430,11 +417,11 @@ Piece MakeShelf(Rng& rng, double wall_height) {
     double x = -w / 2 + panel + 0.01;
     const double room = pitch - board - 0.02;
     while (room > 0.1) {
-      const double bt = U(rng, 0.02, 0.05), bh = std::min(U(rng, 0.15, 0.28), room);
+      const double bt = Uniform(rng, 0.02, 0.05), bh = std::min(Uniform(rng, 0.15, 0.28), room);
       if (x + bt > w / 2 - panel - 0.01 || Chance(rng, 0.1)) break;
-      const double v = U(rng, 0.2, 0.8);
+      const double v = Uniform(rng, 0.2, 0.8);
       const uint16_t book = p.mesh.AddMaterial(
-          MakeMaterial(Hsv(U(rng, 0, 360), U(rng, 0.3, 0.9), v), Hsv(0, 0, v), Pattern::kSolid, 0.1));
+          MakeMaterial(Hsv(Uniform(rng, 0, 360), Uniform(rng, 0.3, 0.9), v), Hsv(0, 0, v), Pattern::kSolid, 0.1));
       AddBoxAt(&p.mesh, V(bt, d * 0.7, bh), book, V(x + bt / 2, -0.005, z + board + bh / 2));
       x += bt + 0.002;
     }
@@ -448,7 +435,7 @@ Piece MakeShelf(Rng& rng, double wall_height) {
 Piece MakeCabinet(Rng& rng) {
   Piece p;
   p.kind = "cabinet";
-  const double w = U(rng, 0.5, 1.2), d = U(rng, 0.4, 0.6), h = U(rng, 0.6, 1.0), tt = 0.025, foot = 0.06;
+  const double w = Uniform(rng, 0.5, 1.2), d = Uniform(rng, 0.4, 0.6), h = Uniform(rng, 0.6, 1.0), tt = 0.025, foot = 0.06;
   const uint16_t body = p.mesh.AddMaterial(Chance(rng, 0.6) ? Wood(rng) : Painted(rng));
   const uint16_t front = Chance(rng, 0.5) ? body : p.mesh.AddMaterial(Painted(rng));
   const uint16_t metal = p.mesh.AddMaterial(Metal(rng));
@@ -478,7 +465,7 @@ Piece MakeCabinet(Rng& rng) {
 Piece MakeDesk(Rng& rng) {
   Piece p;
   p.kind = "desk";
-  const double w = U(rng, 1.0, 1.6), d = U(rng, 0.6, 0.8), h = U(rng, 0.72, 0.77), tt = 0.03;
+  const double w = Uniform(rng, 1.0, 1.6), d = Uniform(rng, 0.6, 0.8), h = Uniform(rng, 0.72, 0.77), tt = 0.03;
   const uint16_t top = p.mesh.AddMaterial(Chance(rng, 0.6) ? Wood(rng) : Painted(rng));
   const uint16_t frame = Chance(rng, 0.5) ? top : p.mesh.AddMaterial(Chance(rng, 0.5) ? Metal(rng) : Painted(rng));
   AddBoxAt(&p.mesh, V(w, d, tt), top, V(0, 0, h - tt / 2));
@@ -501,7 +488,7 @@ Piece MakeDesk(Rng& rng) {
 Piece MakeWardrobe(Rng& rng, double wall_height) {
   Piece p;
   p.kind = "wardrobe";
-  const double w = U(rng, 0.9, 1.6), d = U(rng, 0.55, 0.65), h = std::min(U(rng, 1.8, 2.2), wall_height - 0.15);
+  const double w = Uniform(rng, 0.9, 1.6), d = Uniform(rng, 0.55, 0.65), h = std::min(Uniform(rng, 1.8, 2.2), wall_height - 0.15);
   const double plinth = 0.08, crown = 0.04;
   const uint16_t body = p.mesh.AddMaterial(Chance(rng, 0.6) ? Wood(rng) : Painted(rng));
   const uint16_t front = Chance(rng, 0.5) ? body : p.mesh.AddMaterial(Painted(rng));
@@ -564,7 +551,7 @@ bool WallPlacement(Rng& rng, const Rect& interior, int side, double w, double d,
   const bool along_x = side < 2;
   const double length = along_x ? interior.Width() : interior.Height();
   if (length < w + 2 * gap) return false;
-  const double s = U(rng, w / 2 + gap, length - w / 2 - gap);
+  const double s = Uniform(rng, w / 2 + gap, length - w / 2 - gap);
   switch (side) {
     case 0:
       *cx = interior.x0 + s, *cy = interior.y0 + gap + d / 2, *yaw = kPi;
@@ -593,20 +580,20 @@ struct ClutterItem {
 ClutterItem MakeClutter(Rng& rng) {
   ClutterItem item;
   item.mesh = std::make_shared<TriangleMesh>();
-  const double v = U(rng, 0.25, 0.95);
+  const double v = Uniform(rng, 0.25, 0.95);
   const uint16_t material =
-      item.mesh->AddMaterial(MakeMaterial(Hsv(U(rng, 0, 360), U(rng, 0.1, 0.9), v), Hsv(U(rng, 0, 360), 0.5, v * 0.7),
-                                          Chance(rng, 0.6) ? Pattern::kSolid : Pattern::kStripes, U(rng, 0.02, 0.08)));
-  const double h = U(rng, 0.1, 0.4);
+      item.mesh->AddMaterial(MakeMaterial(Hsv(Uniform(rng, 0, 360), Uniform(rng, 0.1, 0.9), v), Hsv(Uniform(rng, 0, 360), 0.5, v * 0.7),
+                                          Chance(rng, 0.6) ? Pattern::kSolid : Pattern::kStripes, Uniform(rng, 0.02, 0.08)));
+  const double h = Uniform(rng, 0.1, 0.4);
   item.round = Chance(rng, 0.4);
   if (item.round) {
-    const double r = U(rng, 0.05, 0.2);
-    AddCylinder(item.mesh.get(), static_cast<float>(r), static_cast<float>(r * U(rng, 0.7, 1.0)), static_cast<float>(h),
+    const double r = Uniform(rng, 0.05, 0.2);
+    AddCylinder(item.mesh.get(), static_cast<float>(r), static_cast<float>(r * Uniform(rng, 0.7, 1.0)), static_cast<float>(h),
                 16, material);
     item.size = V(2 * r, 2 * r, h);
     item.radius = r;
   } else {
-    item.size = V(U(rng, 0.1, 0.4), U(rng, 0.1, 0.4), h);
+    item.size = V(Uniform(rng, 0.1, 0.4), Uniform(rng, 0.1, 0.4), h);
     AddBoxAt(item.mesh.get(), item.size, material, V(0, 0, h / 2));
     item.radius = 0.5 * std::hypot(item.size.x(), item.size.y());
   }
@@ -673,7 +660,7 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
   options.Check();
   Rng rng(static_cast<uint64_t>(seed) * 0x9E3779B97F4A7C15ull + 0x5EED);
   const double t = options.wall_thickness, m = MinCell(options);
-  const double area = U(rng, options.min_area_m2, options.max_area_m2);
+  const double area = Uniform(rng, options.min_area_m2, options.max_area_m2);
   int rooms = UniformInt(rng, options.min_rooms, options.max_rooms);
   double best_aspect = 2.0;
   rooms = std::min(rooms, MaxRoomsFitting(area, m, &best_aspect));
@@ -681,7 +668,7 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
   bool connected = false;
   for (int attempt = 0; attempt < 64 && !connected; ++attempt) {
     // A random aspect when it holds the rooms, otherwise the one that holds the most.
-    double aspect = U(rng, 1.0, 2.0), w, h;
+    double aspect = Uniform(rng, 1.0, 2.0), w, h;
     Footprint(area, aspect, &w, &h);
     if (Capacity(w, h, m) < rooms) aspect = best_aspect;
     connected = TryLayout(options, area, aspect, rooms, rng, &layout);
@@ -766,7 +753,7 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
   }
   if (options.ceiling) {
     auto mesh = std::make_shared<TriangleMesh>();
-    const double v = U(rng, 0.8, 0.97);
+    const double v = Uniform(rng, 0.8, 0.97);
     const uint16_t material = mesh->AddMaterial(MakeMaterial(Hsv(0, 0, v), Hsv(0, 0, v), Pattern::kSolid, 0.1));
     AddSpan(mesh.get(), V(outer.x0 - t, outer.y0 - t, options.wall_height),
             V(outer.x1 + t, outer.y1 + t, options.wall_height + kCeilingThickness), material);
@@ -778,7 +765,7 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
   std::vector<std::vector<Taken>> taken(n);
   for (int i = 0; i < n; ++i) {
     const Rect& in = interiors[i];
-    const int count = static_cast<int>(std::floor(options.furniture_per_10m2 * in.Area() / 10.0 + U(rng, 0.0, 1.0)));
+    const int count = static_cast<int>(std::floor(options.furniture_per_10m2 * in.Area() / 10.0 + Uniform(rng, 0.0, 1.0)));
     for (int k = 0; k < count; ++k) {
       Piece piece = MakePiece(rng, options.wall_height);
       const double w = piece.size.x(), d = piece.size.y();
@@ -789,8 +776,8 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
           yaw = Chance(rng, 0.5) ? 0.0 : kPi / 2;
           const double hx = yaw == 0.0 ? w / 2 : d / 2, hy = yaw == 0.0 ? d / 2 : w / 2, c = kTableClearance;
           if (in.Width() < 2 * (hx + c) || in.Height() < 2 * (hy + c)) continue;
-          cx = U(rng, in.x0 + c + hx, in.x1 - c - hx);
-          cy = U(rng, in.y0 + c + hy, in.y1 - c - hy);
+          cx = Uniform(rng, in.x0 + c + hx, in.x1 - c - hx);
+          cy = Uniform(rng, in.y0 + c + hy, in.y1 - c - hy);
           clearance = kTableClearance;
         } else if (!WallPlacement(rng, in, UniformInt(rng, 0, 3), w, d, kWallGap, &cx, &cy, &yaw)) {
           continue;
@@ -821,15 +808,15 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
     const Rect& in = interiors[i];
     for (int k = 0; k < options.clutter_per_room; ++k) {
       ClutterItem item = MakeClutter(rng);
-      const double yaw = item.round ? 0.0 : U(rng, -kPi, kPi), r = item.radius;
+      const double yaw = item.round ? 0.0 : Uniform(rng, -kPi, kPi), r = item.radius;
       const bool try_top = !room_receptacles[i].empty() && Chance(rng, 0.5);
       for (int attempt = 0; attempt < 20; ++attempt) {
         if (try_top) {
           const int ri = room_receptacles[i][UniformInt(rng, 0, static_cast<int>(room_receptacles[i].size()) - 1)];
           const Box3& s = env.receptacles[ri].surface;
           if (s.size.x() < 2 * r + 0.02 || s.size.y() < 2 * r + 0.02) continue;
-          const double u = U(rng, -s.size.x() / 2 + r + 0.01, s.size.x() / 2 - r - 0.01);
-          const double v = U(rng, -s.size.y() / 2 + r + 0.01, s.size.y() / 2 - r - 0.01);
+          const double u = Uniform(rng, -s.size.x() / 2 + r + 0.01, s.size.x() / 2 - r - 0.01);
+          const double v = Uniform(rng, -s.size.y() / 2 + r + 0.01, s.size.y() / 2 - r - 0.01);
           const Eigen::Vector2d c = s.center.head<2>() + Eigen::Rotation2Dd(s.yaw) * Eigen::Vector2d(u, v);
           bool free = true;
           for (const auto& [other, other_r] : on_top[ri]) free = free && (c - other).norm() >= r + other_r + 0.02;
@@ -840,7 +827,7 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
           break;
         }
         double cx, cy, unused_yaw;
-        if (!WallPlacement(rng, in, UniformInt(rng, 0, 3), 2 * r, 2 * r + U(rng, 0.0, 0.3), kWallGap, &cx, &cy,
+        if (!WallPlacement(rng, in, UniformInt(rng, 0, 3), 2 * r, 2 * r + Uniform(rng, 0.0, 0.3), kWallGap, &cx, &cy,
                            &unused_yaw))
           continue;
         // The extra depth given to WallPlacement sets the item up to 0.15 m off the wall.

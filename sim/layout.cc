@@ -11,6 +11,7 @@
 
 #include "common/box_iou.h"
 #include "common/error.h"
+#include "sim/sampling.h"
 #include "common/options.h"
 
 namespace smnet::sim {
@@ -18,7 +19,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-double Uniform(std::mt19937_64* rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(*rng); }
 
 size_t UniformIndex(std::mt19937_64* rng, size_t n) { return std::uniform_int_distribution<size_t>(0, n - 1)(*rng); }
 

@@ -7,6 +7,7 @@
 
 #include "common/box3.h"
 #include "common/error.h"
+#include "sim/sampling.h"
 #include "common/options.h"
 
 namespace smnet::sim {
@@ -16,7 +17,6 @@ constexpr double kPi = 3.14159265358979323846;
 // Headings closer than this count as equal, radians; it only absorbs round-off.
 constexpr double kHeadingEpsilon = 1e-9;
 
-double Uniform(std::mt19937_64* rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(*rng); }
 
 size_t UniformIndex(std::mt19937_64* rng, size_t n) { return std::uniform_int_distribution<size_t>(0, n - 1)(*rng); }
 

@@ -19,6 +19,7 @@
 #include "common/worker_pool.h"
 #include "sim/episode.h"
 #include "sim/episode_io.h"
+#include "sim/sampling.h"
 #include "sim/topdown.h"
 
 namespace smnet::sim {
@@ -26,13 +27,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The seed of episode `index` of `split` in a dataset seeded with `seed` (SplitMix64 mixing), so
-// every episode is reproducible alone and splits never share a seed.
+// The seed of episode `index` of `split` in a dataset seeded with `seed`, so every episode is
+// reproducible alone and splits never share a seed.
 uint64_t EpisodeSeed(uint64_t seed, Split split, int index) {
-  uint64_t z = seed + 0x9E3779B97F4A7C15ull * (static_cast<uint64_t>(split) * 1000003ull + index + 1);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
+  return Mix64(seed + 0x9E3779B97F4A7C15ull * (static_cast<uint64_t>(split) * 1000003ull + index));
 }
 
 std::string EpisodeId(Split split, int index) {
