@@ -21,6 +21,7 @@
 #include "sim/environment.h"
 #include "sim/mesh.h"
 #include "sim/tour.h"
+#include "tests/sim/scene_fixtures.h"
 
 namespace smnet::sim {
 namespace {
@@ -29,32 +30,16 @@ using ::testing::HasSubstr;
 
 constexpr double kPi = 3.14159265358979323846;
 
-void AddBoxInstance(Scene* scene, const Eigen::Vector3d& center, const Eigen::Vector3d& size) {
-  auto mesh = std::make_shared<TriangleMesh>();
-  AddBox(mesh.get(), size.cast<float>(), mesh->AddMaterial(Material()));
-  SceneInstance instance;
-  instance.mesh = mesh;
-  instance.world_from_mesh = Yaw3d(0.0, center);
-  scene->instances.push_back(instance);
-}
+using fixtures::AddBoxInstance;
 
-// A walled room over [0, sx] x [0, sy] (floor top at z = 0, walls 2.5 m high) with, when `furnished`,
-// a 2 x 1.6 m counter 0.9 m high and a 1.2 x 0.8 m table 0.75 m high.
+// fixtures::WalledRoom over [0, sx] x [0, sy] with, when `furnished`, a 2 x 1.6 m counter 0.9 m high
+// and a 1.2 x 0.8 m table 0.75 m high.
 Environment Room(double sx, double sy, bool furnished) {
-  Environment environment;
-  Scene& scene = environment.scene;
-  AddBoxInstance(&scene, {0.5 * sx, 0.5 * sy, -0.05}, {sx, sy, 0.1});
-  AddBoxInstance(&scene, {-0.05, 0.5 * sy, 1.25}, {0.1, sy + 0.2, 2.5});
-  AddBoxInstance(&scene, {sx + 0.05, 0.5 * sy, 1.25}, {0.1, sy + 0.2, 2.5});
-  AddBoxInstance(&scene, {0.5 * sx, -0.05, 1.25}, {sx, 0.1, 2.5});
-  AddBoxInstance(&scene, {0.5 * sx, sy + 0.05, 1.25}, {sx, 0.1, 2.5});
+  Environment environment = fixtures::WalledRoom(sx, sy, /*ceiling=*/false);
   if (furnished) {
-    AddBoxInstance(&scene, {3.0, 3.0, 0.45}, {2.0, 1.6, 0.9});
-    AddBoxInstance(&scene, {8.0, 7.0, 0.375}, {1.2, 0.8, 0.75});
+    AddBoxInstance(&environment.scene, {3.0, 3.0, 0.45}, {2.0, 1.6, 0.9});
+    AddBoxInstance(&environment.scene, {8.0, 7.0, 0.375}, {1.2, 0.8, 0.75});
   }
-  environment.floor_z = 0.0;
-  environment.ceiling_z = 2.5;
-  environment.floor_area_m2 = sx * sy;
   return environment;
 }
 

@@ -11,20 +11,14 @@
 #include "common/box3.h"
 #include "common/error.h"
 #include "sim/mesh.h"
+#include "tests/sim/scene_fixtures.h"
 
 namespace smnet::sim {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-void AddBoxInstance(Scene* scene, const Eigen::Vector3d& center, const Eigen::Vector3d& size) {
-  auto mesh = std::make_shared<TriangleMesh>();
-  AddBox(mesh.get(), size.cast<float>(), mesh->AddMaterial(Material()));
-  SceneInstance instance;
-  instance.mesh = mesh;
-  instance.world_from_mesh = Yaw3d(0.0, center);
-  scene->instances.push_back(instance);
-}
+using fixtures::AddBoxInstance;
 
 // Two 5 x 5 m rooms side by side over [0, 10] x [0, 5], split by a wall at x = 5 with (or without)
 // a 1.1 m doorway at y in [2, 3.1]; the left room has a table.
