@@ -5,6 +5,7 @@ set(SMNET_COMMON_SOURCES
   draco_codec.cc
   error.cc
   file_io.cc
+  hungarian.cc
   ids.cc
   json_io.cc
   json_reader.cc

@@ -9,7 +9,8 @@ namespace smnet {
 JsonReader::json JsonReader::Parse(const std::string& text) const {
   try {
     return json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
+    // Syntax errors and numbers too large for a double (out_of_range 406) alike.
     throw InputError(source_ + ": not valid JSON: " + e.what());
   }
 }

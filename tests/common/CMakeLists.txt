@@ -4,6 +4,7 @@ smnet_add_test(smnet_common_test
     box_iou_test.cc
     codec_corruption_test.cc
     draco_codec_test.cc
+    hungarian_test.cc
     ids_test.cc
     json_io_test.cc
     nms_test.cc
