@@ -1,9 +1,41 @@
 # The detector layer: PointNet++ operations, VoteNet in LibTorch, sliding-window inference, metrics.
+# Torch-free metrics and detection files, so that the server and the evaluation use them without LibTorch.
+smnet_add_library(smnet_detect_metrics
+  SOURCES
+    detection_io.cc
+    detection_metrics.cc
+  LINKS smnet_common)
+target_link_libraries(smnet_detect_metrics PRIVATE nlohmann_json::nlohmann_json)
+
 smnet_add_library(smnet_detect
   SOURCES
+    cpu_allocator.cc
+    detector.cc
+    detector_model.cc
+    detector_trainer.cc
     pointnet_ops.cc
     training_crops.cc
+    votenet_decode.cc
     votenet_loss.cc
     votenet_model.cc
-  LINKS smnet_common ${TORCH_LIBRARIES}
-  PRIVATE_LINKS TBB::tbb)
+    votenet_options.cc
+  LINKS smnet_common smnet_detect_metrics ${TORCH_LIBRARIES}
+  PRIVATE_LINKS TBB::tbb spdlog::spdlog)
+
+# Dataset episodes as labelled scenes, for the tools only (the library itself does not read episodes).
+smnet_add_library(smnet_detect_tools
+  SOURCES tools/episode_scenes.cc
+  LINKS smnet_detect smnet_sim
+  PRIVATE_LINKS spdlog::spdlog)
+
+smnet_add_executable(smnet-train
+  SOURCES tools/train_main.cc
+  LINKS smnet_detect_tools CLI11::CLI11 spdlog::spdlog)
+
+smnet_add_executable(smnet-detect
+  SOURCES tools/detect_main.cc
+  LINKS smnet_detect CLI11::CLI11 spdlog::spdlog)
+
+smnet_add_executable(smnet-eval
+  SOURCES tools/eval_main.cc
+  LINKS smnet_detect_tools CLI11::CLI11 spdlog::spdlog)

@@ -165,23 +165,19 @@ void ReadOptions(const OptionsNode& node, VoteNetLossOptions* options) {
   node.Get("scale", &options->scale);
 }
 
+const std::vector<std::string>& VoteNetLosses::Names() {
+  static const std::vector<std::string> names = {
+      "vote", "objectness", "center", "heading_class", "heading_residual", "size_class", "size_residual",
+      "semantic", "box", "total", "positive_ratio", "objectness_accuracy"};
+  return names;
+}
+
 std::vector<std::pair<std::string, double>> VoteNetLosses::Values() const {
-  const std::pair<const char*, const torch::Tensor*> fields[] = {
-      {"vote", &vote},
-      {"objectness", &objectness},
-      {"center", &center},
-      {"heading_class", &heading_class},
-      {"heading_residual", &heading_residual},
-      {"size_class", &size_class},
-      {"size_residual", &size_residual},
-      {"semantic", &semantic},
-      {"box", &box},
-      {"total", &total},
-      {"positive_ratio", &positive_ratio},
-      {"objectness_accuracy", &objectness_accuracy},
-  };
+  const torch::Tensor* fields[] = {&vote,       &objectness,    &center,   &heading_class,
+                                   &heading_residual, &size_class, &size_residual, &semantic,
+                                   &box,        &total,         &positive_ratio, &objectness_accuracy};
   std::vector<std::pair<std::string, double>> values;
-  for (const auto& [name, tensor] : fields) values.emplace_back(name, tensor->detach().item<double>());
+  for (size_t i = 0; i < Names().size(); ++i) values.emplace_back(Names()[i], fields[i]->detach().item<double>());
   return values;
 }
 

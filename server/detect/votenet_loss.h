@@ -10,11 +10,8 @@
 #include <torch/torch.h>
 
 #include "common/box3.h"
+#include "server/detect/votenet_loss_options.h"
 #include "server/detect/votenet_model.h"
-
-namespace smnet {
-class OptionsNode;
-}  // namespace smnet
 
 namespace smnet::detect {
 
@@ -41,28 +38,6 @@ struct CropLabels {
 // differ, a point's instance is out of range, or the crops have different point counts.
 VoteNetTargets MakeVoteNetTargets(const std::vector<CropLabels>& crops, const torch::Device& device);
 
-struct VoteNetLossOptions {
-  // A proposal whose cluster centre is nearer than near_threshold (metres) to a box centre is positive;
-  // one farther than far_threshold from every box is negative; those between are not supervised.
-  double near_threshold = 0.3;
-  double far_threshold = 0.6;
-  // Cross-entropy weights of the negative and positive objectness classes.
-  double negative_weight = 0.2;
-  double positive_weight = 0.8;
-  // total = scale * (vote + objectness_weight * objectness + box + semantic_weight * semantic), with
-  // box = center + heading_class_weight * heading_class + heading_residual
-  //           + size_class_weight * size_class + size_residual (the reference's weights and scale 10).
-  double objectness_weight = 0.5;
-  double semantic_weight = 0.1;
-  double heading_class_weight = 0.1;
-  double size_class_weight = 0.1;
-  double scale = 10.0;
-
-  void Check() const;
-};
-
-void ReadOptions(const OptionsNode& node, VoteNetLossOptions* options);
-
 // Each term is a scalar tensor; all but the statistics carry gradients.
 struct VoteNetLosses {
   torch::Tensor vote;              // L1 between votes and their object's centre, seeds on objects only
@@ -79,7 +54,8 @@ struct VoteNetLosses {
   torch::Tensor positive_ratio;
   torch::Tensor objectness_accuracy;
 
-  // (name, value) of every field above in order, for a CSV row.
+  // The names of the fields above in order, and (name, value) of each, for a CSV row.
+  static const std::vector<std::string>& Names();
   std::vector<std::pair<std::string, double>> Values() const;
 };
 

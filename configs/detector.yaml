@@ -1,0 +1,61 @@
+# The detector: VoteNet sizes (model), its training (loss, crop, training, val_detector) and its use
+# over whole tours (detector). Units are metres, radians and seconds; z is up.
+
+# Network sizes: a preset (cpu or reference, see server/detect/votenet_options.h) and any overrides.
+# mean_sizes are replaced by the train split's per-class means when training.mean_sizes_from_data.
+model:
+  preset: cpu
+  use_color: true
+
+# VoteNet's loss weights (the reference's).
+loss:
+  near_threshold: 0.3
+  far_threshold: 0.6
+  objectness_weight: 0.5
+  semantic_weight: 0.1
+
+# Training crops: 4 x 4 x 3 m (x, y, z up), 20000 points, random flips and yaw rotations.
+crop:
+  size: [4.0, 4.0, 3.0]
+  num_points: 20000
+  center_jitter: 0.5
+  flip: true
+  rotate: true
+  min_visible_fraction: 0.5
+
+training:
+  crops: object_centred     # object_centred (paper) or sliding
+  mean_sizes_from_data: true
+  epochs: 3
+  batch_size: 4
+  learning_rate: 0.002      # Adam, linear warm-up then cosine decay
+  warmup_steps: 100
+  final_lr_fraction: 0.05
+  weight_decay: 0.0
+  checkpoint_seconds: 300
+  log_every_steps: 20
+  val_scenes: 8             # val tours scored after every epoch
+  device: cpu               # cpu, cuda, cuda:N
+  threads: 0                # LibTorch intra-op threads, 0: its default
+  seed: 2024
+
+# Detection for mAP (validation and smnet-eval detect): a low threshold so that AP sees the whole
+# ranking, class-aware NMS at IoU 0.25 (VoteNet's evaluation protocol).
+val_detector:
+  score_threshold: 0.05
+  nms: {iou_threshold: 0.25, class_aware: true}
+
+# Detection in the product (the object map): the paper's threshold 0.99 and 3D NMS at IoU 0.05.
+detector:
+  window_size: [4.0, 4.0, 3.0]
+  window_stride: [2.0, 2.0, 1.5]
+  window_points: 20000
+  min_window_points: 500
+  batch_size: 4
+  score_threshold: 0.99
+  nms: {iou_threshold: 0.05, class_aware: false}
+  floor_quantile: 0.005
+  descriptor: seeds         # seeds (paper 4.1), proposal (appendix) or none
+  device: cpu
+  threads: 0
+  seed: 2024

@@ -1,0 +1,107 @@
+// The 3D object detector of the server (paper 4.1): VoteNet run over a whole tour cloud in sliding
+// 4 x 4 x 3 m windows, proposals thresholded and merged by 3D NMS, each detection with its descriptor.
+// LibTorch stays behind a pimpl so that the server includes this header without it.
+//
+// Frames and units: the cloud and the detections are in the tour's frame, metres, z up (gravity).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/box3.h"
+#include "common/nms.h"
+#include "common/point_cloud.h"
+#include "server/detect/detection.h"
+
+namespace smnet {
+class OptionsNode;
+}  // namespace smnet
+
+namespace smnet::detect {
+
+struct DetectorModel;
+
+struct DetectorOptions {
+  // Window extent along x, y and z (up), metres (paper: 4 x 3 x 4 with y up), and the stride between
+  // window origins, metres (paper: 2 / 1.5 / 2 with y up).
+  Eigen::Vector3d window_size{4.0, 4.0, 3.0};
+  Eigen::Vector3d window_stride{2.0, 2.0, 1.5};
+  // Points fed to the network per window (resampled with replacement when a window holds fewer), and the
+  // fewest points that make a window worth running; emptier windows are skipped.
+  int window_points = 20000;
+  int min_window_points = 500;
+  // Windows per forward pass.
+  int batch_size = 4;
+  // Keep proposals with objectness probability at least this (paper: 0.99), then greedy 3D NMS of the
+  // rest (paper: rotated-box IoU 0.05, across classes).
+  double score_threshold = 0.99;
+  NmsOptions nms{0.05, false};
+  // The floor is the cloud's z at this quantile (robust to a few stray points below it).
+  double floor_quantile = 0.005;
+  // "seeds" (paper 4.1), "proposal" (paper appendix) or "none".
+  std::string descriptor = "seeds";
+  // LibTorch device ("cpu", "cuda", "cuda:0") and the intra-op threads on CPU (0: LibTorch's default).
+  std::string device = "cpu";
+  int threads = 0;
+  // Seed of the per-window point sampling, so that a cloud's detections are repeatable.
+  uint64_t seed = 2024;
+
+  void Check() const;
+};
+
+// Reads the `detector` section of configs/detector.yaml: the fields above, window_size and window_stride
+// as lists of three numbers, nms as a mapping of iou_threshold and class_aware.
+void ReadOptions(const OptionsNode& node, DetectorOptions* options);
+
+// What one Detect call did, for logs and benchmarks.
+struct DetectionSummary {
+  int64_t input_points = 0;
+  int windows_planned = 0;
+  int windows_run = 0;      // non-empty windows
+  int proposals = 0;        // over all windows, before the threshold
+  int above_threshold = 0;  // after the threshold, before NMS
+  int detections = 0;
+  double floor_z = 0.0;     // metres
+  double seconds = 0.0;     // wall time of the call
+
+  std::string BriefReport() const;
+};
+
+class Detector {
+ public:
+  // Loads a model file (see detector_model.h). Throws InputError for a bad model file, OptionsError for
+  // bad options.
+  Detector(const std::string& model_path, const DetectorOptions& options);
+  // Wraps a model already in memory (the trainer's validation), sharing its weights.
+  Detector(const DetectorModel& model, const DetectorOptions& options);
+  ~Detector();
+  Detector(Detector&&) noexcept;
+  Detector& operator=(Detector&&) noexcept;
+
+  const std::vector<std::string>& class_names() const;
+  const DetectorOptions& options() const;
+  // Length of each detection's descriptor (0 when options.descriptor is "none").
+  int descriptor_dim() const;
+
+  // Detections of a whole cloud, sorted by decreasing score. `progress`, when set, gets the fraction of
+  // windows done. Throws InputError for an inconsistent cloud or a non-finite point. Thread-compatible:
+  // one call at a time per Detector.
+  std::vector<Detection> Detect(const PointCloud& cloud, DetectionSummary* summary = nullptr,
+                                const std::function<void(double)>& progress = nullptr) const;
+
+  // A descriptor for each of `boxes` (tour frame): the mean seed feature of the seeds inside the box, from
+  // the window whose centre is nearest the box's (GTbox oracle). A box with no seed inside gets the mean
+  // of the 8 seeds nearest its centre. Always seed features, whatever options.descriptor says.
+  std::vector<std::vector<float>> DescribeBoxes(const PointCloud& cloud, const std::vector<Box3>& boxes) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace smnet::detect

@@ -1,0 +1,104 @@
+// smnet-train: trains the models smnet ships. `smnet-train detector` trains VoteNet on a dataset's train
+// split (resuming from the output directory's checkpoint) and validates on its val split every epoch.
+#include <filesystem>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "common/error.h"
+#include "common/logging.h"
+#include "common/options.h"
+#include "server/detect/detector_trainer.h"
+#include "server/detect/tools/episode_scenes.h"
+
+namespace smnet::detect {
+namespace {
+
+struct DetectorArgs {
+  std::string dataset;
+  std::string out;
+  std::string config = "configs/detector.yaml";
+  std::string categories = "configs/categories.yaml";
+  int max_train_episodes = 0;
+  int max_val_episodes = 0;
+  int epochs = 0;
+  std::string device;
+  int threads = -1;
+  int64_t seed = -1;
+  std::string crops;
+  bool no_color = false;
+  bool no_augment = false;
+  int load_threads = 0;
+};
+
+int TrainDetectorCommand(const DetectorArgs& args) {
+  DetectorTrainerOptions options;
+  ReadOptions(OptionsNode::LoadFile(args.config), &options);
+  // Command-line overrides, for the appendix's ablations and for short runs.
+  if (args.epochs > 0) options.epochs = args.epochs;
+  if (!args.device.empty()) options.device = args.device;
+  if (args.threads >= 0) options.threads = args.threads;
+  if (args.seed >= 0) options.seed = static_cast<uint64_t>(args.seed);
+  if (!args.crops.empty()) options.crops = args.crops;
+  if (args.no_color) options.model.use_color = false;
+  if (args.no_augment) {
+    options.crop.flip = false;
+    options.crop.rotate = false;
+  }
+  options.Check();
+  const std::vector<std::string> class_names = CatalogClassNames(args.categories);
+  const sim::Dataset dataset(args.dataset);
+  const std::vector<LabeledScene> train =
+      LoadSplitScenes(dataset, sim::Split::kTrain, args.max_train_episodes, true, args.load_threads);
+  const int val_episodes = args.max_val_episodes > 0 ? args.max_val_episodes : (options.val_scenes + 1) / 2;
+  const std::vector<LabeledScene> val =
+      options.val_scenes > 0 ? LoadSplitScenes(dataset, sim::Split::kVal, val_episodes, true, args.load_threads)
+                             : std::vector<LabeledScene>{};
+  const DetectorTrainingSummary summary = TrainDetector(train, val, class_names, options, args.out);
+  spdlog::info("{}", summary.BriefReport());
+  return 0;
+}
+
+}  // namespace
+}  // namespace smnet::detect
+
+int main(int argc, char** argv) {
+  using namespace smnet::detect;
+  CLI::App app{"smnet-train: trains smnet's models on a generated dataset"};
+  app.require_subcommand(1);
+  std::string log_level = "info";
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error");
+
+  DetectorArgs detector;
+  CLI::App* cmd = app.add_subcommand("detector", "train the VoteNet detector (resumes from OUT/checkpoint.pt)");
+  cmd->add_option("--dataset", detector.dataset, "dataset directory (scripts/make-dataset.sh)")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--out", detector.out, "output directory: checkpoint.pt, log.csv, model.pt")->required();
+  cmd->add_option("--config", detector.config, "detector options (model, loss, crop, training, val_detector)")->check(CLI::ExistingFile);
+  cmd->add_option("--categories", detector.categories, "class catalog")->check(CLI::ExistingFile);
+  cmd->add_option("--max-train-episodes", detector.max_train_episodes, "use the first N train episodes (0: all)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-val-episodes", detector.max_val_episodes, "load the first N val episodes (0: enough for val_scenes)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--epochs", detector.epochs, "override training.epochs")->check(CLI::PositiveNumber);
+  cmd->add_option("--device", detector.device, "override training.device (cpu, cuda, cuda:N)");
+  cmd->add_option("--threads", detector.threads, "override training.threads (0: LibTorch's default)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--seed", detector.seed, "override training.seed")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--crops", detector.crops, "override training.crops")->check(CLI::IsMember({"object_centred", "sliding"}));
+  cmd->add_flag("--no-color", detector.no_color, "drop rgb from the input (appendix ablation)");
+  cmd->add_flag("--no-augment", detector.no_augment, "no flips or rotations (appendix ablation)");
+  cmd->add_option("--load-threads", detector.load_threads, "threads reading episodes (0: all cores)")->check(CLI::NonNegativeNumber);
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    smnet::InitLogging(log_level);
+    if (cmd->parsed()) return TrainDetectorCommand(detector);
+  } catch (const smnet::InputError& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  } catch (const smnet::OptionsError& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 1;
+}

@@ -1,0 +1,358 @@
+// The detector around VoteNet: caching allocator, proposal decoding against a slow reference, the model
+// file, sliding-window detection and box descriptors, and training with checkpoints and resumption.
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <set>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "common/box_iou.h"
+#include "common/error.h"
+#include "common/file_io.h"
+#include "server/detect/cpu_allocator.h"
+#include "server/detect/detector.h"
+#include "server/detect/detector_model.h"
+#include "server/detect/detector_trainer.h"
+#include "server/detect/votenet_decode.h"
+
+namespace smnet::detect {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+// A network small enough for tests: 256 input centroids, 3 classes, 64-d seed features.
+VoteNetOptions TinyOptions() {
+  VoteNetOptions options;
+  options.sa = {{
+      {256, 0.3, 16, {16, 16, 32}, true},
+      {128, 0.5, 16, {32, 32, 64}, true},
+      {64, 0.9, 8, {32, 32, 64}, true},
+      {32, 1.4, 8, {32, 32, 64}, true},
+  }};
+  options.fp1_mlp = {64, 64};
+  options.fp2_mlp = {64, 64};
+  options.num_proposals = 32;
+  options.proposal_mlp = {32, 32, 32};
+  options.mean_sizes = {{0.6, 0.4, 0.8}, {0.5, 0.5, 0.5}, {1.0, 0.6, 0.4}};
+  return options;
+}
+
+DetectorModel TinyModel(uint64_t seed) {
+  torch::manual_seed(seed);
+  DetectorModel model;
+  model.net = VoteNet(TinyOptions());
+  model.net->eval();
+  model.class_names = {"chair", "bag", "shoe"};
+  return model;
+}
+
+// A labelled room: a floor of `floor_points` points over [0, 8] x [0, 6] m and `num_boxes` boxes of the
+// three classes (sides and top sampled, each class its own colour), non-overlapping. Deterministic.
+LabeledScene MakeBoxScene(int num_boxes, int floor_points, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  LabeledScene scene;
+  scene.id = "synthetic-" + std::to_string(seed);
+  for (int i = 0; i < floor_points; ++i) {
+    scene.cloud.positions.emplace_back(8.0 * u(rng), 6.0 * u(rng), 0.003 * (u(rng) - 0.5));
+    scene.cloud.colors.push_back({120, 110, 100});
+  }
+  const std::array<Eigen::Vector3d, 3> sizes = {Eigen::Vector3d(0.6, 0.4, 0.8), Eigen::Vector3d(0.5, 0.5, 0.5),
+                                                Eigen::Vector3d(1.0, 0.6, 0.4)};
+  const std::array<Rgb, 3> colors = {Rgb{200, 40, 40}, Rgb{40, 200, 40}, Rgb{40, 40, 200}};
+  while (static_cast<int>(scene.boxes.size()) < num_boxes) {
+    const int label = static_cast<int>(scene.boxes.size()) % 3;
+    Box3 box;
+    box.size = sizes[static_cast<size_t>(label)];
+    box.center = Eigen::Vector3d(1.0 + 6.0 * u(rng), 1.0 + 4.0 * u(rng), 0.5 * box.size.z());
+    box.yaw = 2.0 * M_PI * u(rng) - M_PI;
+    bool clear = true;
+    for (const LabeledBox& other : scene.boxes) clear &= (other.box.center - box.center).head<2>().norm() > 1.4;
+    if (!clear) continue;
+    scene.boxes.push_back({box, label});
+    const double c = std::cos(box.yaw), s = std::sin(box.yaw);
+    for (int i = 0; i < 1500; ++i) {
+      // A point on the top or one of the four sides, in the box frame, then rotated into the room.
+      Eigen::Vector3d q(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5);
+      const int face = static_cast<int>(u(rng) * 5.0);
+      if (face == 4) q.z() = 0.5; else if (face < 2) q.x() = face == 0 ? -0.5 : 0.5; else q.y() = face == 2 ? -0.5 : 0.5;
+      q = q.cwiseProduct(box.size);
+      scene.cloud.positions.emplace_back(box.center.x() + c * q.x() - s * q.y(), box.center.y() + s * q.x() + c * q.y(),
+                                         box.center.z() + q.z());
+      scene.cloud.colors.push_back(colors[static_cast<size_t>(label)]);
+    }
+  }
+  return scene;
+}
+
+DetectorOptions TinyDetectorOptions() {
+  DetectorOptions options;
+  options.window_points = 1024;
+  options.min_window_points = 100;
+  options.batch_size = 3;
+  options.score_threshold = 0.0;
+  return options;
+}
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("smnet_detector_test_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+TEST(CachingCpuAllocator, ReusesFreedLargeBlocksAndKeepsValues) {
+  InstallCachingCpuAllocator();
+  InstallCachingCpuAllocator();  // idempotent
+  const CachingCpuAllocatorStats before = GetCachingCpuAllocatorStats();
+  for (int round = 0; round < 4; ++round) {
+    torch::Tensor a = torch::full({1 << 19}, static_cast<float>(round));  // 2 MiB
+    torch::Tensor b = a * 2.0f;
+    EXPECT_EQ(b[12345].item<float>(), 2.0f * round);
+  }
+  const CachingCpuAllocatorStats after = GetCachingCpuAllocatorStats();
+  EXPECT_GE(after.allocations - before.allocations, 8);
+  EXPECT_GE(after.cache_hits - before.cache_hits, 6);
+  EXPECT_GT(after.bytes_cached, 0);
+  torch::Tensor empty = torch::empty({0});
+  EXPECT_EQ(empty.numel(), 0);
+}
+
+TEST(DecodeProposals, MatchesASlowDecodeOfTheRawOutputs) {
+  DetectorModel model = TinyModel(1);
+  torch::Tensor input = torch::rand({2, 1024, 7});
+  input.slice(2, 0, 2).mul_(4.0).sub_(2.0);
+  torch::NoGradGuard no_grad;
+  const VoteNetOutput out = model.net->forward(input);
+  const torch::Tensor mean_sizes = model.net->mean_sizes();
+  const int64_t b = 1;
+  const std::vector<Detection> detections = DecodeProposals(out, mean_sizes, b, DescriptorSource::kSeeds);
+  ASSERT_EQ(detections.size(), 32u);
+  for (int64_t p : {0, 7, 31}) {
+    const Detection& d = detections[static_cast<size_t>(p)];
+    const auto objectness = out.objectness_logits[b][p];
+    const double expected_score = 1.0 / (1.0 + std::exp(objectness[0].item<double>() - objectness[1].item<double>()));
+    EXPECT_NEAR(d.score, expected_score, 1e-6);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(d.box.center[c], out.center[b][p][c].item<double>(), 1e-6);
+    const int64_t bin = out.heading_scores[b][p].argmax().item<int64_t>();
+    EXPECT_NEAR(d.box.yaw, HeadingBinToAngle(static_cast<int>(bin), out.heading_residuals[b][p][bin].item<double>(), 12), 1e-6);
+    const int64_t cluster = out.size_scores[b][p].argmax().item<int64_t>();
+    for (int c = 0; c < 3; ++c) {
+      const double size = mean_sizes[cluster][c].item<double>() + out.size_residuals[b][p][cluster][c].item<double>();
+      EXPECT_NEAR(d.box.size[c], std::max(size, 0.01), 1e-5);
+    }
+    EXPECT_EQ(d.label, out.semantic_scores[b][p].argmax().item<int64_t>());
+    // The descriptor: mean over the distinct seeds grouped into the proposal.
+    std::set<int64_t> seeds;
+    for (int64_t k = 0; k < out.proposal_seed_indices.size(2); ++k) seeds.insert(out.proposal_seed_indices[b][p][k].item<int64_t>());
+    ASSERT_EQ(d.descriptor.size(), 64u);
+    for (int f : {0, 33, 63}) {
+      double sum = 0.0;
+      for (int64_t s : seeds) sum += out.seed_features[b][f][s].item<double>();
+      EXPECT_NEAR(d.descriptor[static_cast<size_t>(f)], sum / static_cast<double>(seeds.size()), 1e-5);
+    }
+  }
+  EXPECT_EQ(DecodeProposals(out, mean_sizes, 0, DescriptorSource::kProposal)[0].descriptor.size(), 32u);
+  EXPECT_TRUE(DecodeProposals(out, mean_sizes, 0, DescriptorSource::kNone)[0].descriptor.empty());
+}
+
+TEST(DetectorModelFile, RoundTripsWeightsOptionsAndClassNames) {
+  const fs::path dir = TempDir("model");
+  DetectorModel model = TinyModel(2);
+  model.net->train();
+  for (int i = 0; i < 2; ++i) model.net->forward(torch::rand({2, 512, 7}));  // moves the batch-norm statistics
+  model.net->eval();
+  SaveDetectorModel(model, (dir / "m.pt").string());
+  DetectorModel loaded = LoadDetectorModel((dir / "m.pt").string(), torch::kCPU);
+  EXPECT_EQ(loaded.class_names, model.class_names);
+  EXPECT_EQ(VoteNetOptionsToYaml(loaded.net->options()), VoteNetOptionsToYaml(model.net->options()));
+  const torch::Tensor input = torch::rand({1, 512, 7});
+  torch::NoGradGuard no_grad;
+  EXPECT_TRUE(torch::equal(loaded.net->forward(input).center, model.net->forward(input).center));
+  fs::remove_all(dir);
+}
+
+std::string LoadError(const std::string& path) {
+  try {
+    LoadDetectorModel(path, torch::kCPU);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(DetectorModelFile, BadFilesAreInputErrorsNamingTheFile) {
+  const fs::path dir = TempDir("bad_model");
+  const std::string missing = (dir / "missing.pt").string();
+  EXPECT_THAT(LoadError(missing), HasSubstr("missing.pt"));
+  const std::string garbage = (dir / "garbage.pt").string();
+  WriteFileAtomically(garbage, std::string("this is not a model"));
+  EXPECT_THAT(LoadError(garbage), HasSubstr("garbage.pt"));
+  // A LibTorch archive of something else.
+  const std::string other = (dir / "other.pt").string();
+  torch::save(torch::ones({3}), other);
+  EXPECT_THAT(LoadError(other), HasSubstr("not a detector model"));
+  // A truncated model file.
+  SaveDetectorModel(TinyModel(3), (dir / "good.pt").string());
+  const std::string bytes = ReadFileToString((dir / "good.pt").string());
+  const std::string truncated = (dir / "truncated.pt").string();
+  WriteFileAtomically(truncated, bytes.substr(0, bytes.size() / 2));
+  EXPECT_THAT(LoadError(truncated), HasSubstr("truncated.pt"));
+  EXPECT_THROW(Detector((dir / "garbage.pt").string(), TinyDetectorOptions()), InputError);
+  fs::remove_all(dir);
+}
+
+TEST(Detector, SlidingWindowsGiveSortedSuppressedRepeatableDetections) {
+  const LabeledScene scene = MakeBoxScene(4, 20000, 7);
+  const Detector detector(TinyModel(4), TinyDetectorOptions());
+  DetectionSummary summary;
+  const std::vector<Detection> detections = detector.Detect(scene.cloud, &summary);
+  // 8 x 6 m with 4 x 4 m windows at stride 2: 3 x 2 window columns, one 3 m layer (the scene is 0.8 m tall).
+  EXPECT_EQ(summary.windows_planned, 6);
+  EXPECT_EQ(summary.windows_run, 6);
+  EXPECT_EQ(summary.proposals, 6 * 32);
+  EXPECT_NEAR(summary.floor_z, 0.0, 0.01);
+  ASSERT_FALSE(detections.empty());
+  EXPECT_EQ(summary.detections, static_cast<int>(detections.size()));
+  EXPECT_LE(summary.detections, summary.above_threshold);
+  for (size_t i = 0; i < detections.size(); ++i) {
+    EXPECT_TRUE(detections[i].box.IsValid());
+    EXPECT_EQ(detections[i].descriptor.size(), 64u);
+    EXPECT_EQ(detections[i].class_probabilities.size(), 3u);
+    if (i > 0) EXPECT_GE(detections[i - 1].score, detections[i].score);
+    for (size_t j = 0; j < i; ++j) EXPECT_LE(BoxIoU3D(detections[i].box, detections[j].box), 0.05 + 1e-9);
+  }
+  const std::vector<Detection> again = detector.Detect(scene.cloud);
+  ASSERT_EQ(again.size(), detections.size());
+  for (size_t i = 0; i < again.size(); ++i) EXPECT_EQ(again[i].score, detections[i].score);
+  EXPECT_EQ(detector.descriptor_dim(), 64);
+}
+
+TEST(Detector, ThresholdEmptyCloudAndBadPoints) {
+  const LabeledScene scene = MakeBoxScene(2, 5000, 8);
+  DetectorOptions options = TinyDetectorOptions();
+  options.score_threshold = 1.0;
+  const Detector strict(TinyModel(5), options);
+  DetectionSummary summary;
+  for (const Detection& d : strict.Detect(scene.cloud, &summary)) EXPECT_GE(d.score, 1.0);
+  EXPECT_TRUE(strict.Detect(PointCloud()).empty());
+  PointCloud bad = scene.cloud;
+  bad.positions[17].y() = std::numeric_limits<float>::quiet_NaN();
+  try {
+    strict.Detect(bad);
+    FAIL() << "a NaN point was accepted";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("point 17"));
+  }
+  options.window_stride.x() = 5.0;  // larger than the window
+  EXPECT_THROW(Detector(TinyModel(5), options), OptionsError);
+}
+
+TEST(Detector, DescribesGivenBoxesFromTheSeedsInside) {
+  const LabeledScene scene = MakeBoxScene(3, 20000, 9);
+  const Detector detector(TinyModel(6), TinyDetectorOptions());
+  std::vector<Box3> boxes;
+  for (const LabeledBox& box : scene.boxes) boxes.push_back(box.box);
+  Box3 nowhere;
+  nowhere.center = Eigen::Vector3d(7.9, 5.9, 2.0);  // above the room: no seed inside, the nearest 8 stand in
+  nowhere.size = Eigen::Vector3d(0.05, 0.05, 0.05);
+  boxes.push_back(nowhere);
+  const std::vector<std::vector<float>> descriptors = detector.DescribeBoxes(scene.cloud, boxes);
+  ASSERT_EQ(descriptors.size(), boxes.size());
+  for (const std::vector<float>& d : descriptors) {
+    ASSERT_EQ(d.size(), 64u);
+    double norm = 0.0;
+    for (float v : d) norm += std::abs(v);
+    EXPECT_GT(norm, 0.0);
+  }
+  EXPECT_NE(descriptors[0], descriptors[1]);
+  EXPECT_EQ(detector.DescribeBoxes(scene.cloud, boxes), descriptors);
+  Box3 invalid;
+  invalid.size.x() = -1.0;
+  EXPECT_THROW(detector.DescribeBoxes(scene.cloud, {invalid}), InputError);
+}
+
+DetectorTrainerOptions TinyTrainerOptions() {
+  DetectorTrainerOptions options;
+  options.model = TinyOptions();
+  options.crop.num_points = 1024;
+  options.epochs = 2;
+  options.batch_size = 2;
+  options.warmup_steps = 2;
+  options.log_every_steps = 2;
+  options.val_scenes = 1;
+  options.val_detector = TinyDetectorOptions();
+  options.threads = 1;
+  return options;
+}
+
+std::vector<torch::Tensor> Weights(const std::string& path) {
+  std::vector<torch::Tensor> weights;
+  for (const torch::Tensor& t : LoadDetectorModel(path, torch::kCPU).net->parameters()) weights.push_back(t.clone());
+  return weights;
+}
+
+TEST(DetectorTrainer, ResumedRunEqualsUninterruptedRun) {
+  const std::vector<LabeledScene> train = {MakeBoxScene(4, 8000, 11), MakeBoxScene(4, 8000, 12)};
+  const std::vector<LabeledScene> val = {MakeBoxScene(3, 8000, 13)};
+  const std::vector<std::string> classes = {"chair", "bag", "shoe"};
+  const fs::path straight = TempDir("straight"), resumed = TempDir("resumed");
+  const DetectorTrainingSummary full = TrainDetector(train, val, classes, TinyTrainerOptions(), straight.string());
+  EXPECT_TRUE(full.finished);
+  EXPECT_EQ(full.steps, 8);  // 8 crops of batch 2 per epoch, 2 epochs
+  EXPECT_TRUE(std::isfinite(full.val_map25));
+
+  DetectorTrainerOptions interrupted = TinyTrainerOptions();
+  interrupted.stop_after_steps = 3;
+  const DetectorTrainingSummary first = TrainDetector(train, val, classes, interrupted, resumed.string());
+  EXPECT_FALSE(first.finished);
+  EXPECT_EQ(first.steps, 3);
+  EXPECT_FALSE(fs::exists(resumed / "model.pt"));
+  const DetectorTrainingSummary second = TrainDetector(train, val, classes, TinyTrainerOptions(), resumed.string());
+  EXPECT_EQ(second.resumed_at_step, 3);
+  EXPECT_TRUE(second.finished);
+
+  const std::vector<torch::Tensor> a = Weights((straight / "model.pt").string());
+  const std::vector<torch::Tensor> b = Weights((resumed / "model.pt").string());
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_TRUE(torch::allclose(a[i], b[i], 1e-5, 1e-6)) << "parameter " << i;
+  // The resumed log holds each step once: the same train rows as the uninterrupted one.
+  auto steps = [](const fs::path& csv) {
+    std::ifstream in(csv);
+    std::string line;
+    std::vector<std::string> rows;
+    while (std::getline(in, line)) rows.push_back(line.substr(0, line.find(',', line.find(',', line.find(',') + 1) + 1)));
+    return rows;
+  };
+  EXPECT_EQ(steps(resumed / "log.csv"), steps(straight / "log.csv"));
+  EXPECT_EQ(steps(straight / "log.csv").size(), 1u + 4u + 2u);  // header, 4 train rows, 2 val rows
+  fs::remove_all(straight);
+  fs::remove_all(resumed);
+}
+
+TEST(DetectorTrainer, RejectsBadLabelsAndCheckpointsOfOtherOptions) {
+  const std::vector<std::string> classes = {"chair", "bag", "shoe"};
+  std::vector<LabeledScene> train = {MakeBoxScene(4, 8000, 14)};
+  const fs::path dir = TempDir("bad");
+  DetectorTrainerOptions options = TinyTrainerOptions();
+  options.val_scenes = 0;
+  options.stop_after_steps = 1;
+  TrainDetector(train, {}, classes, options, dir.string());
+  options.model.num_heading_bins = 6;
+  try {
+    TrainDetector(train, {}, classes, options, dir.string());
+    FAIL() << "a checkpoint of other options was resumed";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("other model options"));
+  }
+  train[0].boxes[1].label = 3;
+  EXPECT_THROW(TrainDetector(train, {}, classes, TinyTrainerOptions(), (dir / "x").string()), InputError);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace smnet::detect
