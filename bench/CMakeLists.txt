@@ -5,3 +5,6 @@ smnet_add_executable(codec_bench
 smnet_add_executable(pointnet_ops_bench
   SOURCES pointnet_ops_bench.cc
   LINKS smnet_detect benchmark::benchmark)
+smnet_add_executable(detector_bench
+  SOURCES detector_bench.cc
+  LINKS smnet_detect smnet_testing benchmark::benchmark)

@@ -1,4 +1,5 @@
-// Seeded sampling helpers shared by the procedural generators: uniform draws, seed mixing, HSV colours.
+// Seeded sampling helpers shared by the procedural generators: uniform draws and HSV colours (seed mixing
+// is common/random.h).
 #pragma once
 
 #include <algorithm>
@@ -7,6 +8,7 @@
 #include <random>
 
 #include "common/point_cloud.h"
+#include "common/random.h"
 
 namespace smnet::sim {
 
@@ -19,14 +21,6 @@ inline double Uniform(Rng* rng, double lo, double hi) { return Uniform(*rng, lo,
 inline int UniformInt(Rng& rng, int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); }
 // True with probability p.
 inline bool Chance(Rng& rng, double p) { return Uniform(rng, 0.0, 1.0) < p; }
-
-// SplitMix64: a full-avalanche mix, so nearby inputs (seeds, indices) give unrelated streams.
-inline uint64_t Mix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
 
 // The colour of hue `h` degrees, saturation `s` and value `v` in [0, 1].
 inline Rgb Hsv(double h, double s, double v) {

@@ -11,6 +11,7 @@
 
 #include "common/error.h"
 #include "common/options.h"
+#include "common/random.h"
 #include "server/detect/cpu_allocator.h"
 #include "server/detect/detector_model.h"
 #include "server/detect/training_crops.h"
@@ -83,12 +84,8 @@ DescriptorSource ParseDescriptorSource(const std::string& name) {
   return DescriptorSource::kNone;
 }
 
-uint64_t WindowSeed(uint64_t seed, size_t index) {
-  uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (index + 1);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
+// The sampling seed of window `index`: its own stream of the detector's seed.
+uint64_t WindowSeed(uint64_t seed, size_t index) { return Mix64(seed + kGoldenGamma * index); }
 
 void CheckCloud(const PointCloud& cloud) {
   cloud.CheckConsistent();

@@ -20,6 +20,7 @@
 #include "common/error.h"
 #include "common/file_io.h"
 #include "common/options.h"
+#include "common/random.h"
 #include "server/detect/cpu_allocator.h"
 #include "server/detect/detection_metrics.h"
 #include "server/detect/detector_model.h"
@@ -31,12 +32,8 @@ namespace {
 namespace fs = std::filesystem;
 constexpr double kPi = 3.14159265358979323846;
 
-uint64_t Mix(uint64_t a, uint64_t b) {
-  uint64_t z = a + 0x9e3779b97f4a7c15ULL * (b + 1);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
+// The seed of stream `index` of `seed` (SplitMix64 of seed + golden * index).
+uint64_t Mix(uint64_t seed, uint64_t index) { return Mix64(seed + kGoldenGamma * index); }
 
 // One crop to draw per epoch: a box to centre on, or a window centre.
 struct Sample {
@@ -319,6 +316,7 @@ void DetectorTrainerOptions::Check() const {
     throw OptionsError("DetectorTrainerOptions.crops must be object_centred or sliding, got '" + crops + "'");
   }
   CheckOptionRange("DetectorTrainerOptions", "epochs", epochs, 1, 100000);
+  CheckOptionRange("DetectorTrainerOptions", "max_steps", max_steps, int64_t{0}, int64_t{1} << 40);
   CheckOptionRange("DetectorTrainerOptions", "batch_size", batch_size, 1, 1024);
   CheckOptionRange("DetectorTrainerOptions", "learning_rate", learning_rate, 1e-8, 1.0);
   CheckOptionRange("DetectorTrainerOptions", "weight_decay", weight_decay, 0.0, 1.0);
@@ -354,6 +352,7 @@ void ReadOptions(const OptionsNode& root, DetectorTrainerOptions* options) {
     node.Get("crops", &options->crops);
     node.Get("mean_sizes_from_data", &options->mean_sizes_from_data);
     node.Get("epochs", &options->epochs);
+    node.Get("max_steps", &options->max_steps);
     node.Get("batch_size", &options->batch_size);
     node.Get("learning_rate", &options->learning_rate);
     node.Get("weight_decay", &options->weight_decay);
@@ -410,7 +409,7 @@ DetectorTrainingSummary TrainDetector(const std::vector<LabeledScene>& train, co
     throw InputError("detector training: " + std::to_string(samples.size()) + " crops, fewer than one batch of " +
                      std::to_string(options.batch_size));
   }
-  const int64_t total_steps = per_epoch * options.epochs;
+  const int64_t total_steps = options.max_steps > 0 ? options.max_steps : per_epoch * options.epochs;
 
   torch::manual_seed(options.seed);
   DetectorModel model;
@@ -449,8 +448,8 @@ DetectorTrainingSummary TrainDetector(const std::vector<LabeledScene>& train, co
   torch::optim::Adam optimizer(model.net->parameters(),
                                torch::optim::AdamOptions(options.learning_rate).weight_decay(options.weight_decay));
   if (resume) optimizer.load(optimizer_archive);
-  spdlog::info("detector training: {} train scenes, {} {} crops, {} steps per epoch of batch {}, {} epochs, device {}",
-               train.size(), samples.size(), options.crops, per_epoch, options.batch_size, options.epochs, device.str());
+  spdlog::info("detector training: {} train scenes, {} {} crops, {} steps per epoch of batch {}, {} steps, device {}",
+               train.size(), samples.size(), options.crops, per_epoch, options.batch_size, total_steps, device.str());
 
   const std::vector<std::string>& loss_names = VoteNetLosses::Names();
   const size_t total_index =
@@ -487,7 +486,7 @@ DetectorTrainingSummary TrainDetector(const std::vector<LabeledScene>& train, co
       const std::vector<std::pair<std::string, double>> values = losses.Values();
       for (size_t i = 0; i < values.size(); ++i) loss_sums[i] += values[i].second;
       const int epoch = static_cast<int>((step - 1) / per_epoch);
-      if (++logged == options.log_every_steps || step % per_epoch == 0) {
+      if (++logged == options.log_every_steps || step % per_epoch == 0 || step == total_steps) {
         for (double& v : loss_sums) v /= logged;
         log.Train(epoch, step, lr, train_seconds, loss_sums);
         spdlog::info("step {}/{} epoch {} lr {:.2e} loss {:.3f} ({:.2f} s/step)", step, total_steps, epoch, lr,
@@ -495,7 +494,7 @@ DetectorTrainingSummary TrainDetector(const std::vector<LabeledScene>& train, co
         std::fill(loss_sums.begin(), loss_sums.end(), 0.0);
         logged = 0;
       }
-      const bool epoch_end = step % per_epoch == 0;
+      const bool epoch_end = step % per_epoch == 0 || step == total_steps;
       if (epoch_end) {
         model.net->eval();
         if (options.val_scenes > 0 && !val.empty()) {

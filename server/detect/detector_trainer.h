@@ -38,6 +38,9 @@ struct DetectorTrainerOptions {
   // Replace model.mean_sizes by the mean box size of each class over the train scenes.
   bool mean_sizes_from_data = true;
   int epochs = 4;
+  // When > 0, the schedule is exactly this many steps whatever `epochs` says (equal budgets for crops of
+  // different counts, as in the appendix's ablations); validation also runs at its last step.
+  int64_t max_steps = 0;
   int batch_size = 4;
   // Adam; the learning rate warms up linearly over warmup_steps, then decays along a cosine to
   // learning_rate * final_lr_fraction at the last step.

@@ -79,7 +79,13 @@ LabeledScene MakeBoxScene(int num_boxes, int floor_points, uint32_t seed) {
       // A point on the top or one of the four sides, in the box frame, then rotated into the room.
       Eigen::Vector3d q(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5);
       const int face = static_cast<int>(u(rng) * 5.0);
-      if (face == 4) q.z() = 0.5; else if (face < 2) q.x() = face == 0 ? -0.5 : 0.5; else q.y() = face == 2 ? -0.5 : 0.5;
+      if (face == 4) {
+        q.z() = 0.5;
+      } else if (face < 2) {
+        q.x() = face == 0 ? -0.5 : 0.5;
+      } else {
+        q.y() = face == 2 ? -0.5 : 0.5;
+      }
       q = q.cwiseProduct(box.size);
       scene.cloud.positions.emplace_back(box.center.x() + c * q.x() - s * q.y(), box.center.y() + s * q.x() + c * q.y(),
                                          box.center.z() + q.z());
@@ -223,7 +229,9 @@ TEST(Detector, SlidingWindowsGiveSortedSuppressedRepeatableDetections) {
     EXPECT_TRUE(detections[i].box.IsValid());
     EXPECT_EQ(detections[i].descriptor.size(), 64u);
     EXPECT_EQ(detections[i].class_probabilities.size(), 3u);
-    if (i > 0) EXPECT_GE(detections[i - 1].score, detections[i].score);
+    if (i > 0) {
+      EXPECT_GE(detections[i - 1].score, detections[i].score);
+    }
     for (size_t j = 0; j < i; ++j) EXPECT_LE(BoxIoU3D(detections[i].box, detections[j].box), 0.05 + 1e-9);
   }
   const std::vector<Detection> again = detector.Detect(scene.cloud);

@@ -22,6 +22,7 @@ struct DetectorArgs {
   int max_train_episodes = 0;
   int max_val_episodes = 0;
   int epochs = 0;
+  int64_t max_steps = -1;
   std::string device;
   int threads = -1;
   int64_t seed = -1;
@@ -36,6 +37,7 @@ int TrainDetectorCommand(const DetectorArgs& args) {
   ReadOptions(OptionsNode::LoadFile(args.config), &options);
   // Command-line overrides, for the appendix's ablations and for short runs.
   if (args.epochs > 0) options.epochs = args.epochs;
+  if (args.max_steps >= 0) options.max_steps = args.max_steps;
   if (!args.device.empty()) options.device = args.device;
   if (args.threads >= 0) options.threads = args.threads;
   if (args.seed >= 0) options.seed = static_cast<uint64_t>(args.seed);
@@ -78,6 +80,7 @@ int main(int argc, char** argv) {
   cmd->add_option("--max-train-episodes", detector.max_train_episodes, "use the first N train episodes (0: all)")->check(CLI::NonNegativeNumber);
   cmd->add_option("--max-val-episodes", detector.max_val_episodes, "load the first N val episodes (0: enough for val_scenes)")->check(CLI::NonNegativeNumber);
   cmd->add_option("--epochs", detector.epochs, "override training.epochs")->check(CLI::PositiveNumber);
+  cmd->add_option("--max-steps", detector.max_steps, "override training.max_steps (0: epochs decide)")->check(CLI::NonNegativeNumber);
   cmd->add_option("--device", detector.device, "override training.device (cpu, cuda, cuda:N)");
   cmd->add_option("--threads", detector.threads, "override training.threads (0: LibTorch's default)")->check(CLI::NonNegativeNumber);
   cmd->add_option("--seed", detector.seed, "override training.seed")->check(CLI::NonNegativeNumber);

@@ -1,0 +1,97 @@
+// Detector speed on CPU: one VoteNet forward over 20k-point windows for the CPU and reference presets
+// (latency per window at batch 1 and 4), and sliding-window detection over a whole ~2M-point tour of
+// 24 x 18 m (a 3 x 3 grid of the seeded synthetic room). Weights are random: speed does not depend on them.
+// Run: ./build/bin/detector_bench --benchmark_min_time=1
+#include <benchmark/benchmark.h>
+
+#include <torch/torch.h>
+
+#include "server/detect/cpu_allocator.h"
+#include "server/detect/detector.h"
+#include "server/detect/detector_model.h"
+#include "tests/testing/synthetic.h"
+
+namespace smnet::detect {
+namespace {
+
+constexpr int64_t kWindowPoints = 20000;
+
+DetectorModel RandomModel(bool reference) {
+  torch::manual_seed(1);
+  DetectorModel model;
+  model.net = VoteNet(reference ? VoteNetOptions::Reference() : VoteNetOptions::Cpu());
+  model.net->eval();
+  for (int c = 0; c < model.net->options().NumClasses(); ++c) model.class_names.push_back("class" + std::to_string(c));
+  return model;
+}
+
+// Windows of the synthetic room, in a crop frame (x, y in [-2, 2], z in [0, 3]) with height = z.
+torch::Tensor Windows(int64_t batch) {
+  const PointCloud room = testing::MakeIndoorCloud(static_cast<size_t>(batch * kWindowPoints), 3);
+  torch::Tensor input = torch::empty({batch, kWindowPoints, 7});
+  auto a = input.accessor<float, 3>();
+  for (int64_t i = 0; i < batch * kWindowPoints; ++i) {
+    const Eigen::Vector3f& p = room.positions[static_cast<size_t>(i)];
+    const int64_t b = i / kWindowPoints, j = i % kWindowPoints;
+    a[b][j][0] = p.x() / 2.0f - 2.0f;
+    a[b][j][1] = p.y() / 1.5f - 2.0f;
+    a[b][j][2] = p.z();
+    for (int c = 0; c < 3; ++c) a[b][j][3 + c] = room.colors[static_cast<size_t>(i)][c] / 255.0f;
+    a[b][j][6] = p.z();
+  }
+  return input;
+}
+
+// range(0): 0 CPU preset, 1 reference preset; range(1): windows per forward.
+void BM_WindowForward(benchmark::State& state) {
+  InstallCachingCpuAllocator();
+  DetectorModel model = RandomModel(state.range(0) == 1);
+  const torch::Tensor input = Windows(state.range(1));
+  torch::NoGradGuard no_grad;
+  for (auto _ : state) {
+    VoteNetOutput out = model.net->forward(input);
+    benchmark::DoNotOptimize(out.center.data_ptr());
+  }
+  // Seconds per window: windows per iteration as a rate, inverted.
+  state.counters["s_per_window"] = benchmark::Counter(static_cast<double>(state.range(1)),
+                                                      benchmark::Counter::kIsIterationInvariantRate |
+                                                          benchmark::Counter::kInvert);
+  state.SetLabel(state.range(0) == 1 ? "reference" : "cpu");
+}
+BENCHMARK(BM_WindowForward)->Args({0, 1})->Args({0, 4})->Args({1, 1})->Args({1, 4})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// A 24 x 18 m tour of about 2M points: nine copies of the 8 x 6 m synthetic room side by side.
+PointCloud WholeTour() {
+  const PointCloud room = testing::MakeIndoorCloud(222222, 5);
+  PointCloud tour;
+  for (int gx = 0; gx < 3; ++gx) {
+    for (int gy = 0; gy < 3; ++gy) {
+      for (size_t i = 0; i < room.size(); ++i) {
+        tour.positions.push_back(room.positions[i] + Eigen::Vector3f(8.0f * gx, 6.0f * gy, 0.0f));
+        tour.colors.push_back(room.colors[i]);
+      }
+    }
+  }
+  return tour;
+}
+
+void BM_WholeTour(benchmark::State& state) {
+  static const PointCloud tour = WholeTour();
+  DetectorOptions options;
+  options.score_threshold = 0.99;
+  const Detector detector(RandomModel(false), options);
+  DetectionSummary summary;
+  for (auto _ : state) {
+    std::vector<Detection> detections = detector.Detect(tour, &summary);
+    benchmark::DoNotOptimize(detections.data());
+  }
+  state.counters["points"] = static_cast<double>(summary.input_points);
+  state.counters["windows"] = summary.windows_run;
+  state.counters["Mpoints_per_s"] = static_cast<double>(summary.input_points) / summary.seconds / 1e6;
+}
+BENCHMARK(BM_WholeTour)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(2);
+
+}  // namespace
+}  // namespace smnet::detect
+
+BENCHMARK_MAIN();
