@@ -1,0 +1,16 @@
+# The matcher layer. The torch-free core: the matcher interface, the Hungarian matchers, tour alignment,
+# change states and the re-identification metrics.
+smnet_add_library(smnet_match_core
+  SOURCES
+    alignment.cc
+    change_states.cc
+    hungarian_matchers.cc
+    matching.cc
+    reid_metrics.cc
+  LINKS smnet_common smnet_detect_metrics
+  PRIVATE_LINKS nlohmann_json::nlohmann_json)
+
+# The learned matchers in LibTorch (Sinkhorn, 3D-SMNet): optimal transport with dustbins and its loss.
+smnet_add_library(smnet_match
+  SOURCES matcher_nets.cc
+  LINKS smnet_match_core ${TORCH_LIBRARIES})

@@ -1,0 +1,55 @@
+// What changed between two tours, per object (beyond the paper): from the matches and the estimated
+// alignment, each matched pair is unchanged or moved, each unmatched object of A removed and each unmatched
+// object of B added.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/box3.h"
+#include "common/rigid_transform.h"
+#include "server/match/matching.h"
+
+namespace smnet::match {
+
+// The generator's object states (sim/layout.h ObjectState) carry the same names.
+enum class ChangeState : uint8_t { kUnchanged, kMoved, kAdded, kRemoved };
+constexpr int kNumChangeStates = 4;
+
+// "unchanged", "moved", "added", "removed".
+const char* ChangeStateName(ChangeState state);
+// The state of one of those names; throws InputError naming `name` for any other.
+ChangeState ChangeStateFromName(const std::string& name);
+
+struct ChangeOptions {
+  // A matched pair is moved when its displacement after alignment is longer than this, metres (3D), else
+  // unchanged. Half the generator's least move of 1 m (LayoutOptions::min_move_distance), and several
+  // times the centre error of a detection plus the residual of the alignment (about 0.1 m together).
+  double moved_threshold_m = 0.5;
+
+  // Throws OptionsError naming the field that is out of range.
+  void Check() const;
+};
+
+struct ObjectChange {
+  // The object's index in map A and in map B; -1 when it is not in that map (added: no A; removed: no B).
+  int index_a = -1;
+  int index_b = -1;
+  ChangeState state = ChangeState::kUnchanged;
+  // For a matched pair, box_b.center - b_from_a * box_a.center: how far it went, in B's frame after the
+  // alignment, metres; zero for added and removed objects.
+  Eigen::Vector3d displacement = Eigen::Vector3d::Zero();
+};
+
+// One change per object: the pairs of `match` in its order (unchanged or moved), then the unmatched objects
+// of A (removed), then those of B (added). `boxes_a` are in A's frame and `boxes_b` in B's; `b_from_a` is
+// the alignment (EstimateBFromA). Throws InputError when `match` is not a valid MatchResult for those
+// boxes (MatchResult::Check), OptionsError for bad options.
+std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b,
+                                          const MatchResult& match, const Yaw3d& b_from_a,
+                                          const ChangeOptions& options);
+
+}  // namespace smnet::match

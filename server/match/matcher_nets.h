@@ -1,0 +1,74 @@
+// The learned matchers of paper section 4.2 in LibTorch: a linear projection of the detector's descriptors,
+// inner-product scores, dustbin scores (one learned value for "Sinkhorn", per object from attention for
+// 3D-SMNet), log-domain Sinkhorn with SuperGlue's dustbin marginals, the negative log-likelihood of
+// equation 1, and SuperGlue's mutual-best decoding. Torch-including: the trainer and the matcher adapter
+// include it, nothing else.
+//
+// Shapes: one episode at a time; descriptors [m, D] of map A and [n, D] of map B (float32, any device).
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <torch/torch.h>
+
+namespace smnet::match {
+
+struct MatcherNetOptions {
+  // "sinkhorn" (one learned dustbin score, SuperGlue) or "smnet" (3D-SMNet's attention dustbins).
+  std::string kind = "smnet";
+  // Length of the detector's descriptors and of the projected matching descriptors h.
+  int descriptor_dim = 256;
+  int projection_dim = 256;
+  // Widths of the attention MLP over [h_i; h_j] and of the dustbin MLP over [h_i; a_i] (paper: 256, 64, 1;
+  // ReLU between layers); each must end in 1.
+  std::vector<int> attention_mlp = {256, 64, 1};
+  std::vector<int> dustbin_mlp = {256, 64, 1};
+  // Sinkhorn iterations (paper: 100) and the initial learned dustbin score(s).
+  int sinkhorn_iterations = 100;
+  double initial_dustbin = 1.0;
+
+  void Check() const;
+};
+
+// Log-domain Sinkhorn over the score matrix `scores` [m, n] bordered by the dustbin column `dustbin_a` [m]
+// (each A object's score for having no match), the dustbin row `dustbin_b` [n] and the corner scalar
+// `corner`, with SuperGlue's marginals: each object has mass 1, the dustbin of A has mass n and that of B
+// mass m. Returns log P [m + 1, n + 1], P's real rows and columns summing to 1 after enough iterations.
+torch::Tensor LogOptimalTransport(const torch::Tensor& scores, const torch::Tensor& dustbin_a,
+                                  const torch::Tensor& dustbin_b, const torch::Tensor& corner, int iterations);
+
+// Equation 1, averaged over its terms: -mean of log P over the true pairs (i, j), the unmatched A objects
+// (i, n) and the unmatched B objects (m, j). `log_p` [m + 1, n + 1]; at least one term.
+torch::Tensor MatchingLoss(const torch::Tensor& log_p, const std::vector<std::pair<int, int>>& pairs,
+                           const std::vector<int>& unmatched_a, const std::vector<int>& unmatched_b);
+
+// SuperGlue's decoding: i and j are paired when each is the other's most probable match and P_ij exceeds
+// `threshold`. Returns the pairs ascending by i.
+std::vector<std::pair<int, int>> DecodeMutualBest(const torch::Tensor& log_p, double threshold);
+
+class MatcherNetImpl : public torch::nn::Module {
+ public:
+  explicit MatcherNetImpl(const MatcherNetOptions& options);
+
+  struct Output {
+    torch::Tensor scores;  // [m, n] inner products of the projected descriptors
+    torch::Tensor log_p;   // [m + 1, n + 1] log assignment probabilities with the dustbins
+  };
+  // descriptors_a [m, D], descriptors_b [n, D]; m or n may be 0.
+  Output forward(const torch::Tensor& descriptors_a, const torch::Tensor& descriptors_b);
+  const MatcherNetOptions& options() const { return options_; }
+
+ private:
+  // z^A: per A object, the dustbin MLP over [h_i; a_i] with a_i the attention-weighted mean of B's h.
+  torch::Tensor AttentionDustbins(const torch::Tensor& h_a, const torch::Tensor& h_b);
+
+  MatcherNetOptions options_;
+  torch::nn::Linear projection_{nullptr};
+  torch::nn::Sequential attention_{nullptr}, dustbin_{nullptr};
+  torch::Tensor dustbin_score_;  // the single learned dustbin of "sinkhorn", and the corner of both
+};
+TORCH_MODULE(MatcherNet);
+
+}  // namespace smnet::match

@@ -1,0 +1,12 @@
+smnet_add_test(smnet_match_test
+  SOURCES
+    alignment_test.cc
+    change_states_test.cc
+    hungarian_matchers_test.cc
+    matching_test.cc
+    reid_metrics_test.cc
+  LINKS smnet_match_core)
+
+smnet_add_test(smnet_match_nets_test
+  SOURCES matcher_nets_test.cc
+  LINKS smnet_match)
