@@ -12,5 +12,7 @@ smnet_add_library(smnet_match_core
 
 # The learned matchers in LibTorch (Sinkhorn, 3D-SMNet): optimal transport with dustbins and its loss.
 smnet_add_library(smnet_match
-  SOURCES matcher_nets.cc
+  SOURCES
+    learned_matchers.cc
+    matcher_nets.cc
   LINKS smnet_match_core ${TORCH_LIBRARIES})

@@ -8,5 +8,7 @@ smnet_add_test(smnet_match_test
   LINKS smnet_match_core)
 
 smnet_add_test(smnet_match_nets_test
-  SOURCES matcher_nets_test.cc
+  SOURCES
+    learned_matchers_test.cc
+    matcher_nets_test.cc
   LINKS smnet_match)
