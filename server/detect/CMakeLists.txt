@@ -28,14 +28,6 @@ smnet_add_library(smnet_detect_tools
   LINKS smnet_detect smnet_sim
   PRIVATE_LINKS spdlog::spdlog)
 
-smnet_add_executable(smnet-train
-  SOURCES tools/train_main.cc
-  LINKS smnet_detect_tools CLI11::CLI11 spdlog::spdlog)
-
 smnet_add_executable(smnet-detect
   SOURCES tools/detect_main.cc
-  LINKS smnet_detect CLI11::CLI11 spdlog::spdlog)
-
-smnet_add_executable(smnet-eval
-  SOURCES tools/eval_main.cc
   LINKS smnet_detect_tools CLI11::CLI11 spdlog::spdlog)

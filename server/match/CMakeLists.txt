@@ -16,3 +16,8 @@ smnet_add_library(smnet_match
     learned_matchers.cc
     matcher_nets.cc
   LINKS smnet_match_core ${TORCH_LIBRARIES})
+
+# Dataset episodes as matching episodes, for the tools only.
+smnet_add_library(smnet_match_tools
+  SOURCES tools/match_data.cc
+  LINKS smnet_match smnet_sim)

@@ -1,6 +1,8 @@
-// smnet-detect: runs the detector over one tour cloud (.ply or framed Draco .drc) and writes its
-// detections, with descriptors, as a smnet.detections JSON file (docs/formats.md).
+// smnet-detect: runs the detector over one tour cloud (.ply or framed Draco .drc), or over every tour of a
+// dataset split (the object maps the matchers train and are scored on), and writes the detections with
+// their descriptors as a smnet.detections JSON file (docs/formats.md).
 #include <filesystem>
+#include <set>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
@@ -12,6 +14,48 @@
 #include "common/ply_io.h"
 #include "server/detect/detection_io.h"
 #include "server/detect/detector.h"
+#include "server/detect/tools/episode_scenes.h"
+
+namespace {
+
+// Detects both tours of every episode of `split`, saving `out_path` every few episodes so that a stopped
+// run resumes: scenes already in the file are not detected again.
+void DetectDataset(const smnet::detect::Detector& detector, const std::string& dataset_dir, const std::string& split_name,
+                   int max_episodes, const std::string& out_path) {
+  using namespace smnet;
+  namespace fs = std::filesystem;
+  detect::DetectionSet set;
+  set.classes = detector.class_names();
+  std::set<std::string> done;
+  if (fs::exists(out_path)) {
+    set = detect::ReadDetectionSet(out_path);
+    if (set.classes != detector.class_names()) throw InputError(out_path + ": written with another model's classes");
+    for (const detect::DetectionScene& scene : set.scenes) done.insert(scene.id);
+    spdlog::info("resuming {}: {} tours already detected", out_path, done.size());
+  }
+  const sim::Dataset dataset(dataset_dir);
+  std::vector<sim::ManifestEntry> entries = dataset.Episodes(sim::ParseSplit(split_name));
+  if (max_episodes > 0 && entries.size() > static_cast<size_t>(max_episodes)) entries.resize(static_cast<size_t>(max_episodes));
+  double seconds = 0.0;
+  int detected = 0;
+  for (size_t i = 0; i < entries.size(); ++i) {
+    if (done.count(entries[i].id + "/a") && done.count(entries[i].id + "/b")) continue;
+    for (const detect::LabeledScene& scene : detect::EpisodeScenes(dataset.Load(entries[i].id))) {
+      if (done.count(scene.id)) continue;
+      detect::DetectionSummary summary;
+      set.scenes.push_back({scene.id, detector.Detect(scene.cloud, &summary)});
+      seconds += summary.seconds;
+      ++detected;
+    }
+    if (detected % 16 == 0 || i + 1 == entries.size()) detect::WriteDetectionSet(out_path, set);
+    spdlog::info("{}/{} episodes of {}, {:.1f} s per tour", i + 1, entries.size(), split_name,
+                 detected > 0 ? seconds / detected : 0.0);
+  }
+  detect::WriteDetectionSet(out_path, set);
+  spdlog::info("wrote {} tours to {}", set.scenes.size(), out_path);
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
@@ -21,7 +65,15 @@ int main(int argc, char** argv) {
   std::string log_level = "info";
   double threshold = -1.0;
   std::string descriptor;
-  app.add_option("CLOUD", cloud_path, "tour cloud, .ply or .drc (z up, metres)")->required()->check(CLI::ExistingFile);
+  std::string dataset, split = "train";
+  int max_episodes = 0;
+  CLI::Option* cloud_option =
+      app.add_option("CLOUD", cloud_path, "tour cloud, .ply or .drc (z up, metres)")->check(CLI::ExistingFile);
+  app.add_option("--dataset", dataset, "detect every tour of a dataset split instead (resumes a partial --out)")
+      ->check(CLI::ExistingDirectory)
+      ->excludes(cloud_option);
+  app.add_option("--split", split, "the split for --dataset")->check(CLI::IsMember({"train", "val", "test"}));
+  app.add_option("--max-episodes", max_episodes, "the first N episodes of the split (0: all)")->check(CLI::NonNegativeNumber);
   app.add_option("--model", model_path, "detector model file (models/detector-*.pt)")->required()->check(CLI::ExistingFile);
   app.add_option("--out", out_path, "detections JSON to write")->required();
   app.add_option("--config", config, "detector options file")->check(CLI::ExistingFile);
@@ -37,6 +89,12 @@ int main(int argc, char** argv) {
     if (threshold >= 0.0) options.score_threshold = threshold;
     if (!descriptor.empty()) options.descriptor = descriptor;
     options.Check();
+    const detect::Detector detector(model_path, options);
+    if (!dataset.empty()) {
+      DetectDataset(detector, dataset, split, max_episodes, out_path);
+      return 0;
+    }
+    if (cloud_path.empty()) throw InputError("give a CLOUD or --dataset");
     const std::string ext = fs::path(cloud_path).extension().string();
     PointCloud cloud;
     if (ext == ".ply") {
@@ -46,7 +104,6 @@ int main(int argc, char** argv) {
     } else {
       throw InputError(cloud_path + ": expected a .ply or .drc file");
     }
-    const detect::Detector detector(model_path, options);
     detect::DetectionSummary summary;
     detect::DetectionSet set;
     set.classes = detector.class_names();

@@ -1,5 +1,6 @@
 // smnet-eval: scores smnet's stages. `smnet-eval detect` gives per-class AP at 3D IoU 0.25 and 0.5, mAP
-// and Object Map Quality, either of a model on a dataset split or of two JSON files (docs/formats.md).
+// and Object Map Quality, either of a model on a dataset split or of two JSON files (docs/formats.md);
+// `smnet-eval match` gives the re-identification metrics of section 5 for matchers on a split's object maps.
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -14,6 +15,8 @@
 #include "server/detect/detection_io.h"
 #include "server/detect/detector.h"
 #include "server/detect/tools/episode_scenes.h"
+#include "server/match/hungarian_matchers.h"
+#include "server/match/tools/match_data.h"
 
 namespace smnet::detect {
 namespace {
@@ -79,6 +82,45 @@ int EvalDetect(const DetectArgs& args) {
   return 0;
 }
 
+struct MatchArgs {
+  std::string dataset, split = "test", maps;
+  std::vector<std::string> matchers;
+  int max_episodes = 0;
+  std::string markdown, csv;
+};
+
+// A matcher from its command-line name: h-l2, h-m=METRIC.json, or a learned matcher's model file.
+std::unique_ptr<match::Matcher> MakeMatcher(const std::string& spec) {
+  if (spec == "h-l2") return std::make_unique<match::HungarianL2Matcher>();
+  if (spec.rfind("h-m=", 0) == 0) {
+    return std::make_unique<match::HungarianMahalanobisMatcher>(match::MahalanobisMetric::Read(spec.substr(4)));
+  }
+  return std::make_unique<match::LearnedMatcher>(spec);
+}
+
+int EvalMatch(const MatchArgs& args) {
+  const sim::Dataset dataset(args.dataset);
+  const match::MatchData data =
+      match::LoadMatchData(dataset, sim::ParseSplit(args.split), ReadDetectionSet(args.maps), args.max_episodes, {});
+  std::string markdown = "Matching (" + args.split + ", " + std::to_string(data.episodes.size()) + " episodes)\n\n" +
+                         match::ReidAccumulator::MarkdownHeader(match::MatchingTableColumns());
+  std::string joint = "\nJoint detection and re-identification\n\n" +
+                      match::ReidAccumulator::MarkdownHeader(match::JointTableColumns());
+  std::string csv = match::ReidAccumulator::CsvHeader();
+  for (const std::string& spec : args.matchers) {
+    const std::unique_ptr<match::Matcher> matcher = MakeMatcher(spec);
+    const match::ReidAccumulator result = match::EvaluateMatcher(*matcher, data, {}, {});
+    std::printf("%s\n", result.BriefReport(matcher->name()).c_str());
+    markdown += result.MarkdownRow(matcher->name(), match::MatchingTableColumns());
+    joint += result.MarkdownRow(matcher->name(), match::JointTableColumns());
+    csv += result.CsvRows(matcher->name());
+  }
+  std::printf("%s%s\n", markdown.c_str(), joint.c_str());
+  if (!args.markdown.empty()) WriteFileAtomically(args.markdown, markdown + joint);
+  if (!args.csv.empty()) WriteFileAtomically(args.csv, csv);
+  return 0;
+}
+
 }  // namespace
 }  // namespace smnet::detect
 
@@ -102,10 +144,21 @@ int main(int argc, char** argv) {
   cmd->add_option("--save-pred", args.save_pred, "write the detections as JSON");
   cmd->add_option("--save-gt", args.save_gt, "write the ground truth as JSON");
   cmd->add_option("--report", args.report, "write the report to this file too");
+  MatchArgs match_args;
+  CLI::App* mcmd = app.add_subcommand("match", "rank@1/5, mAP, matching and joint accuracy of matchers");
+  mcmd->add_option("--dataset", match_args.dataset, "dataset directory")->required()->check(CLI::ExistingDirectory);
+  mcmd->add_option("--split", match_args.split, "train, val or test")->check(CLI::IsMember({"train", "val", "test"}));
+  mcmd->add_option("--maps", match_args.maps, "the split's object maps (smnet-detect --dataset)")->required()->check(CLI::ExistingFile);
+  mcmd->add_option("--matcher", match_args.matchers, "h-l2, h-m=METRIC.json or a matcher model file (repeatable)")->required();
+  mcmd->add_option("--max-episodes", match_args.max_episodes, "the first N episodes (0: all)")->check(CLI::NonNegativeNumber);
+  mcmd->add_option("--markdown", match_args.markdown, "write the tables as Markdown");
+  mcmd->add_option("--csv", match_args.csv, "write every metric as CSV");
+
   CLI11_PARSE(app, argc, argv);
   try {
     smnet::InitLogging(log_level);
     if (cmd->parsed()) return EvalDetect(args);
+    if (mcmd->parsed()) return EvalMatch(match_args);
   } catch (const smnet::InputError& e) {
     spdlog::error("{}", e.what());
     return 2;

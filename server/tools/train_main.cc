@@ -1,5 +1,6 @@
 // smnet-train: trains the models smnet ships. `smnet-train detector` trains VoteNet on a dataset's train
-// split (resuming from the output directory's checkpoint) and validates on its val split every epoch.
+// split (resuming from the output directory's checkpoint) and validates on its val split every epoch;
+// `smnet-train matcher` trains a matcher (or fits H-M's metric) on the train split's object maps.
 #include <filesystem>
 
 #include <CLI/CLI.hpp>
@@ -10,6 +11,8 @@
 #include "common/options.h"
 #include "server/detect/detector_trainer.h"
 #include "server/detect/tools/episode_scenes.h"
+#include "server/match/hungarian_matchers.h"
+#include "server/match/tools/match_data.h"
 
 namespace smnet::detect {
 namespace {
@@ -61,6 +64,41 @@ int TrainDetectorCommand(const DetectorArgs& args) {
   return 0;
 }
 
+struct MatcherArgs {
+  std::string kind;
+  std::string dataset;
+  std::string maps;
+  std::string out;
+  int max_episodes = 0;
+  int epochs = 0;
+  int threads = 0;
+  int64_t seed = -1;
+};
+
+int TrainMatcherCommand(const MatcherArgs& args) {
+  const sim::Dataset dataset(args.dataset);
+  const match::MatchData data =
+      match::LoadMatchData(dataset, sim::Split::kTrain, ReadDetectionSet(args.maps), args.max_episodes, {});
+  if (args.kind == "mahalanobis") {
+    std::vector<std::vector<float>> descriptors;
+    for (const match::MatchEpisode& e : data.episodes) {
+      for (const Detection& d : e.a) descriptors.push_back(d.descriptor);
+      for (const Detection& d : e.b) descriptors.push_back(d.descriptor);
+    }
+    match::MahalanobisMetric::Fit(descriptors, {}).Write(args.out);
+    spdlog::info("fitted H-M's metric on {} descriptors of {} episodes into {}", descriptors.size(),
+                 data.episodes.size(), args.out);
+    return 0;
+  }
+  match::MatcherTrainerOptions options = match::MatcherTrainerOptions::ForKind(args.kind);
+  if (args.epochs > 0) options.epochs = args.epochs;
+  options.threads = args.threads;
+  if (args.seed >= 0) options.seed = static_cast<uint64_t>(args.seed);
+  const match::MatcherTrainingSummary summary = match::TrainMatcher(data.episodes, options, args.out);
+  spdlog::info("{} ({} episodes) -> {}", summary.BriefReport(), data.episodes.size(), args.out);
+  return 0;
+}
+
 }  // namespace
 }  // namespace smnet::detect
 
@@ -89,10 +127,24 @@ int main(int argc, char** argv) {
   cmd->add_flag("--no-augment", detector.no_augment, "no flips or rotations (appendix ablation)");
   cmd->add_option("--load-threads", detector.load_threads, "threads reading episodes (0: all cores)")->check(CLI::NonNegativeNumber);
 
+  MatcherArgs matcher;
+  CLI::App* mcmd = app.add_subcommand("matcher", "train a matcher on the train split's object maps");
+  mcmd->add_option("--kind", matcher.kind, "h1l, h2l, h3l, sinkhorn, smnet, or mahalanobis (H-M's metric, JSON)")
+      ->required()
+      ->check(CLI::IsMember({"h1l", "h2l", "h3l", "sinkhorn", "smnet", "mahalanobis"}));
+  mcmd->add_option("--dataset", matcher.dataset, "dataset directory")->required()->check(CLI::ExistingDirectory);
+  mcmd->add_option("--maps", matcher.maps, "the train split's object maps (smnet-detect --dataset)")->required()->check(CLI::ExistingFile);
+  mcmd->add_option("--out", matcher.out, "model file to write")->required();
+  mcmd->add_option("--max-episodes", matcher.max_episodes, "the first N train episodes (0: all)")->check(CLI::NonNegativeNumber);
+  mcmd->add_option("--epochs", matcher.epochs, "override the kind's epochs")->check(CLI::PositiveNumber);
+  mcmd->add_option("--threads", matcher.threads, "LibTorch threads (0: its default)")->check(CLI::NonNegativeNumber);
+  mcmd->add_option("--seed", matcher.seed, "seed (default 2024)")->check(CLI::NonNegativeNumber);
+
   CLI11_PARSE(app, argc, argv);
   try {
     smnet::InitLogging(log_level);
     if (cmd->parsed()) return TrainDetectorCommand(detector);
+    if (mcmd->parsed()) return TrainMatcherCommand(matcher);
   } catch (const smnet::InputError& e) {
     spdlog::error("{}", e.what());
     return 2;
