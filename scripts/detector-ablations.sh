@@ -8,8 +8,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 dataset=${1:-data/smnet-medium-2024}
 out=${2:-runs/detector-ablations}
-steps=${MAX_STEPS:-400}
-episodes=${TRAIN_EPISODES:-32}
+steps=${MAX_STEPS:-1500}
+episodes=${TRAIN_EPISODES:-64}
 threads=${THREADS:-0}
 train=${SMNET_TRAIN:-build/bin/smnet-train}
 mkdir -p "$out"

@@ -108,12 +108,19 @@ int EvalMatch(const MatchArgs& args) {
                       match::ReidAccumulator::MarkdownHeader(match::JointTableColumns());
   std::string csv = match::ReidAccumulator::CsvHeader();
   for (const std::string& spec : args.matchers) {
-    const std::unique_ptr<match::Matcher> matcher = MakeMatcher(spec);
-    const match::ReidAccumulator result = match::EvaluateMatcher(*matcher, data, {}, {});
-    std::printf("%s\n", result.BriefReport(matcher->name()).c_str());
-    markdown += result.MarkdownRow(matcher->name(), match::MatchingTableColumns());
-    joint += result.MarkdownRow(matcher->name(), match::JointTableColumns());
-    csv += result.CsvRows(matcher->name());
+    std::string name = "GTmatch";
+    match::ReidAccumulator result;
+    if (spec == "gt-match") {
+      result = match::EvaluateGroundTruthMatches(data, {}, {});
+    } else {
+      const std::unique_ptr<match::Matcher> matcher = MakeMatcher(spec);
+      name = matcher->name();
+      result = match::EvaluateMatcher(*matcher, data, {}, {});
+    }
+    std::printf("%s\n", result.BriefReport(name).c_str());
+    markdown += result.MarkdownRow(name, match::MatchingTableColumns());
+    joint += result.MarkdownRow(name, match::JointTableColumns());
+    csv += result.CsvRows(name);
   }
   std::printf("%s%s\n", markdown.c_str(), joint.c_str());
   if (!args.markdown.empty()) WriteFileAtomically(args.markdown, markdown + joint);
@@ -149,7 +156,7 @@ int main(int argc, char** argv) {
   mcmd->add_option("--dataset", match_args.dataset, "dataset directory")->required()->check(CLI::ExistingDirectory);
   mcmd->add_option("--split", match_args.split, "train, val or test")->check(CLI::IsMember({"train", "val", "test"}));
   mcmd->add_option("--maps", match_args.maps, "the split's object maps (smnet-detect --dataset)")->required()->check(CLI::ExistingFile);
-  mcmd->add_option("--matcher", match_args.matchers, "h-l2, h-m=METRIC.json or a matcher model file (repeatable)")->required();
+  mcmd->add_option("--matcher", match_args.matchers, "h-l2, h-m=METRIC.json, gt-match (oracle) or a matcher model file (repeatable)")->required();
   mcmd->add_option("--max-episodes", match_args.max_episodes, "the first N episodes (0: all)")->check(CLI::NonNegativeNumber);
   mcmd->add_option("--markdown", match_args.markdown, "write the tables as Markdown");
   mcmd->add_option("--csv", match_args.csv, "write every metric as CSV");

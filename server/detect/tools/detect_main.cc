@@ -1,6 +1,7 @@
 // smnet-detect: runs the detector over one tour cloud (.ply or framed Draco .drc), or over every tour of a
 // dataset split (the object maps the matchers train and are scored on), and writes the detections with
 // their descriptors as a smnet.detections JSON file (docs/formats.md).
+#include <chrono>
 #include <filesystem>
 #include <set>
 
@@ -20,8 +21,10 @@ namespace {
 
 // Detects both tours of every episode of `split`, saving `out_path` every few episodes so that a stopped
 // run resumes: scenes already in the file are not detected again.
+// With `gt_boxes` the "detections" are the ground-truth boxes of the objects each tour observed, with the
+// detector's descriptors of those boxes (the GTbox oracle of the matcher's evaluation).
 void DetectDataset(const smnet::detect::Detector& detector, const std::string& dataset_dir, const std::string& split_name,
-                   int max_episodes, const std::string& out_path) {
+                   int max_episodes, bool gt_boxes, const std::string& out_path) {
   using namespace smnet;
   namespace fs = std::filesystem;
   detect::DetectionSet set;
@@ -42,9 +45,25 @@ void DetectDataset(const smnet::detect::Detector& detector, const std::string& d
     if (done.count(entries[i].id + "/a") && done.count(entries[i].id + "/b")) continue;
     for (const detect::LabeledScene& scene : detect::EpisodeScenes(dataset.Load(entries[i].id))) {
       if (done.count(scene.id)) continue;
-      detect::DetectionSummary summary;
-      set.scenes.push_back({scene.id, detector.Detect(scene.cloud, &summary)});
-      seconds += summary.seconds;
+      const auto start = std::chrono::steady_clock::now();
+      std::vector<detect::Detection> detections;
+      if (gt_boxes) {
+        std::vector<Box3> boxes;
+        for (const detect::LabeledBox& box : scene.boxes) boxes.push_back(box.box);
+        const std::vector<std::vector<float>> descriptors = detector.DescribeBoxes(scene.cloud, boxes);
+        for (size_t k = 0; k < boxes.size(); ++k) {
+          detect::Detection d;
+          d.box = boxes[k];
+          d.label = scene.boxes[k].label;
+          d.score = 1.0;
+          d.descriptor = descriptors[k];
+          detections.push_back(std::move(d));
+        }
+      } else {
+        detections = detector.Detect(scene.cloud);
+      }
+      set.scenes.push_back({scene.id, std::move(detections)});
+      seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       ++detected;
     }
     if (detected % 16 == 0 || i + 1 == entries.size()) detect::WriteDetectionSet(out_path, set);
@@ -67,12 +86,14 @@ int main(int argc, char** argv) {
   std::string descriptor;
   std::string dataset, split = "train";
   int max_episodes = 0;
+  bool gt_boxes = false;
   CLI::Option* cloud_option =
       app.add_option("CLOUD", cloud_path, "tour cloud, .ply or .drc (z up, metres)")->check(CLI::ExistingFile);
   app.add_option("--dataset", dataset, "detect every tour of a dataset split instead (resumes a partial --out)")
       ->check(CLI::ExistingDirectory)
       ->excludes(cloud_option);
   app.add_option("--split", split, "the split for --dataset")->check(CLI::IsMember({"train", "val", "test"}));
+  app.add_flag("--gt-boxes", gt_boxes, "with --dataset: the ground-truth boxes with their descriptors (GTbox oracle)");
   app.add_option("--max-episodes", max_episodes, "the first N episodes of the split (0: all)")->check(CLI::NonNegativeNumber);
   app.add_option("--model", model_path, "detector model file (models/detector-*.pt)")->required()->check(CLI::ExistingFile);
   app.add_option("--out", out_path, "detections JSON to write")->required();
@@ -91,7 +112,7 @@ int main(int argc, char** argv) {
     options.Check();
     const detect::Detector detector(model_path, options);
     if (!dataset.empty()) {
-      DetectDataset(detector, dataset, split, max_episodes, out_path);
+      DetectDataset(detector, dataset, split, max_episodes, gt_boxes, out_path);
       return 0;
     }
     if (cloud_path.empty()) throw InputError("give a CLOUD or --dataset");

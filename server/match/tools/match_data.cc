@@ -59,13 +59,16 @@ MatchData LoadMatchData(const sim::Dataset& dataset, sim::Split split, const det
   return data;
 }
 
-ReidAccumulator EvaluateMatcher(const Matcher& matcher, const MatchData& data, const AlignmentOptions& alignment,
-                                const ChangeOptions& changes) {
+namespace {
+
+// Scores every episode with the match `match_of(e)` gives it.
+ReidAccumulator Evaluate(const MatchData& data, const std::function<MatchResult(size_t)>& match_of,
+                         const AlignmentOptions& alignment, const ChangeOptions& changes) {
   ReidAccumulator accumulator;
   for (size_t e = 0; e < data.episodes.size(); ++e) {
     const MatchEpisode& episode = data.episodes[e];
     ReidEpisode reid = data.reid[e];
-    reid.match = matcher.Match(episode.a, episode.b);
+    reid.match = match_of(e);
     std::vector<Eigen::Vector3d> centroids_a, centroids_b;
     for (const auto& [i, j] : reid.match.pairs) {
       centroids_a.push_back(episode.a[static_cast<size_t>(i)].box.center);
@@ -79,6 +82,28 @@ ReidAccumulator EvaluateMatcher(const Matcher& matcher, const MatchData& data, c
     accumulator.Add(EvaluateEpisode(reid));
   }
   return accumulator;
+}
+
+}  // namespace
+
+ReidAccumulator EvaluateMatcher(const Matcher& matcher, const MatchData& data, const AlignmentOptions& alignment,
+                                const ChangeOptions& changes) {
+  return Evaluate(
+      data, [&](size_t e) { return matcher.Match(data.episodes[e].a, data.episodes[e].b); }, alignment, changes);
+}
+
+ReidAccumulator EvaluateGroundTruthMatches(const MatchData& data, const AlignmentOptions& alignment,
+                                           const ChangeOptions& changes) {
+  return Evaluate(
+      data,
+      [&](size_t e) {
+        const MatchEpisode& episode = data.episodes[e];
+        Eigen::MatrixXd scores = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(episode.a.size()),
+                                                       static_cast<Eigen::Index>(episode.b.size()));
+        for (const auto& [i, j] : episode.pairs) scores(i, j) = 1.0;
+        return MakeMatchResult(std::move(scores), episode.pairs);
+      },
+      alignment, changes);
 }
 
 }  // namespace smnet::match

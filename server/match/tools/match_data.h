@@ -3,6 +3,7 @@
 // by 3D IoU with the generator's boxes, the true pairs, and the truth the re-ID metrics need.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -29,5 +30,10 @@ MatchData LoadMatchData(const sim::Dataset& dataset, sim::Split split, const det
 // and scores the result.
 ReidAccumulator EvaluateMatcher(const Matcher& matcher, const MatchData& data, const AlignmentOptions& alignment,
                                 const ChangeOptions& changes);
+
+// The GTmatch oracle: the same, with the true pairs of the detected objects as the matcher's result
+// (scores 1 for a true pair, 0 otherwise).
+ReidAccumulator EvaluateGroundTruthMatches(const MatchData& data, const AlignmentOptions& alignment,
+                                           const ChangeOptions& changes);
 
 }  // namespace smnet::match
