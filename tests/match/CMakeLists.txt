@@ -12,3 +12,7 @@ smnet_add_test(smnet_match_nets_test
     learned_matchers_test.cc
     matcher_nets_test.cc
   LINKS smnet_match)
+
+smnet_add_test(smnet_match_tools_test
+  SOURCES match_data_test.cc
+  LINKS smnet_match_tools)
