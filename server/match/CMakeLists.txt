@@ -19,5 +19,8 @@ smnet_add_library(smnet_match
 
 # Dataset episodes as matching episodes, for the tools only.
 smnet_add_library(smnet_match_tools
-  SOURCES tools/match_data.cc
-  LINKS smnet_match smnet_sim)
+  SOURCES
+    tools/match_data.cc
+    tools/pr_curve.cc
+  LINKS smnet_match smnet_sim
+  PRIVATE_LINKS ${OpenCV_LIBS})

@@ -353,6 +353,13 @@ std::string LearnedMatcher::name() const { return LearnedMatcherName(impl_->nets
 const LearnedMatcherOptions& LearnedMatcher::options() const { return impl_->nets.options; }
 
 MatchResult LearnedMatcher::Match(const std::vector<Detection>& a, const std::vector<Detection>& b) const {
+  return MatchWithThreshold(a, b, impl_->nets.options.match_threshold);
+}
+
+bool LearnedMatcher::HasThreshold() const { return !IsTripletKind(impl_->nets.options.kind); }
+
+MatchResult LearnedMatcher::MatchWithThreshold(const std::vector<Detection>& a, const std::vector<Detection>& b,
+                                               double threshold) const {
   torch::NoGradGuard no_grad;
   const LearnedMatcherOptions& options = impl_->nets.options;
   const torch::Tensor da = DescriptorTensor(a, options.descriptor_dim, "A");
@@ -377,7 +384,7 @@ MatchResult LearnedMatcher::Match(const std::vector<Detection>& a, const std::ve
     const auto out = net->forward(da, db);
     const torch::Tensor p = out.log_p.slice(0, 0, m).slice(1, 0, n).exp().to(torch::kDouble).contiguous();
     scores = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(p.data_ptr<double>(), m, n);
-    pairs = DecodeMutualBest(out.log_p, options.match_threshold);
+    pairs = DecodeMutualBest(out.log_p, threshold);
   }
   return MakeMatchResult(std::move(scores), std::move(pairs));
 }

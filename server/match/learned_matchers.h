@@ -89,6 +89,11 @@ class LearnedMatcher : public Matcher {
   // Scores: -L2 distance of the projected descriptors (H-nL), or the assignment probabilities P_ij
   // (Sinkhorn, 3D-SMNet).
   MatchResult Match(const std::vector<Detection>& a, const std::vector<Detection>& b) const override;
+  // Match with another threshold on the mutual best matches' probability (Sinkhorn, 3D-SMNet; the
+  // H-nL kinds have none and ignore it), for precision-recall curves.
+  MatchResult MatchWithThreshold(const std::vector<Detection>& a, const std::vector<Detection>& b, double threshold) const;
+  // True for the kinds with dustbins, whose threshold decides what stays unmatched.
+  bool HasThreshold() const;
   std::string name() const override;
   const LearnedMatcherOptions& options() const;
 

@@ -1,9 +1,11 @@
 // smnet-eval: scores smnet's stages. `smnet-eval detect` gives per-class AP at 3D IoU 0.25 and 0.5, mAP
 // and Object Map Quality, either of a model on a dataset split or of two JSON files (docs/formats.md);
-// `smnet-eval match` gives the re-identification metrics of section 5 for matchers on a split's object maps.
+// `smnet-eval match` gives the re-identification metrics of section 5 for matchers on a split's object maps;
+// `smnet-eval tables` writes the paper's tables on our data.
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
@@ -17,6 +19,7 @@
 #include "server/detect/tools/episode_scenes.h"
 #include "server/match/hungarian_matchers.h"
 #include "server/match/tools/match_data.h"
+#include "server/match/tools/pr_curve.h"
 
 namespace smnet::detect {
 namespace {
@@ -128,6 +131,102 @@ int EvalMatch(const MatchArgs& args) {
   return 0;
 }
 
+struct TablesArgs {
+  std::string dataset, split = "test", maps, gt_maps, models = "models", out = "runs/tables";
+  int max_episodes = 0;
+};
+
+// A model file of `dir`, which must exist.
+std::string ModelFile(const std::string& dir, const std::string& name) {
+  const std::string path = (std::filesystem::path(dir) / name).string();
+  if (!std::filesystem::exists(path)) throw InputError(path + ": missing (train it with smnet-train matcher)");
+  return path;
+}
+
+// The paper's tables on our data: Table 1 (rank@1, rank@5, mAP, Acc of every matcher and GTbox), Table 3
+// (joint accuracy, precision, recall of 3D-SMNet, GTmatch and GTbox), the per-super-category table, the
+// change-state and alignment figures, a long CSV of every number, and the matching PR curves.
+int EvalTables(const TablesArgs& args) {
+  namespace fs = std::filesystem;
+  const sim::Dataset dataset(args.dataset);
+  const sim::Split split = sim::ParseSplit(args.split);
+  const match::MatchData data = match::LoadMatchData(dataset, split, ReadDetectionSet(args.maps), args.max_episodes, {});
+  std::vector<std::pair<std::string, match::ReidAccumulator>> rows;
+  const match::HungarianL2Matcher l2;
+  rows.emplace_back(l2.name(), match::EvaluateMatcher(l2, data, {}, {}));
+  const match::HungarianMahalanobisMatcher mahalanobis(match::MahalanobisMetric::Read(ModelFile(args.models, "mahalanobis.json")));
+  rows.emplace_back(mahalanobis.name(), match::EvaluateMatcher(mahalanobis, data, {}, {}));
+  std::vector<std::pair<std::string, std::vector<match::PrPoint>>> curves;
+  std::vector<double> thresholds;
+  for (int k = 0; k <= 19; ++k) thresholds.push_back(0.05 * k);
+  std::unique_ptr<match::LearnedMatcher> smnet;
+  for (const char* kind : {"h1l", "h2l", "h3l", "sinkhorn", "smnet"}) {
+    const std::string file = std::string("matcher-") + kind + ".pt";
+    if (std::string(kind) == "h2l" || std::string(kind) == "h3l") {
+      if (!fs::exists(fs::path(args.models) / file)) continue;  // the appendix's deeper projections are optional
+    }
+    auto matcher = std::make_unique<match::LearnedMatcher>(ModelFile(args.models, file));
+    rows.emplace_back(matcher->name(), match::EvaluateMatcher(*matcher, data, {}, {}));
+    if (matcher->HasThreshold()) curves.emplace_back(matcher->name(), match::MatchingPrCurve(*matcher, data, thresholds));
+    if (std::string(kind) == "smnet") smnet = std::move(matcher);
+  }
+  rows.emplace_back("GTmatch", match::EvaluateGroundTruthMatches(data, {}, {}));
+  if (!args.gt_maps.empty()) {
+    const match::MatchData gt = match::LoadMatchData(dataset, split, ReadDetectionSet(args.gt_maps), args.max_episodes, {});
+    rows.emplace_back("GTbox", match::EvaluateMatcher(*smnet, gt, {}, {}));
+  }
+
+  using match::ReidColumn;
+  using match::ReidGroup;
+  using match::ReidMetric;
+  const std::vector<ReidColumn> table1 = {{ReidMetric::kRank1, ReidGroup::kAll},
+                                          {ReidMetric::kRank5, ReidGroup::kAll},
+                                          {ReidMetric::kMeanAveragePrecision, ReidGroup::kAll},
+                                          {ReidMetric::kMatchingAccuracy, ReidGroup::kAll}};
+  const std::vector<ReidColumn> table3 = {{ReidMetric::kJointAccuracy, ReidGroup::kAll},
+                                          {ReidMetric::kJointPrecision, ReidGroup::kAll},
+                                          {ReidMetric::kJointRecall, ReidGroup::kAll}};
+  std::vector<ReidColumn> states;
+  for (ReidGroup g : {ReidGroup::kAll, ReidGroup::kUnchanged, ReidGroup::kMoved, ReidGroup::kAdded, ReidGroup::kRemoved}) {
+    states.push_back({ReidMetric::kStateAccuracy, g});
+  }
+  for (ReidMetric m : {ReidMetric::kAlignmentSuccess, ReidMetric::kYawErrorDeg, ReidMetric::kTranslationErrorM}) {
+    states.push_back({m, ReidGroup::kAll});
+  }
+  const std::string title = " (" + args.split + " split, " + std::to_string(data.episodes.size()) +
+                            " episodes, mean ± standard error over episodes)\n\n";
+  // Which rows each table shows, as in the paper: the matchers and GTbox, or 3D-SMNet and the oracles.
+  const auto matchers = [](const std::string& name) { return name != "GTmatch"; };
+  const auto joint = [](const std::string& name) { return name == "3D-SMNet" || name == "GTmatch" || name == "GTbox"; };
+  const auto every = [](const std::string&) { return true; };
+  struct Table {
+    std::string file, heading;
+    std::vector<ReidColumn> columns;
+    std::function<bool(const std::string&)> shows;
+  };
+  const std::vector<Table> tables = {
+      {"table1.md", "Table 1: matching", table1, matchers},
+      {"table3.md", "Table 3: joint detection and re-identification", table3, joint},
+      {"supercategories.md", "Matching per super-category", match::MatchingTableColumns(), matchers},
+      {"states.md", "Change states and tour alignment", states, every},
+  };
+  fs::create_directories(args.out);
+  std::string csv = match::ReidAccumulator::CsvHeader();
+  for (const auto& [name, result] : rows) csv += result.CsvRows(name);
+  WriteFileAtomically((fs::path(args.out) / "all.csv").string(), csv);
+  for (const Table& table : tables) {
+    std::string text = "### " + table.heading + title + match::ReidAccumulator::MarkdownHeader(table.columns);
+    for (const auto& [name, result] : rows) {
+      if (table.shows(name)) text += result.MarkdownRow(name, table.columns);
+    }
+    WriteFileAtomically((fs::path(args.out) / table.file).string(), text);
+    std::printf("%s\n", text.c_str());
+  }
+  if (!curves.empty()) match::WritePrCurvesPng((fs::path(args.out) / "matching_pr.png").string(), curves);
+  spdlog::info("wrote the tables, all.csv and matching_pr.png to {}", args.out);
+  return 0;
+}
+
 }  // namespace
 }  // namespace smnet::detect
 
@@ -161,11 +260,22 @@ int main(int argc, char** argv) {
   mcmd->add_option("--markdown", match_args.markdown, "write the tables as Markdown");
   mcmd->add_option("--csv", match_args.csv, "write every metric as CSV");
 
+  TablesArgs tables;
+  CLI::App* tcmd = app.add_subcommand("tables", "the paper's tables on our data, as Markdown, CSV and a PR-curve PNG");
+  tcmd->add_option("--dataset", tables.dataset, "dataset directory")->required()->check(CLI::ExistingDirectory);
+  tcmd->add_option("--split", tables.split, "train, val or test")->check(CLI::IsMember({"train", "val", "test"}));
+  tcmd->add_option("--maps", tables.maps, "the split's object maps (smnet-detect --dataset)")->required()->check(CLI::ExistingFile);
+  tcmd->add_option("--gt-maps", tables.gt_maps, "its ground-truth-box maps (smnet-detect --dataset --gt-boxes), for GTbox")->check(CLI::ExistingFile);
+  tcmd->add_option("--models", tables.models, "folder of mahalanobis.json and matcher-{h1l,sinkhorn,smnet}.pt (h2l, h3l optional)")->check(CLI::ExistingDirectory);
+  tcmd->add_option("--out", tables.out, "output folder");
+  tcmd->add_option("--max-episodes", tables.max_episodes, "the first N episodes (0: all)")->check(CLI::NonNegativeNumber);
+
   CLI11_PARSE(app, argc, argv);
   try {
     smnet::InitLogging(log_level);
     if (cmd->parsed()) return EvalDetect(args);
     if (mcmd->parsed()) return EvalMatch(match_args);
+    if (tcmd->parsed()) return EvalTables(tables);
   } catch (const smnet::InputError& e) {
     spdlog::error("{}", e.what());
     return 2;
