@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Trains the models smnet ships, step by step, each step resumable or skipped when its output exists:
+# the detector (models/detector-cpu-2024.pt), the object maps of every split and the ground-truth-box maps
+# of the test split, H-M's metric and the learned matchers (models/matcher-*.pt), then the detector's and
+# the matchers' evaluation on the test split into runs/eval/. Run it again after an interruption.
+# Usage: scripts/train-models.sh [DATASET]   (the default dataset: scripts/make-dataset.sh)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+dataset=${1:-data/smnet-medium-2024}
+bin=build/bin
+runs=runs
+detector=models/detector-cpu-2024.pt
+mkdir -p models "$runs/eval"
+
+if [[ ! -f $detector ]]; then
+  "$bin/smnet-train" detector --dataset "$dataset" --out "$runs/detector-cpu" --max-train-episodes 128
+  cp "$runs/detector-cpu/model.pt" "$detector"
+fi
+
+for split in train val test; do
+  [[ -f $runs/maps-$split.done ]] && continue
+  "$bin/smnet-detect" --dataset "$dataset" --split "$split" --model "$detector" --out "$runs/maps-$split.json"
+  touch "$runs/maps-$split.done"
+done
+if [[ ! -f $runs/gtbox-test.done ]]; then
+  "$bin/smnet-detect" --dataset "$dataset" --split test --model "$detector" --gt-boxes --out "$runs/gtbox-test.json"
+  touch "$runs/gtbox-test.done"
+fi
+
+[[ -f models/mahalanobis.json ]] ||
+  "$bin/smnet-train" matcher --kind mahalanobis --dataset "$dataset" --maps "$runs/maps-train.json" --out models/mahalanobis.json
+for kind in h1l h2l h3l sinkhorn smnet; do
+  [[ -f models/matcher-$kind.pt ]] ||
+    "$bin/smnet-train" matcher --kind "$kind" --dataset "$dataset" --maps "$runs/maps-train.json" --out "models/matcher-$kind.pt"
+done
+
+"$bin/smnet-eval" detect --dataset "$dataset" --split test --model "$detector" --report "$runs/eval/detector-test.txt"
+"$bin/smnet-eval" detect --dataset "$dataset" --split test --model "$detector" --section detector \
+  --report "$runs/eval/detector-test-product.txt"
+"$bin/smnet-eval" tables --dataset "$dataset" --split test --maps "$runs/maps-test.json" \
+  --gt-maps "$runs/gtbox-test.json" --models models --out "$runs/eval/tables"
