@@ -1,6 +1,7 @@
 // smnet-train: trains the models smnet ships. `smnet-train detector` trains VoteNet on a dataset's train
 // split (resuming from the output directory's checkpoint) and validates on its val split every epoch;
 // `smnet-train matcher` trains a matcher (or fits H-M's metric) on the train split's object maps.
+#include <algorithm>
 #include <filesystem>
 
 #include <CLI/CLI.hpp>
@@ -91,6 +92,14 @@ int TrainMatcherCommand(const MatcherArgs& args) {
     return 0;
   }
   match::MatcherTrainerOptions options = match::MatcherTrainerOptions::ForKind(args.kind);
+  // The descriptors are as long as the detector that made the maps says.
+  size_t dim = 0;
+  for (const match::MatchEpisode& e : data.episodes) {
+    for (const Detection& d : e.a) dim = std::max(dim, d.descriptor.size());
+  }
+  if (dim == 0) throw InputError(args.maps + ": the object maps hold no descriptors");
+  options.matcher.descriptor_dim = static_cast<int>(dim);
+  options.matcher.net.descriptor_dim = static_cast<int>(dim);
   if (args.epochs > 0) options.epochs = args.epochs;
   options.threads = args.threads;
   if (args.seed >= 0) options.seed = static_cast<uint64_t>(args.seed);

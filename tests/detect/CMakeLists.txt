@@ -11,3 +11,8 @@ smnet_add_test(smnet_detect_metrics_test
     detection_io_test.cc
     detection_metrics_test.cc
   LINKS smnet_detect_metrics)
+
+# The detector and matcher command lines, end to end on a tiny generated dataset.
+add_test(NAME smnet_tools_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools_cli_test.sh ${CMAKE_BINARY_DIR}/bin
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(smnet_tools_cli PROPERTIES LABELS "cli" TIMEOUT 600)

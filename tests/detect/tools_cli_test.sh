@@ -1,0 +1,88 @@
+#!/usr/bin/env bash
+# End-to-end test of the detector and matcher command lines on a tiny generated dataset and a tiny
+# model: smnet-train detector (and its resumption), smnet-detect on a cloud and on a split, smnet-eval
+# detect (dataset and JSON files), smnet-train matcher, smnet-eval match and tables, and bad input.
+set -euo pipefail
+bin=$1
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+data=$work/data
+
+"$bin/smnet-sim" generate --split train --episodes 1 --seed 3 --preset small --out "$data" 2>/dev/null
+"$bin/smnet-sim" generate --split val --episodes 1 --seed 3 --preset small --out "$data" 2>/dev/null
+"$bin/smnet-sim" generate --split test --episodes 1 --seed 3 --preset small --out "$data" 2>/dev/null
+
+# A network small enough to train in seconds.
+cat > "$work/tiny.yaml" <<'YAML'
+model:
+  sa1: {num_centroids: 256, radius: 0.3, num_samples: 16, mlp: [16, 16, 32]}
+  sa2: {num_centroids: 128, radius: 0.5, num_samples: 16, mlp: [32, 32, 64]}
+  sa3: {num_centroids: 64, radius: 0.9, num_samples: 8, mlp: [32, 32, 64]}
+  sa4: {num_centroids: 32, radius: 1.4, num_samples: 8, mlp: [32, 32, 64]}
+  fp1_mlp: [64, 64]
+  fp2_mlp: [64, 64]
+  num_proposals: 32
+  proposal_mlp: [32, 32, 32]
+crop: {num_points: 1024}
+training: {epochs: 2, batch_size: 4, warmup_steps: 2, log_every_steps: 2, val_scenes: 1, threads: 1}
+val_detector: {window_points: 1024, score_threshold: 0.05, nms: {iou_threshold: 0.25, class_aware: true}}
+detector: {window_points: 1024, score_threshold: 0.0, descriptor: seeds}
+YAML
+train() { "$bin/smnet-train" detector --dataset "$data" --out "$work/run" --config "$work/tiny.yaml" "$@"; }
+train --epochs 1 2>"$work/log1"
+train 2>"$work/log2"
+grep -q "resuming detector training" "$work/log2" || fail "the second run did not resume: $(tail -3 "$work/log2")"
+[ -f "$work/run/model.pt" ] || fail "no model.pt"
+[ "$(grep -c '^val,' "$work/run/log.csv")" = 2 ] || fail "log.csv should hold one val row per epoch"
+model=$work/run/model.pt
+
+"$bin/smnet-detect" "$data/test-00000/a.drc" --model "$model" --config "$work/tiny.yaml" --out "$work/dets.json" 2>/dev/null
+grep -q '"schema": "smnet.detections"' "$work/dets.json" || fail "smnet-detect wrote no detections file"
+"$bin/smnet-eval" detect --dataset "$data" --split test --model "$model" --config "$work/tiny.yaml" \
+  --save-pred "$work/pred.json" --save-gt "$work/gt.json" >"$work/eval1" 2>/dev/null
+grep -q "mAP@25" "$work/eval1" || fail "no mAP in: $(cat "$work/eval1")"
+"$bin/smnet-eval" detect --pred "$work/pred.json" --gt "$work/gt.json" >"$work/eval2" 2>/dev/null
+diff <(grep mAP "$work/eval1") <(grep mAP "$work/eval2") >/dev/null || fail "the JSON files do not score as the run did"
+
+for split in train test; do
+  "$bin/smnet-detect" --dataset "$data" --split "$split" --model "$model" --config "$work/tiny.yaml" \
+    --out "$work/maps-$split.json" 2>/dev/null
+done
+# The untrained model finds nothing real, so the matchers learn from ground-truth-box maps (GTbox style).
+for split in train test; do
+  "$bin/smnet-detect" --dataset "$data" --split "$split" --model "$model" --config "$work/tiny.yaml" --gt-boxes \
+    --out "$work/gtbox-$split.json" 2>/dev/null
+done
+mkdir "$work/models"
+"$bin/smnet-train" matcher --kind mahalanobis --dataset "$data" --maps "$work/gtbox-train.json" \
+  --out "$work/models/mahalanobis.json" 2>/dev/null
+for kind in h1l sinkhorn smnet; do
+  "$bin/smnet-train" matcher --kind "$kind" --dataset "$data" --maps "$work/gtbox-train.json" --epochs 2 \
+    --out "$work/models/matcher-$kind.pt" 2>"$work/matcher-$kind.log" || fail "smnet-train matcher $kind: $(tail -2 "$work/matcher-$kind.log")"
+done
+"$bin/smnet-eval" match --dataset "$data" --maps "$work/maps-test.json" --matcher h-l2 --matcher gt-match \
+  --matcher "$work/models/matcher-smnet.pt" --csv "$work/match.csv" >"$work/match" 2>/dev/null
+grep -q "| 3D-SMNet |" "$work/match" || fail "no 3D-SMNet row in: $(cat "$work/match")"
+"$bin/smnet-eval" tables --dataset "$data" --maps "$work/maps-test.json" --gt-maps "$work/gtbox-test.json" \
+  --models "$work/models" --out "$work/tables" >/dev/null 2>&1
+for f in table1.md table3.md supercategories.md states.md all.csv matching_pr.png; do
+  [ -s "$work/tables/$f" ] || fail "tables did not write $f"
+done
+grep -q "| GTbox |" "$work/tables/table1.md" || fail "Table 1 has no GTbox row"
+
+# Bad input: a clear message and a non-zero exit, never a crash.
+expect_error() {
+  local pattern=$1; shift
+  if "$@" >"$work/out" 2>&1; then fail "accepted: $*"; fi
+  grep -q -- "$pattern" "$work/out" || fail "no '$pattern' in: $(cat "$work/out")"
+}
+printf 'not a model' >"$work/garbage.pt"
+expect_error "garbage.pt" "$bin/smnet-detect" "$data/test-00000/a.drc" --model "$work/garbage.pt" --config "$work/tiny.yaml" --out "$work/x.json"
+expect_error "not a matcher model" "$bin/smnet-eval" match --dataset "$data" --maps "$work/maps-test.json" --matcher "$model"
+expect_error "go together" "$bin/smnet-eval" detect --pred "$work/pred.json"
+expect_error "lack the tours of episode val-00000" "$bin/smnet-eval" match --dataset "$data" --split val --maps "$work/maps-test.json" --matcher h-l2
+expect_error "mahalanobis.json: missing" "$bin/smnet-eval" tables --dataset "$data" --maps "$work/maps-test.json" --models "$work"
+expect_error "no episode has a matched pair" "$bin/smnet-train" matcher --kind h1l --dataset "$data" --maps "$work/maps-train.json" --out "$work/x.pt"
+expect_error "other model options" train --no-color
+echo "detector and matcher CLIs: all checks passed"
