@@ -18,4 +18,17 @@ void InitLogging(const std::string& level) {
   spdlog::set_level(parsed);
 }
 
+int RunTool(const char* tool, const std::string& log_level, const std::function<int()>& body) {
+  try {
+    InitLogging(log_level);
+    return body();
+  } catch (const Error& e) {
+    spdlog::error("{}: {}", tool, e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    spdlog::error("{}: unexpected error: {}", tool, e.what());
+    return 3;
+  }
+}
+
 }  // namespace smnet

@@ -37,12 +37,12 @@ int EvalDetect(const DetectArgs& args) {
   DetectionSet predictions;
   TruthSet truth;
   if (!args.pred.empty() || !args.gt.empty()) {
-    if (args.pred.empty() || args.gt.empty()) throw InputError("smnet-eval detect: --pred and --gt go together");
+    if (args.pred.empty() || args.gt.empty()) throw InputError("detect: --pred and --gt go together");
     predictions = ReadDetectionSet(args.pred);
     truth = ReadTruthSet(args.gt);
   } else {
     if (args.dataset.empty() || args.model.empty()) {
-      throw InputError("smnet-eval detect: give --pred and --gt, or --dataset and --model");
+      throw InputError("detect: give --pred and --gt, or --dataset and --model");
     }
     DetectorOptions options;
     ReadOptions(OptionsNode::LoadFile(args.config).Child(args.section), &options);
@@ -271,20 +271,10 @@ int main(int argc, char** argv) {
   tcmd->add_option("--max-episodes", tables.max_episodes, "the first N episodes (0: all)")->check(CLI::NonNegativeNumber);
 
   CLI11_PARSE(app, argc, argv);
-  try {
-    smnet::InitLogging(log_level);
+  return smnet::RunTool("smnet-eval", log_level, [&] {
     if (cmd->parsed()) return EvalDetect(args);
     if (mcmd->parsed()) return EvalMatch(match_args);
     if (tcmd->parsed()) return EvalTables(tables);
-  } catch (const smnet::InputError& e) {
-    spdlog::error("{}", e.what());
-    return 2;
-  } catch (const smnet::OptionsError& e) {
-    spdlog::error("{}", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
     return 1;
-  }
-  return 1;
+  });
 }

@@ -150,19 +150,9 @@ int main(int argc, char** argv) {
   mcmd->add_option("--seed", matcher.seed, "seed (default 2024)")->check(CLI::NonNegativeNumber);
 
   CLI11_PARSE(app, argc, argv);
-  try {
-    smnet::InitLogging(log_level);
+  return smnet::RunTool("smnet-train", log_level, [&] {
     if (cmd->parsed()) return TrainDetectorCommand(detector);
     if (mcmd->parsed()) return TrainMatcherCommand(matcher);
-  } catch (const smnet::InputError& e) {
-    spdlog::error("{}", e.what());
-    return 2;
-  } catch (const smnet::OptionsError& e) {
-    spdlog::error("{}", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
     return 1;
-  }
-  return 1;
+  });
 }

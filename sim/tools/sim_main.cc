@@ -299,8 +299,7 @@ int main(int argc, char** argv) {
   stats->add_option("dataset", dataset_dir, "dataset directory")->required();
 
   CLI11_PARSE(app, argc, argv);
-  try {
-    smnet::InitLogging(log_level);
+  return smnet::RunTool("smnet-sim", log_level, [&] {
     if (generate->parsed()) return Generate(gen);
     if (topdown->parsed()) {
       WriteTopdownPng(ReadEpisode(episode_dir), png, topdown_options);
@@ -308,12 +307,6 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (stats->parsed()) return Stats(dataset_dir);
-  } catch (const smnet::Error& e) {
-    std::fprintf(stderr, "smnet-sim: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "smnet-sim: unexpected error: %s\n", e.what());
-    return 3;
-  }
-  return 0;
+    return 0;
+  });
 }

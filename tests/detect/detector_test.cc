@@ -17,6 +17,7 @@
 #include "server/detect/detector_model.h"
 #include "server/detect/detector_trainer.h"
 #include "server/detect/votenet_decode.h"
+#include "tests/detect/tiny_votenet.h"
 
 namespace smnet::detect {
 namespace {
@@ -24,27 +25,10 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-// A network small enough for tests: 256 input centroids, 3 classes, 64-d seed features.
-VoteNetOptions TinyOptions() {
-  VoteNetOptions options;
-  options.sa = {{
-      {256, 0.3, 16, {16, 16, 32}, true},
-      {128, 0.5, 16, {32, 32, 64}, true},
-      {64, 0.9, 8, {32, 32, 64}, true},
-      {32, 1.4, 8, {32, 32, 64}, true},
-  }};
-  options.fp1_mlp = {64, 64};
-  options.fp2_mlp = {64, 64};
-  options.num_proposals = 32;
-  options.proposal_mlp = {32, 32, 32};
-  options.mean_sizes = {{0.6, 0.4, 0.8}, {0.5, 0.5, 0.5}, {1.0, 0.6, 0.4}};
-  return options;
-}
-
 DetectorModel TinyModel(uint64_t seed) {
   torch::manual_seed(seed);
   DetectorModel model;
-  model.net = VoteNet(TinyOptions());
+  model.net = VoteNet(TinyVoteNetOptions());
   model.net->eval();
   model.class_names = {"chair", "bag", "shoe"};
   return model;
@@ -286,7 +270,7 @@ TEST(Detector, DescribesGivenBoxesFromTheSeedsInside) {
 
 DetectorTrainerOptions TinyTrainerOptions() {
   DetectorTrainerOptions options;
-  options.model = TinyOptions();
+  options.model = TinyVoteNetOptions();
   options.crop.num_points = 1024;
   options.epochs = 2;
   options.batch_size = 2;

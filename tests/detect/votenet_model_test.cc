@@ -15,6 +15,7 @@
 #include "common/error.h"
 #include "common/options.h"
 #include "server/detect/votenet_loss.h"
+#include "tests/detect/tiny_votenet.h"
 
 namespace smnet::detect {
 namespace {
@@ -22,23 +23,6 @@ namespace {
 using ::testing::HasSubstr;
 
 constexpr double kPi = 3.14159265358979323846;
-
-// A network small enough to train for hundreds of steps in a test: 256 input centroids, 3 classes.
-VoteNetOptions TinyOptions() {
-  VoteNetOptions options;
-  options.sa = {{
-      {256, 0.3, 16, {16, 16, 32}, true},
-      {128, 0.5, 16, {32, 32, 64}, true},
-      {64, 0.9, 8, {32, 32, 64}, true},
-      {32, 1.4, 8, {32, 32, 64}, true},
-  }};
-  options.fp1_mlp = {64, 64};
-  options.fp2_mlp = {64, 64};
-  options.num_proposals = 32;
-  options.proposal_mlp = {32, 32, 32};
-  options.mean_sizes = {{0.6, 0.4, 0.8}, {0.5, 0.5, 0.5}, {1.0, 0.6, 0.4}};
-  return options;
-}
 
 // [B, N, 7] points uniform in a 4 x 4 x 2 m crop, random colours, height = z.
 torch::Tensor RandomPoints(int64_t b, int64_t n, uint64_t seed) {
@@ -298,7 +282,7 @@ TEST(VoteNetModel, ColourIsIgnoredOnlyWithoutUseColor) {
   recoloured.slice(2, 3, 6).copy_(1.0 - points.slice(2, 3, 6));
   torch::NoGradGuard no_grad;
   for (bool use_color : {false, true}) {
-    VoteNetOptions options = TinyOptions();
+    VoteNetOptions options = TinyVoteNetOptions();
     options.use_color = use_color;
     torch::manual_seed(3);
     VoteNet model(options);
@@ -311,7 +295,7 @@ TEST(VoteNetModel, ColourIsIgnoredOnlyWithoutUseColor) {
 
 TEST(VoteNetModel, SaveAndLoadGiveIdenticalOutputs) {
   torch::manual_seed(4);
-  const VoteNetOptions options = TinyOptions();
+  const VoteNetOptions options = TinyVoteNetOptions();
   VoteNet model(options);
   // Train-mode passes move the batch-norm statistics away from their initial values.
   for (int i = 0; i < 3; ++i) model->forward(RandomPoints(2, 512, 10 + i));
@@ -347,7 +331,7 @@ std::string InputErrorOf(VoteNet& model, const torch::Tensor& points) {
 
 TEST(VoteNetModel, BadInputThrowsInputError) {
   torch::manual_seed(6);
-  VoteNet model(TinyOptions());
+  VoteNet model(TinyVoteNetOptions());
   model->eval();
   torch::NoGradGuard no_grad;
   EXPECT_THAT(InputErrorOf(model, torch::zeros({1, 512, 6})), HasSubstr("[batch, points, 7]"));
@@ -413,7 +397,7 @@ TEST(VoteNetLoss, TermsMatchHandComputedValues) {
 
 TEST(VoteNetLoss, RejectsTargetsThatDoNotFit) {
   torch::manual_seed(7);
-  VoteNet model(TinyOptions());
+  VoteNet model(TinyVoteNetOptions());
   const VoteNetOutput out = model->forward(RandomPoints(1, 512, 12));
   CropLabels crop;
   crop.boxes.resize(1);
@@ -451,7 +435,7 @@ TEST(VoteNetLoss, RejectsTargetsThatDoNotFit) {
 
 TEST(VoteNetTraining, TinyModelOverfitsOneCrop) {
   torch::manual_seed(8);
-  const VoteNetOptions options = TinyOptions();
+  const VoteNetOptions options = TinyVoteNetOptions();
   VoteNet model(options);
   CropLabels labels;
   const torch::Tensor points = SyntheticCrop(1024, 13, &labels);

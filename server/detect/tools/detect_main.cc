@@ -103,8 +103,7 @@ int main(int argc, char** argv) {
   app.add_option("--descriptor", descriptor, "override the descriptor source")->check(CLI::IsMember({"seeds", "proposal", "none"}));
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error");
   CLI11_PARSE(app, argc, argv);
-  try {
-    InitLogging(log_level);
+  return RunTool("smnet-detect", log_level, [&] {
     detect::DetectorOptions options;
     detect::ReadOptions(OptionsNode::LoadFile(config).Child(section), &options);
     if (threshold >= 0.0) options.score_threshold = threshold;
@@ -133,14 +132,5 @@ int main(int argc, char** argv) {
     spdlog::info("{}", summary.BriefReport());
     spdlog::info("wrote {} detections to {}", set.scenes[0].detections.size(), out_path);
     return 0;
-  } catch (const InputError& e) {
-    spdlog::error("{}", e.what());
-    return 2;
-  } catch (const OptionsError& e) {
-    spdlog::error("{}", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
+  });
 }
