@@ -26,7 +26,7 @@ crop:
 training:
   crops: object_centred     # object_centred (paper) or sliding
   mean_sizes_from_data: true
-  epochs: 4
+  epochs: 8
   batch_size: 4
   learning_rate: 0.002      # Adam, linear warm-up then cosine decay
   warmup_steps: 100
