@@ -7,12 +7,15 @@ model:
   preset: cpu
   use_color: true
 
-# VoteNet's loss weights (the reference's).
+# VoteNet's loss weights (the reference's), but the heading class at 1.0 instead of 0.1: with 0.1 its
+# cross-entropy stayed at ln(12) for 5000 steps on our data (uniform object yaws), with 1.0 it fell from
+# 2.50 to 2.27 within 800 steps of the same batches (runs of 2026-12-13, see models/ card).
 loss:
   near_threshold: 0.3
   far_threshold: 0.6
   objectness_weight: 0.5
   semantic_weight: 0.1
+  heading_class_weight: 1.0
 
 # Training crops: 4 x 4 x 3 m (x, y, z up), 20000 points, random flips and yaw rotations.
 crop:
