@@ -39,6 +39,7 @@ if(SMNET_BUILD_TESTS)
 endif()
 
 add_subdirectory(common)
+add_subdirectory(proto)
 add_subdirectory(sim)
 add_subdirectory(server)
 

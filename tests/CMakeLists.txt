@@ -1,5 +1,6 @@
 add_subdirectory(testing)
 add_subdirectory(common)
+add_subdirectory(proto)
 add_subdirectory(sim)
 add_subdirectory(detect)
 add_subdirectory(match)

@@ -1,0 +1,146 @@
+// The messages of the smnet protocol as plain C++ values, one per DDS type of proto/smnet.idl, so the
+// server and the client library speak it without seeing a DDS header. Units and frames as in the IDL:
+// metres and radians, z up, times in nanoseconds since the Unix epoch.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/box3.h"
+
+namespace smnet::proto {
+
+// Nanoseconds since the Unix epoch, now.
+uint64_t NowNs();
+
+// One piece of a tour upload: a framed Draco point cloud (common/draco_codec.h) of some of its points.
+struct TourChunk {
+  std::string environment;
+  std::string tour;
+  uint32_t index = 0;
+  // CRC-32 (common Crc32) of payload.
+  uint32_t crc32 = 0;
+  std::vector<uint8_t> payload;
+};
+
+// The end of an upload: the server processes the tour once it holds chunks 0 .. chunk_count - 1.
+struct TourCommit {
+  std::string environment;
+  std::string tour;
+  uint32_t chunk_count = 0;
+  uint64_t point_count = 0;
+  // CRC-32 over the chunk payloads concatenated in index order (ChunksChecksum).
+  uint32_t checksum = 0;
+};
+
+enum class TourState : uint8_t { kReceiving, kQueued, kDetecting, kMatching, kDone, kFailed, kBusy };
+// "receiving", "queued", "detecting", "matching", "done", "failed", "busy".
+const char* TourStateName(TourState state);
+// True for the states after which the server sends nothing more about the tour unless it is sent again.
+inline bool IsFinal(TourState state) {
+  return state == TourState::kDone || state == TourState::kFailed || state == TourState::kBusy;
+}
+
+struct TourStatus {
+  std::string environment;
+  std::string tour;
+  TourState state = TourState::kReceiving;
+  // Fraction of the current state done, 0 to 1.
+  float progress = 0.0f;
+  uint32_t chunks_received = 0;
+  // Chunks a commit declared that have not arrived, ascending (at most kMaxListedMissing).
+  std::vector<uint32_t> missing_chunks;
+  std::string reason;
+  uint64_t stamp_ns = 0;
+};
+constexpr size_t kMaxListedMissing = 1024;
+
+enum class ObjectState : uint8_t { kUnchanged, kMoved, kAdded, kRemoved };
+// "unchanged", "moved", "added", "removed".
+const char* ObjectStateName(ObjectState state);
+
+// One object of a change report; boxes in the frame of the report's tour_b.
+struct ObjectChange {
+  uint64_t uid = 0;
+  std::string label;
+  ObjectState state = ObjectState::kUnchanged;
+  // Its box in tour_a mapped into tour_b's frame; absent for added objects.
+  bool has_before = false;
+  Box3 before;
+  // Its box in tour_b; absent for removed objects.
+  bool has_after = false;
+  Box3 after;
+  // after.center - before.center for matched objects, metres; zero otherwise.
+  Eigen::Vector3d displacement = Eigen::Vector3d::Zero();
+  // Detection score, 0 to 1.
+  double confidence = 0.0;
+};
+
+// What changed in an environment between its two latest tours; tour_a is empty for a first tour.
+struct ChangeReport {
+  std::string environment;
+  std::string tour_a;
+  std::string tour_b;
+  // Whether the transform from tour_a's frame to tour_b's could be estimated (identity when not).
+  bool aligned = false;
+  double b_from_a_yaw = 0.0;
+  Eigen::Vector3d b_from_a_translation = Eigen::Vector3d::Zero();
+  std::vector<ObjectChange> objects;
+  uint64_t stamp_ns = 0;
+};
+
+enum class QueryKind : uint8_t { kLabel, kUid, kChangesSince };
+
+// A question about an environment's objects; the reply carries the same (client, correlation_id).
+struct ObjectQuery {
+  std::string client;
+  uint64_t correlation_id = 0;
+  std::string environment;
+  QueryKind kind = QueryKind::kLabel;
+  std::string label;
+  uint64_t uid = 0;
+  std::string since_tour;
+};
+
+// Where an object is and was, in the frame of the environment's latest tour.
+struct ObjectLocation {
+  uint64_t uid = 0;
+  std::string label;
+  // Its state in the last tour that changed it (a first sighting is "added").
+  ObjectState state = ObjectState::kAdded;
+  // False once removed: then `now` is where it was last seen.
+  bool present = true;
+  Box3 now;
+  std::string now_tour;
+  bool has_was = false;
+  Box3 was;
+  std::string was_tour;
+  std::string changed_tour;
+  uint64_t changed_ns = 0;
+};
+
+struct ObjectQueryReply {
+  std::string client;
+  uint64_t correlation_id = 0;
+  bool ok = false;
+  // Why the query failed, when !ok.
+  std::string error;
+  std::vector<ObjectLocation> objects;
+};
+
+struct ServerHealth {
+  std::string server_id;
+  std::string version;
+  // "name version" of each loaded model.
+  std::vector<std::string> models;
+  uint32_t queue_depth = 0;
+  uint32_t queue_capacity = 0;
+  std::vector<std::string> environments;
+  uint64_t started_ns = 0;
+  uint64_t stamp_ns = 0;
+};
+
+}  // namespace smnet::proto
