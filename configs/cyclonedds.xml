@@ -27,10 +27,10 @@
       </Peers>
     </Discovery>
     <Internal>
-      <!-- Kernel receive buffer of each socket, at least 4 MiB, so the fragments of a burst of chunks are not
-           dropped. Cyclone refuses to start when the kernel gives less, as with Linux's default
-           net.core.rmem_max of 208 KiB: set it to 4 MiB (sysctl -w net.core.rmem_max=4194304). -->
-      <SocketReceiveBufferSize min="4MiB"/>
+      <!-- Kernel receive buffer of each socket: ask for 4 MiB, so the fragments of a burst of chunks are not
+           dropped, but start with what the kernel allows (Linux's default net.core.rmem_max is 208 KiB;
+           sysctl -w net.core.rmem_max=4194304 gives the full size; lost fragments are resent either way). -->
+      <SocketReceiveBufferSize min="default" max="4MiB"/>
       <Watermarks>
         <!-- Unacknowledged bytes a writer holds before a write blocks (up to BusOptions::max_blocking_s):
              room for dozens of chunks in flight. -->

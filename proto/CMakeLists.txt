@@ -7,8 +7,9 @@ idlc_generate(TARGET smnet_proto_idl FILES smnet.idl)
 smnet_add_library(smnet_proto
   SOURCES
     bus.cc
+    message_json.cc
     messages.cc
     topics.cc
     tour_chunks.cc
   LINKS smnet_common
-  PRIVATE_LINKS smnet_proto_idl CycloneDDS::ddsc)
+  PRIVATE_LINKS smnet_proto_idl CycloneDDS::ddsc nlohmann_json::nlohmann_json)

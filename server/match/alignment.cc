@@ -91,6 +91,17 @@ void AlignmentOptions::Check() const {
                    std::numeric_limits<double>::max());
 }
 
+void ReadOptions(const OptionsNode& node, AlignmentOptions* options) {
+  node.Get("inlier_threshold_m", &options->inlier_threshold_m);
+  node.Get("iterations", &options->iterations);
+  node.Get("min_inliers", &options->min_inliers);
+  node.Get("min_sample_separation_m", &options->min_sample_separation_m);
+  int64_t seed = static_cast<int64_t>(options->seed);
+  node.Get("seed", &seed);
+  if (seed < 0) throw OptionsError(node.Where("seed") + "must be >= 0");
+  options->seed = static_cast<uint64_t>(seed);
+}
+
 AlignmentResult EstimateBFromA(const std::vector<Eigen::Vector3d>& centroids_a,
                                const std::vector<Eigen::Vector3d>& centroids_b, const AlignmentOptions& options) {
   options.Check();

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "common/options.h"
 #include "common/rigid_transform.h"
 
 namespace smnet::match {
@@ -31,6 +32,8 @@ struct AlignmentOptions {
   // Throws OptionsError naming the field that is out of range.
   void Check() const;
 };
+// Reads inlier_threshold_m, iterations, min_inliers, min_sample_separation_m and seed.
+void ReadOptions(const OptionsNode& node, AlignmentOptions* options);
 
 struct AlignmentResult {
   // The estimated transform, points in A's frame to B's; identity when !ok.

@@ -29,6 +29,10 @@ ChangeState ChangeStateFromName(const std::string& name) {
 
 void ChangeOptions::Check() const { CheckOptionPositive("ChangeOptions", "moved_threshold_m", moved_threshold_m); }
 
+void ReadOptions(const OptionsNode& node, ChangeOptions* options) {
+  node.Get("moved_threshold_m", &options->moved_threshold_m);
+}
+
 std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b,
                                           const MatchResult& match, const Yaw3d& b_from_a,
                                           const ChangeOptions& options) {

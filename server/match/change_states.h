@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 
 #include "common/box3.h"
+#include "common/options.h"
 #include "common/rigid_transform.h"
 #include "server/match/matching.h"
 
@@ -33,6 +34,8 @@ struct ChangeOptions {
   // Throws OptionsError naming the field that is out of range.
   void Check() const;
 };
+// Reads moved_threshold_m.
+void ReadOptions(const OptionsNode& node, ChangeOptions* options);
 
 struct ObjectChange {
   // The object's index in map A and in map B; -1 when it is not in that map (added: no A; removed: no B).

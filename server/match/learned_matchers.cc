@@ -13,6 +13,7 @@
 #include "common/file_io.h"
 #include "common/hungarian.h"
 #include "common/options.h"
+#include "server/match/hungarian_matchers.h"
 #include "server/match/matcher_nets.h"
 
 namespace smnet::match {
@@ -387,6 +388,12 @@ MatchResult LearnedMatcher::MatchWithThreshold(const std::vector<Detection>& a, 
     pairs = DecodeMutualBest(out.log_p, threshold);
   }
   return MakeMatchResult(std::move(scores), std::move(pairs));
+}
+
+std::unique_ptr<Matcher> MakeMatcher(const std::string& spec) {
+  if (spec == "h-l2") return std::make_unique<HungarianL2Matcher>();
+  if (spec.rfind("h-m=", 0) == 0) return std::make_unique<HungarianMahalanobisMatcher>(MahalanobisMetric::Read(spec.substr(4)));
+  return std::make_unique<LearnedMatcher>(spec);
 }
 
 }  // namespace smnet::match

@@ -102,4 +102,8 @@ class LearnedMatcher : public Matcher {
   std::unique_ptr<Impl> impl_;
 };
 
+// A matcher from its name: "h-l2", "h-m=METRIC.json" (H-M with that metric file) or a learned matcher's
+// model file; InputError naming the file when it is not one.
+std::unique_ptr<Matcher> MakeMatcher(const std::string& spec);
+
 }  // namespace smnet::match

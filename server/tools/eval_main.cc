@@ -92,15 +92,6 @@ struct MatchArgs {
   std::string markdown, csv;
 };
 
-// A matcher from its command-line name: h-l2, h-m=METRIC.json, or a learned matcher's model file.
-std::unique_ptr<match::Matcher> MakeMatcher(const std::string& spec) {
-  if (spec == "h-l2") return std::make_unique<match::HungarianL2Matcher>();
-  if (spec.rfind("h-m=", 0) == 0) {
-    return std::make_unique<match::HungarianMahalanobisMatcher>(match::MahalanobisMetric::Read(spec.substr(4)));
-  }
-  return std::make_unique<match::LearnedMatcher>(spec);
-}
-
 int EvalMatch(const MatchArgs& args) {
   const sim::Dataset dataset(args.dataset);
   const match::MatchData data =
@@ -116,7 +107,7 @@ int EvalMatch(const MatchArgs& args) {
     if (spec == "gt-match") {
       result = match::EvaluateGroundTruthMatches(data, {}, {});
     } else {
-      const std::unique_ptr<match::Matcher> matcher = MakeMatcher(spec);
+      const std::unique_ptr<match::Matcher> matcher = match::MakeMatcher(spec);
       name = matcher->name();
       result = match::EvaluateMatcher(*matcher, data, {}, {});
     }

@@ -5,6 +5,7 @@ smnet_add_test(smnet_proto_test
   SOURCES
     bus_cross_process_test.cc
     bus_test.cc
+    message_json_test.cc
     messages_test.cc
     tour_chunks_test.cc
   LINKS smnet_proto smnet_testing)

@@ -1,0 +1,34 @@
+# smnet-server options (server/service/service_options.h, proto/bus.h).
+service:
+  data_dir: var/smnet                      # persistent state; mount a volume here in a container
+  server_id: smnet-server
+  detector_model: models/detector-cpu-2024.pt
+  detector_config: configs/detector.yaml
+  detector_section: detector               # the paper's 0.99 threshold and 3D NMS at IoU 0.05
+  matcher: models/matcher-smnet.pt         # or h-l2
+  tour_workers: 1                          # tours processed at once, each of another environment
+  detector_threads: 0                      # LibTorch threads per detection (0: every core)
+  queue_capacity: 16                       # committed tours waiting or in progress before commits are refused
+  health_period_s: 2.0
+  status_period_s: 0.25                    # least time between two progress statuses of a tour
+  limits:
+    max_chunk_bytes: 8388608               # 8 MiB
+    max_chunks_per_tour: 4096
+    max_tour_points: 20000000
+    commit_timeout_s: 60                   # a commit whose chunks have not all arrived then fails
+  decode:
+    max_points: 2000000                    # per chunk
+    max_payload_bytes: 8388608
+  alignment:
+    inlier_threshold_m: 0.3
+    iterations: 500
+    min_inliers: 3
+    min_sample_separation_m: 0.5
+    seed: 0
+  change:
+    moved_threshold_m: 0.5
+
+bus:
+  domain_id: 0
+  config_file: configs/cyclonedds.xml      # loopback; see deploy/README.md for other interfaces
+  max_blocking_s: 10.0

@@ -1,0 +1,32 @@
+// The service on the protocol's DDS topics (proto/topics.h): chunks and commits feed Service::OnChunk and
+// OnCommit on one intake thread, queries are answered on another, and statuses, reports, replies and the
+// periodic health sample are published.
+#pragma once
+
+#include <atomic>
+#include <memory>
+
+#include "proto/bus.h"
+#include "server/service/service.h"
+
+namespace smnet::service {
+
+// The Outbox that publishes; it must be constructed before the Service that talks through it.
+class DdsOutbox : public Outbox {
+ public:
+  explicit DdsOutbox(proto::Bus& bus);
+  ~DdsOutbox() override;
+
+  void Status(const proto::TourStatus& status) override;
+  void Report(const proto::ChangeReport& report) override;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Serves `service` on `bus` until `stop` becomes true (a signal handler sets it): reads and answers, ticks
+// the service and publishes its health every `health_period_s`. A write that fails is logged and dropped.
+void ServeOnBus(proto::Bus& bus, Service& service, double health_period_s, const std::atomic<bool>& stop);
+
+}  // namespace smnet::service

@@ -1,0 +1,64 @@
+// smnet-server: the long-running service. Keeps every environment's tours, object maps and identities
+// under its data directory, takes tour uploads on Cyclone DDS, detects and matches committed tours on
+// worker threads and publishes tour statuses, change reports, query replies and its health
+// (docs/protocol.md). SIGTERM or SIGINT stops it cleanly: a detection in flight is abandoned and
+// resumed at the next start.
+#include <atomic>
+#include <csignal>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "common/logging.h"
+#include "common/options.h"
+#include "proto/bus.h"
+#include "server/service/dds_front_end.h"
+#include "server/service/service.h"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+void OnSignal(int) { g_stop = true; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace smnet;
+  CLI::App app{"smnet-server: detects and matches uploaded tours and reports what changed"};
+  std::string config = "configs/server.yaml";
+  std::string data_dir;
+  std::string log_level = "info";
+  int domain = -1;
+  app.add_option("--config", config, "server options file (sections service and bus)")->check(CLI::ExistingFile);
+  app.add_option("--data-dir", data_dir, "override service.data_dir");
+  app.add_option("--domain", domain, "override bus.domain_id")->check(CLI::Range(0, 229));
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error");
+  CLI11_PARSE(app, argc, argv);
+
+  return RunTool("smnet-server", log_level, [&] {
+    const OptionsNode root = OptionsNode::LoadFile(config);
+    service::ServiceOptions options;
+    LoadOptions(root.Child("service"), &options);
+    proto::BusOptions bus_options;
+    LoadOptions(root.Child("bus"), &bus_options);
+    root.CheckNoUnknownKeys();
+    if (!data_dir.empty()) options.data_dir = data_dir;
+    if (domain >= 0) bus_options.domain_id = domain;
+
+    struct sigaction action = {};
+    action.sa_handler = OnSignal;
+    sigaction(SIGTERM, &action, nullptr);
+    sigaction(SIGINT, &action, nullptr);
+
+    proto::Bus bus(bus_options);
+    service::DdsOutbox outbox(bus);
+    service::Service service(options, [&] { return service::MakeModelStages(options); }, &outbox);
+    spdlog::info("smnet-server {} serving {} on DDS domain {}", SMNET_VERSION, options.data_dir, bus_options.domain_id);
+    service::ServeOnBus(bus, service, options.health_period_s, g_stop);
+    spdlog::info("stopping: finishing or checkpointing the tour in flight");
+    service.Stop();
+    spdlog::info("stopped");
+    return 0;
+  });
+}

@@ -1,0 +1,694 @@
+#include "server/service/service.h"
+
+#include <algorithm>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+#include <zlib.h>
+
+#include "common/draco_codec.h"
+#include "common/error.h"
+#include "common/ids.h"
+#include "server/service/object_history.h"
+#include "server/service/tour_store.h"
+
+namespace smnet::service {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using proto::TourState;
+
+// Thrown from the detection progress callback to abandon a tour when the service stops.
+struct Cancelled {};
+
+struct ChunkRecord {
+  uint32_t crc32 = 0;
+  uint64_t bytes = 0;
+  uint64_t points = 0;
+};
+
+struct Tour {
+  TourState state = TourState::kReceiving;
+  float progress = 0.0f;
+  std::string reason;
+  std::map<uint32_t, ChunkRecord> chunks;
+  // A commit received but not accepted yet: it waits for missing chunks until `deadline`.
+  std::optional<proto::TourCommit> pending_commit;
+  Clock::time_point deadline;
+  std::optional<StoredCommit> commit;
+  bool has_detections = false;
+  // Status throttling: when the last one went out, and whether a newer one is held back.
+  Clock::time_point last_status;
+  bool status_held = false;
+};
+
+struct Environment {
+  std::map<std::string, Tour> tours;
+  // Committed tours waiting, in order.
+  std::deque<std::string> queue;
+  bool running = false;
+  int64_t last_order = 0;
+  // The latest done tour: its map with uids and the transform from its frame to the environment frame
+  // (the first done tour's).
+  std::optional<ObjectMap> latest_map;
+  Yaw3d env_from_latest;
+  std::optional<proto::ChangeReport> latest_report;
+  // Done tours in order; the report of done_tours[k] is report k + 1 of `history`.
+  std::vector<std::string> done_tours;
+  ObjectHistory history;
+};
+
+std::string JoinIndices(const std::vector<uint32_t>& indices, size_t max_listed) {
+  std::ostringstream out;
+  for (size_t i = 0; i < indices.size() && i < max_listed; ++i) out << (i ? ", " : "") << indices[i];
+  if (indices.size() > max_listed) out << ", ... (" << indices.size() << " in all)";
+  return out.str();
+}
+
+std::string Hex(uint32_t value) {
+  char text[16];
+  std::snprintf(text, sizeof(text), "0x%08x", value);
+  return text;
+}
+
+}  // namespace
+
+struct Service::Impl {
+  ServiceOptions options;
+  Outbox* outbox;
+  TourStore store;
+  std::vector<std::unique_ptr<TourStages>> stages;
+  std::vector<std::string> class_names;
+  std::vector<std::string> model_versions;
+  uint64_t started_ns = proto::NowNs();
+
+  mutable std::mutex mutex;
+  mutable std::condition_variable work_changed;
+  std::map<std::string, Environment> environments;
+  int active_tours = 0;  // committed, not yet done or failed
+  bool stopping = false;
+  std::vector<std::thread> workers;
+
+  // Messages gathered under the lock and sent after it is released.
+  struct Pending {
+    std::vector<proto::TourStatus> statuses;
+    std::vector<proto::ChangeReport> reports;
+  };
+
+  Impl(const ServiceOptions& o, Outbox* box) : options(o), outbox(box), store(o.data_dir) {}
+
+  void Send(Pending& pending) {
+    for (const proto::TourStatus& s : pending.statuses) outbox->Status(s);
+    for (const proto::ChangeReport& r : pending.reports) outbox->Report(r);
+    pending = {};
+  }
+
+  proto::TourStatus MakeStatus(const std::string& env, const std::string& name, Tour& tour) const {
+    proto::TourStatus status;
+    status.environment = env;
+    status.tour = name;
+    status.state = tour.state;
+    status.progress = tour.progress;
+    status.chunks_received = static_cast<uint32_t>(tour.chunks.size());
+    status.reason = tour.reason;
+    if (tour.pending_commit) {
+      for (uint32_t i = 0; i < tour.pending_commit->chunk_count && status.missing_chunks.size() < proto::kMaxListedMissing; ++i) {
+        if (!tour.chunks.count(i)) status.missing_chunks.push_back(i);
+      }
+    }
+    status.stamp_ns = proto::NowNs();
+    tour.last_status = Clock::now();
+    tour.status_held = false;
+    return status;
+  }
+
+  // Queues the tour's status, or holds it back when one went out less than status_period_s ago.
+  void Announce(const std::string& env, const std::string& name, Tour& tour, Pending& pending, bool throttle) {
+    const auto period = std::chrono::duration<double>(options.status_period_s);
+    if (throttle && Clock::now() - tour.last_status < period) {
+      tour.status_held = true;
+      return;
+    }
+    pending.statuses.push_back(MakeStatus(env, name, tour));
+  }
+
+  void Fail(const std::string& env, const std::string& name, Tour& tour, const std::string& reason, Pending& pending) {
+    spdlog::warn("{}/{}: failed: {}", env, name, reason);
+    const bool was_active = tour.commit.has_value() && !proto::IsFinal(tour.state);
+    try {
+      store.MarkFailed(EnvId(env), TourId(name), reason);
+    } catch (const Error& e) {
+      spdlog::error("{}/{}: cannot record the failure: {}", env, name, e.what());
+    }
+    tour.state = TourState::kFailed;
+    tour.reason = reason;
+    tour.progress = 0.0f;
+    tour.chunks.clear();
+    tour.pending_commit.reset();
+    if (was_active) --active_tours;
+    Announce(env, name, tour, pending, false);
+  }
+
+  // Accepts a commit whose chunks are all here: checks it against them, persists it and queues the tour.
+  void Accept(const std::string& env_name, const std::string& name, Environment& env, Tour& tour,
+              const proto::TourCommit& commit, Pending& pending) {
+    tour.pending_commit.reset();
+    for (const auto& [index, chunk] : tour.chunks) {
+      if (index >= commit.chunk_count) {
+        Fail(env_name, name, tour, "chunk " + std::to_string(index) + " was received but the commit declares only " +
+                                       std::to_string(commit.chunk_count) + " chunks", pending);
+        return;
+      }
+    }
+    uint64_t points = 0;
+    uLong checksum = crc32(0L, Z_NULL, 0);
+    for (const auto& [index, chunk] : tour.chunks) {
+      points += chunk.points;
+      checksum = crc32_combine(checksum, chunk.crc32, static_cast<z_off_t>(chunk.bytes));
+    }
+    if (points != commit.point_count) {
+      Fail(env_name, name, tour, "the commit declares " + std::to_string(commit.point_count) +
+                                     " points but the chunks hold " + std::to_string(points), pending);
+      return;
+    }
+    if (static_cast<uint32_t>(checksum) != commit.checksum) {
+      Fail(env_name, name, tour, "checksum mismatch: the commit declares " + Hex(commit.checksum) +
+                                     ", the chunks give " + Hex(static_cast<uint32_t>(checksum)), pending);
+      return;
+    }
+    if (stopping) {
+      tour.reason = "the server is shutting down; commit again later";
+      tour.state = TourState::kBusy;
+      Announce(env_name, name, tour, pending, false);
+      return;
+    }
+    if (active_tours >= options.queue_capacity) {
+      tour.state = TourState::kBusy;
+      tour.reason = std::to_string(active_tours) + " tours are queued or in progress (queue_capacity " +
+                    std::to_string(options.queue_capacity) + "); commit again later";
+      Announce(env_name, name, tour, pending, false);
+      return;
+    }
+    StoredCommit stored{commit, env.last_order + 1, proto::NowNs()};
+    try {
+      store.WriteCommit(EnvId(env_name), TourId(name), stored);
+    } catch (const Error& e) {
+      Fail(env_name, name, tour, std::string("cannot store the commit: ") + e.what(), pending);
+      return;
+    }
+    env.last_order = stored.order;
+    tour.commit = stored;
+    tour.state = TourState::kQueued;
+    tour.reason.clear();
+    ++active_tours;
+    env.queue.push_back(name);
+    spdlog::info("{}/{}: committed ({} chunks, {} points), queued as tour {} of the environment", env_name, name,
+                 commit.chunk_count, commit.point_count, stored.order);
+    Announce(env_name, name, tour, pending, false);
+    work_changed.notify_all();
+  }
+
+  void Load() {
+    for (const StoredTour& stored : store.Scan()) {
+      Environment& env = environments[stored.env.str()];
+      Tour& tour = env.tours[stored.tour.str()];
+      if (stored.commit) env.last_order = std::max(env.last_order, stored.commit->order);
+      if (stored.failure) {
+        tour.state = TourState::kFailed;
+        tour.reason = *stored.failure;
+        continue;
+      }
+      tour.commit = stored.commit;
+      tour.has_detections = stored.has_detections;
+      if (stored.done) continue;  // applied below, in order
+      // Chunk records of tours not done: their checksums and sizes, re-checked from the files.
+      for (uint32_t index : stored.chunks) {
+        try {
+          const std::vector<uint8_t> payload = store.ReadChunk(stored.env, stored.tour, index);
+          const FrameInfo info = PeekFrame(payload.data(), payload.size(), options.decode,
+                                           stored.env.str() + "/" + stored.tour.str() + " chunk " + std::to_string(index));
+          tour.chunks[index] = {Crc32(payload.data(), payload.size()), payload.size(), info.num_points};
+        } catch (const Error& e) {
+          spdlog::warn("{}", e.what());
+        }
+      }
+      tour.state = stored.commit ? TourState::kQueued : TourState::kReceiving;
+    }
+    for (auto& [env_name, env] : environments) {
+      std::vector<std::pair<int64_t, std::string>> ordered;
+      for (const auto& [name, tour] : env.tours) {
+        if (tour.commit && tour.state != TourState::kFailed) ordered.emplace_back(tour.commit->order, name);
+      }
+      std::sort(ordered.begin(), ordered.end());
+      const EnvId env_id(env_name);
+      for (const auto& [order, name] : ordered) {
+        Tour& tour = env.tours[name];
+        if (tour.state == TourState::kQueued) {
+          env.queue.push_back(name);
+          ++active_tours;
+          continue;
+        }
+        try {
+          ObjectMap map = store.ReadMap(env_id, TourId(name));
+          proto::ChangeReport report = store.ReadReport(env_id, TourId(name));
+          const Yaw3d b_from_a(report.b_from_a_yaw, report.b_from_a_translation);
+          Complete(env, name, std::move(map), std::move(report), b_from_a);
+        } catch (const Error& e) {
+          tour.state = TourState::kFailed;
+          tour.reason = std::string("stored result unreadable: ") + e.what();
+          spdlog::error("{}/{}: {}", env_name, name, tour.reason);
+        }
+      }
+      spdlog::info("{}: {} done tours, {} queued, {} known objects", env_name, env.done_tours.size(), env.queue.size(),
+                   env.history.max_uid());
+    }
+  }
+
+  // Makes `name` the environment's latest done tour.
+  void Complete(Environment& env, const std::string& name, ObjectMap map, proto::ChangeReport report,
+                const Yaw3d& b_from_a) {
+    const Yaw3d env_from_b = env.latest_map ? env.env_from_latest * b_from_a.Inverse() : Yaw3d();
+    env.history.Apply(report, env_from_b);
+    env.env_from_latest = env_from_b;
+    env.latest_map = std::move(map);
+    env.latest_report = std::move(report);
+    env.done_tours.push_back(name);
+    Tour& tour = env.tours[name];
+    tour.state = TourState::kDone;
+    tour.progress = 1.0f;
+    tour.reason.clear();
+    tour.chunks.clear();
+  }
+
+  // The next tour a worker may take: the head of the queue of an environment no worker is busy with.
+  std::optional<std::pair<std::string, std::string>> NextJob() {
+    for (auto& [env_name, env] : environments) {
+      if (!env.running && !env.queue.empty()) {
+        env.running = true;
+        return std::make_pair(env_name, env.queue.front());
+      }
+    }
+    return std::nullopt;
+  }
+
+  void WorkerLoop(TourStages* worker_stages) {
+    std::unique_lock<std::mutex> lock(mutex);
+    while (true) {
+      std::optional<std::pair<std::string, std::string>> job;
+      work_changed.wait(lock, [&] { return stopping || (job = NextJob()).has_value(); });
+      if (!job) return;
+      const auto [env_name, name] = *job;
+      lock.unlock();
+      Process(env_name, name, *worker_stages);
+      lock.lock();
+      environments[env_name].running = false;
+      work_changed.notify_all();
+    }
+  }
+
+  PointCloud LoadCloud(const EnvId& env, const TourId& tour, uint32_t chunk_count) const {
+    PointCloud cloud;
+    for (uint32_t index = 0; index < chunk_count; ++index) {
+      const std::vector<uint8_t> payload = store.ReadChunk(env, tour, index);
+      const PointCloud part = DecodePointCloud(payload.data(), payload.size(), options.decode,
+                                               env.str() + "/" + tour.str() + " chunk " + std::to_string(index));
+      cloud.Append(part);
+    }
+    return cloud;
+  }
+
+  void SetState(const std::string& env_name, const std::string& name, TourState state, float progress, bool throttle) {
+    Pending pending;
+    {
+      std::lock_guard<std::mutex> guard(mutex);
+      Tour& tour = environments[env_name].tours[name];
+      tour.state = state;
+      tour.progress = progress;
+      Announce(env_name, name, tour, pending, throttle);
+    }
+    Send(pending);
+  }
+
+  void Process(const std::string& env_name, const std::string& name, TourStages& worker_stages) {
+    const EnvId env_id(env_name);
+    const TourId tour_id(name);
+    Pending pending;
+    try {
+      bool has_detections;
+      uint32_t chunk_count;
+      {
+        std::lock_guard<std::mutex> guard(mutex);
+        const Tour& tour = environments[env_name].tours[name];
+        has_detections = tour.has_detections;
+        chunk_count = tour.commit->commit.chunk_count;
+      }
+      ObjectMap detections;
+      if (has_detections) {
+        detections = store.ReadDetections(env_id, tour_id);
+      } else {
+        SetState(env_name, name, TourState::kDetecting, 0.0f, false);
+        const PointCloud cloud = LoadCloud(env_id, tour_id, chunk_count);
+        const auto start = Clock::now();
+        const std::vector<detect::Detection> found = worker_stages.Detect(cloud, [&](double fraction) {
+          {
+            std::lock_guard<std::mutex> guard(mutex);
+            if (stopping) throw Cancelled{};
+          }
+          SetState(env_name, name, TourState::kDetecting, static_cast<float>(fraction), true);
+        });
+        detections = DetectionsToMap(env_id, tour_id, found, worker_stages.class_names());
+        store.WriteDetections(env_id, tour_id, detections);
+        spdlog::info("{}/{}: {} objects detected in {} points ({:.1f} s)", env_name, name, detections.objects.size(),
+                     cloud.size(), std::chrono::duration<double>(Clock::now() - start).count());
+      }
+      SetState(env_name, name, TourState::kMatching, 0.0f, false);
+      std::optional<ObjectMap> previous;
+      uint64_t max_uid;
+      {
+        std::lock_guard<std::mutex> guard(mutex);
+        const Environment& env = environments[env_name];
+        previous = env.latest_map;
+        max_uid = env.history.max_uid();
+      }
+      MatchedTour matched = MatchTour(previous ? &*previous : nullptr, detections, worker_stages, options.alignment,
+                                      options.change, max_uid, proto::NowNs());
+      store.WriteResult(env_id, tour_id, matched.map, matched.report);
+      std::lock_guard<std::mutex> guard(mutex);
+      Environment& env = environments[env_name];
+      env.queue.pop_front();
+      --active_tours;
+      pending.reports.push_back(matched.report);
+      Complete(env, name, std::move(matched.map), std::move(matched.report), matched.b_from_a);
+      spdlog::info("{}/{}: done, {}", env_name, name, pending.reports.back().tour_a.empty()
+                                                          ? "first tour of the environment"
+                                                          : "matched against " + pending.reports.back().tour_a);
+      Announce(env_name, name, env.tours[name], pending, false);
+    } catch (const Cancelled&) {
+      spdlog::info("{}/{}: detection abandoned for shutdown; the tour stays queued", env_name, name);
+      std::lock_guard<std::mutex> guard(mutex);
+      environments[env_name].tours[name].state = TourState::kQueued;
+      return;
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> guard(mutex);
+      Environment& env = environments[env_name];
+      env.queue.pop_front();
+      Fail(env_name, name, env.tours[name], e.what(), pending);
+    }
+    Send(pending);
+  }
+};
+
+Service::Service(const ServiceOptions& options, const StagesFactory& make_stages, Outbox* outbox) {
+  options.Check();
+  impl_ = std::make_unique<Impl>(options, outbox);
+  for (int i = 0; i < options.tour_workers; ++i) impl_->stages.push_back(make_stages());
+  impl_->class_names = impl_->stages.front()->class_names();
+  impl_->model_versions = ModelVersions(options);
+  impl_->Load();
+  for (const proto::ChangeReport& report : LatestReports()) outbox->Report(report);
+  for (const proto::TourStatus& status : Statuses()) outbox->Status(status);
+  for (int i = 0; i < options.tour_workers; ++i) {
+    TourStages* stages = impl_->stages[static_cast<size_t>(i)].get();
+    impl_->workers.emplace_back([this, stages] { impl_->WorkerLoop(stages); });
+  }
+}
+
+Service::~Service() { Stop(); }
+
+void Service::Stop() {
+  {
+    std::lock_guard<std::mutex> guard(impl_->mutex);
+    impl_->stopping = true;
+  }
+  impl_->work_changed.notify_all();
+  for (std::thread& worker : impl_->workers) {
+    if (worker.joinable()) worker.join();
+  }
+}
+
+void Service::OnChunk(const proto::TourChunk& chunk) {
+  Impl& s = *impl_;
+  Impl::Pending pending;
+  if (!IsValidName(chunk.environment) || !IsValidName(chunk.tour)) {
+    spdlog::warn("chunk {} of '{}'/'{}' dropped: environment and tour ids are 1-64 characters of [A-Za-z0-9_.-]",
+                 chunk.index, chunk.environment, chunk.tour);
+    return;
+  }
+  const std::string& env_name = chunk.environment;
+  const std::string& name = chunk.tour;
+  const std::string what = env_name + "/" + name + " chunk " + std::to_string(chunk.index);
+  {
+    std::lock_guard<std::mutex> guard(s.mutex);
+    Tour& tour = s.environments[env_name].tours[name];
+    if (tour.state == TourState::kFailed) {
+      // A tour that failed is being uploaded again: it starts clean.
+      try {
+        s.store.RemoveTour(EnvId(env_name), TourId(name));
+      } catch (const Error& e) {
+        spdlog::error("{}", e.what());
+        return;
+      }
+      tour = Tour{};
+    } else if (tour.state != TourState::kReceiving && tour.state != TourState::kBusy) {
+      return;  // a duplicate of a tour already committed: idempotent
+    }
+  }
+  // Checks that need no lock: limits, checksum, and the points themselves.
+  std::string failure;
+  PointCloud points;
+  const uint32_t crc = Crc32(chunk.payload.data(), chunk.payload.size());
+  if (chunk.index >= static_cast<uint32_t>(s.options.limits.max_chunks_per_tour)) {
+    failure = what + ": index over the limit of " + std::to_string(s.options.limits.max_chunks_per_tour) +
+              " chunks per tour (limits.max_chunks_per_tour)";
+  } else if (static_cast<int64_t>(chunk.payload.size()) > s.options.limits.max_chunk_bytes) {
+    failure = what + ": " + std::to_string(chunk.payload.size()) + " bytes, over the limit of " +
+              std::to_string(s.options.limits.max_chunk_bytes) + " (limits.max_chunk_bytes)";
+  } else if (crc == chunk.crc32) {
+    try {
+      points = DecodePointCloud(chunk.payload.data(), chunk.payload.size(), s.options.decode, what);
+      const int64_t bad = points.FirstNonFinite();
+      if (bad >= 0) failure = what + ": point " + std::to_string(bad) + " is not finite";
+    } catch (const Error& e) {
+      failure = e.what();
+    }
+  }
+  {
+    std::lock_guard<std::mutex> guard(s.mutex);
+    Environment& env = s.environments[env_name];
+    Tour& tour = env.tours[name];
+    if (failure.empty() && crc != chunk.crc32) {
+      // Corrupted on the way: the client can send it again, so the tour goes on without it.
+      tour.reason = what + " dropped: CRC mismatch (sent " + Hex(chunk.crc32) + ", computed " + Hex(crc) +
+                    "); send it again";
+      spdlog::warn("{}", tour.reason);
+      s.Announce(env_name, name, tour, pending, false);
+    } else {
+      if (failure.empty()) {
+        uint64_t points_before = 0;
+        for (const auto& [index, record] : tour.chunks) {
+          if (index != chunk.index) points_before += record.points;
+        }
+        if (static_cast<int64_t>(points_before + points.size()) > s.options.limits.max_tour_points) {
+          failure = env_name + "/" + name + ": more than " + std::to_string(s.options.limits.max_tour_points) +
+                    " points (limits.max_tour_points)";
+        }
+      }
+      if (failure.empty()) {
+        try {
+          s.store.WriteChunk(EnvId(env_name), TourId(name), chunk.index, chunk.payload);
+        } catch (const Error& e) {
+          failure = std::string("cannot store ") + what + ": " + e.what();
+        }
+      }
+      if (!failure.empty()) {
+        s.Fail(env_name, name, tour, failure, pending);
+      } else {
+        tour.chunks[chunk.index] = {chunk.crc32, chunk.payload.size(), points.size()};
+        tour.reason.clear();
+        bool complete = tour.pending_commit.has_value();
+        for (uint32_t i = 0; complete && i < tour.pending_commit->chunk_count; ++i) complete = tour.chunks.count(i) > 0;
+        if (complete) {
+          const proto::TourCommit commit = *tour.pending_commit;
+          s.Accept(env_name, name, env, tour, commit, pending);
+        } else {
+          s.Announce(env_name, name, tour, pending, true);
+        }
+      }
+    }
+  }
+  s.Send(pending);
+}
+
+void Service::OnCommit(const proto::TourCommit& commit) {
+  Impl& s = *impl_;
+  Impl::Pending pending;
+  if (!IsValidName(commit.environment) || !IsValidName(commit.tour)) {
+    spdlog::warn("commit of '{}'/'{}' dropped: environment and tour ids are 1-64 characters of [A-Za-z0-9_.-]",
+                 commit.environment, commit.tour);
+    return;
+  }
+  const std::string& env_name = commit.environment;
+  const std::string& name = commit.tour;
+  {
+    std::lock_guard<std::mutex> guard(s.mutex);
+    Environment& env = s.environments[env_name];
+    Tour& tour = env.tours[name];
+    if (tour.state != TourState::kReceiving && tour.state != TourState::kBusy) {
+      s.Announce(env_name, name, tour, pending, false);  // a repeated commit: say where the tour stands
+    } else if (commit.chunk_count == 0 ||
+               commit.chunk_count > static_cast<uint32_t>(s.options.limits.max_chunks_per_tour)) {
+      s.Fail(env_name, name, tour, "the commit declares " + std::to_string(commit.chunk_count) +
+                                       " chunks; a tour has 1 to " + std::to_string(s.options.limits.max_chunks_per_tour) +
+                                       " (limits.max_chunks_per_tour)", pending);
+    } else if (commit.point_count > static_cast<uint64_t>(s.options.limits.max_tour_points)) {
+      s.Fail(env_name, name, tour, "the commit declares " + std::to_string(commit.point_count) +
+                                       " points, over the limit of " + std::to_string(s.options.limits.max_tour_points) +
+                                       " (limits.max_tour_points)", pending);
+    } else {
+      std::vector<uint32_t> missing;
+      for (uint32_t i = 0; i < commit.chunk_count; ++i) {
+        if (!tour.chunks.count(i)) missing.push_back(i);
+      }
+      if (missing.empty()) {
+        s.Accept(env_name, name, env, tour, commit, pending);
+      } else {
+        const bool first = !tour.pending_commit.has_value();
+        tour.pending_commit = commit;
+        if (first) {
+          tour.deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(s.options.limits.commit_timeout_s));
+        }
+        tour.state = TourState::kReceiving;
+        tour.reason = "waiting for " + std::to_string(missing.size()) + " missing chunks";
+        s.Announce(env_name, name, tour, pending, false);
+      }
+    }
+  }
+  s.Send(pending);
+}
+
+void Service::Tick() {
+  Impl& s = *impl_;
+  Impl::Pending pending;
+  {
+    std::lock_guard<std::mutex> guard(s.mutex);
+    const Clock::time_point now = Clock::now();
+    for (auto& [env_name, env] : s.environments) {
+      for (auto& [name, tour] : env.tours) {
+        if (tour.pending_commit && now >= tour.deadline) {
+          std::vector<uint32_t> missing;
+          for (uint32_t i = 0; i < tour.pending_commit->chunk_count; ++i) {
+            if (!tour.chunks.count(i)) missing.push_back(i);
+          }
+          std::ostringstream reason;
+          reason << "chunks " << JoinIndices(missing, 16) << " still missing " << s.options.limits.commit_timeout_s
+                 << " s after the commit (limits.commit_timeout_s)";
+          s.Fail(env_name, name, tour, reason.str(), pending);
+        } else if (tour.status_held) {
+          s.Announce(env_name, name, tour, pending, true);
+        }
+      }
+    }
+  }
+  s.Send(pending);
+}
+
+proto::ObjectQueryReply Service::OnQuery(const proto::ObjectQuery& query) const {
+  const Impl& s = *impl_;
+  proto::ObjectQueryReply reply;
+  reply.client = query.client;
+  reply.correlation_id = query.correlation_id;
+  std::lock_guard<std::mutex> guard(s.mutex);
+  const auto env_it = s.environments.find(query.environment);
+  if (env_it == s.environments.end() || env_it->second.done_tours.empty()) {
+    reply.error = env_it == s.environments.end()
+                      ? "unknown environment '" + query.environment + "'"
+                      : "environment '" + query.environment + "' has no processed tour yet";
+    return reply;
+  }
+  const Environment& env = env_it->second;
+  const Yaw3d latest_from_env = env.env_from_latest.Inverse();
+  switch (query.kind) {
+    case proto::QueryKind::kLabel: {
+      if (std::find(s.class_names.begin(), s.class_names.end(), query.label) == s.class_names.end()) {
+        std::string known;
+        for (const std::string& name : s.class_names) known += (known.empty() ? "" : ", ") + name;
+        reply.error = "unknown label '" + query.label + "' (the detector's classes: " + known + ")";
+        return reply;
+      }
+      reply.objects = env.history.ByLabel(query.label, latest_from_env);
+      break;
+    }
+    case proto::QueryKind::kUid:
+      if (!env.history.Has(query.uid)) {
+        reply.error = "environment '" + query.environment + "' has no object with uid " + std::to_string(query.uid);
+        return reply;
+      }
+      reply.objects.push_back(env.history.Locate(query.uid, latest_from_env));
+      break;
+    case proto::QueryKind::kChangesSince: {
+      const auto it = std::find(env.done_tours.begin(), env.done_tours.end(), query.since_tour);
+      if (it == env.done_tours.end()) {
+        reply.error = "environment '" + query.environment + "' has no processed tour '" + query.since_tour + "'";
+        return reply;
+      }
+      reply.objects = env.history.ChangedSince(it - env.done_tours.begin() + 1, latest_from_env);
+      break;
+    }
+  }
+  reply.ok = true;
+  return reply;
+}
+
+proto::ServerHealth Service::Health() const {
+  const Impl& s = *impl_;
+  proto::ServerHealth health;
+  health.server_id = s.options.server_id;
+  health.version = SMNET_VERSION;
+  health.models = s.model_versions;
+  health.queue_capacity = static_cast<uint32_t>(s.options.queue_capacity);
+  health.started_ns = s.started_ns;
+  health.stamp_ns = proto::NowNs();
+  std::lock_guard<std::mutex> guard(s.mutex);
+  health.queue_depth = static_cast<uint32_t>(s.active_tours);
+  for (const auto& [name, env] : s.environments) health.environments.push_back(name);
+  return health;
+}
+
+std::vector<proto::ChangeReport> Service::LatestReports() const {
+  std::lock_guard<std::mutex> guard(impl_->mutex);
+  std::vector<proto::ChangeReport> reports;
+  for (const auto& [name, env] : impl_->environments) {
+    if (env.latest_report) reports.push_back(*env.latest_report);
+  }
+  return reports;
+}
+
+std::vector<proto::TourStatus> Service::Statuses() const {
+  std::lock_guard<std::mutex> guard(impl_->mutex);
+  std::vector<proto::TourStatus> statuses;
+  for (auto& [env_name, env] : impl_->environments) {
+    for (auto& [name, tour] : env.tours) statuses.push_back(impl_->MakeStatus(env_name, name, tour));
+  }
+  return statuses;
+}
+
+bool Service::WaitIdle(std::chrono::milliseconds timeout) const {
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  return impl_->work_changed.wait_for(lock, timeout, [&] {
+    if (impl_->active_tours > 0) return false;
+    for (const auto& [name, env] : impl_->environments) {
+      if (env.running) return false;
+    }
+    return true;
+  });
+}
+
+}  // namespace smnet::service

@@ -1,0 +1,57 @@
+#include "server/service/service_options.h"
+
+#include "common/error.h"
+
+namespace smnet::service {
+
+void UploadLimits::Check() const {
+  CheckOptionRange<int64_t>("UploadLimits", "max_chunk_bytes", max_chunk_bytes, 1024, int64_t{256} << 20);
+  CheckOptionRange("UploadLimits", "max_chunks_per_tour", max_chunks_per_tour, 1, 1 << 20);
+  CheckOptionPositive("UploadLimits", "max_tour_points", max_tour_points);
+  CheckOptionPositive("UploadLimits", "commit_timeout_s", commit_timeout_s);
+}
+
+void ReadOptions(const OptionsNode& node, UploadLimits* options) {
+  node.Get("max_chunk_bytes", &options->max_chunk_bytes);
+  node.Get("max_chunks_per_tour", &options->max_chunks_per_tour);
+  node.Get("max_tour_points", &options->max_tour_points);
+  node.Get("commit_timeout_s", &options->commit_timeout_s);
+}
+
+void ServiceOptions::Check() const {
+  if (data_dir.empty()) throw OptionsError("ServiceOptions.data_dir must not be empty");
+  if (server_id.empty() || server_id.size() > 64) {
+    throw OptionsError("ServiceOptions.server_id must have 1 to 64 characters, got '" + server_id + "'");
+  }
+  if (detector_model.empty()) throw OptionsError("ServiceOptions.detector_model must not be empty");
+  if (matcher.empty()) throw OptionsError("ServiceOptions.matcher must be h-l2 or a matcher model file");
+  CheckOptionRange("ServiceOptions", "tour_workers", tour_workers, 1, 64);
+  CheckOptionRange("ServiceOptions", "detector_threads", detector_threads, 0, 1024);
+  CheckOptionRange("ServiceOptions", "queue_capacity", queue_capacity, 1, 1 << 16);
+  CheckOptionPositive("ServiceOptions", "health_period_s", health_period_s);
+  CheckOptionRange("ServiceOptions", "status_period_s", status_period_s, 0.0, 60.0);
+  limits.Check();
+  decode.Check();
+  alignment.Check();
+  change.Check();
+}
+
+void ReadOptions(const OptionsNode& node, ServiceOptions* options) {
+  node.Get("data_dir", &options->data_dir);
+  node.Get("server_id", &options->server_id);
+  node.Get("detector_model", &options->detector_model);
+  node.Get("detector_config", &options->detector_config);
+  node.Get("detector_section", &options->detector_section);
+  node.Get("matcher", &options->matcher);
+  node.Get("tour_workers", &options->tour_workers);
+  node.Get("detector_threads", &options->detector_threads);
+  node.Get("queue_capacity", &options->queue_capacity);
+  node.Get("health_period_s", &options->health_period_s);
+  node.Get("status_period_s", &options->status_period_s);
+  if (node.Has("limits")) LoadOptions(node.Child("limits"), &options->limits);
+  if (node.Has("decode")) LoadOptions(node.Child("decode"), &options->decode);
+  if (node.Has("alignment")) LoadOptions(node.Child("alignment"), &options->alignment);
+  if (node.Has("change")) LoadOptions(node.Child("change"), &options->change);
+}
+
+}  // namespace smnet::service

@@ -1,0 +1,62 @@
+// Options of the smnet server (configs/server.yaml): where it keeps its data, which models it runs, how
+// much work it takes on, and the limits it holds every upload to.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "common/draco_codec.h"
+#include "common/options.h"
+#include "server/match/alignment.h"
+#include "server/match/change_states.h"
+
+namespace smnet::service {
+
+// What one upload may be; anything beyond is refused with a status naming the limit.
+struct UploadLimits {
+  // Largest chunk payload, bytes (the protocol's chunks are at most a few MiB).
+  int64_t max_chunk_bytes = int64_t{8} << 20;
+  // Most chunks of one tour.
+  int max_chunks_per_tour = 4096;
+  // Most points of one tour (a paper-size tour has about 2M).
+  int64_t max_tour_points = 20'000'000;
+  // A commit whose chunks have not all arrived after this fails, seconds.
+  double commit_timeout_s = 60.0;
+
+  void Check() const;
+};
+void ReadOptions(const OptionsNode& node, UploadLimits* options);
+
+struct ServiceOptions {
+  // Root of the server's persistent state; created when missing.
+  std::string data_dir = "var/smnet";
+  // Names this server in its health samples.
+  std::string server_id = "smnet-server";
+  // Detector model file, and the options file and section of its inference options.
+  std::string detector_model = "models/detector-cpu-2024.pt";
+  std::string detector_config = "configs/detector.yaml";
+  std::string detector_section = "detector";
+  // "h-l2" or a learned matcher model file (models/matcher-*.pt).
+  std::string matcher = "models/matcher-smnet.pt";
+  // Tours processed at once (each of another environment), each with its own detector.
+  int tour_workers = 1;
+  // LibTorch intra-op threads that run a tour's detection windows in parallel (0: every core).
+  int detector_threads = 0;
+  // Committed tours waiting or in progress, over all environments, beyond which a commit is refused as busy.
+  int queue_capacity = 16;
+  // Period of the health sample, seconds.
+  double health_period_s = 2.0;
+  // Least time between two progress statuses of one tour, seconds.
+  double status_period_s = 0.25;
+  UploadLimits limits;
+  DecodeLimits decode;
+  match::AlignmentOptions alignment;
+  match::ChangeOptions change;
+
+  void Check() const;
+};
+// Reads the `service` section: the scalar fields above and the nested mappings limits, decode,
+// alignment and change.
+void ReadOptions(const OptionsNode& node, ServiceOptions* options);
+
+}  // namespace smnet::service

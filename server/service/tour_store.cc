@@ -1,0 +1,199 @@
+#include "server/service/tour_store.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <system_error>
+
+#include <spdlog/spdlog.h>
+
+#include "common/error.h"
+#include "common/file_io.h"
+#include "common/json_io.h"
+#include "common/json_reader.h"
+#include "proto/message_json.h"
+
+namespace smnet::service {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr const char* kCommitSchema = "smnet.tour_commit";
+constexpr int kCommitVersion = 1;
+
+std::string ChunkName(uint32_t index) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%08u.chunk", index);
+  return name;
+}
+
+// The index of a chunk file name written by ChunkName, or -1 for any other name.
+int64_t ChunkIndex(const std::string& name) {
+  if (name.size() != 14 || name.compare(8, 6, ".chunk") != 0) return -1;
+  int64_t index = 0;
+  for (size_t i = 0; i < 8; ++i) {
+    if (name[i] < '0' || name[i] > '9') return -1;
+    index = index * 10 + (name[i] - '0');
+  }
+  return index <= UINT32_MAX ? index : -1;
+}
+
+void MakeDirectories(const fs::path& path) {
+  std::error_code error;
+  fs::create_directories(path, error);
+  if (error) throw InputError(path.string() + ": cannot create the directory: " + error.message());
+}
+
+StoredCommit CommitFromJson(const std::string& text, const std::string& source) {
+  const JsonReader reader(source);
+  const json doc = reader.Parse(text);
+  reader.CheckSchema(doc, kCommitSchema, kCommitVersion);
+  StoredCommit stored;
+  stored.commit.environment = reader.String(reader.Field(doc, "$", "environment"), "$.environment");
+  stored.commit.tour = reader.String(reader.Field(doc, "$", "tour"), "$.tour");
+  stored.commit.chunk_count = static_cast<uint32_t>(reader.Unsigned(reader.Field(doc, "$", "chunk_count"), "$.chunk_count"));
+  stored.commit.point_count = reader.Unsigned(reader.Field(doc, "$", "point_count"), "$.point_count");
+  stored.commit.checksum = static_cast<uint32_t>(reader.Unsigned(reader.Field(doc, "$", "checksum"), "$.checksum"));
+  stored.order = reader.Integer(reader.Field(doc, "$", "order"), "$.order");
+  stored.committed_ns = reader.Unsigned(reader.Field(doc, "$", "committed_ns"), "$.committed_ns");
+  return stored;
+}
+
+}  // namespace
+
+TourStore::TourStore(std::string data_dir) : data_dir_(std::move(data_dir)) {
+  MakeDirectories(fs::path(data_dir_) / "envs");
+}
+
+std::string TourStore::TourDir(const EnvId& env, const TourId& tour) const {
+  return (fs::path(data_dir_) / "envs" / env.str() / "tours" / tour.str()).string();
+}
+
+void TourStore::WriteChunk(const EnvId& env, const TourId& tour, uint32_t index, const std::vector<uint8_t>& payload) {
+  const fs::path dir = fs::path(TourDir(env, tour)) / "chunks";
+  MakeDirectories(dir);
+  WriteFileAtomically((dir / ChunkName(index)).string(), payload.data(), payload.size());
+}
+
+std::vector<uint8_t> TourStore::ReadChunk(const EnvId& env, const TourId& tour, uint32_t index) const {
+  const std::string bytes = ReadFileToString((fs::path(TourDir(env, tour)) / "chunks" / ChunkName(index)).string());
+  return std::vector<uint8_t>(bytes.begin(), bytes.end());
+}
+
+void TourStore::WriteCommit(const EnvId& env, const TourId& tour, const StoredCommit& stored) {
+  const json doc{{"schema", kCommitSchema},
+                 {"version", kCommitVersion},
+                 {"environment", stored.commit.environment},
+                 {"tour", stored.commit.tour},
+                 {"chunk_count", stored.commit.chunk_count},
+                 {"point_count", stored.commit.point_count},
+                 {"checksum", stored.commit.checksum},
+                 {"order", stored.order},
+                 {"committed_ns", stored.committed_ns}};
+  MakeDirectories(TourDir(env, tour));
+  WriteFileAtomically((fs::path(TourDir(env, tour)) / "commit.json").string(), doc.dump(1));
+}
+
+void TourStore::WriteDetections(const EnvId& env, const TourId& tour, const ObjectMap& map) {
+  WriteObjectMap((fs::path(TourDir(env, tour)) / "detections.json").string(), map);
+}
+
+ObjectMap TourStore::ReadDetections(const EnvId& env, const TourId& tour) const {
+  return ReadObjectMap((fs::path(TourDir(env, tour)) / "detections.json").string());
+}
+
+void TourStore::WriteResult(const EnvId& env, const TourId& tour, const ObjectMap& map,
+                            const proto::ChangeReport& report) {
+  const fs::path dir = TourDir(env, tour);
+  WriteObjectMap((dir / "map.json").string(), map);
+  WriteFileAtomically((dir / "report.json").string(), proto::ChangeReportToJson(report));
+}
+
+ObjectMap TourStore::ReadMap(const EnvId& env, const TourId& tour) const {
+  return ReadObjectMap((fs::path(TourDir(env, tour)) / "map.json").string());
+}
+
+proto::ChangeReport TourStore::ReadReport(const EnvId& env, const TourId& tour) const {
+  const std::string path = (fs::path(TourDir(env, tour)) / "report.json").string();
+  return proto::ChangeReportFromJson(ReadFileToString(path), path);
+}
+
+void TourStore::MarkFailed(const EnvId& env, const TourId& tour, const std::string& reason) {
+  const fs::path dir = TourDir(env, tour);
+  MakeDirectories(dir);
+  WriteFileAtomically((dir / "failed.json").string(), json{{"reason", reason}}.dump(1));
+  std::error_code error;
+  fs::remove_all(dir / "chunks", error);
+  fs::remove(dir / "detections.json", error);
+}
+
+void TourStore::RemoveTour(const EnvId& env, const TourId& tour) {
+  std::error_code error;
+  fs::remove_all(TourDir(env, tour), error);
+  if (error) throw InputError(TourDir(env, tour) + ": cannot remove: " + error.message());
+}
+
+std::vector<StoredTour> TourStore::Scan() const {
+  std::vector<StoredTour> tours;
+  const fs::path envs = fs::path(data_dir_) / "envs";
+  std::vector<fs::path> env_dirs;
+  for (const fs::directory_entry& entry : fs::directory_iterator(envs)) {
+    if (entry.is_directory()) env_dirs.push_back(entry.path());
+  }
+  std::sort(env_dirs.begin(), env_dirs.end());
+  for (const fs::path& env_dir : env_dirs) {
+    if (!IsValidName(env_dir.filename().string())) {
+      spdlog::warn("{}: not an environment id, skipped", env_dir.string());
+      continue;
+    }
+    const EnvId env(env_dir.filename().string());
+    if (!fs::is_directory(env_dir / "tours")) continue;
+    std::vector<fs::path> tour_dirs;
+    for (const fs::directory_entry& entry : fs::directory_iterator(env_dir / "tours")) {
+      if (entry.is_directory()) tour_dirs.push_back(entry.path());
+    }
+    std::sort(tour_dirs.begin(), tour_dirs.end());
+    for (const fs::path& dir : tour_dirs) {
+      if (!IsValidName(dir.filename().string())) {
+        spdlog::warn("{}: not a tour id, skipped", dir.string());
+        continue;
+      }
+      StoredTour stored;
+      stored.env = env;
+      stored.tour = TourId(dir.filename().string());
+      std::error_code error;
+      for (const fs::path& sub : {dir, dir / "chunks"}) {
+        if (!fs::is_directory(sub)) continue;
+        for (const fs::directory_entry& entry : fs::directory_iterator(sub)) {
+          const std::string name = entry.path().filename().string();
+          if (name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0) {
+            fs::remove(entry.path(), error);
+          } else if (sub == dir / "chunks" && ChunkIndex(name) >= 0) {
+            stored.chunks.push_back(static_cast<uint32_t>(ChunkIndex(name)));
+          }
+        }
+      }
+      std::sort(stored.chunks.begin(), stored.chunks.end());
+      try {
+        if (fs::exists(dir / "failed.json")) {
+          const std::string path = (dir / "failed.json").string();
+          const JsonReader reader(path);
+          stored.failure = reader.String(reader.Field(reader.Parse(ReadFileToString(path)), "$", "reason"), "$.reason");
+        }
+        if (fs::exists(dir / "commit.json")) {
+          const std::string path = (dir / "commit.json").string();
+          stored.commit = CommitFromJson(ReadFileToString(path), path);
+        }
+        stored.has_detections = fs::exists(dir / "detections.json");
+        stored.done = fs::exists(dir / "report.json") && fs::exists(dir / "map.json");
+      } catch (const Error& e) {
+        stored.failure = e.what();
+      }
+      tours.push_back(std::move(stored));
+    }
+  }
+  return tours;
+}
+
+}  // namespace smnet::service

@@ -1,0 +1,3 @@
+smnet_add_test(smnet_service_test
+  SOURCES service_test.cc
+  LINKS smnet_service)

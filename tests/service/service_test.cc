@@ -1,0 +1,501 @@
+// The service without DDS: uploads, processing, identities, queries, persistence and every bad input,
+// with stage doubles (a detector that finds the coloured blobs of a synthetic cloud and a matcher that
+// pairs equal descriptors) and an outbox that records what the service says.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <random>
+#include <thread>
+
+#include "common/draco_codec.h"
+#include "proto/tour_chunks.h"
+#include "server/service/service.h"
+#include "server/service/tour_store.h"
+
+namespace smnet::service {
+namespace {
+
+namespace fs = std::filesystem;
+using std::chrono::milliseconds;
+using ::testing::HasSubstr;
+
+// A tour cloud: object k is 300 points in a 0.5 m cube around its centre, coloured (k, 0, 0).
+PointCloud ObjectsCloud(const std::map<int, Eigen::Vector3d>& centres, const Yaw3d& tour_from_world, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> jitter(-0.25f, 0.25f);
+  PointCloud cloud;
+  for (const auto& [k, centre] : centres) {
+    for (int i = 0; i < 300; ++i) {
+      const Eigen::Vector3d p = centre + Eigen::Vector3d(jitter(rng), jitter(rng), jitter(rng));
+      cloud.Add((tour_from_world * p).cast<float>(), Rgb(static_cast<uint8_t>(k), 0, 0));
+    }
+  }
+  return cloud;
+}
+
+// Finds one object per red value: its centre is the mean of its points, its descriptor encodes the value.
+class BlobStages : public TourStages {
+ public:
+  std::vector<detect::Detection> Detect(const PointCloud& cloud, const std::function<void(double)>& progress) override {
+    ++calls;
+    for (int step = 0; step < detect_steps; ++step) {
+      if (progress) progress(static_cast<double>(step) / detect_steps);
+      std::this_thread::sleep_for(milliseconds(step_ms));
+    }
+    std::map<int, std::pair<Eigen::Vector3d, int>> sums;
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      auto [it, inserted] = sums.try_emplace(cloud.colors[i].x(), Eigen::Vector3d::Zero(), 0);
+      auto& [sum, n] = it->second;
+      sum += cloud.positions[i].cast<double>();
+      ++n;
+    }
+    std::vector<detect::Detection> detections;
+    for (const auto& [k, sum_n] : sums) {
+      detect::Detection d;
+      d.box.center = sum_n.first / sum_n.second;
+      d.box.size = Eigen::Vector3d::Constant(0.5);
+      d.label = k % 2;
+      d.score = 0.99;
+      d.descriptor = {static_cast<float>(k), 1.0f, 0.0f};
+      detections.push_back(d);
+    }
+    return detections;
+  }
+  const std::vector<std::string>& class_names() const override { return names_; }
+  match::MatchResult Match(const std::vector<detect::Detection>& a, const std::vector<detect::Detection>& b) const override {
+    Eigen::MatrixXd scores(a.size(), b.size());
+    std::vector<std::pair<int, int>> pairs;
+    for (size_t i = 0; i < a.size(); ++i) {
+      for (size_t j = 0; j < b.size(); ++j) {
+        const bool same = a[i].descriptor == b[j].descriptor;
+        scores(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = same ? 1.0 : 0.0;
+        if (same) pairs.emplace_back(static_cast<int>(i), static_cast<int>(j));
+      }
+    }
+    return match::MakeMatchResult(scores, pairs);
+  }
+
+  std::atomic<int> calls{0};
+  int detect_steps = 1;
+  int step_ms = 0;
+
+ private:
+  std::vector<std::string> names_{"chair", "table"};
+};
+
+class RecordingOutbox : public Outbox {
+ public:
+  void Status(const proto::TourStatus& status) override {
+    std::lock_guard<std::mutex> guard(mutex_);
+    statuses_.push_back(status);
+  }
+  void Report(const proto::ChangeReport& report) override {
+    std::lock_guard<std::mutex> guard(mutex_);
+    reports_.push_back(report);
+  }
+  // The latest status of a tour, or a receiving status with reason "none" when there is none yet.
+  proto::TourStatus Latest(const std::string& env, const std::string& tour) const {
+    std::lock_guard<std::mutex> guard(mutex_);
+    for (auto it = statuses_.rbegin(); it != statuses_.rend(); ++it) {
+      if (it->environment == env && it->tour == tour) return *it;
+    }
+    proto::TourStatus none;
+    none.reason = "none";
+    return none;
+  }
+  std::vector<proto::ChangeReport> reports() const {
+    std::lock_guard<std::mutex> guard(mutex_);
+    return reports_;
+  }
+  std::vector<proto::TourStatus> statuses() const {
+    std::lock_guard<std::mutex> guard(mutex_);
+    return statuses_;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::vector<proto::TourStatus> statuses_;
+  std::vector<proto::ChangeReport> reports_;
+};
+
+class ServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("smnet_service_test_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    options_.data_dir = dir_.string();
+    options_.detector_model = "no-model";
+    options_.matcher = "blob-matcher";
+    options_.status_period_s = 0.0;
+    options_.alignment.seed = 1;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::unique_ptr<Service> Start() {
+    return std::make_unique<Service>(options_, [this] {
+      auto stages = std::make_unique<BlobStages>();
+      stages->detect_steps = detect_steps_;
+      stages->step_ms = step_ms_;
+      last_stages_ = stages.get();
+      return stages;
+    }, &outbox_);
+  }
+
+  static proto::EncodedTour Encode(const std::string& env, const std::string& tour, const PointCloud& cloud) {
+    proto::ChunkingOptions chunking;
+    chunking.max_points_per_chunk = 500;
+    return proto::EncodeTour(env, tour, cloud, chunking);
+  }
+
+  static void Upload(Service& service, const proto::EncodedTour& tour) {
+    for (const proto::TourChunk& chunk : tour.chunks) service.OnChunk(chunk);
+    service.OnCommit(tour.commit);
+  }
+
+  // Tour A: objects 1-5; tour B, in a frame turned 30 degrees and shifted: 1-3 in place, 4 moved 2 m,
+  // 5 removed, 6 added.
+  static std::map<int, Eigen::Vector3d> CentresA() {
+    return {{1, {0, 0, 0.5}}, {2, {4, 0, 0.5}}, {3, {0, 5, 0.5}}, {4, {3, 3, 0.5}}, {5, {-3, 2, 0.5}}};
+  }
+  static std::map<int, Eigen::Vector3d> CentresB() {
+    std::map<int, Eigen::Vector3d> centres = CentresA();
+    centres[4] += Eigen::Vector3d(2, 0, 0);
+    centres.erase(5);
+    centres[6] = {-2, -3, 0.5};
+    return centres;
+  }
+  static Yaw3d BFromWorld() { return Yaw3d(M_PI / 6, Eigen::Vector3d(1, 2, 0)); }
+
+  void UploadBothTours(Service& service) {
+    Upload(service, Encode("lab", "a", ObjectsCloud(CentresA(), Yaw3d(), 1)));
+    Upload(service, Encode("lab", "b", ObjectsCloud(CentresB(), BFromWorld(), 2)));
+    ASSERT_TRUE(service.WaitIdle(milliseconds(20000)));
+  }
+
+  fs::path dir_;
+  ServiceOptions options_;
+  RecordingOutbox outbox_;
+  BlobStages* last_stages_ = nullptr;
+  int detect_steps_ = 1;
+  int step_ms_ = 0;
+};
+
+std::map<uint64_t, proto::ObjectChange> ByUid(const proto::ChangeReport& report) {
+  std::map<uint64_t, proto::ObjectChange> changes;
+  for (const proto::ObjectChange& c : report.objects) changes[c.uid] = c;
+  return changes;
+}
+
+TEST_F(ServiceTest, TwoToursGiveTheChangesIdentitiesAndAnswers) {
+  auto service = Start();
+  UploadBothTours(*service);
+  ASSERT_EQ(outbox_.Latest("lab", "b").state, proto::TourState::kDone) << outbox_.Latest("lab", "b").reason;
+  const std::vector<proto::ChangeReport> reports = outbox_.reports();
+  ASSERT_EQ(reports.size(), 2u);
+  EXPECT_EQ(reports[0].tour_a, "");
+  ASSERT_EQ(reports[0].objects.size(), 5u);
+  for (const proto::ObjectChange& c : reports[0].objects) EXPECT_EQ(c.state, proto::ObjectState::kAdded);
+
+  // Uids 1-5 follow A's objects in A's order (the blob detector sorts by colour), 6 is new.
+  const proto::ChangeReport& report = reports[1];
+  EXPECT_EQ(report.tour_a, "a");
+  EXPECT_EQ(report.tour_b, "b");
+  ASSERT_TRUE(report.aligned);
+  EXPECT_NEAR(report.b_from_a_yaw, M_PI / 6, 0.02);
+  EXPECT_NEAR((report.b_from_a_translation - Eigen::Vector3d(1, 2, 0)).norm(), 0.0, 0.05);
+  const auto changes = ByUid(report);
+  ASSERT_EQ(changes.size(), 6u);
+  for (uint64_t uid : {1, 2, 3}) EXPECT_EQ(changes.at(uid).state, proto::ObjectState::kUnchanged) << uid;
+  EXPECT_EQ(changes.at(4).state, proto::ObjectState::kMoved);
+  EXPECT_NEAR(changes.at(4).displacement.norm(), 2.0, 0.05);
+  EXPECT_EQ(changes.at(5).state, proto::ObjectState::kRemoved);
+  EXPECT_FALSE(changes.at(5).has_after);
+  EXPECT_EQ(changes.at(6).state, proto::ObjectState::kAdded);
+  EXPECT_FALSE(changes.at(6).has_before);
+
+  // "Where did object 4 go": to its place in tour B, and it was at its place in tour A.
+  proto::ObjectQuery query;
+  query.client = "t";
+  query.correlation_id = 7;
+  query.environment = "lab";
+  query.kind = proto::QueryKind::kUid;
+  query.uid = 4;
+  proto::ObjectQueryReply reply = service->OnQuery(query);
+  ASSERT_TRUE(reply.ok) << reply.error;
+  EXPECT_EQ(reply.correlation_id, 7u);
+  ASSERT_EQ(reply.objects.size(), 1u);
+  const proto::ObjectLocation& where = reply.objects[0];
+  EXPECT_EQ(where.state, proto::ObjectState::kMoved);
+  EXPECT_TRUE(where.present);
+  EXPECT_EQ(where.changed_tour, "b");
+  EXPECT_NEAR((where.now.center - BFromWorld() * CentresB()[4]).norm(), 0.0, 0.05);
+  ASSERT_TRUE(where.has_was);
+  EXPECT_NEAR((where.was.center - BFromWorld() * CentresA()[4]).norm(), 0.0, 0.1);
+
+  query.kind = proto::QueryKind::kLabel;
+  query.label = "table";
+  reply = service->OnQuery(query);
+  ASSERT_TRUE(reply.ok);
+  std::vector<uint64_t> uids;
+  for (const auto& o : reply.objects) uids.push_back(o.uid);
+  EXPECT_THAT(uids, ::testing::ElementsAre(1, 3, 5));
+  EXPECT_FALSE(reply.objects[2].present);
+
+  query.kind = proto::QueryKind::kChangesSince;
+  query.since_tour = "a";
+  reply = service->OnQuery(query);
+  ASSERT_TRUE(reply.ok);
+  uids.clear();
+  for (const auto& o : reply.objects) uids.push_back(o.uid);
+  EXPECT_THAT(uids, ::testing::ElementsAre(4, 5, 6));
+}
+
+TEST_F(ServiceTest, BadQueriesGetErrorReplies) {
+  auto service = Start();
+  UploadBothTours(*service);
+  proto::ObjectQuery query;
+  query.environment = "nowhere";
+  EXPECT_THAT(service->OnQuery(query).error, HasSubstr("unknown environment 'nowhere'"));
+  query.environment = "lab";
+  query.kind = proto::QueryKind::kUid;
+  query.uid = 99;
+  EXPECT_THAT(service->OnQuery(query).error, HasSubstr("no object with uid 99"));
+  query.kind = proto::QueryKind::kLabel;
+  query.label = "piano";
+  EXPECT_THAT(service->OnQuery(query).error, HasSubstr("unknown label 'piano'"));
+  query.kind = proto::QueryKind::kChangesSince;
+  query.since_tour = "zz";
+  EXPECT_THAT(service->OnQuery(query).error, HasSubstr("no processed tour 'zz'"));
+  EXPECT_FALSE(service->OnQuery(query).ok);
+}
+
+TEST_F(ServiceTest, RestartReloadsMapsIdentitiesAndReports) {
+  {
+    auto service = Start();
+    UploadBothTours(*service);
+  }
+  const size_t reports_before = outbox_.reports().size();
+  auto service = Start();
+  // The latest report is sent again on start, for readers that join late.
+  const std::vector<proto::ChangeReport> reports = outbox_.reports();
+  ASSERT_EQ(reports.size(), reports_before + 1);
+  EXPECT_EQ(reports.back().tour_b, "b");
+  EXPECT_EQ(ByUid(reports.back()).size(), 6u);
+  EXPECT_EQ(last_stages_->calls, 0);
+
+  // A third tour: object 6 stays, object 7 is new and gets the next uid.
+  std::map<int, Eigen::Vector3d> centres = CentresB();
+  centres[7] = {5, 5, 0.5};
+  Upload(*service, Encode("lab", "c", ObjectsCloud(centres, BFromWorld(), 3)));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  const auto changes = ByUid(outbox_.reports().back());
+  EXPECT_EQ(changes.at(6).state, proto::ObjectState::kUnchanged);
+  EXPECT_EQ(changes.at(7).state, proto::ObjectState::kAdded);
+  EXPECT_EQ(outbox_.reports().back().tour_a, "b");
+}
+
+TEST_F(ServiceTest, OutOfOrderAndDuplicateChunksAreIdempotent) {
+  auto service = Start();
+  const proto::EncodedTour tour = Encode("lab", "a", ObjectsCloud(CentresA(), Yaw3d(), 1));
+  ASSERT_GE(tour.chunks.size(), 3u);
+  service->OnCommit(tour.commit);  // before any chunk: it waits for them
+  proto::TourStatus status = outbox_.Latest("lab", "a");
+  EXPECT_EQ(status.state, proto::TourState::kReceiving);
+  EXPECT_EQ(status.missing_chunks.size(), tour.chunks.size());
+  for (auto it = tour.chunks.rbegin(); it != tour.chunks.rend(); ++it) {
+    service->OnChunk(*it);
+    service->OnChunk(*it);
+  }
+  service->OnCommit(tour.commit);
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  for (const proto::TourChunk& chunk : tour.chunks) service->OnChunk(chunk);
+  service->OnCommit(tour.commit);
+  EXPECT_EQ(outbox_.Latest("lab", "a").state, proto::TourState::kDone);
+  EXPECT_EQ(outbox_.reports().size(), 1u);
+  EXPECT_EQ(last_stages_->calls, 1);
+}
+
+TEST_F(ServiceTest, MissingChunksAreListedThenTheCommitTimesOut) {
+  options_.limits.commit_timeout_s = 0.2;
+  auto service = Start();
+  const proto::EncodedTour tour = Encode("lab", "a", ObjectsCloud(CentresA(), Yaw3d(), 1));
+  for (size_t i = 0; i < tour.chunks.size(); ++i) {
+    if (i != 1) service->OnChunk(tour.chunks[i]);
+  }
+  service->OnCommit(tour.commit);
+  proto::TourStatus status = outbox_.Latest("lab", "a");
+  EXPECT_EQ(status.state, proto::TourState::kReceiving);
+  EXPECT_THAT(status.missing_chunks, ::testing::ElementsAre(1u));
+  std::this_thread::sleep_for(milliseconds(300));
+  service->Tick();
+  status = outbox_.Latest("lab", "a");
+  EXPECT_EQ(status.state, proto::TourState::kFailed);
+  EXPECT_THAT(status.reason, HasSubstr("chunks 1 still missing"));
+  // Uploaded again in full, the tour starts clean and succeeds.
+  Upload(*service, tour);
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  EXPECT_EQ(outbox_.Latest("lab", "a").state, proto::TourState::kDone);
+}
+
+TEST_F(ServiceTest, CorruptChunkIsDroppedAndCanBeSentAgain) {
+  auto service = Start();
+  const proto::EncodedTour tour = Encode("lab", "a", ObjectsCloud(CentresA(), Yaw3d(), 1));
+  proto::TourChunk corrupt = tour.chunks[0];
+  corrupt.payload[corrupt.payload.size() / 2] ^= 0x5a;
+  service->OnChunk(corrupt);
+  EXPECT_THAT(outbox_.Latest("lab", "a").reason, HasSubstr("chunk 0 dropped: CRC mismatch"));
+  EXPECT_EQ(outbox_.Latest("lab", "a").chunks_received, 0u);
+  EXPECT_FALSE(fs::exists(dir_ / "envs/lab/tours/a/chunks/00000000.chunk"));
+  Upload(*service, tour);
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  EXPECT_EQ(outbox_.Latest("lab", "a").state, proto::TourState::kDone);
+}
+
+TEST_F(ServiceTest, BadUploadsFailWithTheReasonAndLeaveOtherEnvironmentsAlone) {
+  options_.limits.max_chunk_bytes = 64 << 10;
+  options_.limits.max_tour_points = 1000;
+  auto service = Start();
+  const PointCloud cloud = ObjectsCloud(CentresA(), Yaw3d(), 1);
+  const proto::EncodedTour good = Encode("other", "a", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 9));
+
+  // Undecodable: right CRC, but not a frame.
+  proto::TourChunk garbage = Encode("e1", "t", cloud).chunks[0];
+  garbage.payload.assign(1000, 0x42);
+  garbage.crc32 = Crc32(garbage.payload.data(), garbage.payload.size());
+  service->OnChunk(garbage);
+  EXPECT_EQ(outbox_.Latest("e1", "t").state, proto::TourState::kFailed);
+  EXPECT_THAT(outbox_.Latest("e1", "t").reason, HasSubstr("e1/t chunk 0"));
+
+  // Over the chunk size limit.
+  proto::TourChunk big = garbage;
+  big.environment = "e2";
+  big.payload.assign(100 << 10, 0);
+  big.crc32 = Crc32(big.payload.data(), big.payload.size());
+  service->OnChunk(big);
+  EXPECT_THAT(outbox_.Latest("e2", "t").reason, HasSubstr("limits.max_chunk_bytes"));
+
+  // Over the tour point limit: the third chunk of 500 points passes 1000.
+  const proto::EncodedTour many = Encode("e3", "t", cloud);
+  for (const proto::TourChunk& chunk : many.chunks) service->OnChunk(chunk);
+  EXPECT_EQ(outbox_.Latest("e3", "t").state, proto::TourState::kFailed);
+  EXPECT_THAT(outbox_.Latest("e3", "t").reason, HasSubstr("limits.max_tour_points"));
+
+  // A commit that disagrees with its chunks: point count, then checksum.
+  const proto::EncodedTour small = Encode("e4", "t", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 4));
+  for (const proto::TourChunk& chunk : small.chunks) service->OnChunk(chunk);
+  proto::TourCommit commit = small.commit;
+  commit.point_count += 1;
+  service->OnCommit(commit);
+  EXPECT_THAT(outbox_.Latest("e4", "t").reason, HasSubstr("points but the chunks hold"));
+  const proto::EncodedTour small5 = Encode("e5", "t", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 5));
+  for (const proto::TourChunk& chunk : small5.chunks) service->OnChunk(chunk);
+  commit = small5.commit;
+  commit.checksum ^= 1;
+  service->OnCommit(commit);
+  EXPECT_THAT(outbox_.Latest("e5", "t").reason, HasSubstr("checksum mismatch"));
+
+  // Names that are not ids are dropped; nothing is stored for them.
+  proto::TourChunk bad_name = good.chunks[0];
+  bad_name.environment = "../etc";
+  service->OnChunk(bad_name);
+  EXPECT_FALSE(fs::exists(dir_ / "etc"));
+
+  // Meanwhile another environment goes through untouched.
+  Upload(*service, good);
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  EXPECT_EQ(outbox_.Latest("other", "a").state, proto::TourState::kDone);
+  for (const char* env : {"e1", "e2", "e3", "e4", "e5"}) {
+    EXPECT_EQ(outbox_.Latest(env, "t").state, proto::TourState::kFailed) << env;
+    EXPECT_TRUE(fs::exists(dir_ / "envs" / env / "tours/t/failed.json")) << env;
+    EXPECT_FALSE(fs::exists(dir_ / "envs" / env / "tours/t/chunks")) << env;
+  }
+}
+
+TEST_F(ServiceTest, FullQueueSaysBusy) {
+  options_.queue_capacity = 1;
+  detect_steps_ = 50;
+  step_ms_ = 10;
+  auto service = Start();
+  Upload(*service, Encode("e1", "t", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 1)));
+  const proto::EncodedTour second = Encode("e2", "t", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 2));
+  Upload(*service, second);
+  EXPECT_EQ(outbox_.Latest("e2", "t").state, proto::TourState::kBusy);
+  EXPECT_THAT(outbox_.Latest("e2", "t").reason, HasSubstr("queue_capacity 1"));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  service->OnCommit(second.commit);  // the chunks were kept: committing again is enough
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  EXPECT_EQ(outbox_.Latest("e2", "t").state, proto::TourState::kDone);
+}
+
+TEST_F(ServiceTest, EnvironmentsAreProcessedConcurrentlyAndToursInOrder) {
+  options_.tour_workers = 2;
+  detect_steps_ = 10;
+  step_ms_ = 20;
+  auto service = Start();
+  for (const char* env : {"e1", "e2"}) {
+    Upload(*service, Encode(env, "a", ObjectsCloud(CentresA(), Yaw3d(), 1)));
+    Upload(*service, Encode(env, "b", ObjectsCloud(CentresB(), BFromWorld(), 2)));
+  }
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  // Both environments were detecting at once at some point, and each matched b against a.
+  bool overlap = false;
+  std::map<std::string, bool> detecting;
+  for (const proto::TourStatus& s : outbox_.statuses()) {
+    detecting[s.environment] = s.state == proto::TourState::kDetecting;
+    overlap = overlap || (detecting["e1"] && detecting["e2"]);
+  }
+  EXPECT_TRUE(overlap);
+  for (const proto::ChangeReport& report : outbox_.reports()) {
+    if (report.tour_b == "b") {
+      EXPECT_EQ(report.tour_a, "a");
+    }
+  }
+}
+
+TEST_F(ServiceTest, StopAbandonsDetectionAndTheNextStartFinishesIt) {
+  detect_steps_ = 1000;
+  step_ms_ = 10;
+  {
+    auto service = Start();
+    Upload(*service, Encode("lab", "a", ObjectsCloud(CentresA(), Yaw3d(), 1)));
+    while (outbox_.Latest("lab", "a").state != proto::TourState::kDetecting) std::this_thread::sleep_for(milliseconds(5));
+    const auto start = std::chrono::steady_clock::now();
+    service->Stop();
+    EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
+  }
+  EXPECT_TRUE(fs::exists(dir_ / "envs/lab/tours/a/commit.json"));
+  EXPECT_FALSE(fs::exists(dir_ / "envs/lab/tours/a/report.json"));
+  detect_steps_ = 1;
+  auto service = Start();
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  EXPECT_EQ(outbox_.Latest("lab", "a").state, proto::TourState::kDone);
+  EXPECT_EQ(outbox_.reports().back().objects.size(), 5u);
+}
+
+TEST(ServiceOptionsTest, CheckNamesTheBadField) {
+  ServiceOptions options;
+  options.tour_workers = 0;
+  EXPECT_THROW(
+      {
+        try {
+          options.Check();
+        } catch (const OptionsError& e) {
+          EXPECT_THAT(e.what(), HasSubstr("tour_workers"));
+          throw;
+        }
+      },
+      OptionsError);
+  options = ServiceOptions();
+  options.limits.commit_timeout_s = -1;
+  EXPECT_THROW(options.Check(), OptionsError);
+}
+
+}  // namespace
+}  // namespace smnet::service
