@@ -8,3 +8,6 @@ smnet_add_executable(pointnet_ops_bench
 smnet_add_executable(detector_bench
   SOURCES detector_bench.cc
   LINKS smnet_detect smnet_testing benchmark::benchmark)
+smnet_add_executable(server_bench
+  SOURCES server_bench.cc
+  LINKS smnet_service smnet_testing benchmark::benchmark)

@@ -61,22 +61,8 @@ void BM_WindowForward(benchmark::State& state) {
 BENCHMARK(BM_WindowForward)->Args({0, 1})->Args({0, 4})->Args({1, 1})->Args({1, 4})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // A 24 x 18 m tour of about 2M points: nine copies of the 8 x 6 m synthetic room side by side.
-PointCloud WholeTour() {
-  const PointCloud room = testing::MakeIndoorCloud(222222, 5);
-  PointCloud tour;
-  for (int gx = 0; gx < 3; ++gx) {
-    for (int gy = 0; gy < 3; ++gy) {
-      for (size_t i = 0; i < room.size(); ++i) {
-        tour.positions.push_back(room.positions[i] + Eigen::Vector3f(8.0f * gx, 6.0f * gy, 0.0f));
-        tour.colors.push_back(room.colors[i]);
-      }
-    }
-  }
-  return tour;
-}
-
 void BM_WholeTour(benchmark::State& state) {
-  static const PointCloud tour = WholeTour();
+  static const PointCloud tour = testing::MakeGridTourCloud(222222, 5);
   DetectorOptions options;
   options.score_threshold = 0.99;
   const Detector detector(RandomModel(false), options);

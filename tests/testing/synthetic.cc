@@ -111,4 +111,18 @@ PointCloud MakeIndoorCloud(size_t num_points, uint32_t seed) {
   return cloud;
 }
 
+PointCloud MakeGridTourCloud(size_t points_per_room, uint32_t seed) {
+  const PointCloud room = MakeIndoorCloud(points_per_room, seed);
+  PointCloud tour;
+  tour.Reserve(9 * room.size(), true);
+  for (int gx = 0; gx < 3; ++gx) {
+    for (int gy = 0; gy < 3; ++gy) {
+      for (size_t i = 0; i < room.size(); ++i) {
+        tour.Add(room.positions[i] + Eigen::Vector3f(8.0f * gx, 6.0f * gy, 0.0f), room.colors[i]);
+      }
+    }
+  }
+  return tour;
+}
+
 }  // namespace smnet::testing

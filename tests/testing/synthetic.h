@@ -14,4 +14,8 @@ namespace smnet::testing {
 // stripe texture and noise. Deterministic in (`num_points`, `seed`).
 PointCloud MakeIndoorCloud(size_t num_points, uint32_t seed);
 
+// A paper-size tour: a 3 x 3 grid of MakeIndoorCloud(points_per_room, seed) rooms side by side, 24 x 18 m,
+// 9 * points_per_room points.
+PointCloud MakeGridTourCloud(size_t points_per_room, uint32_t seed);
+
 }  // namespace smnet::testing

@@ -1,0 +1,132 @@
+// The server end to end over loopback DDS, in one process: a ~2M-point tour of 24 x 18 m (a 3 x 3 grid
+// of the seeded synthetic room) is uploaded in 100k-point chunks, and the benchmark measures the upload
+// (first chunk written to the commit accepted: transport, checks, decoding and fsynced storage, in MiB/s
+// and points/s), the commit-to-report latency with the shipped detector and matcher (configs/server.yaml),
+// and the resident memory the process holds per processed environment.
+// Run: ./build/bin/server_bench   (SMNET_SERVER_CONFIG overrides configs/server.yaml)
+#include <benchmark/benchmark.h>
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "common/options.h"
+#include "proto/bus.h"
+#include "proto/tour_chunks.h"
+#include "server/service/dds_front_end.h"
+#include "server/service/service.h"
+#include "tests/testing/synthetic.h"
+
+namespace smnet::service {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+// Resident set size of this process, bytes.
+double ResidentBytes() {
+  std::ifstream status("/proc/self/status");
+  std::string key;
+  while (status >> key) {
+    if (key == "VmRSS:") {
+      double kib = 0;
+      status >> kib;
+      return kib * 1024.0;
+    }
+    status.ignore(1 << 20, '\n');
+  }
+  return 0.0;
+}
+
+
+struct Server {
+  Server() : bus(Options()), outbox(bus) {
+    const char* config = std::getenv("SMNET_SERVER_CONFIG");
+    const OptionsNode root = OptionsNode::LoadFile(config ? config : "configs/server.yaml");
+    LoadOptions(root.Child("service"), &options);
+    options.data_dir = (fs::temp_directory_path() / ("smnet_server_bench_" + std::to_string(getpid()))).string();
+    fs::remove_all(options.data_dir);
+    service = std::make_unique<Service>(options, [this] { return MakeModelStages(options); }, &outbox);
+    serving = std::thread([this] { ServeOnBus(bus, *service, options.health_period_s, stop); });
+  }
+  ~Server() {
+    stop = true;
+    serving.join();
+    service.reset();
+    fs::remove_all(options.data_dir);
+  }
+  static proto::BusOptions Options() {
+    proto::BusOptions options;
+    options.domain_id = static_cast<int>(getpid() % 200) + 10;
+    options.config_file = "configs/cyclonedds.xml";
+    return options;
+  }
+
+  ServiceOptions options;
+  proto::Bus bus;
+  DdsOutbox outbox;
+  std::unique_ptr<Service> service;
+  std::atomic<bool> stop{false};
+  std::thread serving;
+};
+
+void BM_UploadAndProcessTour(benchmark::State& state) {
+  const int environments = static_cast<int>(state.range(0));
+  const PointCloud cloud = testing::MakeGridTourCloud(222222, 5);
+  Server server;
+  proto::Writer<proto::TourChunk> chunks(server.bus);
+  proto::Writer<proto::TourCommit> commits(server.bus);
+  proto::Reader<proto::TourStatus> statuses(server.bus);
+  proto::Reader<proto::ChangeReport> reports(server.bus);
+  chunks.WaitForReaders(1, std::chrono::seconds(10));
+  commits.WaitForReaders(1, std::chrono::seconds(10));
+  const double resident_before = ResidentBytes();
+
+  double upload_s = 0.0, latency_s = 0.0, bytes = 0.0;
+  for (auto _ : state) {
+    for (int e = 0; e < environments; ++e) {
+      const std::string env = "bench" + std::to_string(e);
+      const proto::EncodedTour tour = proto::EncodeTour(env, "a", cloud, proto::ChunkingOptions());
+      for (const proto::TourChunk& chunk : tour.chunks) bytes += static_cast<double>(chunk.payload.size());
+      const Clock::time_point start = Clock::now();
+      for (const proto::TourChunk& chunk : tour.chunks) chunks.Write(chunk);
+      const Clock::time_point committed = Clock::now();
+      commits.Write(tour.commit);
+      bool queued = false, reported = false;
+      while (!reported) {
+        for (const proto::TourStatus& s : statuses.Take(std::chrono::milliseconds(5), 256)) {
+          if (s.environment != env) continue;
+          if (!queued && s.state >= proto::TourState::kQueued) {
+            queued = true;
+            upload_s += std::chrono::duration<double>(Clock::now() - start).count();
+          }
+          if (s.state == proto::TourState::kFailed || s.state == proto::TourState::kBusy) {
+            state.SkipWithError(("tour failed: " + s.reason).c_str());
+            return;
+          }
+        }
+        for (const proto::ChangeReport& r : reports.Take(std::chrono::milliseconds(0))) {
+          if (r.environment == env) reported = true;
+        }
+      }
+      latency_s += std::chrono::duration<double>(Clock::now() - committed).count();
+    }
+  }
+  const double tours = static_cast<double>(state.iterations()) * environments;
+  state.counters["upload_MiB_per_s"] = bytes / (1 << 20) / upload_s;
+  state.counters["upload_Mpoints_per_s"] = tours * static_cast<double>(cloud.size()) / 1e6 / upload_s;
+  state.counters["commit_to_report_s"] = latency_s / tours;
+  state.counters["points"] = static_cast<double>(cloud.size());
+  state.counters["resident_MiB_per_env"] = (ResidentBytes() - resident_before) / (1 << 20) / environments;
+}
+BENCHMARK(BM_UploadAndProcessTour)->Arg(1)->Arg(4)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+
+}  // namespace
+}  // namespace smnet::service
+
+BENCHMARK_MAIN();
