@@ -34,8 +34,11 @@ for kind in h1l h2l h3l sinkhorn smnet; do
     "$bin/smnet-train" matcher --kind "$kind" --dataset "$dataset" --maps "$runs/maps-train.json" --out "models/matcher-$kind.pt"
 done
 
-"$bin/smnet-eval" detect --dataset "$dataset" --split test --model "$detector" --report "$runs/eval/detector-test.txt"
-"$bin/smnet-eval" detect --dataset "$dataset" --split test --model "$detector" --section detector \
+# mAP with the val_detector options (low threshold); OMQ of the product's object maps (the test maps above).
+[[ -f $runs/eval/detector-test.txt ]] ||
+  "$bin/smnet-eval" detect --dataset "$dataset" --split test --model "$detector" --save-gt "$runs/eval/test-boxes.json" \
+    --report "$runs/eval/detector-test.txt"
+"$bin/smnet-eval" detect --pred "$runs/maps-test.json" --gt "$runs/eval/test-boxes.json" \
   --report "$runs/eval/detector-test-product.txt"
 "$bin/smnet-eval" tables --dataset "$dataset" --split test --maps "$runs/maps-test.json" \
   --gt-maps "$runs/gtbox-test.json" --models models --out "$runs/eval/tables"
