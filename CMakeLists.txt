@@ -42,6 +42,7 @@ add_subdirectory(common)
 add_subdirectory(proto)
 add_subdirectory(sim)
 add_subdirectory(server)
+add_subdirectory(client)
 
 if(SMNET_BUILD_TESTS)
   add_subdirectory(tests)

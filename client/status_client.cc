@@ -1,0 +1,65 @@
+#include "client/status_client.h"
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <string>
+#include <utility>
+
+#include "client/bus_errors.h"
+
+namespace smnet::client {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::chrono::milliseconds Milliseconds(double seconds) {
+  return std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000.0 + 0.5));
+}
+
+}  // namespace
+
+void StatusReadOptions::Check() const {
+  CheckOptionRange("StatusReadOptions", "server_timeout_s", server_timeout_s, 0.001, 3600.0);
+  CheckOptionRange("StatusReadOptions", "settle_s", settle_s, 0.0, 60.0);
+}
+
+void ReadOptions(const OptionsNode& node, StatusReadOptions* options) {
+  node.Get("server_timeout_s", &options->server_timeout_s);
+  node.Get("settle_s", &options->settle_s);
+}
+
+ServerSnapshot ReadServerSnapshot(proto::Bus& bus, const StatusReadOptions& options) {
+  options.Check();
+  proto::Reader<proto::ServerHealth> health_reader(bus);
+  proto::Reader<proto::TourStatus> status_reader(bus);
+  std::map<std::string, proto::ServerHealth> servers;
+  std::map<std::pair<std::string, std::string>, proto::TourStatus> tours;
+  const auto take_health = [&](std::chrono::milliseconds timeout) {
+    std::vector<proto::ServerHealth> samples = health_reader.Take(timeout, 64);
+    for (proto::ServerHealth& health : samples) servers[health.server_id] = std::move(health);
+    return !samples.empty();
+  };
+  const auto take_statuses = [&](std::chrono::milliseconds timeout) {
+    std::vector<proto::TourStatus> samples = status_reader.Take(timeout, 256);
+    for (proto::TourStatus& status : samples) tours[{status.environment, status.tour}] = std::move(status);
+    return !samples.empty();
+  };
+  if (!take_health(Milliseconds(options.server_timeout_s))) throw NoServerError(bus.options(), options.server_timeout_s);
+  // The server's status writer may match a moment after its health writer.
+  status_reader.WaitForWriters(1, Milliseconds(options.server_timeout_s));
+  // Health samples come periodically, so only statuses extend the reading, and never past the timeout.
+  const Clock::time_point give_up = Clock::now() + Milliseconds(options.server_timeout_s);
+  Clock::time_point quiet_end = Clock::now() + Milliseconds(options.settle_s);
+  while (Clock::now() < std::min(quiet_end, give_up)) {
+    take_health(std::chrono::milliseconds(0));
+    if (take_statuses(std::chrono::milliseconds(50))) quiet_end = Clock::now() + Milliseconds(options.settle_s);
+  }
+  ServerSnapshot snapshot;
+  snapshot.alive_servers = health_reader.MatchedWriters();
+  for (auto& [id, health] : servers) snapshot.servers.push_back(std::move(health));
+  for (auto& [key, status] : tours) snapshot.tours.push_back(std::move(status));
+  return snapshot;
+}
+
+}  // namespace smnet::client

@@ -1,0 +1,15 @@
+smnet_add_test(smnet_client_test
+  SOURCES
+    change_picture_test.cc
+    cli_test.cc
+    client_testing.cc
+    fake_server.cc
+    png_io_test.cc
+    query_client_test.cc
+    report_status_test.cc
+    rgbd_frame_test.cc
+    tour_source_test.cc
+    tour_uploader_test.cc
+  LINKS smnet_client)
+target_compile_definitions(smnet_client_test PRIVATE SMNET_CLI="$<TARGET_FILE:smnet>")
+add_dependencies(smnet_client_test smnet)
