@@ -9,7 +9,7 @@ packages=(
   libeigen3-dev libdraco-dev zlib1g-dev libyaml-cpp-dev nlohmann-json3-dev
   libspdlog-dev libfmt-dev libtbb-dev libcli11-dev
   # proto / server / client
-  cyclonedds-dev cyclonedds-tools
+  cyclonedds-dev cyclonedds-tools libpng-dev
   # sim
   libembree-dev libopencv-dev libassimp-dev assimp-testmodels
   # detect / match

@@ -51,8 +51,12 @@ void ServeOnBus(proto::Bus& bus, Service& service, double health_period_s, const
   proto::Writer<proto::ServerHealth> health(bus);
 
   std::thread intake([&] {
+    // Chunks first, until none is waiting, so that a commit does not overtake the chunks sent before it.
     while (!stop) {
-      for (const proto::TourChunk& chunk : chunks.Take(milliseconds(20), 16)) service.OnChunk(chunk);
+      milliseconds wait(20);
+      for (std::vector<proto::TourChunk> batch; !(batch = chunks.Take(wait, 16)).empty(); wait = milliseconds(0)) {
+        for (const proto::TourChunk& chunk : batch) service.OnChunk(chunk);
+      }
       for (const proto::TourCommit& commit : commits.Take(milliseconds(0))) service.OnCommit(commit);
     }
   });

@@ -28,11 +28,13 @@ int main(int argc, char** argv) {
   CLI::App app{"smnet-server: detects and matches uploaded tours and reports what changed"};
   std::string config = "configs/server.yaml";
   std::string data_dir;
+  std::string dds_config;
   std::string log_level = "info";
   int domain = -1;
   app.add_option("--config", config, "server options file (sections service and bus)")->check(CLI::ExistingFile);
   app.add_option("--data-dir", data_dir, "override service.data_dir");
   app.add_option("--domain", domain, "override bus.domain_id")->check(CLI::Range(0, 229));
+  app.add_option("--dds-config", dds_config, "override bus.config_file (Cyclone DDS XML)")->check(CLI::ExistingFile);
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error");
   CLI11_PARSE(app, argc, argv);
 
@@ -45,6 +47,7 @@ int main(int argc, char** argv) {
     root.CheckNoUnknownKeys();
     if (!data_dir.empty()) options.data_dir = data_dir;
     if (domain >= 0) bus_options.domain_id = domain;
+    if (!dds_config.empty()) bus_options.config_file = dds_config;
 
     struct sigaction action = {};
     action.sa_handler = OnSignal;

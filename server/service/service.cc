@@ -7,6 +7,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -39,6 +40,8 @@ struct Tour {
   float progress = 0.0f;
   std::string reason;
   std::map<uint32_t, ChunkRecord> chunks;
+  // Chunks dropped for a CRC mismatch and not received intact since.
+  std::set<uint32_t> dropped;
   // A commit received but not accepted yet: it waits for missing chunks until `deadline`.
   std::optional<proto::TourCommit> pending_commit;
   Clock::time_point deadline;
@@ -121,6 +124,10 @@ struct Service::Impl {
     if (tour.pending_commit) {
       for (uint32_t i = 0; i < tour.pending_commit->chunk_count && status.missing_chunks.size() < proto::kMaxListedMissing; ++i) {
         if (!tour.chunks.count(i)) status.missing_chunks.push_back(i);
+      }
+    } else if (tour.state == TourState::kReceiving) {
+      for (uint32_t i : tour.dropped) {
+        if (status.missing_chunks.size() < proto::kMaxListedMissing) status.missing_chunks.push_back(i);
       }
     }
     status.stamp_ns = proto::NowNs();
@@ -447,8 +454,11 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
   {
     std::lock_guard<std::mutex> guard(s.mutex);
     Tour& tour = s.environments[env_name].tours[name];
+    if (tour.state == TourState::kFailed && chunk.index != 0) {
+      return;  // the rest of an upload that already failed: its status says why
+    }
     if (tour.state == TourState::kFailed) {
-      // A tour that failed is being uploaded again: it starts clean.
+      // Chunk 0 of a tour that failed: it is being uploaded again and starts clean.
       try {
         s.store.RemoveTour(EnvId(env_name), TourId(name));
       } catch (const Error& e) {
@@ -487,6 +497,7 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
       // Corrupted on the way: the client can send it again, so the tour goes on without it.
       tour.reason = what + " dropped: CRC mismatch (sent " + Hex(chunk.crc32) + ", computed " + Hex(crc) +
                     "); send it again";
+      tour.dropped.insert(chunk.index);
       spdlog::warn("{}", tour.reason);
       s.Announce(env_name, name, tour, pending, false);
     } else {
@@ -511,6 +522,7 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
         s.Fail(env_name, name, tour, failure, pending);
       } else {
         tour.chunks[chunk.index] = {chunk.crc32, chunk.payload.size(), points.size()};
+        tour.dropped.erase(chunk.index);
         tour.reason.clear();
         bool complete = tour.pending_commit.has_value();
         for (uint32_t i = 0; complete && i < tour.pending_commit->chunk_count; ++i) complete = tour.chunks.count(i) > 0;

@@ -352,6 +352,7 @@ TEST_F(ServiceTest, CorruptChunkIsDroppedAndCanBeSentAgain) {
   service->OnChunk(corrupt);
   EXPECT_THAT(outbox_.Latest("lab", "a").reason, HasSubstr("chunk 0 dropped: CRC mismatch"));
   EXPECT_EQ(outbox_.Latest("lab", "a").chunks_received, 0u);
+  EXPECT_THAT(outbox_.Latest("lab", "a").missing_chunks, ::testing::ElementsAre(0u));
   EXPECT_FALSE(fs::exists(dir_ / "envs/lab/tours/a/chunks/00000000.chunk"));
   Upload(*service, tour);
   ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
@@ -370,6 +371,10 @@ TEST_F(ServiceTest, BadUploadsFailWithTheReasonAndLeaveOtherEnvironmentsAlone) {
   garbage.payload.assign(1000, 0x42);
   garbage.crc32 = Crc32(garbage.payload.data(), garbage.payload.size());
   service->OnChunk(garbage);
+  EXPECT_EQ(outbox_.Latest("e1", "t").state, proto::TourState::kFailed);
+  EXPECT_THAT(outbox_.Latest("e1", "t").reason, HasSubstr("e1/t chunk 0"));
+  // The rest of that upload is ignored: the status keeps the reason.
+  service->OnChunk(Encode("e1", "t", cloud).chunks[1]);
   EXPECT_EQ(outbox_.Latest("e1", "t").state, proto::TourState::kFailed);
   EXPECT_THAT(outbox_.Latest("e1", "t").reason, HasSubstr("e1/t chunk 0"));
 
