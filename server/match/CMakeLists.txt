@@ -17,10 +17,11 @@ smnet_add_library(smnet_match
     matcher_nets.cc
   LINKS smnet_match_core ${TORCH_LIBRARIES})
 
-# Dataset episodes as matching episodes, for the tools only.
+# Dataset episodes as matching episodes, and change reports against an episode's truth, for the tools only.
 smnet_add_library(smnet_match_tools
   SOURCES
     tools/match_data.cc
     tools/pr_curve.cc
-  LINKS smnet_match smnet_sim
+    tools/report_truth.cc
+  LINKS smnet_match smnet_sim smnet_proto
   PRIVATE_LINKS ${OpenCV_LIBS})

@@ -1,11 +1,13 @@
 // smnet-eval: scores smnet's stages. `smnet-eval detect` gives per-class AP at 3D IoU 0.25 and 0.5, mAP
 // and Object Map Quality, either of a model on a dataset split or of two JSON files (docs/formats.md);
 // `smnet-eval match` gives the re-identification metrics of section 5 for matchers on a split's object maps;
-// `smnet-eval tables` writes the paper's tables on our data.
+// `smnet-eval tables` writes the paper's tables on our data; `smnet-eval changes` compares a server's change
+// report with its episode's ground truth.
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iostream>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
@@ -17,9 +19,11 @@
 #include "server/detect/detection_io.h"
 #include "server/detect/detector.h"
 #include "server/detect/tools/episode_scenes.h"
+#include "proto/message_json.h"
 #include "server/match/hungarian_matchers.h"
 #include "server/match/tools/match_data.h"
 #include "server/match/tools/pr_curve.h"
+#include "server/match/tools/report_truth.h"
 
 namespace smnet::detect {
 namespace {
@@ -261,8 +265,22 @@ int main(int argc, char** argv) {
   tcmd->add_option("--out", tables.out, "output folder");
   tcmd->add_option("--max-episodes", tables.max_episodes, "the first N episodes (0: all)")->check(CLI::NonNegativeNumber);
 
+  std::string episode_dir, report_path;
+  double min_agreement = 0.0;
+  CLI::App* ccmd = app.add_subcommand("changes", "a change report (smnet watch --json) against its episode's ground truth");
+  ccmd->add_option("--episode", episode_dir, "episode directory (smnet-sim generate)")->required()->check(CLI::ExistingDirectory);
+  ccmd->add_option("--report", report_path, "smnet.change_report JSON of the episode's tours a then b")->required()->check(CLI::ExistingFile);
+  ccmd->add_option("--min-agreement", min_agreement, "exit 1 when fewer objects than this fraction agree")->check(CLI::Range(0.0, 1.0));
+
   CLI11_PARSE(app, argc, argv);
   return smnet::RunTool("smnet-eval", log_level, [&] {
+    if (ccmd->parsed()) {
+      const smnet::match::ReportAgreement agreement = smnet::match::CompareReportWithTruth(
+          smnet::proto::ChangeReportFromJson(smnet::ReadFileToString(report_path), report_path),
+          smnet::sim::ReadEpisode(episode_dir, false));
+      std::cout << agreement.Table();
+      return agreement.Fraction() >= min_agreement ? 0 : 1;
+    }
     if (cmd->parsed()) return EvalDetect(args);
     if (mcmd->parsed()) return EvalMatch(match_args);
     if (tcmd->parsed()) return EvalTables(tables);

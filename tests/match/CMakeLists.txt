@@ -14,5 +14,7 @@ smnet_add_test(smnet_match_nets_test
   LINKS smnet_match)
 
 smnet_add_test(smnet_match_tools_test
-  SOURCES match_data_test.cc
+  SOURCES
+    match_data_test.cc
+    report_truth_test.cc
   LINKS smnet_match_tools)
