@@ -119,7 +119,7 @@ struct Service::Impl {
     status.tour = name;
     status.state = tour.state;
     status.progress = tour.progress;
-    status.chunks_received = static_cast<uint32_t>(tour.chunks.size());
+    status.chunks_received = tour.commit ? tour.commit->commit.chunk_count : static_cast<uint32_t>(tour.chunks.size());
     status.reason = tour.reason;
     if (tour.pending_commit) {
       for (uint32_t i = 0; i < tour.pending_commit->chunk_count && status.missing_chunks.size() < proto::kMaxListedMissing; ++i) {

@@ -1,0 +1,35 @@
+# smnet-server, headless, as a non-root user. Build from the repository root:
+#   docker build -f deploy/Dockerfile -t smnet .
+# Stage 1 builds with the project's own install script; stage 2 holds only runtime libraries, the two
+# binaries, configs/ and models/.
+FROM debian:12 AS build
+WORKDIR /src
+COPY scripts/install-deps.sh scripts/install-deps.sh
+RUN bash scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
+COPY . .
+RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DSMNET_BUILD_TESTS=OFF -DSMNET_BUILD_BENCH=OFF \
+ && cmake --build /build --target smnet-server smnet
+
+FROM debian:12-slim AS runtime
+RUN apt-get update \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
+      libtorch1.13 libopenblas0-pthread libddsc0debian libdraco7 libyaml-cpp0.7 libspdlog1.10 libfmt9 \
+      libtbb12 libpng16-16 \
+ && rm -rf /var/lib/apt/lists/* \
+ && useradd --system --uid 10001 --home-dir /var/lib/smnet --shell /usr/sbin/nologin smnet \
+ && mkdir -p /var/lib/smnet && chown smnet:smnet /var/lib/smnet
+COPY --from=build /build/bin/smnet-server /build/bin/smnet /usr/local/bin/
+COPY configs/ /opt/smnet/configs/
+COPY models/ /opt/smnet/models/
+COPY deploy/entrypoint.sh deploy/healthcheck.sh deploy/dds_config.sh /usr/local/bin/
+WORKDIR /opt/smnet
+USER smnet
+VOLUME /var/lib/smnet
+ENV SMNET_CONFIG=/opt/smnet/configs/server.yaml \
+    SMNET_DATA_DIR=/var/lib/smnet \
+    SMNET_DOMAIN=0 \
+    SMNET_DDS_INTERFACE=eth0 \
+    SMNET_DDS_PEERS=
+# DDS discovery and data use UDP 7400 + 250 * domain + ... (see deploy/README.md).
+HEALTHCHECK --interval=30s --timeout=20s --start-period=60s --retries=3 CMD ["/usr/local/bin/healthcheck.sh"]
+ENTRYPOINT ["/usr/local/bin/entrypoint.sh"]
