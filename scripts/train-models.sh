@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Trains the models smnet ships, step by step, each step resumable or skipped when its output exists:
-# the detector (models/detector-cpu-2024.pt), the object maps of every split and the ground-truth-box maps
+# the detector (models/detector-cpu-2024.pt), the object maps of the train and test splits and the ground-truth-box maps
 # of the test split, H-M's metric and the learned matchers (models/matcher-*.pt), then the detector's and
 # the matchers' evaluation on the test split into runs/eval/. Run it again after an interruption.
 # Usage: scripts/train-models.sh [DATASET]   (the default dataset: scripts/make-dataset.sh)
@@ -17,7 +17,7 @@ if [[ ! -f $detector ]]; then
   cp "$runs/detector-cpu/model.pt" "$detector"
 fi
 
-for split in train val test; do
+for split in train test; do  # the matchers train on train maps and are scored on test maps
   [[ -f $runs/maps-$split.done ]] && continue
   "$bin/smnet-detect" --dataset "$dataset" --split "$split" --model "$detector" --out "$runs/maps-$split.json"
   touch "$runs/maps-$split.done"
