@@ -48,14 +48,18 @@ val_detector:
   score_threshold: 0.05
   nms: {iou_threshold: 0.25, class_aware: true}
 
-# Detection in the product (the object map): the paper's threshold 0.99 and 3D NMS at IoU 0.05.
+# Detection in the product (the object map): 3D NMS at the paper's IoU 0.05, but the confidence threshold at
+# 0.8 instead of the paper's 0.99: our model's objectness is less confident, and on 6 val episodes 0.99 kept
+# 60 detections (recall@25 0.06, OMQ 0.06) where 0.8 gives the best OMQ (0.29; recall 0.45, precision 0.34):
+#   smnet-eval detect --dataset data/smnet-medium-2024 --split val --max-episodes 6 \
+#     --model models/detector-cpu-2024.pt --section detector --threshold 0.3 --score-thresholds 0.3 0.5 0.7 0.8 0.9 0.99
 detector:
   window_size: [4.0, 4.0, 3.0]
   window_stride: [2.0, 2.0, 1.5]
   window_points: 20000
   min_window_points: 500
   batch_size: 4
-  score_threshold: 0.99
+  score_threshold: 0.8
   nms: {iou_threshold: 0.05, class_aware: false}
   floor_quantile: 0.005
   descriptor: seeds         # seeds (paper 4.1), proposal (appendix) or none

@@ -35,7 +35,23 @@ struct DetectArgs {
   std::string categories = "configs/categories.yaml";
   int max_episodes = 0;
   std::string save_pred, save_gt, report;
+  std::vector<double> score_thresholds;
+  double threshold = -1.0;
 };
+
+// The predictions with score at least `threshold`.
+DetectionSet AboveScore(const DetectionSet& predictions, double threshold) {
+  DetectionSet kept;
+  kept.classes = predictions.classes;
+  for (const DetectionScene& scene : predictions.scenes) {
+    DetectionScene above{scene.id, {}};
+    for (const Detection& d : scene.detections) {
+      if (d.score >= threshold) above.detections.push_back(d);
+    }
+    kept.scenes.push_back(std::move(above));
+  }
+  return kept;
+}
 
 int EvalDetect(const DetectArgs& args) {
   DetectionSet predictions;
@@ -50,6 +66,7 @@ int EvalDetect(const DetectArgs& args) {
     }
     DetectorOptions options;
     ReadOptions(OptionsNode::LoadFile(args.config).Child(args.section), &options);
+    if (args.threshold >= 0.0) options.score_threshold = args.threshold;
     const Detector detector(args.model, options);
     const std::vector<std::string> catalog = CatalogClassNames(args.categories);
     if (catalog != detector.class_names()) {
@@ -83,7 +100,24 @@ int EvalDetect(const DetectArgs& args) {
   DetectionEvalOptions eval;
   eval.num_classes = static_cast<int>(truth.classes.size());
   const DetectionEvalSummary summary = EvaluateFiles(predictions, truth, eval);
-  const std::string report = summary.BriefReport(truth.classes);
+  std::string report = summary.BriefReport(truth.classes);
+  if (!args.score_thresholds.empty()) {
+    // The object map's confidence threshold: each candidate scored on the predictions above it.
+    char line[160];
+    std::snprintf(line, sizeof(line), "\n%9s %11s %8s %8s %8s %8s\n", "threshold", "predictions", "P@25",
+                  "R@25", "mAP@25", "OMQ");
+    report += line;
+    for (double threshold : args.score_thresholds) {
+      const DetectionSet kept = AboveScore(predictions, threshold);
+      int64_t count = 0;
+      for (const DetectionScene& scene : kept.scenes) count += static_cast<int64_t>(scene.detections.size());
+      const DetectionEvalSummary s = EvaluateFiles(kept, truth, eval);
+      std::snprintf(line, sizeof(line), "%9.3f %11lld %8.4f %8.4f %8.4f %8.4f\n", threshold,
+                    static_cast<long long>(count), s.thresholds[0].precision, s.thresholds[0].recall,
+                    s.thresholds[0].mean_average_precision, s.omq.omq);
+      report += line;
+    }
+  }
   std::printf("%s\n", report.c_str());
   if (!args.report.empty()) WriteFileAtomically(args.report, report + "\n");
   return 0;
@@ -245,6 +279,10 @@ int main(int argc, char** argv) {
   cmd->add_option("--save-pred", args.save_pred, "write the detections as JSON");
   cmd->add_option("--save-gt", args.save_gt, "write the ground truth as JSON");
   cmd->add_option("--report", args.report, "write the report to this file too");
+  cmd->add_option("--threshold", args.threshold, "override the section's score_threshold")->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--score-thresholds", args.score_thresholds,
+                  "also score the predictions above each of these confidences (choosing the object map's threshold)")
+      ->check(CLI::Range(0.0, 1.0));
   MatchArgs match_args;
   CLI::App* mcmd = app.add_subcommand("match", "rank@1/5, mAP, matching and joint accuracy of matchers");
   mcmd->add_option("--dataset", match_args.dataset, "dataset directory")->required()->check(CLI::ExistingDirectory);

@@ -16,3 +16,11 @@ smnet_add_test(smnet_detect_metrics_test
 add_test(NAME smnet_tools_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools_cli_test.sh ${CMAKE_BINARY_DIR}/bin
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(smnet_tools_cli PROPERTIES LABELS "cli" TIMEOUT 600)
+
+# The shipped detector (models/detector-cpu-2024.pt) on a freshly generated episode; the floors come from
+# its measured recall and precision on that episode (models/detector-cpu-2024.md).
+smnet_add_test(smnet_detect_shipped_test
+  SOURCES shipped_model_test.cc
+  LINKS smnet_detect_tools
+  LABELS integration)
+target_compile_definitions(smnet_detect_shipped_test PRIVATE SHIPPED_MIN_RECALL=0.3 SHIPPED_MIN_PRECISION=0.25)

@@ -1,0 +1,58 @@
+// The shipped detector on a freshly generated small-preset test episode, end to end: the episode
+// generator renders both tours, the detector runs its sliding windows with the product's options
+// (configs/detector.yaml), and the objects found with their class (3D IoU >= 0.25) stay above the floors
+// set from the measurement in models/detector-cpu-2024.md (recall 0.35, precision 0.29 on this episode).
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "common/box_iou.h"
+#include "common/options.h"
+#include "server/detect/detection_metrics.h"
+#include "server/detect/detector.h"
+#include "server/detect/tools/episode_scenes.h"
+#include "sim/assets.h"
+#include "sim/episode.h"
+
+namespace smnet::detect {
+namespace {
+
+constexpr const char* kModel = "models/detector-cpu-2024.pt";
+
+TEST(ShippedDetector, FindsTheObjectsOfAGeneratedTestEpisode) {
+  const sim::AssetLibrary assets(LoadOptionsFile<sim::CategoryCatalogOptions>("configs/categories.yaml", "catalog"));
+  const sim::EpisodeOptions episode_options = sim::LoadEpisodeOptions("configs/sim.yaml", "small");
+  const sim::Episode episode = sim::GenerateEpisode(episode_options, assets, sim::Split::kTest, 777, "test-shipped");
+  DetectorOptions options;
+  ReadOptions(OptionsNode::LoadFile("configs/detector.yaml").Child("detector"), &options);
+  const Detector detector(kModel, options);
+  EXPECT_EQ(detector.class_names(), CatalogClassNames("configs/categories.yaml"));
+  EXPECT_EQ(detector.descriptor_dim(), 256);
+
+  int truth = 0, found = 0, detections = 0, correct = 0;
+  for (const LabeledScene& scene : EpisodeScenes(episode)) {
+    const std::vector<Detection> detected = detector.Detect(scene.cloud);
+    detections += static_cast<int>(detected.size());
+    std::vector<char> used(detected.size(), 0);
+    for (const LabeledBox& box : scene.boxes) {
+      ++truth;
+      for (size_t i = 0; i < detected.size(); ++i) {
+        if (!used[i] && detected[i].label == box.label && BoxIoU3D(detected[i].box, box.box) >= 0.25) {
+          used[i] = 1;
+          ++found;
+          break;
+        }
+      }
+    }
+    for (char u : used) correct += u;
+  }
+  ASSERT_GT(truth, 10);
+  const double recall = static_cast<double>(found) / truth;
+  const double precision = detections > 0 ? static_cast<double>(correct) / detections : 0.0;
+  RecordProperty("recall", std::to_string(recall));
+  RecordProperty("precision", std::to_string(precision));
+  EXPECT_GE(recall, SHIPPED_MIN_RECALL) << found << " of " << truth << " objects found";
+  EXPECT_GE(precision, SHIPPED_MIN_PRECISION) << correct << " of " << detections << " detections correct";
+}
+
+}  // namespace
+}  // namespace smnet::detect
