@@ -11,3 +11,6 @@ smnet_add_executable(detector_bench
 smnet_add_executable(server_bench
   SOURCES server_bench.cc
   LINKS smnet_service smnet_testing benchmark::benchmark)
+smnet_add_executable(matcher_bench
+  SOURCES matcher_bench.cc
+  LINKS smnet_match benchmark::benchmark)
