@@ -54,7 +54,7 @@ struct Tour {
 
 struct Environment {
   std::map<std::string, Tour> tours;
-  // Committed tours waiting, in order.
+  // Committed tours not yet done or failed, in order; while `running`, the head is being processed.
   std::deque<std::string> queue;
   bool running = false;
   int64_t last_order = 0;
@@ -95,7 +95,6 @@ struct Service::Impl {
   mutable std::mutex mutex;
   mutable std::condition_variable work_changed;
   std::map<std::string, Environment> environments;
-  int active_tours = 0;  // committed, not yet done or failed
   bool stopping = false;
   std::vector<std::thread> workers;
 
@@ -106,6 +105,13 @@ struct Service::Impl {
   };
 
   Impl(const ServiceOptions& o, Outbox* box) : options(o), outbox(box), store(o.data_dir) {}
+
+  // Committed tours not yet done or failed: every environment's queue holds them until they end.
+  int ActiveTours() const {
+    size_t active = 0;
+    for (const auto& [name, env] : environments) active += env.queue.size();
+    return static_cast<int>(active);
+  }
 
   void Send(Pending& pending) {
     for (const proto::TourStatus& s : pending.statuses) outbox->Status(s);
@@ -148,7 +154,6 @@ struct Service::Impl {
 
   void Fail(const std::string& env, const std::string& name, Tour& tour, const std::string& reason, Pending& pending) {
     spdlog::warn("{}/{}: failed: {}", env, name, reason);
-    const bool was_active = tour.commit.has_value() && !proto::IsFinal(tour.state);
     try {
       store.MarkFailed(EnvId(env), TourId(name), reason);
     } catch (const Error& e) {
@@ -159,7 +164,6 @@ struct Service::Impl {
     tour.progress = 0.0f;
     tour.chunks.clear();
     tour.pending_commit.reset();
-    if (was_active) --active_tours;
     Announce(env, name, tour, pending, false);
   }
 
@@ -196,9 +200,10 @@ struct Service::Impl {
       Announce(env_name, name, tour, pending, false);
       return;
     }
-    if (active_tours >= options.queue_capacity) {
+    const int active = ActiveTours();
+    if (active >= options.queue_capacity) {
       tour.state = TourState::kBusy;
-      tour.reason = std::to_string(active_tours) + " tours are queued or in progress (queue_capacity " +
+      tour.reason = std::to_string(active) + " tours are queued or in progress (queue_capacity " +
                     std::to_string(options.queue_capacity) + "); commit again later";
       Announce(env_name, name, tour, pending, false);
       return;
@@ -214,7 +219,6 @@ struct Service::Impl {
     tour.commit = stored;
     tour.state = TourState::kQueued;
     tour.reason.clear();
-    ++active_tours;
     env.queue.push_back(name);
     spdlog::info("{}/{}: committed ({} chunks, {} points), queued as tour {} of the environment", env_name, name,
                  commit.chunk_count, commit.point_count, stored.order);
@@ -259,7 +263,6 @@ struct Service::Impl {
         Tour& tour = env.tours[name];
         if (tour.state == TourState::kQueued) {
           env.queue.push_back(name);
-          ++active_tours;
           continue;
         }
         try {
@@ -389,10 +392,9 @@ struct Service::Impl {
       store.WriteResult(env_id, tour_id, matched.map, matched.report);
       std::lock_guard<std::mutex> guard(mutex);
       Environment& env = environments[env_name];
-      env.queue.pop_front();
-      --active_tours;
       pending.reports.push_back(matched.report);
       Complete(env, name, std::move(matched.map), std::move(matched.report), matched.b_from_a);
+      env.queue.pop_front();
       spdlog::info("{}/{}: done, {}", env_name, name, pending.reports.back().tour_a.empty()
                                                           ? "first tour of the environment"
                                                           : "matched against " + pending.reports.back().tour_a);
@@ -669,7 +671,7 @@ proto::ServerHealth Service::Health() const {
   health.started_ns = s.started_ns;
   health.stamp_ns = proto::NowNs();
   std::lock_guard<std::mutex> guard(s.mutex);
-  health.queue_depth = static_cast<uint32_t>(s.active_tours);
+  health.queue_depth = static_cast<uint32_t>(s.ActiveTours());
   for (const auto& [name, env] : s.environments) health.environments.push_back(name);
   return health;
 }
@@ -695,7 +697,7 @@ std::vector<proto::TourStatus> Service::Statuses() const {
 bool Service::WaitIdle(std::chrono::milliseconds timeout) const {
   std::unique_lock<std::mutex> lock(impl_->mutex);
   return impl_->work_changed.wait_for(lock, timeout, [&] {
-    if (impl_->active_tours > 0) return false;
+    if (impl_->ActiveTours() > 0) return false;
     for (const auto& [name, env] : impl_->environments) {
       if (env.running) return false;
     }
