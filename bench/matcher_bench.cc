@@ -1,12 +1,17 @@
-// 3D-SMNet matching speed on one core: the matcher network (projection, attention dustbins in both
-// directions), 100 log-domain Sinkhorn iterations and mutual-best decoding for two maps of n objects with
-// 256-d descriptors, as LearnedMatcher::Match runs them (weights are random: speed does not depend on them).
-// Run: ./build/bin/matcher_bench --benchmark_min_time=1   (issue target: 40 x 40 in at most 2 ms)
+// 3D-SMNet matching speed on one core, as LearnedMatcher::Match runs it: the matcher network (projection,
+// attention dustbins in both directions) in LibTorch, then 100 double-precision Sinkhorn iterations and the
+// mutual-best decoding, for two maps of n objects with 256-d descriptors (random weights: speed does not
+// depend on them). Run: ./build/bin/matcher_bench   (issue target: 40 x 40 in at most 2 ms)
 #include <benchmark/benchmark.h>
 
 #include <torch/torch.h>
 
 #include "server/match/matcher_nets.h"
+#include "server/match/optimal_transport.h"
+
+// OpenBLAS, which LibTorch's matrix products call, keeps its own thread pool that torch::set_num_threads
+// does not size; weak, so that the bench also links against another BLAS.
+extern "C" void openblas_set_num_threads(int threads) __attribute__((weak));
 
 namespace smnet::match {
 namespace {
@@ -14,6 +19,7 @@ namespace {
 // range(0): objects per map; range(1): 0 for "sinkhorn" (one learned dustbin), 1 for "smnet".
 void BM_MatchMaps(benchmark::State& state) {
   torch::set_num_threads(1);
+  if (openblas_set_num_threads != nullptr) openblas_set_num_threads(1);
   torch::manual_seed(1);
   MatcherNetOptions options;
   options.kind = state.range(1) == 1 ? "smnet" : "sinkhorn";
@@ -24,13 +30,24 @@ void BM_MatchMaps(benchmark::State& state) {
   const torch::Tensor b = torch::randn({n, options.descriptor_dim});
   torch::NoGradGuard no_grad;
   for (auto _ : state) {
-    const MatcherNetImpl::Output out = net->forward(a, b);
-    const std::vector<std::pair<int, int>> pairs = DecodeMutualBest(out.log_p, 0.2);
+    const std::vector<std::pair<int, int>> pairs = DecodeMutualBest(InferLogAssignment(net, a, b), 0.2);
     benchmark::DoNotOptimize(pairs.data());
   }
   state.SetLabel(options.kind);
 }
 BENCHMARK(BM_MatchMaps)->Args({10, 1})->Args({40, 0})->Args({40, 1})->Args({100, 1})->Unit(benchmark::kMillisecond);
+
+// The Sinkhorn iterations and decoding alone on n x n scores, the part this project wrote outside LibTorch.
+void BM_Sinkhorn(benchmark::State& state) {
+  const Eigen::Index n = state.range(0);
+  const Eigen::MatrixXd scores = Eigen::MatrixXd::Random(n, n) * 5.0;
+  const Eigen::VectorXd dustbins = Eigen::VectorXd::Constant(n, 1.0);
+  for (auto _ : state) {
+    const Eigen::MatrixXd log_p = SinkhornLogAssignment(scores, dustbins, dustbins, 1.0, 100);
+    benchmark::DoNotOptimize(DecodeMutualBest(log_p, 0.2).data());
+  }
+}
+BENCHMARK(BM_Sinkhorn)->Arg(40)->Arg(100)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace smnet::match

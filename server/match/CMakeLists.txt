@@ -1,11 +1,12 @@
 # The matcher layer. The torch-free core: the matcher interface, the Hungarian matchers, tour alignment,
-# change states and the re-identification metrics.
+# change states, the inference optimal transport and the re-identification metrics.
 smnet_add_library(smnet_match_core
   SOURCES
     alignment.cc
     change_states.cc
     hungarian_matchers.cc
     matching.cc
+    optimal_transport.cc
     reid_metrics.cc
   LINKS smnet_common smnet_detect_metrics
   PRIVATE_LINKS nlohmann_json::nlohmann_json)

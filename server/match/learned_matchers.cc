@@ -15,6 +15,7 @@
 #include "common/options.h"
 #include "server/match/hungarian_matchers.h"
 #include "server/match/matcher_nets.h"
+#include "server/match/optimal_transport.h"
 
 namespace smnet::match {
 namespace {
@@ -382,10 +383,9 @@ MatchResult LearnedMatcher::MatchWithThreshold(const std::vector<Detection>& a, 
     }
   } else {
     MatcherNet net = impl_->nets.net;
-    const auto out = net->forward(da, db);
-    const torch::Tensor p = out.log_p.slice(0, 0, m).slice(1, 0, n).exp().to(torch::kDouble).contiguous();
-    scores = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(p.data_ptr<double>(), m, n);
-    pairs = DecodeMutualBest(out.log_p, threshold);
+    const Eigen::MatrixXd log_p = InferLogAssignment(net, da, db);
+    scores = log_p.topLeftCorner(m, n).array().exp().matrix();
+    pairs = DecodeMutualBest(log_p, threshold);
   }
   return MakeMatchResult(std::move(scores), std::move(pairs));
 }

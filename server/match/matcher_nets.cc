@@ -4,6 +4,7 @@
 
 #include "common/error.h"
 #include "common/options.h"
+#include "server/match/optimal_transport.h"
 
 namespace smnet::match {
 namespace {
@@ -22,6 +23,11 @@ void CheckMlp(const char* field, const std::vector<int>& widths) {
   CheckOptionRange("MatcherNetOptions", (std::string(field) + ".size()").c_str(), widths.size(), size_t{1}, size_t{8});
   for (int w : widths) CheckOptionRange("MatcherNetOptions", field, w, 1, 8192);
   if (widths.back() != 1) throw OptionsError(std::string("MatcherNetOptions.") + field + " must end in 1 (one score)");
+}
+
+Eigen::VectorXd ToVector(const torch::Tensor& t) {
+  const torch::Tensor d = t.detach().to(torch::kCPU, torch::kDouble).contiguous();
+  return Eigen::Map<const Eigen::VectorXd>(d.data_ptr<double>(), d.numel());
 }
 
 }  // namespace
@@ -85,26 +91,6 @@ torch::Tensor MatchingLoss(const torch::Tensor& log_p, const std::vector<std::pa
   return -log_p.index({r, c}).mean();
 }
 
-std::vector<std::pair<int, int>> DecodeMutualBest(const torch::Tensor& log_p, double threshold) {
-  const torch::Tensor p = log_p.detach().to(torch::kCPU, torch::kDouble).exp();
-  const int64_t m = p.size(0) - 1, n = p.size(1) - 1;
-  std::vector<std::pair<int, int>> pairs;
-  if (m == 0 || n == 0) return pairs;
-  const torch::Tensor inner = p.slice(0, 0, m).slice(1, 0, n);
-  // Best column of each row and best row of each column, the dustbins included, so that an object whose
-  // dustbin is more probable than any match is left unmatched.
-  const torch::Tensor best_col = p.slice(0, 0, m).argmax(1).contiguous();
-  const torch::Tensor best_row = p.slice(1, 0, n).argmax(0).contiguous();
-  const int64_t* bc = best_col.data_ptr<int64_t>();
-  const int64_t* br = best_row.data_ptr<int64_t>();
-  for (int64_t i = 0; i < m; ++i) {
-    const int64_t j = bc[i];
-    if (j < n && br[j] == i && inner[i][j].item<double>() > threshold)
-      pairs.emplace_back(static_cast<int>(i), static_cast<int>(j));
-  }
-  return pairs;
-}
-
 MatcherNetImpl::MatcherNetImpl(const MatcherNetOptions& options) : options_(options) {
   options_.Check();
   projection_ = register_module("projection", torch::nn::Linear(options_.descriptor_dim, options_.projection_dim));
@@ -115,37 +101,65 @@ MatcherNetImpl::MatcherNetImpl(const MatcherNetOptions& options) : options_(opti
   dustbin_score_ = register_parameter("dustbin_score", torch::full({1}, options_.initial_dustbin));
 }
 
-torch::Tensor MatcherNetImpl::AttentionDustbins(const torch::Tensor& h_a, const torch::Tensor& h_b) {
-  const int64_t m = h_a.size(0), n = h_b.size(0);
-  if (n == 0) return dustbin_->forward(torch::cat({h_a, torch::zeros_like(h_a)}, 1)).squeeze(1);
-  // W_ij = MLP([h_i; h_j]) over all pairs, softmax over j, a_i = sum_j W_ij h_j.
-  const torch::Tensor pairs =
-      torch::cat({h_a.unsqueeze(1).expand({m, n, h_a.size(1)}), h_b.unsqueeze(0).expand({m, n, h_b.size(1)})}, 2);
-  const torch::Tensor weights = torch::softmax(attention_->forward(pairs).squeeze(2), 1);
-  const torch::Tensor attended = weights.matmul(h_b);
-  return dustbin_->forward(torch::cat({h_a, attended}, 1)).squeeze(1);
+torch::Tensor MatcherNetImpl::AttentionDustbins(const torch::Tensor& h, int64_t m) {
+  const int64_t d = h.size(1), n = h.size(0) - m;
+  // W_ij = MLP([h_i; h_j]) over all pairs of the two maps, softmax over j, a_i = sum_j W_ij h_j. The first
+  // layer splits into an h_i and an h_j term, so it runs on the m + n objects rather than on the pairs.
+  const torch::nn::LinearImpl& first = attention_->at<torch::nn::LinearImpl>(0);
+  const torch::Tensor own = torch::addmm(first.bias, h, first.weight.slice(1, 0, d).t());  // [m + n, width]
+  const torch::Tensor other = h.matmul(first.weight.slice(1, d, 2 * d).t());
+  auto attend = [&](int64_t from, int64_t rows, int64_t to, int64_t cols) {
+    if (cols == 0) return torch::zeros({rows, d}, h.options());  // nothing to attend to
+    torch::Tensor x = own.slice(0, from, from + rows).unsqueeze(1) + other.slice(0, to, to + cols).unsqueeze(0);
+    for (size_t k = 1; k < attention_->size(); ++k) {
+      auto* linear = attention_->ptr(k)->as<torch::nn::LinearImpl>();
+      x = linear ? linear->forward(x) : x.relu_();  // in place: x is a fresh [rows, cols, width] tensor
+    }
+    return torch::softmax(x.squeeze(2), 1).matmul(h.slice(0, to, to + cols));
+  };
+  const torch::Tensor attended = torch::cat({attend(0, m, m, n), attend(m, n, 0, m)});
+  return dustbin_->forward(torch::cat({h, attended}, 1)).squeeze(1);
 }
 
-MatcherNetImpl::Output MatcherNetImpl::forward(const torch::Tensor& descriptors_a, const torch::Tensor& descriptors_b) {
+MatcherNetImpl::Couplings MatcherNetImpl::Score(const torch::Tensor& descriptors_a,
+                                                 const torch::Tensor& descriptors_b) {
   for (const torch::Tensor* d : {&descriptors_a, &descriptors_b}) {
     if (d->dim() != 2 || d->size(1) != options_.descriptor_dim) {
       throw InputError("matcher: descriptors must be [objects, " + std::to_string(options_.descriptor_dim) + "]");
     }
   }
-  const torch::Tensor h_a = projection_->forward(descriptors_a), h_b = projection_->forward(descriptors_b);
-  Output out;
+  // Both maps go through each layer together: one matrix product per layer instead of two.
+  const int64_t m = descriptors_a.size(0), n = descriptors_b.size(0);
+  const torch::Tensor h = projection_->forward(torch::cat({descriptors_a, descriptors_b}));
+  const torch::Tensor h_a = h.slice(0, 0, m), h_b = h.slice(0, m, m + n);
+  Couplings out;
   out.scores = h_a.matmul(h_b.t());
-  const int64_t m = h_a.size(0), n = h_b.size(0);
-  torch::Tensor z_a, z_b;
   if (options_.kind == "smnet") {
-    z_a = m > 0 ? AttentionDustbins(h_a, h_b) : torch::zeros({0}, h_a.options());
-    z_b = n > 0 ? AttentionDustbins(h_b, h_a) : torch::zeros({0}, h_b.options());
+    const torch::Tensor z = AttentionDustbins(h, m);
+    out.dustbin_a = z.slice(0, 0, m);
+    out.dustbin_b = z.slice(0, m, m + n);
   } else {
-    z_a = dustbin_score_.expand({m});
-    z_b = dustbin_score_.expand({n});
+    out.dustbin_a = dustbin_score_.expand({m});
+    out.dustbin_b = dustbin_score_.expand({n});
   }
-  out.log_p = LogOptimalTransport(out.scores, z_a, z_b, dustbin_score_.squeeze(0), options_.sinkhorn_iterations);
+  out.corner = dustbin_score_.squeeze(0);
   return out;
+}
+
+MatcherNetImpl::Output MatcherNetImpl::forward(const torch::Tensor& descriptors_a, const torch::Tensor& descriptors_b) {
+  const Couplings c = Score(descriptors_a, descriptors_b);
+  return {c.scores, LogOptimalTransport(c.scores, c.dustbin_a, c.dustbin_b, c.corner, options_.sinkhorn_iterations)};
+}
+
+Eigen::MatrixXd InferLogAssignment(MatcherNet& net, const torch::Tensor& descriptors_a,
+                                   const torch::Tensor& descriptors_b) {
+  const MatcherNetImpl::Couplings c = net->Score(descriptors_a, descriptors_b);
+  const torch::Tensor s = c.scores.detach().to(torch::kCPU, torch::kDouble).contiguous();
+  const Eigen::MatrixXd scores =
+      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(s.data_ptr<double>(),
+                                                                                            s.size(0), s.size(1));
+  return SinkhornLogAssignment(scores, ToVector(c.dustbin_a), ToVector(c.dustbin_b), c.corner.item<double>(),
+                               net->options().sinkhorn_iterations);
 }
 
 }  // namespace smnet::match

@@ -1,7 +1,7 @@
 // The learned matchers of paper section 4.2 in LibTorch: a linear projection of the detector's descriptors,
 // inner-product scores, dustbin scores (one learned value for "Sinkhorn", per object from attention for
 // 3D-SMNet), log-domain Sinkhorn with SuperGlue's dustbin marginals, the negative log-likelihood of
-// equation 1, and SuperGlue's mutual-best decoding. Torch-including: the trainer and the matcher adapter
+// equation 1; optimal_transport.h holds the inference Sinkhorn and the decoding. Torch-including: the trainer and the matcher adapter
 // include it, nothing else.
 //
 // Shapes: one episode at a time; descriptors [m, D] of map A and [n, D] of map B (float32, any device).
@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Core>
 #include <torch/torch.h>
 
 #include "server/match/matcher_net_options.h"
@@ -29,25 +30,32 @@ torch::Tensor LogOptimalTransport(const torch::Tensor& scores, const torch::Tens
 torch::Tensor MatchingLoss(const torch::Tensor& log_p, const std::vector<std::pair<int, int>>& pairs,
                            const std::vector<int>& unmatched_a, const std::vector<int>& unmatched_b);
 
-// SuperGlue's decoding: i and j are paired when each is the other's most probable match and P_ij exceeds
-// `threshold`. Returns the pairs ascending by i.
-std::vector<std::pair<int, int>> DecodeMutualBest(const torch::Tensor& log_p, double threshold);
-
 class MatcherNetImpl : public torch::nn::Module {
  public:
   explicit MatcherNetImpl(const MatcherNetOptions& options);
 
-  struct Output {
-    torch::Tensor scores;  // [m, n] inner products of the projected descriptors
-    torch::Tensor log_p;   // [m + 1, n + 1] log assignment probabilities with the dustbins
+  // What the optimal transport runs on.
+  struct Couplings {
+    torch::Tensor scores;     // [m, n] inner products of the projected descriptors
+    torch::Tensor dustbin_a;  // [m] each A object's score for having no match
+    torch::Tensor dustbin_b;  // [n]
+    torch::Tensor corner;     // scalar, the dustbin-to-dustbin score
   };
   // descriptors_a [m, D], descriptors_b [n, D]; m or n may be 0.
+  Couplings Score(const torch::Tensor& descriptors_a, const torch::Tensor& descriptors_b);
+
+  struct Output {
+    torch::Tensor scores;  // [m, n] as Couplings::scores
+    torch::Tensor log_p;   // [m + 1, n + 1] log assignment probabilities with the dustbins
+  };
+  // Score, then the differentiable LibTorch Sinkhorn.
   Output forward(const torch::Tensor& descriptors_a, const torch::Tensor& descriptors_b);
   const MatcherNetOptions& options() const { return options_; }
 
  private:
-  // z^A: per A object, the dustbin MLP over [h_i; a_i] with a_i the attention-weighted mean of B's h.
-  torch::Tensor AttentionDustbins(const torch::Tensor& h_a, const torch::Tensor& h_b);
+  // [z^A; z^B] [m + n] for the projected descriptors h = [h^A; h^B] [m + n, d] of A's m and B's n objects:
+  // per object, the dustbin MLP over [h_i; a_i] with a_i the attention-weighted mean of the other map's h.
+  torch::Tensor AttentionDustbins(const torch::Tensor& h, int64_t m);
 
   MatcherNetOptions options_;
   torch::nn::Linear projection_{nullptr};
@@ -55,5 +63,11 @@ class MatcherNetImpl : public torch::nn::Module {
   torch::Tensor dustbin_score_;  // the single learned dustbin of "sinkhorn", and the corner of both
 };
 TORCH_MODULE(MatcherNet);
+
+// Inference: `net`'s couplings for descriptors [m, D] and [n, D] (float32, CPU), then the double-precision
+// SinkhornLogAssignment (optimal_transport.h). Returns log P [m + 1, n + 1], as forward's log_p to float
+// precision. Call under torch::NoGradGuard.
+Eigen::MatrixXd InferLogAssignment(MatcherNet& net, const torch::Tensor& descriptors_a,
+                                   const torch::Tensor& descriptors_b);
 
 }  // namespace smnet::match

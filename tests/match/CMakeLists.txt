@@ -4,6 +4,7 @@ smnet_add_test(smnet_match_test
     change_states_test.cc
     hungarian_matchers_test.cc
     matching_test.cc
+    optimal_transport_test.cc
     reid_metrics_test.cc
   LINKS smnet_match_core)
 

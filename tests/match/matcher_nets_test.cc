@@ -10,9 +10,20 @@
 #include "common/error.h"
 #include "common/hungarian.h"
 #include "server/match/matcher_nets.h"
+#include "server/match/optimal_transport.h"
 
 namespace smnet::match {
 namespace {
+
+Eigen::MatrixXd ToEigen(const torch::Tensor& t) {
+  const torch::Tensor d = t.detach().to(torch::kDouble).contiguous();
+  return Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(d.data_ptr<double>(),
+                                                                                                d.size(0), d.size(1));
+}
+
+torch::Tensor ToTensor(const Eigen::VectorXd& v) {
+  return torch::from_blob(const_cast<double*>(v.data()), {v.size()}, torch::kDouble).clone();
+}
 
 TEST(LogOptimalTransport, RowsAndColumnsMeetTheDustbinMarginals) {
   torch::manual_seed(1);
@@ -45,28 +56,90 @@ TEST(LogOptimalTransport, AgreesWithHungarianOnWellSeparatedScores) {
     const torch::Tensor log_p =
         LogOptimalTransport(scores, torch::full({n}, -2.0, torch::kDouble), torch::full({n}, -2.0, torch::kDouble),
                             torch::tensor(-2.0, torch::kDouble), 100);
-    const std::vector<std::pair<int, int>> pairs = DecodeMutualBest(log_p, 0.2);
+    const std::vector<std::pair<int, int>> pairs = DecodeMutualBest(ToEigen(log_p), 0.2);
     const std::vector<int> hungarian = SolveAssignment(cost);
     ASSERT_EQ(pairs.size(), static_cast<size_t>(n));
     for (const auto& [i, j] : pairs) EXPECT_EQ(hungarian[static_cast<size_t>(i)], j);
   }
 }
 
-TEST(LogOptimalTransport, DustbinsTakeObjectsWithoutACounterpart) {
-  // A has 3 objects, B 4; B's object 3 looks like nothing in A, A's object 2 like nothing in B.
-  torch::Tensor scores = torch::full({3, 4}, -4.0, torch::kDouble);
-  scores[0][1] = 6.0;
-  scores[1][0] = 6.0;
-  const torch::Tensor log_p =
-      LogOptimalTransport(scores, torch::full({3}, 1.0, torch::kDouble), torch::full({4}, 1.0, torch::kDouble),
-                          torch::tensor(1.0, torch::kDouble), 100);
-  const std::vector<std::pair<int, int>> pairs = DecodeMutualBest(log_p, 0.2);
-  ASSERT_EQ(pairs.size(), 2u);
-  EXPECT_EQ(pairs[0], std::make_pair(0, 1));
-  EXPECT_EQ(pairs[1], std::make_pair(1, 0));
-  const torch::Tensor p = log_p.exp();
-  EXPECT_GT(p[2][4].item<double>(), 0.5);  // A's object 2 in B's dustbin column
-  EXPECT_GT(p[3][3].item<double>(), 0.5);  // B's object 3 in A's dustbin row
+// The double-precision inference Sinkhorn against the LibTorch one that training differentiates, on every
+// size up to 6 x 6 (empty maps included) and on 40 x 40, with score spreads that force rescaling.
+TEST(SinkhornLogAssignment, MatchesTheLibTorchSinkhorn) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> normal;
+  auto check = [&](int m, int n, double spread) {
+    Eigen::MatrixXd scores(m, n);
+    Eigen::VectorXd dustbin_a(m), dustbin_b(n);
+    for (int i = 0; i < m; ++i) {
+      for (int j = 0; j < n; ++j) scores(i, j) = spread * normal(rng);
+    }
+    for (int i = 0; i < m; ++i) dustbin_a(i) = spread * normal(rng);
+    for (int j = 0; j < n; ++j) dustbin_b(j) = spread * normal(rng);
+    const double corner = normal(rng);
+    const torch::Tensor scores_t = torch::from_blob(scores.data(), {n, m}, torch::kDouble).t().clone();
+    const Eigen::MatrixXd reference = ToEigen(
+        LogOptimalTransport(scores_t, ToTensor(dustbin_a), ToTensor(dustbin_b), torch::tensor(corner, torch::kDouble), 100));
+    const Eigen::MatrixXd fast = SinkhornLogAssignment(scores, dustbin_a, dustbin_b, corner, 100);
+    ASSERT_EQ(fast.rows(), reference.rows());
+    ASSERT_EQ(fast.cols(), reference.cols());
+    const double error = (fast.array().exp() - reference.array().exp()).abs().maxCoeff();
+    EXPECT_LT(error, 1e-9) << m << " x " << n << ", spread " << spread;
+  };
+  for (int m = 0; m <= 6; ++m) {
+    for (int n = 0; n <= 6; ++n) check(m, n, 3.0);
+  }
+  for (double spread : {1.0, 30.0, 300.0, 3000.0}) check(40, 40, spread);
+}
+
+// The split first layer of the attention MLP against the MLP run on every concatenated pair [h_i; h_j].
+TEST(MatcherNet, AttentionDustbinsEqualTheMlpOverConcatenatedPairs) {
+  MatcherNetOptions options;
+  options.descriptor_dim = 12;
+  options.projection_dim = 10;
+  options.attention_mlp = {16, 8, 1};
+  options.dustbin_mlp = {16, 8, 1};
+  torch::manual_seed(5);
+  MatcherNet net(options);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor a = torch::randn({5, 12}, torch::kDouble), b = torch::randn({3, 12}, torch::kDouble);
+  net->to(torch::kDouble);
+  const auto modules = net->named_children();
+  auto projection = modules["projection"]->as<torch::nn::LinearImpl>();
+  auto attention = std::dynamic_pointer_cast<torch::nn::SequentialImpl>(modules["attention"]);
+  auto dustbin = std::dynamic_pointer_cast<torch::nn::SequentialImpl>(modules["dustbin"]);
+  ASSERT_TRUE(projection && attention && dustbin);
+  auto reference = [&](const torch::Tensor& x, const torch::Tensor& y) {
+    const torch::Tensor hx = projection->forward(x), hy = projection->forward(y);
+    std::vector<torch::Tensor> dustbins;
+    for (int64_t i = 0; i < hx.size(0); ++i) {
+      std::vector<torch::Tensor> logits;
+      for (int64_t j = 0; j < hy.size(0); ++j) logits.push_back(attention->forward(torch::cat({hx[i], hy[j]})));
+      const torch::Tensor weights = torch::softmax(torch::cat(logits), 0);
+      const torch::Tensor attended = weights.matmul(hy);
+      dustbins.push_back(dustbin->forward(torch::cat({hx[i], attended})));
+    }
+    return torch::cat(dustbins);
+  };
+  const MatcherNetImpl::Couplings c = net->Score(a, b);
+  EXPECT_LT((c.dustbin_a - reference(a, b)).abs().max().item<double>(), 1e-12);
+  EXPECT_LT((c.dustbin_b - reference(b, a)).abs().max().item<double>(), 1e-12);
+}
+
+TEST(InferLogAssignment, AgreesWithTheNetworksForwardPass) {
+  for (const char* kind : {"sinkhorn", "smnet"}) {
+    MatcherNetOptions options;
+    options.kind = kind;
+    torch::manual_seed(9);
+    MatcherNet net(options);
+    net->eval();
+    torch::NoGradGuard no_grad;
+    const torch::Tensor a = torch::randn({40, options.descriptor_dim}), b = torch::randn({37, options.descriptor_dim});
+    const Eigen::MatrixXd fast = InferLogAssignment(net, a, b);
+    const Eigen::MatrixXd reference = ToEigen(net->forward(a, b).log_p);
+    EXPECT_LT((fast.array().exp() - reference.array().exp()).abs().maxCoeff(), 1e-5) << kind;
+    EXPECT_EQ(DecodeMutualBest(fast, 0.2), DecodeMutualBest(reference, 0.2)) << kind;
+  }
 }
 
 // Toy episodes: B holds noisy copies of some of A's descriptors, shuffled, plus new objects.
@@ -136,7 +209,7 @@ TEST(MatcherNet, EmptyMapsAndBadShapes) {
   EXPECT_EQ(out.log_p.size(0), 1);
   EXPECT_EQ(out.log_p.size(1), 4);
   EXPECT_TRUE(torch::isfinite(MatchingLoss(out.log_p, {}, {}, {0, 1, 2})).item<bool>());
-  EXPECT_TRUE(DecodeMutualBest(out.log_p, 0.2).empty());
+  EXPECT_TRUE(DecodeMutualBest(ToEigen(out.log_p), 0.2).empty());
   EXPECT_THROW(net->forward(torch::zeros({2, 5}), torch::zeros({2, 8})), InputError);
   EXPECT_THROW(MatchingLoss(out.log_p, {}, {}, {}), InputError);
   options.attention_mlp = {16, 2};
