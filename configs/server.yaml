@@ -15,6 +15,8 @@ service:
     max_chunk_bytes: 8388608               # 8 MiB
     max_chunks_per_tour: 4096
     max_tour_points: 20000000
+    max_environments: 1024                 # uploads that would start more environments, or more tours
+    max_tours_per_environment: 100000      # of one environment, fail naming the limit
     commit_timeout_s: 60                   # a commit whose chunks have not all arrived then fails
   decode:
     max_points: 2000000                    # per chunk

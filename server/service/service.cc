@@ -167,6 +167,66 @@ struct Service::Impl {
     Announce(env, name, tour, pending, false);
   }
 
+  // Tour `name` of environment `env`, created when new unless that would pass limits.max_environments or
+  // limits.max_tours_per_environment: then null, with a failed status that names the limit.
+  Tour* FindOrAdmit(const std::string& env, const std::string& name, Pending& pending) {
+    const auto found = environments.find(env);
+    std::string refusal;
+    if (found == environments.end()) {
+      if (environments.size() >= static_cast<size_t>(options.limits.max_environments)) {
+        refusal = "the server holds " + std::to_string(environments.size()) +
+                  " environments, its limit (limits.max_environments)";
+      }
+    } else if (!found->second.tours.count(name) &&
+               found->second.tours.size() >= static_cast<size_t>(options.limits.max_tours_per_environment)) {
+      refusal = "environment " + env + " holds " + std::to_string(found->second.tours.size()) +
+                " tours, its limit (limits.max_tours_per_environment)";
+    }
+    if (refusal.empty()) return &environments[env].tours[name];
+    spdlog::warn("{}/{}: refused: {}", env, name, refusal);
+    Tour refused;
+    refused.state = TourState::kFailed;
+    refused.reason = refusal;
+    pending.statuses.push_back(MakeStatus(env, name, refused));
+    return nullptr;
+  }
+
+  // A commit of a tour that exists: refused for its limits, accepted when its chunks are all here, or held
+  // until the missing ones arrive.
+  void Commit(const std::string& env_name, const std::string& name, Environment& env, Tour& tour,
+              const proto::TourCommit& commit, Pending& pending) {
+    if (tour.state != TourState::kReceiving && tour.state != TourState::kBusy) {
+      Announce(env_name, name, tour, pending, false);  // a repeated commit: say where the tour stands
+    } else if (commit.chunk_count == 0 ||
+               commit.chunk_count > static_cast<uint32_t>(options.limits.max_chunks_per_tour)) {
+      Fail(env_name, name, tour, "the commit declares " + std::to_string(commit.chunk_count) +
+                                 " chunks; a tour has 1 to " + std::to_string(options.limits.max_chunks_per_tour) +
+                                 " (limits.max_chunks_per_tour)", pending);
+    } else if (commit.point_count > static_cast<uint64_t>(options.limits.max_tour_points)) {
+      Fail(env_name, name, tour, "the commit declares " + std::to_string(commit.point_count) +
+                                 " points, over the limit of " + std::to_string(options.limits.max_tour_points) +
+                                 " (limits.max_tour_points)", pending);
+    } else {
+      std::vector<uint32_t> missing;
+      for (uint32_t i = 0; i < commit.chunk_count; ++i) {
+        if (!tour.chunks.count(i)) missing.push_back(i);
+      }
+      if (missing.empty()) {
+        Accept(env_name, name, env, tour, commit, pending);
+      } else {
+        const bool first = !tour.pending_commit.has_value();
+        tour.pending_commit = commit;
+        if (first) {
+          tour.deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(options.limits.commit_timeout_s));
+        }
+        tour.state = TourState::kReceiving;
+        tour.reason = "waiting for " + std::to_string(missing.size()) + " missing chunks";
+        Announce(env_name, name, tour, pending, false);
+      }
+    }
+  }
+
   // Accepts a commit whose chunks are all here: checks it against them, persists it and queues the tour.
   void Accept(const std::string& env_name, const std::string& name, Environment& env, Tour& tour,
               const proto::TourCommit& commit, Pending& pending) {
@@ -453,9 +513,19 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
   const std::string& env_name = chunk.environment;
   const std::string& name = chunk.tour;
   const std::string what = env_name + "/" + name + " chunk " + std::to_string(chunk.index);
+  bool refused = false;
   {
     std::lock_guard<std::mutex> guard(s.mutex);
-    Tour& tour = s.environments[env_name].tours[name];
+    Tour* admitted = s.FindOrAdmit(env_name, name, pending);
+    if (admitted == nullptr) refused = true;
+  }
+  if (refused) {
+    s.Send(pending);
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> guard(s.mutex);
+    Tour& tour = s.environments.at(env_name).tours.at(name);
     if (tour.state == TourState::kFailed && chunk.index != 0) {
       return;  // the rest of an upload that already failed: its status says why
     }
@@ -552,37 +622,8 @@ void Service::OnCommit(const proto::TourCommit& commit) {
   const std::string& name = commit.tour;
   {
     std::lock_guard<std::mutex> guard(s.mutex);
-    Environment& env = s.environments[env_name];
-    Tour& tour = env.tours[name];
-    if (tour.state != TourState::kReceiving && tour.state != TourState::kBusy) {
-      s.Announce(env_name, name, tour, pending, false);  // a repeated commit: say where the tour stands
-    } else if (commit.chunk_count == 0 ||
-               commit.chunk_count > static_cast<uint32_t>(s.options.limits.max_chunks_per_tour)) {
-      s.Fail(env_name, name, tour, "the commit declares " + std::to_string(commit.chunk_count) +
-                                       " chunks; a tour has 1 to " + std::to_string(s.options.limits.max_chunks_per_tour) +
-                                       " (limits.max_chunks_per_tour)", pending);
-    } else if (commit.point_count > static_cast<uint64_t>(s.options.limits.max_tour_points)) {
-      s.Fail(env_name, name, tour, "the commit declares " + std::to_string(commit.point_count) +
-                                       " points, over the limit of " + std::to_string(s.options.limits.max_tour_points) +
-                                       " (limits.max_tour_points)", pending);
-    } else {
-      std::vector<uint32_t> missing;
-      for (uint32_t i = 0; i < commit.chunk_count; ++i) {
-        if (!tour.chunks.count(i)) missing.push_back(i);
-      }
-      if (missing.empty()) {
-        s.Accept(env_name, name, env, tour, commit, pending);
-      } else {
-        const bool first = !tour.pending_commit.has_value();
-        tour.pending_commit = commit;
-        if (first) {
-          tour.deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                             std::chrono::duration<double>(s.options.limits.commit_timeout_s));
-        }
-        tour.state = TourState::kReceiving;
-        tour.reason = "waiting for " + std::to_string(missing.size()) + " missing chunks";
-        s.Announce(env_name, name, tour, pending, false);
-      }
+    if (Tour* tour = s.FindOrAdmit(env_name, name, pending)) {
+      s.Commit(env_name, name, s.environments.at(env_name), *tour, commit, pending);
     }
   }
   s.Send(pending);

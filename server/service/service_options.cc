@@ -7,6 +7,8 @@ namespace smnet::service {
 void UploadLimits::Check() const {
   CheckOptionRange<int64_t>("UploadLimits", "max_chunk_bytes", max_chunk_bytes, 1024, int64_t{256} << 20);
   CheckOptionRange("UploadLimits", "max_chunks_per_tour", max_chunks_per_tour, 1, 1 << 20);
+  CheckOptionRange("UploadLimits", "max_environments", max_environments, 1, 1 << 20);
+  CheckOptionRange("UploadLimits", "max_tours_per_environment", max_tours_per_environment, 1, 1 << 30);
   CheckOptionPositive("UploadLimits", "max_tour_points", max_tour_points);
   CheckOptionPositive("UploadLimits", "commit_timeout_s", commit_timeout_s);
 }
@@ -14,6 +16,8 @@ void UploadLimits::Check() const {
 void ReadOptions(const OptionsNode& node, UploadLimits* options) {
   node.Get("max_chunk_bytes", &options->max_chunk_bytes);
   node.Get("max_chunks_per_tour", &options->max_chunks_per_tour);
+  node.Get("max_environments", &options->max_environments);
+  node.Get("max_tours_per_environment", &options->max_tours_per_environment);
   node.Get("max_tour_points", &options->max_tour_points);
   node.Get("commit_timeout_s", &options->commit_timeout_s);
 }

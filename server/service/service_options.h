@@ -20,6 +20,10 @@ struct UploadLimits {
   int max_chunks_per_tour = 4096;
   // Most points of one tour (a paper-size tour has about 2M).
   int64_t max_tour_points = 20'000'000;
+  // Most environments, and most tours of one environment, the server takes on; uploads that would start
+  // more fail with a status naming the limit, so that a client cannot fill the server's memory and disk.
+  int max_environments = 1024;
+  int max_tours_per_environment = 100'000;
   // A commit whose chunks have not all arrived after this fails, seconds.
   double commit_timeout_s = 60.0;
 

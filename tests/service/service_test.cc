@@ -423,6 +423,29 @@ TEST_F(ServiceTest, BadUploadsFailWithTheReasonAndLeaveOtherEnvironmentsAlone) {
   }
 }
 
+TEST_F(ServiceTest, UploadsPastTheEnvironmentAndTourLimitsAreRefused) {
+  options_.limits.max_environments = 2;
+  options_.limits.max_tours_per_environment = 2;
+  auto service = Start();
+  auto tour = [](const std::string& env, const std::string& name) {
+    return Encode(env, name, ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 3));
+  };
+  Upload(*service, tour("e1", "t1"));
+  Upload(*service, tour("e2", "t1"));
+  Upload(*service, tour("e3", "t1"));
+  EXPECT_EQ(outbox_.Latest("e3", "t1").state, proto::TourState::kFailed);
+  EXPECT_THAT(outbox_.Latest("e3", "t1").reason, HasSubstr("limits.max_environments"));
+  Upload(*service, tour("e1", "t2"));
+  Upload(*service, tour("e1", "t3"));
+  EXPECT_THAT(outbox_.Latest("e1", "t3").reason, HasSubstr("limits.max_tours_per_environment"));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  for (const auto& [env, name] : {std::pair{"e1", "t1"}, {"e2", "t1"}, {"e1", "t2"}}) {
+    EXPECT_EQ(outbox_.Latest(env, name).state, proto::TourState::kDone) << env << "/" << name;
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "envs" / "e3"));
+  EXPECT_FALSE(fs::exists(dir_ / "envs" / "e1" / "tours" / "t3"));
+}
+
 TEST_F(ServiceTest, FullQueueSaysBusy) {
   options_.queue_capacity = 1;
   detect_steps_ = 50;
