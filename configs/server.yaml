@@ -23,12 +23,14 @@ service:
     max_payload_bytes: 8388608
   alignment:
     inlier_threshold_m: 0.3
-    iterations: 500
+    iterations: 5000
     min_inliers: 3
     min_sample_separation_m: 0.5
     seed: 0
+    candidates_per_object: 3               # each A object's best B objects offered to RANSAC besides the pairs
   change:
     moved_threshold_m: 0.5
+    static_pair_iou: 0.25                  # unmatched objects overlapping after alignment are paired
 
 bus:
   domain_id: 0

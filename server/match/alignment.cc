@@ -1,9 +1,12 @@
 #include "server/match/alignment.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numeric>
 #include <random>
+#include <set>
 
 #include "common/error.h"
 #include "common/options.h"
@@ -87,6 +90,7 @@ void AlignmentOptions::Check() const {
   CheckOptionPositive("AlignmentOptions", "inlier_threshold_m", inlier_threshold_m);
   CheckOptionPositive("AlignmentOptions", "iterations", iterations);
   CheckOptionRange("AlignmentOptions", "min_inliers", min_inliers, 2, std::numeric_limits<int>::max());
+  CheckOptionRange("AlignmentOptions", "candidates_per_object", candidates_per_object, 0, 1000);
   CheckOptionRange("AlignmentOptions", "min_sample_separation_m", min_sample_separation_m, 0.0,
                    std::numeric_limits<double>::max());
 }
@@ -95,6 +99,7 @@ void ReadOptions(const OptionsNode& node, AlignmentOptions* options) {
   node.Get("inlier_threshold_m", &options->inlier_threshold_m);
   node.Get("iterations", &options->iterations);
   node.Get("min_inliers", &options->min_inliers);
+  node.Get("candidates_per_object", &options->candidates_per_object);
   node.Get("min_sample_separation_m", &options->min_sample_separation_m);
   int64_t seed = static_cast<int64_t>(options->seed);
   node.Get("seed", &seed);
@@ -186,6 +191,26 @@ TransformError CompareTransforms(const Yaw3d& estimated, const Yaw3d& truth) {
   error.yaw_rad = std::abs(WrapAngle(estimated.yaw - truth.yaw));
   error.translation_m = (estimated.translation - truth.translation).norm();
   return error;
+}
+
+AlignmentResult AlignMatchedBoxes(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b,
+                                  const MatchResult& match, const AlignmentOptions& options) {
+  match.Check(static_cast<int>(boxes_a.size()), static_cast<int>(boxes_b.size()));
+  std::set<std::pair<int, int>> candidates(match.pairs.begin(), match.pairs.end());
+  const int per_object = std::min(options.candidates_per_object, static_cast<int>(boxes_b.size()));
+  std::vector<int> order(boxes_b.size());
+  for (int i = 0; i < static_cast<int>(boxes_a.size()); ++i) {
+    std::iota(order.begin(), order.end(), 0);
+    std::partial_sort(order.begin(), order.begin() + per_object, order.end(),
+                      [&](int x, int y) { return match.scores(i, x) > match.scores(i, y); });
+    for (int k = 0; k < per_object; ++k) candidates.emplace(i, order[static_cast<size_t>(k)]);
+  }
+  std::vector<Eigen::Vector3d> centroids_a, centroids_b;
+  for (const auto& [i, j] : candidates) {
+    centroids_a.push_back(boxes_a[static_cast<size_t>(i)].center);
+    centroids_b.push_back(boxes_b[static_cast<size_t>(j)].center);
+  }
+  return EstimateBFromA(centroids_a, centroids_b, options);
 }
 
 }  // namespace smnet::match

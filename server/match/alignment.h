@@ -9,8 +9,10 @@
 
 #include <Eigen/Core>
 
+#include "common/box3.h"
 #include "common/options.h"
 #include "common/rigid_transform.h"
+#include "server/match/matching.h"
 
 namespace smnet::match {
 
@@ -20,7 +22,7 @@ struct AlignmentOptions {
   double inlier_threshold_m = 0.3;
   // RANSAC samples drawn at random; when the n (n - 1) / 2 distinct samples of n pairs are no more than
   // this, each is tried once instead (exhaustive, so small inputs get the best consensus for certain).
-  int iterations = 500;
+  int iterations = 5000;
   // Least number of inliers (>= 2) of an accepted transform.
   int min_inliers = 3;
   // A minimal sample whose two centroids are closer than this in xy, in A or in B, gives no usable yaw and
@@ -28,11 +30,15 @@ struct AlignmentOptions {
   double min_sample_separation_m = 0.5;
   // Seed of the sampling; the result is deterministic in (inputs, options).
   uint64_t seed = 0;
+  // AlignMatchedBoxes also offers RANSAC each A object's best-scored B objects, this many, besides the
+  // matched pairs: the one-to-one matching leaves many true pairs in its dustbins, and RANSAC rejects the
+  // wrong candidates as it rejects moved objects. 0: the matched pairs only.
+  int candidates_per_object = 3;
 
   // Throws OptionsError naming the field that is out of range.
   void Check() const;
 };
-// Reads inlier_threshold_m, iterations, min_inliers, min_sample_separation_m and seed.
+// Reads inlier_threshold_m, iterations, min_inliers, min_sample_separation_m, seed and candidates_per_object.
 void ReadOptions(const OptionsNode& node, AlignmentOptions* options);
 
 struct AlignmentResult {
@@ -66,6 +72,12 @@ struct AlignmentResult {
 // is not finite, OptionsError for bad options.
 AlignmentResult EstimateBFromA(const std::vector<Eigen::Vector3d>& centroids_a,
                                const std::vector<Eigen::Vector3d>& centroids_b, const AlignmentOptions& options);
+
+// b_from_a for two object maps from their match: EstimateBFromA over the box centres of the matched pairs and
+// of options.candidates_per_object best-scored candidates per A object (MatchResult::scores, higher = more
+// alike). `match` must be valid for the boxes (MatchResult::Check); `inliers` is then per candidate.
+AlignmentResult AlignMatchedBoxes(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b,
+                                  const MatchResult& match, const AlignmentOptions& options);
 
 // The error of an estimated transform against the true one.
 struct TransformError {

@@ -1,5 +1,9 @@
 #include "server/match/change_states.h"
 
+#include <algorithm>
+#include <set>
+
+#include "common/box_iou.h"
 #include "common/error.h"
 #include "common/options.h"
 
@@ -27,10 +31,43 @@ ChangeState ChangeStateFromName(const std::string& name) {
   throw InputError("unknown object state '" + name + "' (expected unchanged, moved, added or removed)");
 }
 
-void ChangeOptions::Check() const { CheckOptionPositive("ChangeOptions", "moved_threshold_m", moved_threshold_m); }
+void ChangeOptions::Check() const {
+  CheckOptionPositive("ChangeOptions", "moved_threshold_m", moved_threshold_m);
+  CheckOptionRange("ChangeOptions", "static_pair_iou", static_pair_iou, 0.0, 1.0);
+}
 
 void ReadOptions(const OptionsNode& node, ChangeOptions* options) {
   node.Get("moved_threshold_m", &options->moved_threshold_m);
+  node.Get("static_pair_iou", &options->static_pair_iou);
+}
+
+MatchResult AddStaticPairs(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b, const MatchResult& match,
+                           const Yaw3d& b_from_a, const ChangeOptions& options) {
+  options.Check();
+  match.Check(static_cast<int>(boxes_a.size()), static_cast<int>(boxes_b.size()));
+  if (options.static_pair_iou <= 0.0) return match;
+  struct Overlap {
+    double iou;
+    int i, j;
+  };
+  std::vector<Overlap> overlaps;
+  for (const int i : match.unmatched_a) {
+    const Box3 moved = b_from_a.Apply(boxes_a[static_cast<size_t>(i)]);
+    for (const int j : match.unmatched_b) {
+      const double iou = BoxIoU3D(moved, boxes_b[static_cast<size_t>(j)]);
+      if (iou >= options.static_pair_iou) overlaps.push_back({iou, i, j});
+    }
+  }
+  std::stable_sort(overlaps.begin(), overlaps.end(), [](const Overlap& x, const Overlap& y) { return x.iou > y.iou; });
+  std::vector<std::pair<int, int>> pairs = match.pairs;
+  std::set<int> used_a, used_b;
+  for (const Overlap& o : overlaps) {
+    if (used_a.count(o.i) || used_b.count(o.j)) continue;
+    used_a.insert(o.i);
+    used_b.insert(o.j);
+    pairs.emplace_back(o.i, o.j);
+  }
+  return MakeMatchResult(match.scores, std::move(pairs));
 }
 
 std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b,
@@ -62,6 +99,15 @@ std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, cons
     changes.push_back(change);
   }
   return changes;
+}
+
+TourChanges DetectChanges(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b, const MatchResult& match,
+                          const AlignmentOptions& alignment, const ChangeOptions& options) {
+  TourChanges out;
+  out.alignment = AlignMatchedBoxes(boxes_a, boxes_b, match, alignment);
+  out.match = out.alignment.ok ? AddStaticPairs(boxes_a, boxes_b, match, out.alignment.b_from_a, options) : match;
+  out.changes = ClassifyChanges(boxes_a, boxes_b, out.match, out.alignment.b_from_a, options);
+  return out;
 }
 
 }  // namespace smnet::match

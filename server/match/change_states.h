@@ -12,6 +12,7 @@
 #include "common/box3.h"
 #include "common/options.h"
 #include "common/rigid_transform.h"
+#include "server/match/alignment.h"
 #include "server/match/matching.h"
 
 namespace smnet::match {
@@ -30,11 +31,15 @@ struct ChangeOptions {
   // unchanged. Half the generator's least move of 1 m (LayoutOptions::min_move_distance), and several
   // times the centre error of a detection plus the residual of the alignment (about 0.1 m together).
   double moved_threshold_m = 0.5;
+  // AddStaticPairs pairs an A and a B object that the match left unmatched when A's box, moved into B's
+  // frame by the alignment, overlaps B's by at least this 3D IoU: the one-to-one matchers leave many
+  // objects that stayed in place in their dustbins. 0 turns it off.
+  double static_pair_iou = 0.25;
 
   // Throws OptionsError naming the field that is out of range.
   void Check() const;
 };
-// Reads moved_threshold_m.
+// Reads moved_threshold_m and static_pair_iou.
 void ReadOptions(const OptionsNode& node, ChangeOptions* options);
 
 struct ObjectChange {
@@ -47,6 +52,12 @@ struct ObjectChange {
   Eigen::Vector3d displacement = Eigen::Vector3d::Zero();
 };
 
+// `match` completed by geometry after a successful alignment `b_from_a`: among the objects it left
+// unmatched, pairs of ChangeOptions::static_pair_iou or more, taken greedily by IoU, highest first. Scores
+// are kept. `match` must be valid for the boxes (MatchResult::Check).
+MatchResult AddStaticPairs(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b, const MatchResult& match,
+                           const Yaw3d& b_from_a, const ChangeOptions& options);
+
 // One change per object: the pairs of `match` in its order (unchanged or moved), then the unmatched objects
 // of A (removed), then those of B (added). `boxes_a` are in A's frame and `boxes_b` in B's; `b_from_a` is
 // the alignment (EstimateBFromA). Throws InputError when `match` is not a valid MatchResult for those
@@ -54,5 +65,16 @@ struct ObjectChange {
 std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b,
                                           const MatchResult& match, const Yaw3d& b_from_a,
                                           const ChangeOptions& options);
+
+// The change step of a tour against the previous one, as the server runs it: the alignment
+// (AlignMatchedBoxes), the match completed by geometry when the alignment succeeded (AddStaticPairs), and
+// the change of every object (ClassifyChanges with the completed match).
+struct TourChanges {
+  AlignmentResult alignment;
+  MatchResult match;
+  std::vector<ObjectChange> changes;
+};
+TourChanges DetectChanges(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b, const MatchResult& match,
+                          const AlignmentOptions& alignment, const ChangeOptions& options);
 
 }  // namespace smnet::match

@@ -124,22 +124,16 @@ MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b, con
     report.tour_a = map_a->tour.str();
     for (const MapObject& o : map_a->objects) boxes_a.push_back(o.box);
     match = stages.Match(MapToDetections(*map_a, stages.class_names()), MapToDetections(detections_b, stages.class_names()));
-    match.Check(static_cast<int>(boxes_a.size()), static_cast<int>(boxes_b.size()));
-    std::vector<Eigen::Vector3d> centroids_a, centroids_b;
-    for (const auto& [i, j] : match.pairs) {
-      centroids_a.push_back(boxes_a[static_cast<size_t>(i)].center);
-      centroids_b.push_back(boxes_b[static_cast<size_t>(j)].center);
-    }
-    const match::AlignmentResult aligned = match::EstimateBFromA(centroids_a, centroids_b, alignment);
-    report.aligned = aligned.ok;
-    out.b_from_a = aligned.b_from_a;
   } else {
     match = match::MakeMatchResult(Eigen::MatrixXd::Zero(0, static_cast<Eigen::Index>(boxes_b.size())), {});
   }
+  const match::TourChanges detected = match::DetectChanges(boxes_a, boxes_b, match, alignment, change);
+  report.aligned = map_a != nullptr && detected.alignment.ok;
+  out.b_from_a = detected.alignment.b_from_a;
   report.b_from_a_yaw = out.b_from_a.yaw;
   report.b_from_a_translation = out.b_from_a.translation;
 
-  for (const match::ObjectChange& c : match::ClassifyChanges(boxes_a, boxes_b, match, out.b_from_a, change)) {
+  for (const match::ObjectChange& c : detected.changes) {
     proto::ObjectChange o;
     o.state = ToObjectState(c.state);
     if (c.index_a >= 0) {

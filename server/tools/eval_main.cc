@@ -123,14 +123,30 @@ int EvalDetect(const DetectArgs& args) {
   return 0;
 }
 
+// The tour alignment and change-state options the server runs with (`service.alignment` and
+// `service.change` of a server configuration), so that the evaluation scores what the product reports.
+struct ChangeSettings {
+  match::AlignmentOptions alignment;
+  match::ChangeOptions change;
+};
+
+ChangeSettings ReadChangeSettings(const std::string& server_config) {
+  ChangeSettings settings;
+  const OptionsNode service = OptionsNode::LoadFile(server_config).Child("service");
+  if (service.Has("alignment")) match::ReadOptions(service.Child("alignment"), &settings.alignment);
+  if (service.Has("change")) match::ReadOptions(service.Child("change"), &settings.change);
+  return settings;
+}
+
 struct MatchArgs {
-  std::string dataset, split = "test", maps;
+  std::string dataset, split = "test", maps, server_config = "configs/server.yaml";
   std::vector<std::string> matchers;
   int max_episodes = 0;
   std::string markdown, csv;
 };
 
 int EvalMatch(const MatchArgs& args) {
+  const ChangeSettings settings = ReadChangeSettings(args.server_config);
   const sim::Dataset dataset(args.dataset);
   const match::MatchData data =
       match::LoadMatchData(dataset, sim::ParseSplit(args.split), ReadDetectionSet(args.maps), args.max_episodes, {});
@@ -143,11 +159,11 @@ int EvalMatch(const MatchArgs& args) {
     std::string name = "GTmatch";
     match::ReidAccumulator result;
     if (spec == "gt-match") {
-      result = match::EvaluateGroundTruthMatches(data, {}, {});
+      result = match::EvaluateGroundTruthMatches(data, settings.alignment, settings.change);
     } else {
       const std::unique_ptr<match::Matcher> matcher = match::MakeMatcher(spec);
       name = matcher->name();
-      result = match::EvaluateMatcher(*matcher, data, {}, {});
+      result = match::EvaluateMatcher(*matcher, data, settings.alignment, settings.change);
     }
     std::printf("%s\n", result.BriefReport(name).c_str());
     markdown += result.MarkdownRow(name, match::MatchingTableColumns());
@@ -162,6 +178,7 @@ int EvalMatch(const MatchArgs& args) {
 
 struct TablesArgs {
   std::string dataset, split = "test", maps, gt_maps, models = "models", out = "runs/tables";
+  std::string server_config = "configs/server.yaml";
   int max_episodes = 0;
 };
 
@@ -177,14 +194,15 @@ std::string ModelFile(const std::string& dir, const std::string& name) {
 // change-state and alignment figures, a long CSV of every number, and the matching PR curves.
 int EvalTables(const TablesArgs& args) {
   namespace fs = std::filesystem;
+  const ChangeSettings settings = ReadChangeSettings(args.server_config);
   const sim::Dataset dataset(args.dataset);
   const sim::Split split = sim::ParseSplit(args.split);
   const match::MatchData data = match::LoadMatchData(dataset, split, ReadDetectionSet(args.maps), args.max_episodes, {});
   std::vector<std::pair<std::string, match::ReidAccumulator>> rows;
   const match::HungarianL2Matcher l2;
-  rows.emplace_back(l2.name(), match::EvaluateMatcher(l2, data, {}, {}));
+  rows.emplace_back(l2.name(), match::EvaluateMatcher(l2, data, settings.alignment, settings.change));
   const match::HungarianMahalanobisMatcher mahalanobis(match::MahalanobisMetric::Read(ModelFile(args.models, "mahalanobis.json")));
-  rows.emplace_back(mahalanobis.name(), match::EvaluateMatcher(mahalanobis, data, {}, {}));
+  rows.emplace_back(mahalanobis.name(), match::EvaluateMatcher(mahalanobis, data, settings.alignment, settings.change));
   std::vector<std::pair<std::string, std::vector<match::PrPoint>>> curves;
   std::vector<double> thresholds;
   for (int k = 0; k <= 19; ++k) thresholds.push_back(0.05 * k);
@@ -195,14 +213,14 @@ int EvalTables(const TablesArgs& args) {
       if (!fs::exists(fs::path(args.models) / file)) continue;  // the appendix's deeper projections are optional
     }
     auto matcher = std::make_unique<match::LearnedMatcher>(ModelFile(args.models, file));
-    rows.emplace_back(matcher->name(), match::EvaluateMatcher(*matcher, data, {}, {}));
+    rows.emplace_back(matcher->name(), match::EvaluateMatcher(*matcher, data, settings.alignment, settings.change));
     if (matcher->HasThreshold()) curves.emplace_back(matcher->name(), match::MatchingPrCurve(*matcher, data, thresholds));
     if (std::string(kind) == "smnet") smnet = std::move(matcher);
   }
-  rows.emplace_back("GTmatch", match::EvaluateGroundTruthMatches(data, {}, {}));
+  rows.emplace_back("GTmatch", match::EvaluateGroundTruthMatches(data, settings.alignment, settings.change));
   if (!args.gt_maps.empty()) {
     const match::MatchData gt = match::LoadMatchData(dataset, split, ReadDetectionSet(args.gt_maps), args.max_episodes, {});
-    rows.emplace_back("GTbox", match::EvaluateMatcher(*smnet, gt, {}, {}));
+    rows.emplace_back("GTbox", match::EvaluateMatcher(*smnet, gt, settings.alignment, settings.change));
   }
 
   using match::ReidColumn;
@@ -291,6 +309,8 @@ int main(int argc, char** argv) {
   mcmd->add_option("--matcher", match_args.matchers, "h-l2, h-m=METRIC.json, gt-match (oracle) or a matcher model file (repeatable)")->required();
   mcmd->add_option("--max-episodes", match_args.max_episodes, "the first N episodes (0: all)")->check(CLI::NonNegativeNumber);
   mcmd->add_option("--markdown", match_args.markdown, "write the tables as Markdown");
+  mcmd->add_option("--server-config", match_args.server_config, "alignment and change options: service section of this file")
+      ->check(CLI::ExistingFile);
   mcmd->add_option("--csv", match_args.csv, "write every metric as CSV");
 
   TablesArgs tables;
@@ -301,6 +321,8 @@ int main(int argc, char** argv) {
   tcmd->add_option("--gt-maps", tables.gt_maps, "its ground-truth-box maps (smnet-detect --dataset --gt-boxes), for GTbox")->check(CLI::ExistingFile);
   tcmd->add_option("--models", tables.models, "folder of mahalanobis.json and matcher-{h1l,sinkhorn,smnet}.pt (h2l, h3l optional)")->check(CLI::ExistingDirectory);
   tcmd->add_option("--out", tables.out, "output folder");
+  tcmd->add_option("--server-config", tables.server_config, "alignment and change options: service section of this file")
+      ->check(CLI::ExistingFile);
   tcmd->add_option("--max-episodes", tables.max_episodes, "the first N episodes (0: all)")->check(CLI::NonNegativeNumber);
 
   std::string episode_dir, report_path;

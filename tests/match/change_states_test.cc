@@ -85,5 +85,68 @@ TEST(ClassifyChangesTest, RejectsAMatchOfOtherMapsAndBadOptions) {
   }
 }
 
+// A scene of six objects on a 3 x 2 grid 3 m apart, seen again from a frame turned 90 degrees and shifted:
+// objects 0-3 stayed, 4 moved 2 m, 5 was removed and a new one was added. The matcher found only the
+// moved object and one static one; the rest of its scores still rank each A object's true B object first.
+struct Revisit {
+  std::vector<Box3> a, b;
+  Yaw3d b_from_a{M_PI / 2, Eigen::Vector3d(5, -1, 0)};
+  MatchResult match;
+};
+
+Revisit MakeRevisit() {
+  Revisit r;
+  for (int k = 0; k < 6; ++k) r.a.push_back(BoxAt(3.0 * (k % 3), 3.0 * (k / 3), 0.5));
+  for (int k = 0; k < 4; ++k) r.b.push_back(r.b_from_a.Apply(r.a[static_cast<size_t>(k)]));
+  r.b.push_back(r.b_from_a.Apply(BoxAt(3.0 + 2.0, 3.0, 0.5)));  // object 4, moved 2 m in x
+  r.b.push_back(r.b_from_a.Apply(BoxAt(-4.0, -4.0, 0.5)));      // added
+  Eigen::MatrixXd scores = Eigen::MatrixXd::Constant(6, 6, 0.01);
+  for (int k = 0; k < 5; ++k) scores(k, k) = 0.3;
+  r.match = MakeMatchResult(scores, {{1, 1}, {4, 4}});
+  return r;
+}
+
+TEST(DetectChangesTest, AlignsOnCandidatesAndPairsTheObjectsThatStayed) {
+  const Revisit r = MakeRevisit();
+  AlignmentOptions alignment;
+  alignment.candidates_per_object = 0;  // two matched pairs: too few to align
+  EXPECT_FALSE(DetectChanges(r.a, r.b, r.match, alignment, ChangeOptions()).alignment.ok);
+
+  alignment.candidates_per_object = 1;
+  const TourChanges detected = DetectChanges(r.a, r.b, r.match, alignment, ChangeOptions());
+  ASSERT_TRUE(detected.alignment.ok);
+  EXPECT_LT(CompareTransforms(detected.alignment.b_from_a, r.b_from_a).yaw_rad, 1e-9);
+  EXPECT_LT(CompareTransforms(detected.alignment.b_from_a, r.b_from_a).translation_m, 1e-9);
+  const std::vector<std::pair<int, int>> pairs = {{0, 0}, {1, 1}, {2, 2}, {3, 3}, {4, 4}};
+  EXPECT_EQ(detected.match.pairs, pairs);
+  EXPECT_EQ(detected.match.unmatched_a, std::vector<int>{5});
+  EXPECT_EQ(detected.match.unmatched_b, std::vector<int>{5});
+  std::vector<ChangeState> states(6);
+  for (const ObjectChange& c : detected.changes) {
+    if (c.index_b >= 0) states[static_cast<size_t>(c.index_b)] = c.state;
+  }
+  EXPECT_EQ(states, (std::vector<ChangeState>{ChangeState::kUnchanged, ChangeState::kUnchanged,
+                                              ChangeState::kUnchanged, ChangeState::kUnchanged, ChangeState::kMoved,
+                                              ChangeState::kAdded}));
+}
+
+TEST(AddStaticPairsTest, PairsOnlyUnmatchedObjectsThatOverlapEnough) {
+  const Revisit r = MakeRevisit();
+  ChangeOptions options;
+  const MatchResult completed = AddStaticPairs(r.a, r.b, r.match, r.b_from_a, options);
+  EXPECT_EQ(completed.pairs.size(), 5u);  // 0, 2 and 3 join 1 and 4; removed 5 and the added object stay apart
+  EXPECT_EQ(completed.scores, r.match.scores);
+  options.static_pair_iou = 0.0;
+  EXPECT_EQ(AddStaticPairs(r.a, r.b, r.match, r.b_from_a, options).pairs, r.match.pairs);
+  // Shifted by 0.5 m, a unit box overlaps its old place by IoU 1/3: paired at 0.25, not at 0.5.
+  options.static_pair_iou = 0.25;
+  const Yaw3d off(r.b_from_a.yaw, r.b_from_a.translation + Eigen::Vector3d(0.5, 0, 0));
+  EXPECT_EQ(AddStaticPairs(r.a, r.b, r.match, off, options).pairs.size(), 5u);
+  options.static_pair_iou = 0.5;
+  EXPECT_EQ(AddStaticPairs(r.a, r.b, r.match, off, options).pairs.size(), 2u);
+  options.static_pair_iou = 1.5;
+  EXPECT_THROW(AddStaticPairs(r.a, r.b, r.match, r.b_from_a, options), OptionsError);
+}
+
 }  // namespace
 }  // namespace smnet::match

@@ -1,6 +1,9 @@
 #include "server/match/tools/match_data.h"
 
+#include <algorithm>
 #include <map>
+
+#include <spdlog/spdlog.h>
 
 #include "common/error.h"
 #include "server/match/alignment.h"
@@ -61,6 +64,12 @@ MatchData LoadMatchData(const sim::Dataset& dataset, sim::Split split, const det
 
 namespace {
 
+int CountTruePairs(const MatchResult& match, const MatchEpisode& episode) {
+  int count = 0;
+  for (const auto& pair : match.pairs) count += std::count(episode.pairs.begin(), episode.pairs.end(), pair) > 0;
+  return count;
+}
+
 // Scores every episode with the match `match_of(e)` gives it.
 ReidAccumulator Evaluate(const MatchData& data, const std::function<MatchResult(size_t)>& match_of,
                          const AlignmentOptions& alignment, const ChangeOptions& changes) {
@@ -69,16 +78,16 @@ ReidAccumulator Evaluate(const MatchData& data, const std::function<MatchResult(
     const MatchEpisode& episode = data.episodes[e];
     ReidEpisode reid = data.reid[e];
     reid.match = match_of(e);
-    std::vector<Eigen::Vector3d> centroids_a, centroids_b;
-    for (const auto& [i, j] : reid.match.pairs) {
-      centroids_a.push_back(episode.a[static_cast<size_t>(i)].box.center);
-      centroids_b.push_back(episode.b[static_cast<size_t>(j)].box.center);
-    }
-    reid.alignment = EstimateBFromA(centroids_a, centroids_b, alignment);
     std::vector<Box3> boxes_a, boxes_b;
     for (const Detection& d : episode.a) boxes_a.push_back(d.box);
     for (const Detection& d : episode.b) boxes_b.push_back(d.box);
-    reid.changes = ClassifyChanges(boxes_a, boxes_b, reid.match, reid.alignment->b_from_a, changes);
+    // The change states are the product's (DetectChanges completes the match by geometry); the
+    // re-identification metrics score the matcher's own match.
+    TourChanges detected = DetectChanges(boxes_a, boxes_b, reid.match, alignment, changes);
+    spdlog::debug("{}: {} of {} true pairs matched; {}", episode.id, CountTruePairs(reid.match, episode),
+                  episode.pairs.size(), detected.alignment.BriefReport());
+    reid.alignment = std::move(detected.alignment);
+    reid.changes = std::move(detected.changes);
     accumulator.Add(EvaluateEpisode(reid));
   }
   return accumulator;
