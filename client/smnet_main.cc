@@ -86,7 +86,7 @@ std::string Millions(uint64_t points) {
 }
 
 int Upload(const BusFlags& flags, const std::string& environment, const std::string& tour, const std::string& source_arg,
-           double processing_timeout_s) {
+           double processing_timeout_s, bool keep_points) {
   CheckName(environment, EnvIdTag::kWhat);
   CheckName(tour, TourIdTag::kWhat);
   // Bad input fails before anything waits for the server.
@@ -99,6 +99,8 @@ int Upload(const BusFlags& flags, const std::string& environment, const std::str
   options.tour = tour;
   options.server_timeout_s = flags.timeout_s;
   options.processing_timeout_s = processing_timeout_s;
+  // An episode's tour is already on the generator's 3 cm grid.
+  options.voxelize_points = !keep_points && source.kind != TourSource::Kind::kEpisodeCloud;
   ProgressDisplay display(isatty(STDERR_FILENO) == 1);
   const auto on_progress = [&](const UploadProgress& progress) {
     if (progress.phase != UploadProgress::Phase::kProcessing) return;
@@ -257,6 +259,7 @@ int main(int argc, char** argv) {
   CLI::App* upload = app.add_subcommand("upload", "upload a tour and wait for its change report");
   std::string environment, tour, source;
   double processing_timeout_s = 3600.0;
+  bool keep_points = false;
   upload->add_option("ENV", environment, "environment name")->required();
   upload->add_option("TOUR", tour, "tour name, unique in the environment")->required();
   upload->add_option("SOURCE", source,
@@ -265,6 +268,8 @@ int main(int argc, char** argv) {
   upload->add_option("--processing-timeout", processing_timeout_s,
                      "seconds to wait for the server to finish the tour (default 3600)")
       ->check(CLI::Range(1.0, 7.0 * 86400.0));
+  upload->add_flag("--keep-points", keep_points,
+                   "send a .ply or .drc cloud as it is, without the 3 cm voxel grid (a cloud already on a grid)");
   AddBusFlags(upload, &flags);
 
   CLI::App* watch = app.add_subcommand("watch", "print each change report of an environment as it comes");
@@ -301,7 +306,7 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   return RunTool("smnet", flags.log_level, [&] {
-    if (upload->parsed()) return Upload(flags, environment, tour, source, processing_timeout_s);
+    if (upload->parsed()) return Upload(flags, environment, tour, source, processing_timeout_s, keep_points);
     if (watch->parsed()) return Watch(flags, environment, as_json, count);
     if (query->parsed()) {
       const std::optional<uint64_t> wanted = uid_option->count() > 0 ? std::optional<uint64_t>(uid) : std::nullopt;

@@ -64,6 +64,7 @@ void ReadOptions(const OptionsNode& node, TourUploaderOptions* options) {
   node.Get("environment", &options->environment);
   node.Get("tour", &options->tour);
   if (node.Has("voxel_grid")) LoadOptions(node.Child("voxel_grid"), &options->voxel_grid);
+  node.Get("voxelize_points", &options->voxelize_points);
   node.Get("max_height_above_camera", &options->max_height_above_camera);
   if (node.Has("chunking")) LoadOptions(node.Child("chunking"), &options->chunking);
   node.Get("server_timeout_s", &options->server_timeout_s);
@@ -118,7 +119,8 @@ struct TourUploader::Impl {
     Notify();
   }
 
-  void AddPoints(const PointCloud& points) {
+  // Adds `points`, through the voxel grid when `voxelize`.
+  void Add(const PointCloud& points, bool voxelize) {
     SMNET_CHECK_MSG(!finished, "TourUploader: points added after Finish()");
     points.CheckConsistent();
     const int64_t bad = points.FirstNonFinite();
@@ -133,7 +135,7 @@ struct TourUploader::Impl {
     }
     const size_t per_chunk = static_cast<size_t>(options.chunking.max_points_per_chunk);
     for (size_t i = 0; i < points.size(); ++i) {
-      if (!filter.Insert(points.positions[i])) continue;
+      if (voxelize && !filter.Insert(points.positions[i])) continue;
       batch.positions.push_back(points.positions[i]);
       if (*has_colors) batch.colors.push_back(points.colors[i]);
       if (batch.size() == per_chunk) {
@@ -356,10 +358,10 @@ TourUploader::TourUploader(proto::Bus& bus, const TourUploaderOptions& options, 
 TourUploader::~TourUploader() = default;
 
 void TourUploader::AddFrame(const RgbdFrame& frame, const PinholeCamera& camera, const Rigid3d& world_from_camera) {
-  impl_->AddPoints(UnprojectFrame(frame, camera, world_from_camera, impl_->options.max_height_above_camera));
+  impl_->Add(UnprojectFrame(frame, camera, world_from_camera, impl_->options.max_height_above_camera), true);
 }
 
-void TourUploader::AddPoints(const PointCloud& points) { impl_->AddPoints(points); }
+void TourUploader::AddPoints(const PointCloud& points) { impl_->Add(points, impl_->options.voxelize_points); }
 
 UploadResult TourUploader::Finish() { return impl_->Finish(); }
 

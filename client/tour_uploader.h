@@ -27,6 +27,11 @@ struct TourUploaderOptions {
   std::string tour;
   // The streaming voxel grid (FirstPointVoxelFilter): one point per 3 cm voxel of the world frame.
   VoxelGridOptions voxel_grid;
+  // Whether AddPoints sends its points through the voxel grid (frames always go through it). False sends a
+  // cloud that is already on a voxel grid (a generator's tour, a saved map) as it is: the grid would thin
+  // it by a quarter where compression moved its points across voxel edges, and the detector's descriptors
+  // change with the density.
+  bool voxelize_points = true;
   // Frame points more than this far above their camera (world z, metres) are dropped (ceilings).
   double max_height_above_camera = 0.5;
   // Points per chunk (a chunk is published as soon as it is full) and their Draco encoding.
@@ -108,7 +113,8 @@ class TourUploader {
   // Unprojects `frame` (rgbd_frame.h), drops points more than max_height_above_camera above the camera and
   // adds the rest as AddPoints does. Errors as UnprojectFrame and AddPoints.
   void AddFrame(const RgbdFrame& frame, const PinholeCamera& camera, const Rigid3d& world_from_camera);
-  // Adds world-frame points (metres): each one whose voxel was not emitted yet is kept, and every
+  // Adds world-frame points (metres): each one whose voxel was not emitted yet is kept (every one without
+  // voxelize_points), and every
   // max_points_per_chunk kept points are published as the next chunk. Throws InputError for non-finite
   // points or a colour mode (with or without colours) other than earlier input's, Error when DDS refuses
   // a chunk.

@@ -193,13 +193,13 @@ TransformError CompareTransforms(const Yaw3d& estimated, const Yaw3d& truth) {
   return error;
 }
 
-AlignmentResult AlignMatchedBoxes(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b,
-                                  const MatchResult& match, const AlignmentOptions& options) {
-  match.Check(static_cast<int>(boxes_a.size()), static_cast<int>(boxes_b.size()));
+AlignmentResult AlignMatchedObjects(const std::vector<Detection>& a, const std::vector<Detection>& b,
+                                    const MatchResult& match, const AlignmentOptions& options) {
+  match.Check(static_cast<int>(a.size()), static_cast<int>(b.size()));
   std::set<std::pair<int, int>> candidates(match.pairs.begin(), match.pairs.end());
-  const int per_object = std::min(options.candidates_per_object, static_cast<int>(boxes_b.size()));
-  std::vector<int> order(boxes_b.size());
-  for (int i = 0; i < static_cast<int>(boxes_a.size()); ++i) {
+  const int per_object = std::min(options.candidates_per_object, static_cast<int>(b.size()));
+  std::vector<int> order(b.size());
+  for (int i = 0; i < static_cast<int>(a.size()); ++i) {
     std::iota(order.begin(), order.end(), 0);
     std::partial_sort(order.begin(), order.begin() + per_object, order.end(),
                       [&](int x, int y) { return match.scores(i, x) > match.scores(i, y); });
@@ -207,8 +207,8 @@ AlignmentResult AlignMatchedBoxes(const std::vector<Box3>& boxes_a, const std::v
   }
   std::vector<Eigen::Vector3d> centroids_a, centroids_b;
   for (const auto& [i, j] : candidates) {
-    centroids_a.push_back(boxes_a[static_cast<size_t>(i)].center);
-    centroids_b.push_back(boxes_b[static_cast<size_t>(j)].center);
+    centroids_a.push_back(a[static_cast<size_t>(i)].box.center);
+    centroids_b.push_back(b[static_cast<size_t>(j)].box.center);
   }
   return EstimateBFromA(centroids_a, centroids_b, options);
 }

@@ -9,7 +9,6 @@
 
 #include <Eigen/Core>
 
-#include "common/box3.h"
 #include "common/options.h"
 #include "common/rigid_transform.h"
 #include "server/match/matching.h"
@@ -30,7 +29,7 @@ struct AlignmentOptions {
   double min_sample_separation_m = 0.5;
   // Seed of the sampling; the result is deterministic in (inputs, options).
   uint64_t seed = 0;
-  // AlignMatchedBoxes also offers RANSAC each A object's best-scored B objects, this many, besides the
+  // AlignMatchedObjects also offers RANSAC each A object's best-scored B objects, this many, besides the
   // matched pairs: the one-to-one matching leaves many true pairs in its dustbins, and RANSAC rejects the
   // wrong candidates as it rejects moved objects. 0: the matched pairs only.
   int candidates_per_object = 3;
@@ -73,11 +72,11 @@ struct AlignmentResult {
 AlignmentResult EstimateBFromA(const std::vector<Eigen::Vector3d>& centroids_a,
                                const std::vector<Eigen::Vector3d>& centroids_b, const AlignmentOptions& options);
 
-// b_from_a for two object maps from their match: EstimateBFromA over the box centres of the matched pairs and
-// of options.candidates_per_object best-scored candidates per A object (MatchResult::scores, higher = more
-// alike). `match` must be valid for the boxes (MatchResult::Check); `inliers` is then per candidate.
-AlignmentResult AlignMatchedBoxes(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b,
-                                  const MatchResult& match, const AlignmentOptions& options);
+// b_from_a for two object maps from their match: EstimateBFromA over the box centres of the candidate
+// pairs of AlignmentOptions (higher MatchResult::scores = more alike); `inliers` is then per candidate.
+// `match` must be valid for the maps (MatchResult::Check).
+AlignmentResult AlignMatchedObjects(const std::vector<Detection>& a, const std::vector<Detection>& b,
+                                    const MatchResult& match, const AlignmentOptions& options);
 
 // The error of an estimated transform against the true one.
 struct TransformError {

@@ -101,10 +101,13 @@ std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, cons
   return changes;
 }
 
-TourChanges DetectChanges(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b, const MatchResult& match,
+TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Detection>& b, const MatchResult& match,
                           const AlignmentOptions& alignment, const ChangeOptions& options) {
+  std::vector<Box3> boxes_a, boxes_b;
+  for (const Detection& d : a) boxes_a.push_back(d.box);
+  for (const Detection& d : b) boxes_b.push_back(d.box);
   TourChanges out;
-  out.alignment = AlignMatchedBoxes(boxes_a, boxes_b, match, alignment);
+  out.alignment = AlignMatchedObjects(a, b, match, alignment);
   out.match = out.alignment.ok ? AddStaticPairs(boxes_a, boxes_b, match, out.alignment.b_from_a, options) : match;
   out.changes = ClassifyChanges(boxes_a, boxes_b, out.match, out.alignment.b_from_a, options);
   return out;

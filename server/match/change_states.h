@@ -67,14 +67,14 @@ std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, cons
                                           const ChangeOptions& options);
 
 // The change step of a tour against the previous one, as the server runs it: the alignment
-// (AlignMatchedBoxes), the match completed by geometry when the alignment succeeded (AddStaticPairs), and
+// (AlignMatchedObjects), the match completed by geometry when the alignment succeeded (AddStaticPairs), and
 // the change of every object (ClassifyChanges with the completed match).
 struct TourChanges {
   AlignmentResult alignment;
   MatchResult match;
   std::vector<ObjectChange> changes;
 };
-TourChanges DetectChanges(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b, const MatchResult& match,
+TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Detection>& b, const MatchResult& match,
                           const AlignmentOptions& alignment, const ChangeOptions& options);
 
 }  // namespace smnet::match

@@ -116,18 +116,17 @@ MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b, con
   report.stamp_ns = stamp_ns;
   uint64_t next_uid = max_uid;
 
-  const std::vector<MapObject>& objects_b = detections_b.objects;
-  std::vector<Box3> boxes_a, boxes_b;
-  for (const MapObject& o : objects_b) boxes_b.push_back(o.box);
+  const std::vector<match::Detection> objects_b = MapToDetections(detections_b, stages.class_names());
+  std::vector<match::Detection> objects_a;
   match::MatchResult match;
   if (map_a != nullptr) {
     report.tour_a = map_a->tour.str();
-    for (const MapObject& o : map_a->objects) boxes_a.push_back(o.box);
-    match = stages.Match(MapToDetections(*map_a, stages.class_names()), MapToDetections(detections_b, stages.class_names()));
+    objects_a = MapToDetections(*map_a, stages.class_names());
+    match = stages.Match(objects_a, objects_b);
   } else {
-    match = match::MakeMatchResult(Eigen::MatrixXd::Zero(0, static_cast<Eigen::Index>(boxes_b.size())), {});
+    match = match::MakeMatchResult(Eigen::MatrixXd::Zero(0, static_cast<Eigen::Index>(objects_b.size())), {});
   }
-  const match::TourChanges detected = match::DetectChanges(boxes_a, boxes_b, match, alignment, change);
+  const match::TourChanges detected = match::DetectChanges(objects_a, objects_b, match, alignment, change);
   report.aligned = map_a != nullptr && detected.alignment.ok;
   out.b_from_a = detected.alignment.b_from_a;
   report.b_from_a_yaw = out.b_from_a.yaw;

@@ -144,6 +144,21 @@ TEST_F(TourUploaderTest, StreamsEachVoxelOnceAndCommitsTheirChecksum) {
   EXPECT_EQ(progress.back().status.state, TourState::kDone);
 }
 
+TEST_F(TourUploaderTest, SendsACloudAlreadyOnAGridAsItIsWithoutVoxelizePoints) {
+  FakeServer server(server_bus_, FakeServerBehaviour());
+  TourUploaderOptions options = TestOptions(env_);
+  options.voxelize_points = false;
+  TourUploader uploader(client_bus_, options);
+  PointCloud twice = GridPoints(40, 0.0f);
+  twice.Append(GridPoints(40, 0.0f));  // the same voxels again: the grid would drop them
+  uploader.AddPoints(twice);
+  EXPECT_EQ(uploader.points_kept(), 80u);
+  const UploadResult result = uploader.Finish();
+  ASSERT_EQ(result.state, TourState::kDone) << result.reason;
+  EXPECT_EQ(result.point_count, 80u);
+  EXPECT_EQ(DecodeKept(server.Kept()).size(), 80u);
+}
+
 TEST_F(TourUploaderTest, ReSendsExactlyTheMissingChunks) {
   FakeServerBehaviour behaviour;
   behaviour.lose = {{1, 1}, {3, 1}};
@@ -297,7 +312,7 @@ TEST(TourUploaderOptionsTest, CheckNamesTheFieldAndReadOptionsReadsEveryKey) {
   EXPECT_THAT([&] { options.Check(); }, ThrowsMessage<OptionsError>(HasSubstr("TourUploaderOptions.busy_retry_s")));
 
   TourUploaderOptions read;
-  LoadOptions(OptionsNode::Parse("environment: flat\ntour: monday\nvoxel_grid: {voxel_size: 0.05}\n"
+  LoadOptions(OptionsNode::Parse("environment: flat\ntour: monday\nvoxel_grid: {voxel_size: 0.05}\nvoxelize_points: false\n"
                                  "max_height_above_camera: 0.7\nchunking: {max_points_per_chunk: 1000, encode: {speed: 9}}\n"
                                  "server_timeout_s: 3\ncommit_answer_timeout_s: 4\nprocessing_timeout_s: 5\n"
                                  "chunk_settle_s: 0.5\nbusy_retry_s: 6\nresend_interval_s: 7\nmax_resend_rounds: 8\n"
@@ -307,6 +322,7 @@ TEST(TourUploaderOptionsTest, CheckNamesTheFieldAndReadOptionsReadsEveryKey) {
   EXPECT_EQ(read.environment, "flat");
   EXPECT_EQ(read.tour, "monday");
   EXPECT_EQ(read.voxel_grid.voxel_size, 0.05);
+  EXPECT_FALSE(read.voxelize_points);
   EXPECT_EQ(read.max_height_above_camera, 0.7);
   EXPECT_EQ(read.chunking.max_points_per_chunk, 1000);
   EXPECT_EQ(read.chunking.encode.speed, 9);

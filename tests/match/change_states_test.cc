@@ -90,6 +90,7 @@ TEST(ClassifyChangesTest, RejectsAMatchOfOtherMapsAndBadOptions) {
 // moved object and one static one; the rest of its scores still rank each A object's true B object first.
 struct Revisit {
   std::vector<Box3> a, b;
+  std::vector<Detection> objects_a, objects_b;  // the same boxes as detections
   Yaw3d b_from_a{M_PI / 2, Eigen::Vector3d(5, -1, 0)};
   MatchResult match;
 };
@@ -100,6 +101,12 @@ Revisit MakeRevisit() {
   for (int k = 0; k < 4; ++k) r.b.push_back(r.b_from_a.Apply(r.a[static_cast<size_t>(k)]));
   r.b.push_back(r.b_from_a.Apply(BoxAt(3.0 + 2.0, 3.0, 0.5)));  // object 4, moved 2 m in x
   r.b.push_back(r.b_from_a.Apply(BoxAt(-4.0, -4.0, 0.5)));      // added
+  for (size_t k = 0; k < 6; ++k) {
+    r.objects_a.push_back({});
+    r.objects_a.back().box = r.a[k];
+    r.objects_b.push_back({});
+    r.objects_b.back().box = r.b[k];
+  }
   Eigen::MatrixXd scores = Eigen::MatrixXd::Constant(6, 6, 0.01);
   for (int k = 0; k < 5; ++k) scores(k, k) = 0.3;
   r.match = MakeMatchResult(scores, {{1, 1}, {4, 4}});
@@ -109,11 +116,12 @@ Revisit MakeRevisit() {
 TEST(DetectChangesTest, AlignsOnCandidatesAndPairsTheObjectsThatStayed) {
   const Revisit r = MakeRevisit();
   AlignmentOptions alignment;
-  alignment.candidates_per_object = 0;  // two matched pairs: too few to align
-  EXPECT_FALSE(DetectChanges(r.a, r.b, r.match, alignment, ChangeOptions()).alignment.ok);
+  alignment.candidates_per_object = 0;  // two matched pairs only: too few to align
+  EXPECT_FALSE(DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions()).alignment.ok);
 
+  // Each A object's best-scored B object as a candidate finds the objects that stayed.
   alignment.candidates_per_object = 1;
-  const TourChanges detected = DetectChanges(r.a, r.b, r.match, alignment, ChangeOptions());
+  const TourChanges detected = DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions());
   ASSERT_TRUE(detected.alignment.ok);
   EXPECT_LT(CompareTransforms(detected.alignment.b_from_a, r.b_from_a).yaw_rad, 1e-9);
   EXPECT_LT(CompareTransforms(detected.alignment.b_from_a, r.b_from_a).translation_m, 1e-9);
@@ -126,8 +134,8 @@ TEST(DetectChangesTest, AlignsOnCandidatesAndPairsTheObjectsThatStayed) {
     if (c.index_b >= 0) states[static_cast<size_t>(c.index_b)] = c.state;
   }
   EXPECT_EQ(states, (std::vector<ChangeState>{ChangeState::kUnchanged, ChangeState::kUnchanged,
-                                              ChangeState::kUnchanged, ChangeState::kUnchanged, ChangeState::kMoved,
-                                              ChangeState::kAdded}));
+                                              ChangeState::kUnchanged, ChangeState::kUnchanged,
+                                              ChangeState::kMoved, ChangeState::kAdded}));
 }
 
 TEST(AddStaticPairsTest, PairsOnlyUnmatchedObjectsThatOverlapEnough) {

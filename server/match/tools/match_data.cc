@@ -78,12 +78,9 @@ ReidAccumulator Evaluate(const MatchData& data, const std::function<MatchResult(
     const MatchEpisode& episode = data.episodes[e];
     ReidEpisode reid = data.reid[e];
     reid.match = match_of(e);
-    std::vector<Box3> boxes_a, boxes_b;
-    for (const Detection& d : episode.a) boxes_a.push_back(d.box);
-    for (const Detection& d : episode.b) boxes_b.push_back(d.box);
     // The change states are the product's (DetectChanges completes the match by geometry); the
     // re-identification metrics score the matcher's own match.
-    TourChanges detected = DetectChanges(boxes_a, boxes_b, reid.match, alignment, changes);
+    TourChanges detected = DetectChanges(episode.a, episode.b, reid.match, alignment, changes);
     spdlog::debug("{}: {} of {} true pairs matched; {}", episode.id, CountTruePairs(reid.match, episode),
                   episode.pairs.size(), detected.alignment.BriefReport());
     reid.alignment = std::move(detected.alignment);
