@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Quick start, command 1: installs the Debian packages, then builds everything into build/bin/.
+# Quick start, command 1: installs the Debian packages, builds everything into build/bin/, then runs the
+# end-to-end demo with the shipped models (scripts/demo.sh: one paired episode through a server on loopback).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
 bash scripts/install-deps.sh
 bash scripts/build.sh
 echo "setup: build finished in $(( $(date +%s) - start )) s; binaries are in build/bin/."
-echo "setup: the end-to-end demo is not part of smnet yet (it arrives with the client issue); this command ends after the build."
+bash scripts/demo.sh

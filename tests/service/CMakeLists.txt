@@ -1,3 +1,12 @@
 smnet_add_test(smnet_service_test
   SOURCES service_test.cc
   LINKS smnet_service)
+
+# smnet-server as its own process with the shipped models, driven over loopback DDS.
+smnet_add_test(smnet_server_process_test
+  SOURCES server_process_test.cc
+  LINKS smnet_proto smnet_match_tools smnet_sim
+  LABELS integration)
+target_compile_definitions(smnet_server_process_test PRIVATE SMNET_SERVER_BINARY="$<TARGET_FILE:smnet-server>"
+                           SERVER_MIN_STATE_AGREEMENT=0.4)
+add_dependencies(smnet_server_process_test smnet-server)

@@ -1,0 +1,12 @@
+# The container's entrypoint and health check outside Docker (no Docker engine runs here), with the
+# shipped models.
+add_test(NAME smnet_deploy_entrypoint COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/entrypoint_test.sh ${CMAKE_BINARY_DIR}/bin
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(smnet_deploy_entrypoint PROPERTIES LABELS "integration" TIMEOUT 300)
+
+# The README's demo end to end (scripts/demo.sh): it fails when fewer of its report's object states agree
+# with the episode's ground truth than the floor below it (measured: 6 of 31, 0.19, for seed 7; models/matchers.md).
+add_test(NAME smnet_demo COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh ${CMAKE_BINARY_DIR}/demo
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(smnet_demo PROPERTIES LABELS "integration" TIMEOUT 900
+                     ENVIRONMENT "SMNET_BIN=${CMAKE_BINARY_DIR}/bin;DEMO_MIN_AGREEMENT=0.12")

@@ -1,0 +1,307 @@
+// smnet-server as its own process on loopback DDS, with the shipped detector and matcher, driven by this
+// test as the client: two tours of a generated episode give a change report that agrees with the
+// episode's ground truth, "where did X go" finds a moved object, a kill -9 loses nothing, bad input is
+// answered without harm, and four environments upload at once.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <optional>
+#include <thread>
+
+#include "common/options.h"
+#include "proto/bus.h"
+#include "proto/tour_chunks.h"
+#include "server/match/tools/report_truth.h"
+#include "sim/assets.h"
+#include "sim/episode.h"
+
+namespace smnet::service {
+namespace {
+
+namespace fs = std::filesystem;
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+
+const char* const kServer = SMNET_SERVER_BINARY;
+
+int DomainId() { return static_cast<int>(getpid() % 200) + 10; }
+
+// A running smnet-server; killed (SIGKILL) if the test did not stop it.
+class ServerProcess {
+ public:
+  ServerProcess(const std::string& config, const std::string& data_dir) {
+    const std::string domain = std::to_string(DomainId());  // before fork: the child has another pid
+    pid_ = fork();
+    if (pid_ == 0) {
+      execl(kServer, kServer, "--config", config.c_str(), "--data-dir", data_dir.c_str(), "--domain", domain.c_str(),
+            "--log-level", "warn", static_cast<char*>(nullptr));
+      _exit(127);
+    }
+  }
+  ~ServerProcess() {
+    if (pid_ > 0) Kill(SIGKILL);
+  }
+  // Sends `signal` and returns the exit status (or 128 + the signal that ended it).
+  int Kill(int signal) {
+    kill(pid_, signal);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+// The client side: the protocol's writers and readers, and waits on what the server says.
+class Client {
+ public:
+  Client() : bus_(Options()), chunks_(bus_), commits_(bus_), queries_(bus_), statuses_(bus_), reports_(bus_),
+             replies_(bus_), health_(bus_) {}
+
+  static proto::BusOptions Options() {
+    proto::BusOptions options;
+    options.domain_id = DomainId();
+    options.config_file = "configs/cyclonedds.xml";
+    return options;
+  }
+
+  void Upload(const proto::EncodedTour& tour) {
+    for (const proto::TourChunk& chunk : tour.chunks) chunks_.Write(chunk);
+    commits_.Write(tour.commit);
+  }
+  void Send(const proto::TourChunk& chunk) { chunks_.Write(chunk); }
+  void Send(const proto::TourCommit& commit) { commits_.Write(commit); }
+
+  // True once the server's health writer and its readers of chunks, commits and queries are matched.
+  bool WaitForServer(seconds timeout) {
+    return health_.WaitForWriters(1, timeout) && chunks_.WaitForReaders(1, timeout) &&
+           commits_.WaitForReaders(1, timeout) && queries_.WaitForReaders(1, timeout);
+  }
+
+  // The first status of (env, tour) that satisfies `done`, or none after `timeout`.
+  std::optional<proto::TourStatus> WaitStatus(const std::string& env, const std::string& tour,
+                                              const std::function<bool(const proto::TourStatus&)>& done, seconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+      for (const proto::TourStatus& s : statuses_.Take(milliseconds(100), 256)) {
+        latest_[s.environment + "/" + s.tour] = s;
+      }
+      const auto it = latest_.find(env + "/" + tour);
+      if (it != latest_.end() && done(it->second)) return it->second;
+    }
+    return std::nullopt;
+  }
+  std::optional<proto::TourStatus> WaitFinal(const std::string& env, const std::string& tour, seconds timeout) {
+    return WaitStatus(env, tour, [](const proto::TourStatus& s) { return proto::IsFinal(s.state); }, timeout);
+  }
+
+  std::optional<proto::ChangeReport> WaitReport(const std::string& env, const std::string& tour_b, seconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+      for (const proto::ChangeReport& r : reports_.Take(milliseconds(100))) {
+        if (r.environment == env && r.tour_b == tour_b) return r;
+      }
+    }
+    return std::nullopt;
+  }
+
+  std::optional<proto::ObjectQueryReply> Ask(proto::ObjectQuery query, seconds timeout) {
+    query.client = "test-" + std::to_string(getpid());
+    query.correlation_id = ++next_id_;
+    queries_.Write(query);
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+      for (const proto::ObjectQueryReply& r : replies_.Take(milliseconds(100))) {
+        if (r.client == query.client && r.correlation_id == query.correlation_id) return r;
+      }
+    }
+    return std::nullopt;
+  }
+
+  int ServersAlive() const { return health_.MatchedWriters(); }
+
+ private:
+  proto::Bus bus_;
+  proto::Writer<proto::TourChunk> chunks_;
+  proto::Writer<proto::TourCommit> commits_;
+  proto::Writer<proto::ObjectQuery> queries_;
+  proto::Reader<proto::TourStatus> statuses_;
+  proto::Reader<proto::ChangeReport> reports_;
+  proto::Reader<proto::ObjectQueryReply> replies_;
+  proto::Reader<proto::ServerHealth> health_;
+  std::map<std::string, proto::TourStatus> latest_;
+  uint64_t next_id_ = 0;
+};
+
+class ServerProcessTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const sim::AssetLibrary assets(LoadOptionsFile<sim::CategoryCatalogOptions>("configs/categories.yaml", "catalog"));
+    const sim::EpisodeOptions options = sim::LoadEpisodeOptions("configs/sim.yaml", "small");
+    episode_ = new sim::Episode(sim::GenerateEpisode(options, assets, sim::Split::kTest, 4242, "server-test"));
+  }
+  static void TearDownTestSuite() { delete episode_; }
+
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("smnet_server_test_" + std::to_string(getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    config_ = (dir_ / "server.yaml").string();
+    std::ofstream(config_) << "service:\n"
+                              "  detector_model: models/detector-cpu-2024.pt\n"
+                              "  matcher: models/matcher-smnet.pt\n"
+                              "  health_period_s: 0.5\n"
+                              "  limits: {commit_timeout_s: 5}\n"
+                              "bus:\n"
+                              "  config_file: configs/cyclonedds.xml\n";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  static proto::EncodedTour Tour(const std::string& env, const std::string& name, const PointCloud& cloud) {
+    return proto::EncodeTour(env, name, cloud, proto::ChunkingOptions());
+  }
+
+  static sim::Episode* episode_;
+  fs::path dir_;
+  std::string config_;
+};
+sim::Episode* ServerProcessTest::episode_ = nullptr;
+
+TEST_F(ServerProcessTest, TwoToursGiveAReportThatAgreesWithTheGroundTruth) {
+  ServerProcess server(config_, (dir_ / "data").string());
+  Client client;
+  ASSERT_TRUE(client.WaitForServer(seconds(60)));
+  client.Upload(Tour("home", "a", episode_->a.cloud));
+  client.Upload(Tour("home", "b", episode_->b.cloud));
+  const std::optional<proto::ChangeReport> report = client.WaitReport("home", "b", seconds(120));
+  ASSERT_TRUE(report.has_value());
+  EXPECT_EQ(report->tour_a, "a");
+
+  const match::ReportAgreement agreement = match::CompareReportWithTruth(*report, *episode_);
+  ASSERT_GT(agreement.rows.size(), 10u);
+  RecordProperty("state_agreement", std::to_string(agreement.Fraction()));
+  std::cout << agreement.Table();
+  EXPECT_GE(agreement.Fraction(), SERVER_MIN_STATE_AGREEMENT);
+  std::optional<proto::ObjectChange> moved_found;
+  for (const match::ReportAgreement::Row& row : agreement.rows) {
+    if (!row.agrees || row.truth != sim::ObjectState::kMoved) continue;
+    for (const proto::ObjectChange& c : report->objects) {
+      if (c.uid == row.uid) moved_found = c;
+    }
+  }
+
+  // "Where did X go" for a moved object the report got right: its new place.
+  ASSERT_TRUE(moved_found.has_value()) << "no moved object was reported as moved";
+  proto::ObjectQuery query;
+  query.environment = "home";
+  query.kind = proto::QueryKind::kUid;
+  query.uid = moved_found->uid;
+  const std::optional<proto::ObjectQueryReply> reply = client.Ask(query, seconds(10));
+  ASSERT_TRUE(reply.has_value());
+  ASSERT_TRUE(reply->ok) << reply->error;
+  ASSERT_EQ(reply->objects.size(), 1u);
+  EXPECT_EQ(reply->objects[0].state, proto::ObjectState::kMoved);
+  EXPECT_NEAR((reply->objects[0].now.center - moved_found->after.center).norm(), 0.0, 1e-6);
+  EXPECT_TRUE(reply->objects[0].has_was);
+
+  query.environment = "elsewhere";
+  const std::optional<proto::ObjectQueryReply> unknown = client.Ask(query, seconds(10));
+  ASSERT_TRUE(unknown.has_value());
+  EXPECT_FALSE(unknown->ok);
+  EXPECT_THAT(unknown->error, ::testing::HasSubstr("unknown environment"));
+
+  EXPECT_EQ(server.Kill(SIGTERM), 0);
+}
+
+TEST_F(ServerProcessTest, KillNineDuringProcessingLosesNothing) {
+  const std::string data = (dir_ / "data").string();
+  {
+    ServerProcess server(config_, data);
+    Client client;
+    ASSERT_TRUE(client.WaitForServer(seconds(60)));
+    client.Upload(Tour("home", "a", episode_->a.cloud));
+    ASSERT_TRUE(client.WaitStatus("home", "a", [](const proto::TourStatus& s) {
+      return s.state == proto::TourState::kDetecting;
+    }, seconds(60)));
+    server.Kill(SIGKILL);
+  }
+  ServerProcess server(config_, data);
+  Client client;
+  ASSERT_TRUE(client.WaitForServer(seconds(60)));
+  // The report reaches a client that joins after it was published (TRANSIENT_LOCAL), or once the restarted
+  // server has processed the tour again.
+  const std::optional<proto::ChangeReport> report = client.WaitReport("home", "a", seconds(120));
+  ASSERT_TRUE(report.has_value());
+  EXPECT_GT(report->objects.size(), 5u);
+  const std::optional<proto::TourStatus> status = client.WaitFinal("home", "a", seconds(10));
+  ASSERT_TRUE(status.has_value());
+  EXPECT_EQ(status->state, proto::TourState::kDone);
+}
+
+TEST_F(ServerProcessTest, BadInputIsAnsweredAndFourEnvironmentsUploadAtOnce) {
+  ServerProcess server(config_, (dir_ / "data").string());
+  Client client;
+  ASSERT_TRUE(client.WaitForServer(seconds(60)));
+  const proto::EncodedTour tour = Tour("bad", "t", episode_->a.cloud);
+
+  proto::TourChunk corrupt = tour.chunks[0];
+  corrupt.payload[100] ^= 0xff;
+  client.Send(corrupt);
+  ASSERT_TRUE(client.WaitStatus("bad", "t", [](const proto::TourStatus& s) {
+    return s.reason.find("CRC mismatch") != std::string::npos;
+  }, seconds(20)));
+
+  proto::TourChunk garbage = tour.chunks[0];
+  garbage.tour = "garbage";
+  garbage.payload.assign(4096, 0x17);
+  garbage.crc32 = Crc32(garbage.payload.data(), garbage.payload.size());
+  client.Send(garbage);
+  const std::optional<proto::TourStatus> failed = client.WaitFinal("bad", "garbage", seconds(20));
+  ASSERT_TRUE(failed.has_value());
+  EXPECT_EQ(failed->state, proto::TourState::kFailed);
+
+  proto::TourCommit incomplete = tour.commit;
+  incomplete.tour = "incomplete";
+  client.Send(incomplete);
+  const std::optional<proto::TourStatus> waiting = client.WaitStatus("bad", "incomplete", [](const proto::TourStatus& s) {
+    return !s.missing_chunks.empty();
+  }, seconds(20));
+  ASSERT_TRUE(waiting.has_value());
+  EXPECT_EQ(waiting->missing_chunks.size(), tour.chunks.size());
+  const std::optional<proto::TourStatus> timed_out = client.WaitFinal("bad", "incomplete", seconds(30));
+  ASSERT_TRUE(timed_out.has_value());
+  EXPECT_THAT(timed_out->reason, ::testing::HasSubstr("still missing"));
+
+  // Four environments at once, each uploading from its own thread.
+  std::vector<std::thread> uploads;
+  for (int e = 0; e < 4; ++e) {
+    uploads.emplace_back([e] {
+      Client uploader;
+      uploader.WaitForServer(seconds(60));
+      uploader.Upload(Tour("env" + std::to_string(e), "a", episode_->a.cloud));
+    });
+  }
+  for (std::thread& t : uploads) t.join();
+  for (int e = 0; e < 4; ++e) {
+    const std::optional<proto::TourStatus> done = client.WaitFinal("env" + std::to_string(e), "a", seconds(180));
+    ASSERT_TRUE(done.has_value()) << e;
+    EXPECT_EQ(done->state, proto::TourState::kDone) << done->reason;
+  }
+  EXPECT_EQ(client.ServersAlive(), 1);
+  EXPECT_EQ(server.Kill(SIGTERM), 0);
+}
+
+}  // namespace
+}  // namespace smnet::service
