@@ -110,12 +110,14 @@ torch::Tensor MatcherNetImpl::AttentionDustbins(const torch::Tensor& h, int64_t 
   const torch::Tensor other = h.matmul(first.weight.slice(1, d, 2 * d).t());
   auto attend = [&](int64_t from, int64_t rows, int64_t to, int64_t cols) {
     if (cols == 0) return torch::zeros({rows, d}, h.options());  // nothing to attend to
-    torch::Tensor x = own.slice(0, from, from + rows).unsqueeze(1) + other.slice(0, to, to + cols).unsqueeze(0);
+    // [rows * cols, width]: the pairs as one matrix, so that each layer is one matrix product.
+    torch::Tensor x = (own.slice(0, from, from + rows).unsqueeze(1) + other.slice(0, to, to + cols).unsqueeze(0))
+                          .view({rows * cols, own.size(1)});
     for (size_t k = 1; k < attention_->size(); ++k) {
       auto* linear = attention_->ptr(k)->as<torch::nn::LinearImpl>();
-      x = linear ? linear->forward(x) : x.relu_();  // in place: x is a fresh [rows, cols, width] tensor
+      x = linear ? linear->forward(x) : x.relu_();  // in place: x is a fresh tensor each time
     }
-    return torch::softmax(x.squeeze(2), 1).matmul(h.slice(0, to, to + cols));
+    return torch::softmax(x.view({rows, cols}), 1).matmul(h.slice(0, to, to + cols));
   };
   const torch::Tensor attended = torch::cat({attend(0, m, m, n), attend(m, n, 0, m)});
   return dustbin_->forward(torch::cat({h, attended}, 1)).squeeze(1);
@@ -153,6 +155,7 @@ MatcherNetImpl::Output MatcherNetImpl::forward(const torch::Tensor& descriptors_
 
 Eigen::MatrixXd InferLogAssignment(MatcherNet& net, const torch::Tensor& descriptors_a,
                                    const torch::Tensor& descriptors_b) {
+  const c10::InferenceMode inference;  // no autograd bookkeeping on any op
   const MatcherNetImpl::Couplings c = net->Score(descriptors_a, descriptors_b);
   const torch::Tensor s = c.scores.detach().to(torch::kCPU, torch::kDouble).contiguous();
   const Eigen::MatrixXd scores =
