@@ -31,6 +31,17 @@ service:
   change:
     moved_threshold_m: 0.5
     static_pair_iou: 0.25                  # unmatched objects overlapping after alignment are paired
+  structure_registration:                  # the tours' clouds, when their objects do not align
+    min_height_m: 0.3                      # walls and furniture above the floor, below the ceiling
+    max_height_m: 2.0
+    voxel_size_m: 0.15
+    normal_radius_m: 0.4
+    feature_radius_m: 0.75                 # FPFH
+    ransac_iterations: 20000
+    inlier_distance_m: 0.2
+    min_inlier_fraction: 0.3
+    icp_iterations: 30
+    seed: 0
 
 bus:
   domain_id: 0

@@ -102,12 +102,20 @@ std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, cons
 }
 
 TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Detection>& b, const MatchResult& match,
-                          const AlignmentOptions& alignment, const ChangeOptions& options) {
+                          const AlignmentOptions& alignment, const ChangeOptions& options,
+                          const StructureAligner& register_structure) {
   std::vector<Box3> boxes_a, boxes_b;
   for (const Detection& d : a) boxes_a.push_back(d.box);
   for (const Detection& d : b) boxes_b.push_back(d.box);
   TourChanges out;
   out.alignment = AlignMatchedObjects(a, b, match, alignment);
+  if (!out.alignment.ok && register_structure) {
+    if (const std::optional<Yaw3d> b_from_a = register_structure()) {
+      out.alignment.ok = true;
+      out.alignment.b_from_a = *b_from_a;
+      out.aligned_by_structure = true;
+    }
+  }
   out.match = out.alignment.ok ? AddStaticPairs(boxes_a, boxes_b, match, out.alignment.b_from_a, options) : match;
   out.changes = ClassifyChanges(boxes_a, boxes_b, out.match, out.alignment.b_from_a, options);
   return out;

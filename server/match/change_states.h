@@ -4,6 +4,8 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -67,14 +69,18 @@ std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, cons
                                           const ChangeOptions& options);
 
 // The change step of a tour against the previous one, as the server runs it: the alignment
-// (AlignMatchedObjects), the match completed by geometry when the alignment succeeded (AddStaticPairs), and
-// the change of every object (ClassifyChanges with the completed match).
+// (AlignMatchedObjects, or when too few objects agree and `register_structure` is given, the transform it
+// returns: RegisterStructure of the two tour clouds), the match completed by geometry when aligned
+// (AddStaticPairs), and the change of every object (ClassifyChanges with the completed match).
 struct TourChanges {
   AlignmentResult alignment;
+  bool aligned_by_structure = false;
   MatchResult match;
   std::vector<ObjectChange> changes;
 };
+using StructureAligner = std::function<std::optional<Yaw3d>()>;
 TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Detection>& b, const MatchResult& match,
-                          const AlignmentOptions& alignment, const ChangeOptions& options);
+                          const AlignmentOptions& alignment, const ChangeOptions& options,
+                          const StructureAligner& register_structure = {});
 
 }  // namespace smnet::match

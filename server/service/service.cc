@@ -447,8 +447,22 @@ struct Service::Impl {
         previous = env.latest_map;
         max_uid = env.history.max_uid();
       }
+      // The tours' clouds are read from their chunks only when their objects do not align.
+      const match::StructureAligner register_structure = [&]() -> std::optional<Yaw3d> {
+        uint32_t previous_chunks;
+        {
+          std::lock_guard<std::mutex> guard(mutex);
+          previous_chunks = environments[env_name].tours[previous->tour.str()].commit->commit.chunk_count;
+        }
+        const match::StructureRegistrationResult result =
+            match::RegisterStructure(LoadCloud(env_id, previous->tour, previous_chunks),
+                                     LoadCloud(env_id, tour_id, chunk_count), options.structure_registration);
+        spdlog::info("{}/{}: {}", env_name, name, result.BriefReport());
+        if (!result.ok) return std::nullopt;
+        return result.b_from_a;
+      };
       MatchedTour matched = MatchTour(previous ? &*previous : nullptr, detections, worker_stages, options.alignment,
-                                      options.change, max_uid, proto::NowNs());
+                                      options.change, max_uid, proto::NowNs(), register_structure);
       store.WriteResult(env_id, tour_id, matched.map, matched.report);
       std::lock_guard<std::mutex> guard(mutex);
       Environment& env = environments[env_name];

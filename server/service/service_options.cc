@@ -38,6 +38,7 @@ void ServiceOptions::Check() const {
   decode.Check();
   alignment.Check();
   change.Check();
+  structure_registration.Check();
 }
 
 void ReadOptions(const OptionsNode& node, ServiceOptions* options) {
@@ -56,6 +57,9 @@ void ReadOptions(const OptionsNode& node, ServiceOptions* options) {
   if (node.Has("decode")) LoadOptions(node.Child("decode"), &options->decode);
   if (node.Has("alignment")) LoadOptions(node.Child("alignment"), &options->alignment);
   if (node.Has("change")) LoadOptions(node.Child("change"), &options->change);
+  if (node.Has("structure_registration")) {
+    LoadOptions(node.Child("structure_registration"), &options->structure_registration);
+  }
 }
 
 }  // namespace smnet::service

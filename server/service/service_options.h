@@ -9,6 +9,7 @@
 #include "common/options.h"
 #include "server/match/alignment.h"
 #include "server/match/change_states.h"
+#include "server/match/structure_registration.h"
 
 namespace smnet::service {
 
@@ -56,11 +57,13 @@ struct ServiceOptions {
   DecodeLimits decode;
   match::AlignmentOptions alignment;
   match::ChangeOptions change;
+  // The alignment from the tours' clouds when their objects do not align.
+  match::StructureRegistrationOptions structure_registration;
 
   void Check() const;
 };
 // Reads the `service` section: the scalar fields above and the nested mappings limits, decode,
-// alignment and change.
+// alignment, change and structure_registration.
 void ReadOptions(const OptionsNode& node, ServiceOptions* options);
 
 }  // namespace smnet::service

@@ -123,19 +123,19 @@ int EvalDetect(const DetectArgs& args) {
   return 0;
 }
 
-// The tour alignment and change-state options the server runs with (`service.alignment` and
-// `service.change` of a server configuration), so that the evaluation scores what the product reports.
-struct ChangeSettings {
-  match::AlignmentOptions alignment;
-  match::ChangeOptions change;
-};
-
-ChangeSettings ReadChangeSettings(const std::string& server_config) {
-  ChangeSettings settings;
+// The change step as the server runs it: `service.alignment`, `service.change` and
+// `service.structure_registration` of a server configuration, the registration reading `dataset`'s clouds.
+match::ChangeStep ReadChangeStep(const std::string& server_config, const std::string& dataset) {
+  match::ChangeStep step;
+  match::StructureRegistrationOptions registration;
   const OptionsNode service = OptionsNode::LoadFile(server_config).Child("service");
-  if (service.Has("alignment")) match::ReadOptions(service.Child("alignment"), &settings.alignment);
-  if (service.Has("change")) match::ReadOptions(service.Child("change"), &settings.change);
-  return settings;
+  if (service.Has("alignment")) match::ReadOptions(service.Child("alignment"), &step.alignment);
+  if (service.Has("change")) match::ReadOptions(service.Child("change"), &step.change);
+  if (service.Has("structure_registration")) {
+    match::ReadOptions(service.Child("structure_registration"), &registration);
+  }
+  step.register_structure = match::DatasetStructureAligner(dataset, registration);
+  return step;
 }
 
 struct MatchArgs {
@@ -146,7 +146,7 @@ struct MatchArgs {
 };
 
 int EvalMatch(const MatchArgs& args) {
-  const ChangeSettings settings = ReadChangeSettings(args.server_config);
+  const match::ChangeStep step = ReadChangeStep(args.server_config, args.dataset);
   const sim::Dataset dataset(args.dataset);
   const match::MatchData data =
       match::LoadMatchData(dataset, sim::ParseSplit(args.split), ReadDetectionSet(args.maps), args.max_episodes, {});
@@ -159,11 +159,11 @@ int EvalMatch(const MatchArgs& args) {
     std::string name = "GTmatch";
     match::ReidAccumulator result;
     if (spec == "gt-match") {
-      result = match::EvaluateGroundTruthMatches(data, settings.alignment, settings.change);
+      result = match::EvaluateGroundTruthMatches(data, step);
     } else {
       const std::unique_ptr<match::Matcher> matcher = match::MakeMatcher(spec);
       name = matcher->name();
-      result = match::EvaluateMatcher(*matcher, data, settings.alignment, settings.change);
+      result = match::EvaluateMatcher(*matcher, data, step);
     }
     std::printf("%s\n", result.BriefReport(name).c_str());
     markdown += result.MarkdownRow(name, match::MatchingTableColumns());
@@ -194,15 +194,15 @@ std::string ModelFile(const std::string& dir, const std::string& name) {
 // change-state and alignment figures, a long CSV of every number, and the matching PR curves.
 int EvalTables(const TablesArgs& args) {
   namespace fs = std::filesystem;
-  const ChangeSettings settings = ReadChangeSettings(args.server_config);
+  const match::ChangeStep step = ReadChangeStep(args.server_config, args.dataset);
   const sim::Dataset dataset(args.dataset);
   const sim::Split split = sim::ParseSplit(args.split);
   const match::MatchData data = match::LoadMatchData(dataset, split, ReadDetectionSet(args.maps), args.max_episodes, {});
   std::vector<std::pair<std::string, match::ReidAccumulator>> rows;
   const match::HungarianL2Matcher l2;
-  rows.emplace_back(l2.name(), match::EvaluateMatcher(l2, data, settings.alignment, settings.change));
+  rows.emplace_back(l2.name(), match::EvaluateMatcher(l2, data, step));
   const match::HungarianMahalanobisMatcher mahalanobis(match::MahalanobisMetric::Read(ModelFile(args.models, "mahalanobis.json")));
-  rows.emplace_back(mahalanobis.name(), match::EvaluateMatcher(mahalanobis, data, settings.alignment, settings.change));
+  rows.emplace_back(mahalanobis.name(), match::EvaluateMatcher(mahalanobis, data, step));
   std::vector<std::pair<std::string, std::vector<match::PrPoint>>> curves;
   std::vector<double> thresholds;
   for (int k = 0; k <= 19; ++k) thresholds.push_back(0.05 * k);
@@ -213,14 +213,14 @@ int EvalTables(const TablesArgs& args) {
       if (!fs::exists(fs::path(args.models) / file)) continue;  // the appendix's deeper projections are optional
     }
     auto matcher = std::make_unique<match::LearnedMatcher>(ModelFile(args.models, file));
-    rows.emplace_back(matcher->name(), match::EvaluateMatcher(*matcher, data, settings.alignment, settings.change));
+    rows.emplace_back(matcher->name(), match::EvaluateMatcher(*matcher, data, step));
     if (matcher->HasThreshold()) curves.emplace_back(matcher->name(), match::MatchingPrCurve(*matcher, data, thresholds));
     if (std::string(kind) == "smnet") smnet = std::move(matcher);
   }
-  rows.emplace_back("GTmatch", match::EvaluateGroundTruthMatches(data, settings.alignment, settings.change));
+  rows.emplace_back("GTmatch", match::EvaluateGroundTruthMatches(data, step));
   if (!args.gt_maps.empty()) {
     const match::MatchData gt = match::LoadMatchData(dataset, split, ReadDetectionSet(args.gt_maps), args.max_episodes, {});
-    rows.emplace_back("GTbox", match::EvaluateMatcher(*smnet, gt, settings.alignment, settings.change));
+    rows.emplace_back("GTbox", match::EvaluateMatcher(*smnet, gt, step));
   }
 
   using match::ReidColumn;

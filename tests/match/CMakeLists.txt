@@ -19,3 +19,7 @@ smnet_add_test(smnet_match_tools_test
     match_data_test.cc
     report_truth_test.cc
   LINKS smnet_match_tools)
+
+smnet_add_test(smnet_match_registration_test
+  SOURCES structure_registration_test.cc
+  LINKS smnet_match_registration smnet_sim)

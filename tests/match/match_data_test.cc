@@ -101,9 +101,9 @@ TEST(MatchData, PairsFollowTheIdentitiesAndPerfectMatchersScoreFull) {
     EXPECT_TRUE(state[uid] == sim::ObjectState::kAdded || !seen_in_a) << "uid " << uid;
   }
 
-  const ReidAccumulator l2 = EvaluateMatcher(HungarianL2Matcher(), data, {}, {});
+  const ReidAccumulator l2 = EvaluateMatcher(HungarianL2Matcher(), data, ChangeStep());
   EXPECT_DOUBLE_EQ(l2.Get(ReidMetric::kRank1, ReidGroup::kAll).mean, 1.0);
-  const ReidAccumulator oracle = EvaluateGroundTruthMatches(data, {}, {});
+  const ReidAccumulator oracle = EvaluateGroundTruthMatches(data, ChangeStep());
   EXPECT_DOUBLE_EQ(oracle.Get(ReidMetric::kMatchingAccuracy, ReidGroup::kAll).mean, 1.0);
   EXPECT_DOUBLE_EQ(oracle.Get(ReidMetric::kRank1, ReidGroup::kAll).mean, 1.0);
   EXPECT_LT(oracle.Get(ReidMetric::kJointPrecision, ReidGroup::kAll).mean, 1.0);  // the false positive

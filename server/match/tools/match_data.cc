@@ -72,7 +72,7 @@ int CountTruePairs(const MatchResult& match, const MatchEpisode& episode) {
 
 // Scores every episode with the match `match_of(e)` gives it.
 ReidAccumulator Evaluate(const MatchData& data, const std::function<MatchResult(size_t)>& match_of,
-                         const AlignmentOptions& alignment, const ChangeOptions& changes) {
+                         const ChangeStep& step) {
   ReidAccumulator accumulator;
   for (size_t e = 0; e < data.episodes.size(); ++e) {
     const MatchEpisode& episode = data.episodes[e];
@@ -80,7 +80,9 @@ ReidAccumulator Evaluate(const MatchData& data, const std::function<MatchResult(
     reid.match = match_of(e);
     // The change states are the product's (DetectChanges completes the match by geometry); the
     // re-identification metrics score the matcher's own match.
-    TourChanges detected = DetectChanges(episode.a, episode.b, reid.match, alignment, changes);
+    StructureAligner register_structure;
+    if (step.register_structure) register_structure = [&] { return step.register_structure(episode.id); };
+    TourChanges detected = DetectChanges(episode.a, episode.b, reid.match, step.alignment, step.change, register_structure);
     spdlog::debug("{}: {} of {} true pairs matched; {}", episode.id, CountTruePairs(reid.match, episode),
                   episode.pairs.size(), detected.alignment.BriefReport());
     reid.alignment = std::move(detected.alignment);
@@ -92,14 +94,23 @@ ReidAccumulator Evaluate(const MatchData& data, const std::function<MatchResult(
 
 }  // namespace
 
-ReidAccumulator EvaluateMatcher(const Matcher& matcher, const MatchData& data, const AlignmentOptions& alignment,
-                                const ChangeOptions& changes) {
-  return Evaluate(
-      data, [&](size_t e) { return matcher.Match(data.episodes[e].a, data.episodes[e].b); }, alignment, changes);
+std::function<std::optional<Yaw3d>(const std::string& episode_id)> DatasetStructureAligner(
+    const std::string& dataset_dir, const StructureRegistrationOptions& options) {
+  return [dataset_dir, options](const std::string& episode_id) -> std::optional<Yaw3d> {
+    const sim::Episode episode = sim::Dataset(dataset_dir).Load(episode_id);
+    const StructureRegistrationResult result = RegisterStructure(episode.a.cloud, episode.b.cloud, options);
+    spdlog::debug("{}: {}", episode_id, result.BriefReport());
+    if (!result.ok) return std::nullopt;
+    return result.b_from_a;
+  };
 }
 
-ReidAccumulator EvaluateGroundTruthMatches(const MatchData& data, const AlignmentOptions& alignment,
-                                           const ChangeOptions& changes) {
+ReidAccumulator EvaluateMatcher(const Matcher& matcher, const MatchData& data, const ChangeStep& step) {
+  return Evaluate(
+      data, [&](size_t e) { return matcher.Match(data.episodes[e].a, data.episodes[e].b); }, step);
+}
+
+ReidAccumulator EvaluateGroundTruthMatches(const MatchData& data, const ChangeStep& step) {
   return Evaluate(
       data,
       [&](size_t e) {
@@ -109,7 +120,7 @@ ReidAccumulator EvaluateGroundTruthMatches(const MatchData& data, const Alignmen
         for (const auto& [i, j] : episode.pairs) scores(i, j) = 1.0;
         return MakeMatchResult(std::move(scores), episode.pairs);
       },
-      alignment, changes);
+      step);
 }
 
 }  // namespace smnet::match

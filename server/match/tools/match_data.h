@@ -4,12 +4,14 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "server/detect/detection_io.h"
 #include "server/match/learned_matchers.h"
 #include "server/match/reid_metrics.h"
+#include "server/match/structure_registration.h"
 #include "sim/episode_io.h"
 
 namespace smnet::match {
@@ -26,14 +28,23 @@ struct MatchData {
 MatchData LoadMatchData(const sim::Dataset& dataset, sim::Split split, const detect::DetectionSet& maps,
                         int max_episodes, const IdentityOptions& identity);
 
-// Matches every episode with `matcher`, aligns the tours on the matched centroids, classifies the changes
-// and scores the result.
-ReidAccumulator EvaluateMatcher(const Matcher& matcher, const MatchData& data, const AlignmentOptions& alignment,
-                                const ChangeOptions& changes);
+// How the tools run the server's change step (DetectChanges): its options and, for episodes whose objects
+// do not align, the registration of the episode's tour clouds (empty: no fallback).
+struct ChangeStep {
+  AlignmentOptions alignment;
+  ChangeOptions change;
+  std::function<std::optional<Yaw3d>(const std::string& episode_id)> register_structure;
+};
+
+// RegisterStructure of an episode's two tour clouds, read from `dataset_dir` when asked; nullopt when it fails.
+std::function<std::optional<Yaw3d>(const std::string& episode_id)> DatasetStructureAligner(
+    const std::string& dataset_dir, const StructureRegistrationOptions& options);
+
+// Matches every episode with `matcher`, runs the change step and scores the result.
+ReidAccumulator EvaluateMatcher(const Matcher& matcher, const MatchData& data, const ChangeStep& step);
 
 // The GTmatch oracle: the same, with the true pairs of the detected objects as the matcher's result
 // (scores 1 for a true pair, 0 otherwise).
-ReidAccumulator EvaluateGroundTruthMatches(const MatchData& data, const AlignmentOptions& alignment,
-                                           const ChangeOptions& changes);
+ReidAccumulator EvaluateGroundTruthMatches(const MatchData& data, const ChangeStep& step);
 
 }  // namespace smnet::match
