@@ -138,6 +138,28 @@ TEST(DetectChangesTest, AlignsOnCandidatesAndPairsTheObjectsThatStayed) {
                                               ChangeState::kMoved, ChangeState::kAdded}));
 }
 
+TEST(DetectChangesTest, FallsBackOnTheStructureOnlyWhenTheObjectsDoNotAlign) {
+  const Revisit r = MakeRevisit();
+  AlignmentOptions alignment;
+  int calls = 0;
+  const StructureAligner structure = [&]() -> std::optional<Yaw3d> {
+    ++calls;
+    return r.b_from_a;
+  };
+  alignment.candidates_per_object = 0;  // the two matched pairs do not align: the structure does
+  const TourChanges fallback = DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), structure);
+  EXPECT_EQ(calls, 1);
+  ASSERT_TRUE(fallback.alignment.ok);
+  EXPECT_TRUE(fallback.aligned_by_structure);
+  EXPECT_EQ(fallback.match.pairs.size(), 5u);  // the static objects paired after the structure's alignment
+  alignment.candidates_per_object = 1;  // the objects align: the structure is not asked
+  EXPECT_FALSE(DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), structure).aligned_by_structure);
+  EXPECT_EQ(calls, 1);
+  alignment.candidates_per_object = 0;
+  const StructureAligner failing = [] { return std::optional<Yaw3d>(); };
+  EXPECT_FALSE(DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), failing).alignment.ok);
+}
+
 TEST(AddStaticPairsTest, PairsOnlyUnmatchedObjectsThatOverlapEnough) {
   const Revisit r = MakeRevisit();
   ChangeOptions options;
