@@ -50,7 +50,8 @@ std::vector<Sample> MakeSamples(const std::vector<LabeledScene>& scenes, const D
       for (size_t b = 0; b < scene.boxes.size(); ++b) samples.push_back({s, b, scene.boxes[b].box.center.head<2>()});
       continue;
     }
-    // Sliding crops: window centres on a grid of half the crop size, kept when they hold enough points.
+    // Sliding crops: window centres on a grid of half the crop size, kept when they hold enough points
+    // within the crop's height and its inscribed circle, which stays inside the crop at any yaw and flip.
     if (scene.cloud.empty()) continue;
     Eigen::Vector2f lo = scene.cloud.positions[0].head<2>(), hi = lo;
     for (const Eigen::Vector3f& p : scene.cloud.positions) {
@@ -58,11 +59,14 @@ std::vector<Sample> MakeSamples(const std::vector<LabeledScene>& scenes, const D
       hi = hi.cwiseMax(p.head<2>());
     }
     const Eigen::Vector2d step = 0.5 * options.crop.size.head<2>();
+    const double radius = step.minCoeff();
     for (double y = lo.y() + step.y(); y < hi.y() + step.y(); y += step.y()) {
       for (double x = lo.x() + step.x(); x < hi.x() + step.x(); x += step.x()) {
         int64_t count = 0;
         for (const Eigen::Vector3f& p : scene.cloud.positions) {
-          count += std::abs(p.x() - x) <= step.x() && std::abs(p.y() - y) <= step.y();
+          const double height = p.z() - scene.floor_z;
+          count += (p.head<2>().cast<double>() - Eigen::Vector2d(x, y)).norm() <= radius && height >= 0.0 &&
+                   height <= options.crop.size.z();
         }
         if (count >= options.val_detector.min_window_points) samples.push_back({s, 0, Eigen::Vector2d(x, y)});
       }

@@ -326,6 +326,28 @@ TEST(DetectorTrainer, ResumedRunEqualsUninterruptedRun) {
   fs::remove_all(resumed);
 }
 
+// Sliding-window crops at any yaw: a window is only kept when points lie where every rotation of its crop
+// covers them, so a scene with points only near a window's corners trains instead of failing mid-run.
+TEST(DetectorTrainer, SlidingCropsTrainWhateverTheRotation) {
+  LabeledScene scene = MakeBoxScene(2, 6000, 21);
+  // A cluster far out, where the grid's windows hold it only in their corners.
+  for (int i = 0; i < 600; ++i) {
+    scene.cloud.positions.emplace_back(11.9f + 0.0001f * i, 9.9f, 0.5f);
+    scene.cloud.colors.push_back({90, 90, 90});
+  }
+  DetectorTrainerOptions options = TinyTrainerOptions();
+  options.crops = "sliding";
+  options.crop.rotate = true;
+  options.crop.max_rotation = M_PI;
+  options.epochs = 1;
+  options.val_detector.min_window_points = 400;
+  const fs::path dir = TempDir("sliding");
+  const DetectorTrainingSummary summary = TrainDetector({scene}, {}, {"chair", "bag", "shoe"}, options, dir.string());
+  EXPECT_TRUE(summary.finished);
+  EXPECT_GT(summary.steps, 0);
+  fs::remove_all(dir);
+}
+
 TEST(DetectorTrainer, RejectsBadLabelsAndCheckpointsOfOtherOptions) {
   const std::vector<std::string> classes = {"chair", "bag", "shoe"};
   std::vector<LabeledScene> train = {MakeBoxScene(4, 8000, 14)};
