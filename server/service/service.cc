@@ -227,6 +227,23 @@ struct Service::Impl {
     }
   }
 
+  // Whether chunk `index` of a tour that exists is taken: not the rest of an upload that failed, nor a
+  // duplicate of a committed tour (idempotent). Chunk 0 of a failed tour restarts it clean.
+  bool TakesChunk(const std::string& env_name, const std::string& name, uint32_t index, Tour& tour) {
+    if (tour.state == TourState::kFailed && index != 0) return false;  // its status says why
+    if (tour.state == TourState::kFailed) {
+      try {
+        store.RemoveTour(EnvId(env_name), TourId(name));
+      } catch (const Error& e) {
+        spdlog::error("{}", e.what());
+        return false;
+      }
+      tour = Tour{};
+      return true;
+    }
+    return tour.state == TourState::kReceiving || tour.state == TourState::kBusy;
+  }
+
   // Accepts a commit whose chunks are all here: checks it against them, persists it and queues the tour.
   void Accept(const std::string& env_name, const std::string& name, Environment& env, Tour& tour,
               const proto::TourCommit& commit, Pending& pending) {
@@ -527,34 +544,14 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
   const std::string& env_name = chunk.environment;
   const std::string& name = chunk.tour;
   const std::string what = env_name + "/" + name + " chunk " + std::to_string(chunk.index);
-  bool refused = false;
   {
     std::lock_guard<std::mutex> guard(s.mutex);
-    Tour* admitted = s.FindOrAdmit(env_name, name, pending);
-    if (admitted == nullptr) refused = true;
+    Tour* tour = s.FindOrAdmit(env_name, name, pending);
+    if (tour != nullptr && !s.TakesChunk(env_name, name, chunk.index, *tour)) return;
   }
-  if (refused) {
+  if (!pending.statuses.empty()) {  // refused by a limit: FindOrAdmit's failed status
     s.Send(pending);
     return;
-  }
-  {
-    std::lock_guard<std::mutex> guard(s.mutex);
-    Tour& tour = s.environments.at(env_name).tours.at(name);
-    if (tour.state == TourState::kFailed && chunk.index != 0) {
-      return;  // the rest of an upload that already failed: its status says why
-    }
-    if (tour.state == TourState::kFailed) {
-      // Chunk 0 of a tour that failed: it is being uploaded again and starts clean.
-      try {
-        s.store.RemoveTour(EnvId(env_name), TourId(name));
-      } catch (const Error& e) {
-        spdlog::error("{}", e.what());
-        return;
-      }
-      tour = Tour{};
-    } else if (tour.state != TourState::kReceiving && tour.state != TourState::kBusy) {
-      return;  // a duplicate of a tour already committed: idempotent
-    }
   }
   // Checks that need no lock: limits, checksum, and the points themselves.
   std::string failure;

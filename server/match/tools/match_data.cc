@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <map>
+#include <memory>
 
 #include <spdlog/spdlog.h>
 
@@ -96,12 +97,17 @@ ReidAccumulator Evaluate(const MatchData& data, const std::function<MatchResult(
 
 std::function<std::optional<Yaw3d>(const std::string& episode_id)> DatasetStructureAligner(
     const std::string& dataset_dir, const StructureRegistrationOptions& options) {
-  return [dataset_dir, options](const std::string& episode_id) -> std::optional<Yaw3d> {
+  // The registration depends on the clouds alone, so each episode is registered once for all matchers.
+  auto done = std::make_shared<std::map<std::string, std::optional<Yaw3d>>>();
+  return [dataset_dir, options, done](const std::string& episode_id) -> std::optional<Yaw3d> {
+    const auto known = done->find(episode_id);
+    if (known != done->end()) return known->second;
     const sim::Episode episode = sim::Dataset(dataset_dir).Load(episode_id);
     const StructureRegistrationResult result = RegisterStructure(episode.a.cloud, episode.b.cloud, options);
     spdlog::debug("{}: {}", episode_id, result.BriefReport());
-    if (!result.ok) return std::nullopt;
-    return result.b_from_a;
+    std::optional<Yaw3d> b_from_a;
+    if (result.ok) b_from_a = result.b_from_a;
+    return (*done)[episode_id] = b_from_a;
   };
 }
 
