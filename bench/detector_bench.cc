@@ -1,11 +1,12 @@
 // Detector speed on CPU: one VoteNet forward over 20k-point windows for the CPU and reference presets
 // (latency per window at batch 1 and 4), and sliding-window detection over a whole ~2M-point tour of
-// 24 x 18 m (a 3 x 3 grid of the seeded synthetic room). Weights are random: speed does not depend on them.
+// 24 x 18 m (a 3 x 3 grid of the seeded synthetic room) with its peak memory. Weights are random: speed does not depend on them.
 // Run: ./build/bin/detector_bench --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
 #include <torch/torch.h>
 
+#include "bench/process_memory.h"
 #include "server/detect/cpu_allocator.h"
 #include "server/detect/detector.h"
 #include "server/detect/detector_model.h"
@@ -67,10 +68,15 @@ void BM_WholeTour(benchmark::State& state) {
   options.score_threshold = 0.99;
   const Detector detector(RandomModel(false), options);
   DetectionSummary summary;
+  const double resident_before = bench::ResidentBytes();
+  bench::ResetPeakResident();
   for (auto _ : state) {
     std::vector<Detection> detections = detector.Detect(tour, &summary);
     benchmark::DoNotOptimize(detections.data());
   }
+  // The process's peak resident size during detection, and how far above the loaded tour and model it went.
+  state.counters["peak_MiB"] = bench::PeakResidentBytes() / (1 << 20);
+  state.counters["peak_above_start_MiB"] = (bench::PeakResidentBytes() - resident_before) / (1 << 20);
   state.counters["points"] = static_cast<double>(summary.input_points);
   state.counters["windows"] = summary.windows_run;
   state.counters["Mpoints_per_s"] = static_cast<double>(summary.input_points) / summary.seconds / 1e6;

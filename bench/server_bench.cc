@@ -12,9 +12,9 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <thread>
 
+#include "bench/process_memory.h"
 #include "common/options.h"
 #include "proto/bus.h"
 #include "proto/tour_chunks.h"
@@ -28,21 +28,7 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-// Resident set size of this process, bytes.
-double ResidentBytes() {
-  std::ifstream status("/proc/self/status");
-  std::string key;
-  while (status >> key) {
-    if (key == "VmRSS:") {
-      double kib = 0;
-      status >> kib;
-      return kib * 1024.0;
-    }
-    status.ignore(1 << 20, '\n');
-  }
-  return 0.0;
-}
-
+using bench::ResidentBytes;
 
 struct Server {
   Server() : bus(Options()), outbox(bus) {

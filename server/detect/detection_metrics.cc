@@ -86,6 +86,7 @@ void DetectionEvalOptions::Check() const {
 void ReadOptions(const OptionsNode& node, DetectionEvalOptions* options) {
   node.Get("num_classes", &options->num_classes);
   node.Get("iou_thresholds", &options->iou_thresholds);
+  node.Get("per_class_proposals", &options->per_class_proposals);
 }
 
 DetectionEvaluator::DetectionEvaluator(const DetectionEvalOptions& options) : options_(options) {
@@ -134,16 +135,19 @@ void DetectionEvaluator::AddScene(const std::vector<Detection>& predictions, con
     for (Eigen::Index g = 0; g < num_truth; ++g) iou(d, g) = BoxIoU3D(predictions[d].box, truth[g].box);
   }
 
-  // Average precision: each prediction joins the ranking of its class with its same-class overlaps.
+  // Average precision: each prediction joins the ranking of its class (or of every class) with its
+  // overlaps of that class.
   for (Eigen::Index d = 0; d < num_predictions; ++d) {
-    RankedPrediction ranked;
-    ranked.score = predictions[d].score;
-    for (Eigen::Index g = 0; g < num_truth; ++g) {
-      if (truth[g].label == predictions[d].label && iou(d, g) > 0.0) {
-        ranked.overlaps.emplace_back(num_truth_boxes_ + g, iou(d, g));
+    const Detection& p = predictions[d];
+    const bool every_class = options_.per_class_proposals && !p.class_probabilities.empty();
+    for (int c = every_class ? 0 : p.label; c < (every_class ? num_classes : p.label + 1); ++c) {
+      RankedPrediction ranked;
+      ranked.score = every_class ? p.score * p.class_probabilities[c] : p.score;
+      for (Eigen::Index g = 0; g < num_truth; ++g) {
+        if (truth[g].label == c && iou(d, g) > 0.0) ranked.overlaps.emplace_back(num_truth_boxes_ + g, iou(d, g));
       }
+      predictions_[c].push_back(std::move(ranked));
     }
-    predictions_[predictions[d].label].push_back(std::move(ranked));
   }
   for (const GroundTruthBox& t : truth) ++num_ground_truth_[t.label];
   num_truth_boxes_ += num_truth;

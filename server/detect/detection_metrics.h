@@ -33,12 +33,16 @@ struct DetectionEvalOptions {
   // 3D IoU thresholds, each in (0, 1], at which average precision is computed; a prediction is a true
   // positive at threshold t when its IoU with its matched ground-truth box is >= t.
   std::vector<double> iou_thresholds = {0.25, 0.5};
+  // VoteNet's evaluation protocol (its `per_class_proposal`): a prediction with class probabilities joins
+  // the AP ranking of every class c with score * class_probabilities[c], not only that of its label with its
+  // score. OMQ is unaffected.
+  bool per_class_proposals = false;
 
   // Throws OptionsError naming the field that is out of range.
   void Check() const;
 };
 
-// Reads the keys num_classes and iou_thresholds of `node` into `options`.
+// Reads the keys num_classes, iou_thresholds and per_class_proposals of `node` into `options`.
 void ReadOptions(const OptionsNode& node, DetectionEvalOptions* options);
 
 // Average precision at one IoU threshold.
@@ -94,7 +98,8 @@ struct DetectionEvalSummary {
 
 // Accumulates scenes and computes the metrics over all of them.
 //
-// Average precision (VOC style, per class and threshold): the predictions of the class over all scenes are
+// Average precision (VOC style, per class and threshold): the predictions of the class (with
+// per_class_proposals, every prediction with class probabilities, at score * probability) over all scenes are
 // ranked by descending score (ties keep the order of AddScene calls, then of the predictions within a
 // scene); in rank order each is matched to the still unused ground-truth box of its class in its scene with
 // the highest IoU (ties: the lower index), and is a true positive, using that box up, when that IoU is

@@ -105,6 +105,8 @@ void DetectorOptions::Check() const {
   }
   CheckOptionRange("DetectorOptions", "window_points", window_points, 16, 1000000);
   CheckOptionRange("DetectorOptions", "min_window_points", min_window_points, 1, 100000000);
+  CheckOptionRange("DetectorOptions", "proposal_margin", proposal_margin, 0.0,
+                   0.5 * std::min(window_size.x() - window_stride.x(), window_size.y() - window_stride.y()));
   CheckOptionRange("DetectorOptions", "batch_size", batch_size, 1, 256);
   CheckOptionRange("DetectorOptions", "score_threshold", score_threshold, 0.0, 1.0);
   nms.Check();
@@ -125,6 +127,7 @@ void ReadOptions(const OptionsNode& node, DetectorOptions* options) {
   }
   node.Get("window_points", &options->window_points);
   node.Get("min_window_points", &options->min_window_points);
+  node.Get("proposal_margin", &options->proposal_margin);
   node.Get("batch_size", &options->batch_size);
   node.Get("score_threshold", &options->score_threshold);
   if (node.Has("nms")) ReadOptions(node.Child("nms"), &options->nms);
@@ -256,9 +259,8 @@ std::vector<Detection> Detector::Detect(const PointCloud& cloud, DetectionSummar
           for (Detection& d : DecodeProposals(output, mean_sizes, b, source)) {
             ++stats.proposals;
             if (d.score < options.score_threshold) continue;
-            // Proposals centred outside their window see only part of their object; a neighbour covers it.
-            if (std::abs(d.box.center.x()) > 0.5 * options.window_size.x() ||
-                std::abs(d.box.center.y()) > 0.5 * options.window_size.y()) {
+            if (std::abs(d.box.center.x()) > 0.5 * options.window_size.x() - options.proposal_margin ||
+                std::abs(d.box.center.y()) > 0.5 * options.window_size.y() - options.proposal_margin) {
               continue;
             }
             d.box.center += Eigen::Vector3d(w.center.x(), w.center.y(), w.bottom_z);

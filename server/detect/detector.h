@@ -35,6 +35,10 @@ struct DetectorOptions {
   // fewest points that make a window worth running; emptier windows are skipped.
   int window_points = 20000;
   int min_window_points = 500;
+  // A window keeps the proposals centred at least this far inside its x and y edges, metres; the others
+  // see only part of their object and a neighbouring window covers them. At most half of size - stride,
+  // so that the kept regions still cover the plane.
+  double proposal_margin = 0.0;
   // Windows per forward pass.
   int batch_size = 4;
   // Keep proposals with objectness probability at least this (paper: 0.99), then greedy 3D NMS of the

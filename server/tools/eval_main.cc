@@ -37,6 +37,7 @@ struct DetectArgs {
   std::string save_pred, save_gt, report;
   std::vector<double> score_thresholds;
   double threshold = -1.0;
+  bool per_class_proposals = false;
 };
 
 // The predictions with score at least `threshold`.
@@ -99,6 +100,7 @@ int EvalDetect(const DetectArgs& args) {
   if (!args.save_gt.empty()) WriteTruthSet(args.save_gt, truth);
   DetectionEvalOptions eval;
   eval.num_classes = static_cast<int>(truth.classes.size());
+  eval.per_class_proposals = args.per_class_proposals;
   const DetectionEvalSummary summary = EvaluateFiles(predictions, truth, eval);
   std::string report = summary.BriefReport(truth.classes);
   if (!args.score_thresholds.empty()) {
@@ -301,6 +303,8 @@ int main(int argc, char** argv) {
   cmd->add_option("--score-thresholds", args.score_thresholds,
                   "also score the predictions above each of these confidences (choosing the object map's threshold)")
       ->check(CLI::Range(0.0, 1.0));
+  cmd->add_flag("--per-class-proposals", args.per_class_proposals,
+                "rank each prediction in every class at score x class probability (VoteNet's evaluation)");
   MatchArgs match_args;
   CLI::App* mcmd = app.add_subcommand("match", "rank@1/5, mAP, matching and joint accuracy of matchers");
   mcmd->add_option("--dataset", match_args.dataset, "dataset directory")->required()->check(CLI::ExistingDirectory);

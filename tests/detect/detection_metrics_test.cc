@@ -237,6 +237,29 @@ TEST(DetectionMetrics, ClassesWithoutGroundTruthAreExcluded) {
   EXPECT_DOUBLE_EQ(t.recall, 0.5);
 }
 
+TEST(DetectionMetrics, PerClassProposalsRankEachPredictionInEveryClass) {
+  // A class-1 object predicted as class 0 (p = 0.6 / 0.4), a correct class-0 prediction, and one without
+  // class probabilities, which joins its label's ranking only.
+  Scene scene;
+  scene.truth = {{MakeBox(0, 0, 0.5), 1}, {MakeBox(3, 0, 0.5), 0}};
+  scene.predictions = {MakeDetection(MakeBox(0, 0, 0.5), 0, 0.9, {0.6f, 0.4f}),
+                       MakeDetection(MakeBox(3, 0, 0.5), 0, 0.5, {1.0f, 0.0f}),
+                       MakeDetection(MakeBox(6, 0, 0.5), 1, 0.2)};
+  const DetectionEvalSummary by_label = Evaluate({scene}, Options(2));
+  // Class 0: FP (0.9), TP (0.5); class 1: FP (0.2) only.
+  EXPECT_DOUBLE_EQ(by_label.thresholds[0].average_precision[0], 0.5);
+  EXPECT_DOUBLE_EQ(by_label.thresholds[0].average_precision[1], 0.0);
+  DetectionEvalOptions options = Options(2);
+  options.per_class_proposals = true;
+  const DetectionEvalSummary per_class = Evaluate({scene}, options);
+  // Class 0: FP (0.54), TP (0.5); class 1: TP (0.36), FP (0.2), FP (0.0).
+  EXPECT_DOUBLE_EQ(per_class.thresholds[0].average_precision[0], 0.5);
+  EXPECT_DOUBLE_EQ(per_class.thresholds[0].average_precision[1], 1.0);
+  EXPECT_DOUBLE_EQ(per_class.thresholds[0].mean_average_precision, 0.75);
+  EXPECT_EQ(per_class.num_predictions, (std::vector<int64_t>{2, 3}));
+  EXPECT_DOUBLE_EQ(per_class.omq.omq, by_label.omq.omq);
+}
+
 TEST(DetectionMetrics, NothingToEvaluateIsUndefined) {
   DetectionEvaluator evaluator(Options(2));
   evaluator.AddScene({}, {});

@@ -244,6 +244,25 @@ TEST(Detector, ThresholdEmptyCloudAndBadPoints) {
   EXPECT_THROW(Detector(TinyModel(5), options), OptionsError);
 }
 
+TEST(Detector, ProposalMarginKeepsOnlyProposalsCentredInsideTheirWindow) {
+  const LabeledScene scene = MakeBoxScene(4, 20000, 7);
+  DetectorOptions options = TinyDetectorOptions();
+  DetectionSummary whole, inner;
+  Detector(TinyModel(4), options).Detect(scene.cloud, &whole);
+  options.proposal_margin = 1.0;  // the largest for 4 m windows at stride 2: the kept 2 x 2 m cells tile the plane
+  Detector(TinyModel(4), options).Detect(scene.cloud, &inner);
+  EXPECT_EQ(inner.proposals, whole.proposals);
+  EXPECT_LT(inner.above_threshold, whole.above_threshold);
+  EXPECT_GT(inner.above_threshold, 0);
+  options.proposal_margin = 1.01;
+  try {
+    Detector(TinyModel(4), options);
+    FAIL() << "a margin that leaves gaps between the windows was accepted";
+  } catch (const OptionsError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("proposal_margin"));
+  }
+}
+
 TEST(Detector, DescribesGivenBoxesFromTheSeedsInside) {
   const LabeledScene scene = MakeBoxScene(3, 20000, 9);
   const Detector detector(TinyModel(6), TinyDetectorOptions());

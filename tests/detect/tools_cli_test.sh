@@ -49,6 +49,15 @@ for split in train test; do
   "$bin/smnet-detect" --dataset "$data" --split "$split" --model "$model" --config "$work/tiny.yaml" \
     --out "$work/maps-$split.json" 2>/dev/null
 done
+[ ! -e "$work/maps-test.json.partial" ] || fail "smnet-detect left its partial file behind"
+# A partial file is resumed; a finished output is not, so that a rerun with other options detects again.
+cp "$work/maps-test.json" "$work/again.json.partial"
+"$bin/smnet-detect" --dataset "$data" --split test --model "$model" --config "$work/tiny.yaml" \
+  --out "$work/again.json" 2>"$work/again.log"
+grep -q "2 tours already detected" "$work/again.log" || fail "the partial file was not resumed: $(tail -2 "$work/again.log")"
+"$bin/smnet-detect" --dataset "$data" --split test --model "$model" --config "$work/tiny.yaml" \
+  --out "$work/again.json" 2>"$work/again.log"
+! grep -q "resuming" "$work/again.log" || fail "a finished output was resumed: $(tail -2 "$work/again.log")"
 # The untrained model finds nothing real, so the matchers learn from ground-truth-box maps (GTbox style).
 for split in train test; do
   "$bin/smnet-detect" --dataset "$data" --split "$split" --model "$model" --config "$work/tiny.yaml" --gt-boxes \

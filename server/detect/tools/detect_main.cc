@@ -19,8 +19,9 @@
 
 namespace {
 
-// Detects both tours of every episode of `split`, saving `out_path` every few episodes so that a stopped
-// run resumes: scenes already in the file are not detected again.
+// Detects both tours of every episode of `split` into `out_path`. Progress goes to `out_path`.partial every
+// few episodes, so that a stopped run resumes from it, and the partial file is renamed to `out_path` when the
+// split is done: a finished output is never resumed, so a run with other options detects every tour again.
 // With `gt_boxes` the "detections" are the ground-truth boxes of the objects each tour observed, with the
 // detector's descriptors of those boxes (the GTbox oracle of the matcher's evaluation).
 void DetectDataset(const smnet::detect::Detector& detector, const std::string& dataset_dir, const std::string& split_name,
@@ -30,11 +31,12 @@ void DetectDataset(const smnet::detect::Detector& detector, const std::string& d
   detect::DetectionSet set;
   set.classes = detector.class_names();
   std::set<std::string> done;
-  if (fs::exists(out_path)) {
-    set = detect::ReadDetectionSet(out_path);
-    if (set.classes != detector.class_names()) throw InputError(out_path + ": written with another model's classes");
+  const std::string partial_path = out_path + ".partial";
+  if (fs::exists(partial_path)) {
+    set = detect::ReadDetectionSet(partial_path);
+    if (set.classes != detector.class_names()) throw InputError(partial_path + ": written with another model's classes");
     for (const detect::DetectionScene& scene : set.scenes) done.insert(scene.id);
-    spdlog::info("resuming {}: {} tours already detected", out_path, done.size());
+    spdlog::info("resuming {}: {} tours already detected", partial_path, done.size());
   }
   const sim::Dataset dataset(dataset_dir);
   std::vector<sim::ManifestEntry> entries = dataset.Episodes(sim::ParseSplit(split_name));
@@ -66,11 +68,12 @@ void DetectDataset(const smnet::detect::Detector& detector, const std::string& d
       seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       ++detected;
     }
-    if (detected % 16 == 0 || i + 1 == entries.size()) detect::WriteDetectionSet(out_path, set);
+    if (detected % 16 == 0) detect::WriteDetectionSet(partial_path, set);
     spdlog::info("{}/{} episodes of {}, {:.1f} s per tour", i + 1, entries.size(), split_name,
                  detected > 0 ? seconds / detected : 0.0);
   }
   detect::WriteDetectionSet(out_path, set);
+  fs::remove(partial_path);
   spdlog::info("wrote {} tours to {}", set.scenes.size(), out_path);
 }
 
