@@ -43,23 +43,27 @@ training:
   seed: 2024
 
 # Detection for mAP (validation and smnet-eval detect): a low threshold so that AP sees the whole
-# ranking, class-aware NMS at IoU 0.25 (VoteNet's evaluation protocol).
+# ranking, class-aware NMS at IoU 0.25 (VoteNet's evaluation protocol), and the product's window margin.
 val_detector:
   score_threshold: 0.05
   nms: {iou_threshold: 0.25, class_aware: true}
+  proposal_margin: 1.0
 
-# Detection in the product (the object map): 3D NMS at the paper's IoU 0.05, but the confidence threshold at
-# 0.8 instead of the paper's 0.99: our model's objectness is less confident, and on 6 val episodes 0.99 kept
-# 60 detections (recall@25 0.06, OMQ 0.06) where 0.8 gives the best OMQ (0.29; recall 0.45, precision 0.34):
+# Detection in the product (the object map): 3D NMS at the paper's IoU 0.05, each window keeping only the
+# proposals centred 1 m inside its edges, and the confidence threshold at 0.4 instead of the paper's 0.99: our
+# model's objectness is less confident. On the first 6 val episodes (12 tours, 294 objects), 0.99 keeps 60
+# detections (OMQ 0.06); with the margin, 0.4 gives the best OMQ, 0.356 (precision@25 0.42, recall@25 0.51),
+# where the best without it was 0.288 at 0.8 (393 detections, precision 0.34, recall 0.45):
 #   smnet-eval detect --dataset data/smnet-medium-2024 --split val --max-episodes 6 \
-#     --model models/detector-cpu-2024.pt --section detector --threshold 0.3 --score-thresholds 0.3 0.5 0.7 0.8 0.9 0.99
+#     --model models/detector-cpu-2024.pt --section detector --threshold 0.2 --score-thresholds 0.2 0.3 0.4 0.5 0.6
 detector:
   window_size: [4.0, 4.0, 3.0]
   window_stride: [2.0, 2.0, 1.5]
   window_points: 20000
   min_window_points: 500
+  proposal_margin: 1.0      # metres, at most (window_size - window_stride) / 2
   batch_size: 4
-  score_threshold: 0.8
+  score_threshold: 0.4
   nms: {iou_threshold: 0.05, class_aware: false}
   floor_quantile: 0.005
   descriptor: seeds         # seeds (paper 4.1), proposal (appendix) or none

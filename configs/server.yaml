@@ -4,7 +4,7 @@ service:
   server_id: smnet-server
   detector_model: models/detector-cpu-2024.pt
   detector_config: configs/detector.yaml
-  detector_section: detector               # the paper's 0.99 threshold and 3D NMS at IoU 0.05
+  detector_section: detector               # the product options: threshold, window margin, 3D NMS at IoU 0.05
   matcher: models/matcher-smnet.pt         # or h-l2
   tour_workers: 1                          # tours processed at once, each of another environment
   detector_threads: 0                      # LibTorch threads per detection (0: every core)

@@ -34,10 +34,14 @@ for kind in h1l h2l h3l sinkhorn smnet; do
     "$bin/smnet-train" matcher --kind "$kind" --dataset "$dataset" --maps "$runs/maps-train.json" --out "models/matcher-$kind.pt"
 done
 
-# mAP with the val_detector options (low threshold); OMQ of the product's object maps (the test maps above).
+# mAP with the val_detector options (low threshold), ranking each prediction by its label (detector-test.txt)
+# and in every class as VoteNet's evaluation does (detector-test-votenet.txt); OMQ of the product's object
+# maps (the test maps above).
 [[ -f $runs/eval/detector-test.txt ]] ||
   "$bin/smnet-eval" detect --dataset "$dataset" --split test --model "$detector" --save-gt "$runs/eval/test-boxes.json" \
-    --report "$runs/eval/detector-test.txt"
+    --save-pred "$runs/eval/detector-test-pred.json" --report "$runs/eval/detector-test.txt"
+"$bin/smnet-eval" detect --pred "$runs/eval/detector-test-pred.json" --gt "$runs/eval/test-boxes.json" \
+  --per-class-proposals --report "$runs/eval/detector-test-votenet.txt"
 "$bin/smnet-eval" detect --pred "$runs/maps-test.json" --gt "$runs/eval/test-boxes.json" \
   --report "$runs/eval/detector-test-product.txt"
 "$bin/smnet-eval" tables --dataset "$dataset" --split test --maps "$runs/maps-test.json" \

@@ -33,6 +33,7 @@ struct DetectorArgs {
   std::string crops;
   bool no_color = false;
   bool no_augment = false;
+  bool no_schedule = false;
   int load_threads = 0;
 };
 
@@ -50,6 +51,10 @@ int TrainDetectorCommand(const DetectorArgs& args) {
   if (args.no_augment) {
     options.crop.flip = false;
     options.crop.rotate = false;
+  }
+  if (args.no_schedule) {
+    options.warmup_steps = 0;
+    options.final_lr_fraction = 1.0;
   }
   options.Check();
   const std::vector<std::string> class_names = CatalogClassNames(args.categories);
@@ -134,6 +139,7 @@ int main(int argc, char** argv) {
   cmd->add_option("--crops", detector.crops, "override training.crops")->check(CLI::IsMember({"object_centred", "sliding"}));
   cmd->add_flag("--no-color", detector.no_color, "drop rgb from the input (appendix ablation)");
   cmd->add_flag("--no-augment", detector.no_augment, "no flips or rotations (appendix ablation)");
+  cmd->add_flag("--no-schedule", detector.no_schedule, "a constant learning rate: no warm-up, no decay (appendix ablation)");
   cmd->add_option("--load-threads", detector.load_threads, "threads reading episodes (0: all cores)")->check(CLI::NonNegativeNumber);
 
   MatcherArgs matcher;

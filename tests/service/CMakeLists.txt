@@ -3,7 +3,7 @@ smnet_add_test(smnet_service_test
   LINKS smnet_service)
 
 # smnet-server as its own process with the shipped models, driven over loopback DDS. Its episode's report
-# agreed with the ground truth on 21 of 40 objects (0.525); the floor is below that.
+# agreed with the ground truth on 19 of 40 objects (0.475); the floor is below that.
 smnet_add_test(smnet_server_process_test
   SOURCES server_process_test.cc
   LINKS smnet_proto smnet_match_tools smnet_sim
