@@ -1,6 +1,7 @@
 // Detector speed on CPU: one VoteNet forward over 20k-point windows for the CPU and reference presets
 // (latency per window at batch 1 and 4), and sliding-window detection over a whole ~2M-point tour of
-// 24 x 18 m (a 3 x 3 grid of the seeded synthetic room) with its peak memory. Weights are random: speed does not depend on them.
+// 24 x 18 m (a 3 x 3 grid of the seeded synthetic room) with its peak memory. Weights are random: speed
+// does not depend on them.
 // Run: ./build/bin/detector_bench --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 

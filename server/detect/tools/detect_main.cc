@@ -20,8 +20,8 @@
 namespace {
 
 // Detects both tours of every episode of `split` into `out_path`. Progress goes to `out_path`.partial every
-// few episodes, so that a stopped run resumes from it, and the partial file is renamed to `out_path` when the
-// split is done: a finished output is never resumed, so a run with other options detects every tour again.
+// few episodes, so that a stopped run resumes from it, and the partial file is removed once `out_path` is
+// written: a finished output is never resumed, so a run with other options detects every tour again.
 // With `gt_boxes` the "detections" are the ground-truth boxes of the objects each tour observed, with the
 // detector's descriptors of those boxes (the GTbox oracle of the matcher's evaluation).
 void DetectDataset(const smnet::detect::Detector& detector, const std::string& dataset_dir, const std::string& split_name,
@@ -68,7 +68,7 @@ void DetectDataset(const smnet::detect::Detector& detector, const std::string& d
       seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       ++detected;
     }
-    if (detected % 16 == 0) detect::WriteDetectionSet(partial_path, set);
+    if (detected > 0 && detected % 16 == 0) detect::WriteDetectionSet(partial_path, set);
     spdlog::info("{}/{} episodes of {}, {:.1f} s per tour", i + 1, entries.size(), split_name,
                  detected > 0 ? seconds / detected : 0.0);
   }
