@@ -140,7 +140,9 @@ void DetectionEvaluator::AddScene(const std::vector<Detection>& predictions, con
   for (Eigen::Index d = 0; d < num_predictions; ++d) {
     const Detection& p = predictions[d];
     const bool every_class = options_.per_class_proposals && !p.class_probabilities.empty();
-    for (int c = every_class ? 0 : p.label; c < (every_class ? num_classes : p.label + 1); ++c) {
+    const int first_class = every_class ? 0 : p.label;
+    const int end_class = every_class ? num_classes : p.label + 1;
+    for (int c = first_class; c < end_class; ++c) {
       RankedPrediction ranked;
       ranked.score = every_class ? p.score * p.class_probabilities[c] : p.score;
       for (Eigen::Index g = 0; g < num_truth; ++g) {
