@@ -20,6 +20,7 @@
 #include "proto/tour_chunks.h"
 #include "server/service/dds_front_end.h"
 #include "server/service/service.h"
+#include "tests/testing/dds_domain.h"
 #include "tests/testing/synthetic.h"
 
 namespace smnet::service {
@@ -48,7 +49,7 @@ struct Server {
   }
   static proto::BusOptions Options() {
     proto::BusOptions options;
-    options.domain_id = static_cast<int>(getpid() % 200) + 10;
+    options.domain_id = smnet::testing::ClaimTestDomain();
     options.config_file = "configs/cyclonedds.xml";
     return options;
   }

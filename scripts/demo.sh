@@ -10,7 +10,9 @@ bin=${SMNET_BIN:-build/bin}
 out=${1:-runs/demo}
 seed=${DEMO_SEED:-7}
 preset=${DEMO_PRESET:-medium}
-domain=$(( $$ % 200 + 10 ))
+. scripts/dds-domain.sh
+claim_dds_domain
+domain=$dds_domain
 for f in models/detector-cpu-2024.pt models/matcher-smnet.pt; do
   [ -f "$f" ] || { echo "demo: $f is missing (the shipped models; see models/*.md)" >&2; exit 1; }
 done

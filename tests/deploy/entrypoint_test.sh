@@ -12,7 +12,9 @@ trap cleanup EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
 export SMNET_SERVER=$bin/smnet-server SMNET_CLI=$bin/smnet
-export SMNET_CONFIG=${2:-configs/server.yaml} SMNET_DATA_DIR=$work/data SMNET_DOMAIN=$(( $$ % 200 + 10 ))
+. scripts/dds-domain.sh
+claim_dds_domain
+export SMNET_CONFIG=${2:-configs/server.yaml} SMNET_DATA_DIR=$work/data SMNET_DOMAIN=$dds_domain
 export SMNET_DDS_INTERFACE=lo SMNET_DDS_PEERS= TMPDIR=$work
 
 start=$(date +%s)

@@ -1,5 +1,5 @@
 # The second process of the cross-process bus tests (bus_cross_process_test.cc starts it).
-smnet_add_executable(smnet_proto_peer SOURCES proto_peer_main.cc LINKS smnet_proto)
+smnet_add_executable(smnet_proto_peer SOURCES proto_peer_main.cc LINKS smnet_proto smnet_testing)
 
 smnet_add_test(smnet_proto_test
   SOURCES

@@ -388,5 +388,23 @@ TEST(BusConfigTest, ConfigurationCycloneRejectsIsNamed) {
   std::remove(path.c_str());
 }
 
+// The domain this test process claimed is refused to a script that asks for it first (scripts/dds-domain.sh).
+TEST(TestDomainTest, AClaimedDomainIsSkippedByTheDemoScriptsClaim) {
+  const int domain = smnet::testing::ClaimTestDomain();
+  EXPECT_GE(domain, 10);
+  EXPECT_LE(domain, 209);
+  EXPECT_EQ(smnet::testing::ClaimTestDomain(), domain);
+  const std::string command = "bash -c '. scripts/dds-domain.sh && claim_dds_domain " + std::to_string(domain) +
+                              " && echo $dds_domain'";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  int script_domain = -1;
+  EXPECT_EQ(std::fscanf(pipe, "%d", &script_domain), 1);
+  EXPECT_EQ(pclose(pipe), 0);
+  EXPECT_NE(script_domain, domain);
+  EXPECT_GE(script_domain, 10);
+  EXPECT_LE(script_domain, 209);
+}
+
 }  // namespace
 }  // namespace smnet::proto

@@ -1,5 +1,6 @@
-// What the bus tests share: a domain and instance keys of their own process, so that CTest can run
-// tests in parallel without one reading another's samples, and the payload the peer process sends.
+// What the bus tests share: a domain of their own (tests/testing/dds_domain.h) and instance keys of their own
+// process, so that CTest can run tests in parallel without one reading another's samples, and the payload the
+// peer process sends.
 #pragma once
 
 #include <unistd.h>
@@ -10,18 +11,16 @@
 
 #include "common/random.h"
 #include "proto/bus.h"
+#include "tests/testing/dds_domain.h"
 
 namespace smnet::proto::testing {
 
 // The loopback configuration of the repository, relative to the source root CTest runs tests in.
 constexpr const char* kConfigFile = "configs/cyclonedds.xml";
 
-// A domain id from this process's id, 10 to 209.
-inline int TestDomainId() { return static_cast<int>(getpid() % 200) + 10; }
-
 inline BusOptions TestBusOptions() {
   BusOptions options;
-  options.domain_id = TestDomainId();
+  options.domain_id = smnet::testing::ClaimTestDomain();
   options.config_file = kConfigFile;
   options.max_blocking_s = 5.0;
   return options;

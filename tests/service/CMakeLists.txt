@@ -6,7 +6,7 @@ smnet_add_test(smnet_service_test
 # agreed with the ground truth on 19 of 40 objects (0.475); the floor is below that.
 smnet_add_test(smnet_server_process_test
   SOURCES server_process_test.cc
-  LINKS smnet_proto smnet_match_tools smnet_sim
+  LINKS smnet_proto smnet_match_tools smnet_sim smnet_testing
   LABELS integration)
 target_compile_definitions(smnet_server_process_test PRIVATE SMNET_SERVER_BINARY="$<TARGET_FILE:smnet-server>"
                            SERVER_MIN_STATE_AGREEMENT=0.4)

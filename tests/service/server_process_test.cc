@@ -23,6 +23,7 @@
 #include "server/match/tools/report_truth.h"
 #include "sim/assets.h"
 #include "sim/episode.h"
+#include "tests/testing/dds_domain.h"
 
 namespace smnet::service {
 namespace {
@@ -33,13 +34,13 @@ using std::chrono::seconds;
 
 const char* const kServer = SMNET_SERVER_BINARY;
 
-int DomainId() { return static_cast<int>(getpid() % 200) + 10; }
+int DomainId() { return smnet::testing::ClaimTestDomain(); }
 
 // A running smnet-server; killed (SIGKILL) if the test did not stop it.
 class ServerProcess {
  public:
   ServerProcess(const std::string& config, const std::string& data_dir) {
-    const std::string domain = std::to_string(DomainId());  // before fork: the child has another pid
+    const std::string domain = std::to_string(DomainId());  // claimed before fork, by this process
     pid_ = fork();
     if (pid_ == 0) {
       execl(kServer, kServer, "--config", config.c_str(), "--data-dir", data_dir.c_str(), "--domain", domain.c_str(),
