@@ -1,4 +1,5 @@
-# The service layer and the processing stages under it.
+# The service layer and the processing stages under it, over the LibTorch file layer they share.
+add_subdirectory(torch_io)
 add_subdirectory(detect)
 add_subdirectory(match)
 

@@ -19,7 +19,7 @@ smnet_add_library(smnet_detect
     votenet_loss.cc
     votenet_model.cc
     votenet_options.cc
-  LINKS smnet_common smnet_detect_metrics ${TORCH_LIBRARIES}
+  LINKS smnet_common smnet_detect_metrics smnet_torch_io ${TORCH_LIBRARIES}
   PRIVATE_LINKS TBB::tbb spdlog::spdlog)
 
 # Dataset episodes as labelled scenes, for the tools only (the library itself does not read episodes).

@@ -4,14 +4,15 @@
 #include <sstream>
 
 #include "common/error.h"
-#include "common/file_io.h"
 #include "common/options.h"
+#include "server/torch_io/model_archive.h"
 
 namespace smnet::detect {
 namespace {
 
 constexpr const char* kKind = "smnet.detector";
 constexpr int64_t kVersion = 1;
+constexpr const char* kWhat = "detector model";
 
 std::string IntList(const std::vector<int>& values) {
   std::ostringstream out;
@@ -19,19 +20,6 @@ std::string IntList(const std::vector<int>& values) {
   for (size_t i = 0; i < values.size(); ++i) out << (i ? ", " : "") << values[i];
   out << "]";
   return out.str();
-}
-
-template <typename T>
-T ReadValue(torch::serialize::InputArchive* archive, const char* key, const std::string& source) {
-  c10::IValue value;
-  if (!archive->try_read(key, value)) throw InputError(source + ": not a detector model (no '" + key + "' entry)");
-  if constexpr (std::is_same_v<T, std::string>) {
-    if (!value.isString()) throw InputError(source + ": entry '" + key + "' is not a string");
-    return value.toStringRef();
-  } else {
-    if (!value.isInt()) throw InputError(source + ": entry '" + key + "' is not an integer");
-    return value.toInt();
-  }
 }
 
 }  // namespace
@@ -63,8 +51,7 @@ std::string VoteNetOptionsToYaml(const VoteNetOptions& options) {
 
 void WriteDetectorModel(const DetectorModel& model, torch::serialize::OutputArchive* archive) {
   SMNET_CHECK(model.net);
-  archive->write("kind", c10::IValue(std::string(kKind)));
-  archive->write("version", c10::IValue(kVersion));
+  torch_io::WriteHeader(kKind, kVersion, archive);
   archive->write("options", c10::IValue(VoteNetOptionsToYaml(model.net->options())));
   std::ostringstream names;
   for (const std::string& name : model.class_names) names << name << "\n";
@@ -76,21 +63,16 @@ void WriteDetectorModel(const DetectorModel& model, torch::serialize::OutputArch
 
 DetectorModel ReadDetectorModel(torch::serialize::InputArchive* archive, const torch::Device& device,
                                 const std::string& source) {
-  if (ReadValue<std::string>(archive, "kind", source) != kKind) throw InputError(source + ": not a detector model");
-  const int64_t version = ReadValue<int64_t>(archive, "version", source);
-  if (version != kVersion) {
-    throw InputError(source + ": detector model version " + std::to_string(version) + ", this build reads " +
-                     std::to_string(kVersion));
-  }
+  torch_io::CheckHeader(archive, kKind, kVersion, kWhat, source);
   VoteNetOptions options;
   try {
-    ReadOptions(OptionsNode::Parse(ReadValue<std::string>(archive, "options", source), source + " options"), &options);
+    ReadOptions(OptionsNode::Parse(torch_io::ReadString(archive, "options", kWhat, source), source + " options"), &options);
     options.Check();
   } catch (const OptionsError& e) {
     throw InputError(source + ": bad model options: " + e.what());
   }
   DetectorModel model;
-  std::istringstream names(ReadValue<std::string>(archive, "class_names", source));
+  std::istringstream names(torch_io::ReadString(archive, "class_names", kWhat, source));
   for (std::string name; std::getline(names, name);) model.class_names.push_back(name);
   if (static_cast<int>(model.class_names.size()) != options.NumClasses()) {
     throw InputError(source + ": " + std::to_string(model.class_names.size()) + " class names for " +
@@ -99,7 +81,7 @@ DetectorModel ReadDetectorModel(torch::serialize::InputArchive* archive, const t
   model.net = VoteNet(options);
   try {
     torch::serialize::InputArchive weights;
-    if (!archive->try_read("weights", weights)) throw InputError(source + ": no weights");
+    torch_io::ReadArchive(archive, "weights", kWhat, source, &weights);
     model.net->load(weights);
   } catch (const c10::Error& e) {
     throw InputError(source + ": weights do not fit the model options: " + e.what_without_backtrace());
@@ -112,20 +94,12 @@ DetectorModel ReadDetectorModel(torch::serialize::InputArchive* archive, const t
 void SaveDetectorModel(const DetectorModel& model, const std::string& path) {
   torch::serialize::OutputArchive archive;
   WriteDetectorModel(model, &archive);
-  std::ostringstream bytes;
-  archive.save_to(bytes);
-  WriteFileAtomically(path, bytes.str());
+  torch_io::SaveArchive(archive, path);
 }
 
 DetectorModel LoadDetectorModel(const std::string& path, const torch::Device& device) {
-  const std::string bytes = ReadFileToString(path);
   torch::serialize::InputArchive archive;
-  try {
-    std::istringstream stream(bytes);
-    archive.load_from(stream);
-  } catch (const c10::Error& e) {
-    throw InputError(path + ": not a LibTorch archive: " + e.what_without_backtrace());
-  }
+  torch_io::LoadArchive(path, &archive);
   return ReadDetectorModel(&archive, device, path);
 }
 

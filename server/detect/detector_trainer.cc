@@ -25,6 +25,7 @@
 #include "server/detect/detection_metrics.h"
 #include "server/detect/detector_model.h"
 #include "server/detect/votenet_loss.h"
+#include "server/torch_io/model_archive.h"
 
 namespace smnet::detect {
 namespace {
@@ -300,9 +301,7 @@ void SaveCheckpoint(const DetectorModel& model, torch::optim::Adam& optimizer, i
   archive.write("optimizer", optimizer_archive);
   archive.write("step", c10::IValue(step));
   archive.write("train_seconds", c10::IValue(train_seconds));
-  std::ostringstream bytes;
-  archive.save_to(bytes);
-  WriteFileAtomically(path, bytes.str());
+  torch_io::SaveArchive(archive, path);
 }
 
 }  // namespace
@@ -426,26 +425,19 @@ DetectorTrainingSummary TrainDetector(const std::vector<LabeledScene>& train, co
   torch::serialize::InputArchive archive, optimizer_archive;
   const bool resume = fs::exists(checkpoint_path);
   if (resume) {
-    try {
-      std::istringstream bytes(ReadFileToString(checkpoint_path));
-      archive.load_from(bytes);
-    } catch (const c10::Error& e) {
-      throw InputError(checkpoint_path + ": not a LibTorch archive: " + e.what_without_backtrace());
-    }
+    torch_io::LoadArchive(checkpoint_path, &archive);
+    constexpr const char* kWhat = "detector training checkpoint";
     torch::serialize::InputArchive model_archive;
-    c10::IValue step_value, seconds_value;
-    if (!archive.try_read("model", model_archive) || !archive.try_read("optimizer", optimizer_archive) ||
-        !archive.try_read("step", step_value) || !archive.try_read("train_seconds", seconds_value)) {
-      throw InputError(checkpoint_path + ": not a detector training checkpoint");
-    }
+    torch_io::ReadArchive(&archive, "model", kWhat, checkpoint_path, &model_archive);
+    torch_io::ReadArchive(&archive, "optimizer", kWhat, checkpoint_path, &optimizer_archive);
+    step = torch_io::ReadInt(&archive, "step", kWhat, checkpoint_path);
+    train_seconds = torch_io::ReadDouble(&archive, "train_seconds", kWhat, checkpoint_path);
     DetectorModel restored = ReadDetectorModel(&model_archive, device, checkpoint_path);
     if (VoteNetOptionsToYaml(restored.net->options()) != VoteNetOptionsToYaml(options.model) ||
         restored.class_names != class_names) {
       throw InputError(checkpoint_path + ": was trained with other model options or classes; remove it or use them");
     }
     model = restored;
-    step = step_value.toInt();
-    train_seconds = seconds_value.toDouble();
     summary.resumed_at_step = step;
     spdlog::info("resuming detector training from {} at step {} of {}", checkpoint_path, step, total_steps);
   }

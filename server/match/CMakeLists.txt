@@ -25,7 +25,7 @@ smnet_add_library(smnet_match
   SOURCES
     learned_matchers.cc
     matcher_nets.cc
-  LINKS smnet_match_core ${TORCH_LIBRARIES})
+  LINKS smnet_match_core smnet_torch_io ${TORCH_LIBRARIES})
 
 # Dataset episodes as matching episodes, and change reports against an episode's truth, for the tools only.
 smnet_add_library(smnet_match_tools

@@ -10,18 +10,19 @@
 #include <torch/torch.h>
 
 #include "common/error.h"
-#include "common/file_io.h"
 #include "common/hungarian.h"
 #include "common/options.h"
 #include "server/match/hungarian_matchers.h"
 #include "server/match/matcher_nets.h"
 #include "server/match/optimal_transport.h"
+#include "server/torch_io/model_archive.h"
 
 namespace smnet::match {
 namespace {
 
 constexpr const char* kKind = "smnet.matcher";
 constexpr int64_t kVersion = 1;
+constexpr const char* kWhat = "matcher model";
 
 bool IsTripletKind(const std::string& kind) { return kind == "h1l" || kind == "h2l" || kind == "h3l"; }
 
@@ -296,14 +297,11 @@ MatcherTrainingSummary TrainMatcher(const std::vector<MatchEpisode>& train, cons
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   torch::serialize::OutputArchive archive, weights;
-  archive.write("kind", c10::IValue(std::string(kKind)));
-  archive.write("version", c10::IValue(kVersion));
+  torch_io::WriteHeader(kKind, kVersion, &archive);
   archive.write("options", c10::IValue(ToYaml(options.matcher)));
   nets.module().save(weights);
   archive.write("weights", weights);
-  std::ostringstream bytes;
-  archive.save_to(bytes);
-  WriteFileAtomically(path, bytes.str());
+  torch_io::SaveArchive(archive, path);
   return summary;
 }
 
@@ -313,25 +311,13 @@ struct LearnedMatcher::Impl {
 };
 
 LearnedMatcher::LearnedMatcher(const std::string& path) {
-  const std::string bytes = ReadFileToString(path);
   torch::serialize::InputArchive archive;
-  try {
-    std::istringstream stream(bytes);
-    archive.load_from(stream);
-  } catch (const c10::Error& e) {
-    throw InputError(path + ": not a LibTorch archive: " + e.what_without_backtrace());
-  }
-  c10::IValue kind, version, yaml;
-  if (!archive.try_read("kind", kind) || !kind.isString() || kind.toStringRef() != kKind) {
-    throw InputError(path + ": not a matcher model");
-  }
-  if (!archive.try_read("version", version) || !version.isInt() || version.toInt() != kVersion) {
-    throw InputError(path + ": matcher model of another version (this build reads " + std::to_string(kVersion) + ")");
-  }
-  if (!archive.try_read("options", yaml) || !yaml.isString()) throw InputError(path + ": matcher model without options");
+  torch_io::LoadArchive(path, &archive);
+  torch_io::CheckHeader(&archive, kKind, kVersion, kWhat, path);
+  const std::string yaml = torch_io::ReadString(&archive, "options", kWhat, path);
   LearnedMatcherOptions options;
   try {
-    ReadMatcherOptions(OptionsNode::Parse(yaml.toStringRef(), path + " options"), &options);
+    ReadMatcherOptions(OptionsNode::Parse(yaml, path + " options"), &options);
     options.Check();
   } catch (const OptionsError& e) {
     throw InputError(path + ": bad matcher options: " + e.what());
@@ -339,7 +325,7 @@ LearnedMatcher::LearnedMatcher(const std::string& path) {
   impl_ = std::make_unique<Impl>(options);
   try {
     torch::serialize::InputArchive weights;
-    if (!archive.try_read("weights", weights)) throw InputError(path + ": matcher model without weights");
+    torch_io::ReadArchive(&archive, "weights", kWhat, path, &weights);
     impl_->nets.module().load(weights);
   } catch (const c10::Error& e) {
     throw InputError(path + ": weights do not fit the matcher options: " + e.what_without_backtrace());
