@@ -84,6 +84,28 @@ DescriptorSource ParseDescriptorSource(const std::string& name) {
   return DescriptorSource::kNone;
 }
 
+// Mirrors the x (view bit 0) and y (view bit 1) columns of a window crop: test-time augmentation.
+void MirrorCrop(int view, TrainingCrop* crop) {
+  for (size_t r = 0; r < crop->size(); ++r) {
+    float* row = crop->points.data() + r * kCropColumns;
+    if ((view & 1) != 0) row[0] = -row[0];
+    if ((view & 2) != 0) row[1] = -row[1];
+  }
+}
+
+// Maps a box found in a mirrored view of a window back to the window's frame.
+void UnmirrorBox(int view, Box3* box) {
+  if ((view & 1) != 0) {
+    box->center.x() = -box->center.x();
+    box->yaw = M_PI - box->yaw;
+  }
+  if ((view & 2) != 0) {
+    box->center.y() = -box->center.y();
+    box->yaw = -box->yaw;
+  }
+  box->yaw = WrapAngle(box->yaw);
+}
+
 // The sampling seed of window `index`: its own stream of the detector's seed.
 uint64_t WindowSeed(uint64_t seed, size_t index) { return Mix64(seed + kGoldenGamma * index); }
 
@@ -107,6 +129,9 @@ void DetectorOptions::Check() const {
   CheckOptionRange("DetectorOptions", "min_window_points", min_window_points, 1, 100000000);
   CheckOptionRange("DetectorOptions", "proposal_margin", proposal_margin, 0.0,
                    0.5 * std::min(window_size.x() - window_stride.x(), window_size.y() - window_stride.y()));
+  if (mirror_views != 1 && mirror_views != 2 && mirror_views != 4) {
+    throw OptionsError("DetectorOptions.mirror_views must be 1, 2 or 4, got " + std::to_string(mirror_views));
+  }
   CheckOptionRange("DetectorOptions", "batch_size", batch_size, 1, 256);
   CheckOptionRange("DetectorOptions", "score_threshold", score_threshold, 0.0, 1.0);
   nms.Check();
@@ -128,6 +153,7 @@ void ReadOptions(const OptionsNode& node, DetectorOptions* options) {
   node.Get("window_points", &options->window_points);
   node.Get("min_window_points", &options->min_window_points);
   node.Get("proposal_margin", &options->proposal_margin);
+  node.Get("mirror_views", &options->mirror_views);
   node.Get("batch_size", &options->batch_size);
   node.Get("score_threshold", &options->score_threshold);
   if (node.Has("nms")) ReadOptions(node.Child("nms"), &options->nms);
@@ -185,18 +211,31 @@ struct Detector::Impl {
     return net->forward(input.to(device));
   }
 
-  // Runs `fn(batch_index_in_which, output, b)` for every window of `which`, batch by batch.
+  // Runs `fn(i, view, output, b)` for every window which[i] and each of its `views` mirrored views
+  // (see MirrorCrop), with the view's network output at batch row b; about batch_size views per pass.
   void RunWindows(const PointCloud& cloud, const std::vector<Window>& windows, const std::vector<size_t>& which,
-                  const std::function<void(size_t, const TrainingCrop&, const VoteNetOutput&, int64_t)>& fn,
+                  int views, const std::function<void(size_t, int, const VoteNetOutput&, int64_t)>& fn,
                   const std::function<void(double)>& progress) const {
     torch::NoGradGuard no_grad;
-    const size_t batch = static_cast<size_t>(options.batch_size);
+    const size_t batch = static_cast<size_t>(std::max(1, options.batch_size / views));
     for (size_t start = 0; start < which.size(); start += batch) {
       const std::vector<size_t> part(which.begin() + static_cast<std::ptrdiff_t>(start),
                                      which.begin() + static_cast<std::ptrdiff_t>(std::min(start + batch, which.size())));
       const std::vector<TrainingCrop> crops = MakeCrops(cloud, windows, part);
-      const VoteNetOutput output = Forward(crops);
-      for (size_t i = 0; i < part.size(); ++i) fn(start + i, crops[i], output, static_cast<int64_t>(i));
+      std::vector<TrainingCrop> viewed;
+      viewed.reserve(crops.size() * static_cast<size_t>(views));
+      for (const TrainingCrop& crop : crops) {
+        for (int view = 0; view < views; ++view) {
+          viewed.push_back(crop);
+          MirrorCrop(view, &viewed.back());
+        }
+      }
+      const VoteNetOutput output = Forward(viewed);
+      for (size_t i = 0; i < part.size(); ++i) {
+        for (int view = 0; view < views; ++view) {
+          fn(start + i, view, output, static_cast<int64_t>(i) * views + view);
+        }
+      }
       if (progress) progress(static_cast<double>(start + part.size()) / static_cast<double>(which.size()));
     }
   }
@@ -253,12 +292,13 @@ std::vector<Detection> Detector::Detect(const PointCloud& cloud, DetectionSummar
     const DescriptorSource source = ParseDescriptorSource(options.descriptor);
     const torch::Tensor mean_sizes = impl_->model.net->mean_sizes();
     impl_->RunWindows(
-        cloud, windows, all,
-        [&](size_t i, const TrainingCrop&, const VoteNetOutput& output, int64_t b) {
+        cloud, windows, all, options.mirror_views,
+        [&](size_t i, int view, const VoteNetOutput& output, int64_t b) {
           const Window& w = windows[all[i]];
           for (Detection& d : DecodeProposals(output, mean_sizes, b, source)) {
             ++stats.proposals;
             if (d.score < options.score_threshold) continue;
+            UnmirrorBox(view, &d.box);
             if (std::abs(d.box.center.x()) > 0.5 * options.window_size.x() - options.proposal_margin ||
                 std::abs(d.box.center.y()) > 0.5 * options.window_size.y() - options.proposal_margin) {
               continue;
@@ -317,8 +357,8 @@ std::vector<std::vector<float>> Detector::DescribeBoxes(const PointCloud& cloud,
   std::sort(which.begin(), which.end());
   which.erase(std::unique(which.begin(), which.end()), which.end());
   impl_->RunWindows(
-      cloud, windows, which,
-      [&](size_t i, const TrainingCrop&, const VoteNetOutput& output, int64_t b) {
+      cloud, windows, which, 1,
+      [&](size_t i, int, const VoteNetOutput& output, int64_t b) {
         const Window& w = windows[which[i]];
         const torch::Tensor xyz = output.seed_xyz[b].to(torch::kCPU, torch::kDouble).contiguous();
         const torch::Tensor features = output.seed_features[b].t().to(torch::kCPU, torch::kFloat).contiguous();

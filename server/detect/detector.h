@@ -39,7 +39,10 @@ struct DetectorOptions {
   // see only part of their object and a neighbouring window covers them. At most half of size - stride,
   // so that the kept regions still cover the plane.
   double proposal_margin = 0.0;
-  // Windows per forward pass.
+  // Views of each window run and merged before NMS: 1 (as is), 2 (also mirrored in x) or 4 (also
+  // mirrored in y and in both); test-time augmentation at the cost of that many forward passes.
+  int mirror_views = 1;
+  // Window views per forward pass.
   int batch_size = 4;
   // Keep proposals with objectness probability at least this (paper: 0.99), then greedy 3D NMS of the
   // rest (paper: rotated-box IoU 0.05, across classes).

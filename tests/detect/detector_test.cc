@@ -263,6 +263,63 @@ TEST(Detector, ProposalMarginKeepsOnlyProposalsCentredInsideTheirWindow) {
   }
 }
 
+// The scene's points inside [0, 4] x [0, 4] m plus two floor corners, so that one 4 x 4 m window centred at
+// (2, 2) covers it exactly; with `mirrored` every x becomes 4 - x (the same window, mirrored about its centre).
+PointCloud OneWindowCloud(const PointCloud& scene, bool mirrored) {
+  PointCloud cloud;
+  for (size_t i = 0; i < scene.size(); ++i) {
+    const Eigen::Vector3f& p = scene.positions[i];
+    if (p.x() < 0.0f || p.x() > 4.0f || p.y() > 4.0f) continue;
+    cloud.positions.emplace_back(mirrored ? 4.0f - p.x() : p.x(), p.y(), p.z());
+    cloud.colors.push_back(scene.colors[i]);
+  }
+  for (const Eigen::Vector3f corner : {Eigen::Vector3f(0.0f, 0.0f, 0.0f), Eigen::Vector3f(4.0f, 4.0f, 0.0f)}) {
+    cloud.positions.push_back(corner);
+    cloud.colors.push_back({120, 110, 100});
+  }
+  return cloud;
+}
+
+TEST(Detector, MirroredViewsAddTheDetectionsOfTheMirroredWindowMappedBack) {
+  const LabeledScene scene = MakeBoxScene(4, 20000, 7);
+  DetectorOptions options = TinyDetectorOptions();
+  options.nms.iou_threshold = 1.0;  // keep every proposal, to compare the two sets one to one
+  const DetectorModel model = TinyModel(4);
+  std::vector<Detection> expected = Detector(model, options).Detect(OneWindowCloud(scene.cloud, false));
+  for (Detection d : Detector(model, options).Detect(OneWindowCloud(scene.cloud, true))) {
+    d.box.center.x() = 4.0 - d.box.center.x();
+    d.box.yaw = WrapAngle(M_PI - d.box.yaw);
+    expected.push_back(d);
+  }
+  options.mirror_views = 2;
+  DetectionSummary summary;
+  const std::vector<Detection> both = Detector(model, options).Detect(OneWindowCloud(scene.cloud, false), &summary);
+  EXPECT_EQ(summary.windows_run, 1);
+  EXPECT_EQ(summary.proposals, 2 * 32);
+  ASSERT_EQ(both.size(), expected.size());
+  // Each expected detection is one of the two views' (scores can tie, so match rather than sort).
+  std::vector<bool> used(both.size(), false);
+  for (size_t i = 0; i < expected.size(); ++i) {
+    const Detection& e = expected[i];
+    bool found = false;
+    for (size_t j = 0; j < both.size() && !found; ++j) {
+      const Detection& d = both[j];
+      found = !used[j] && d.label == e.label && std::abs(d.score - e.score) < 1e-4 &&
+              (d.box.center - e.box.center).norm() < 1e-3 && (d.box.size - e.box.size).norm() < 1e-3 &&
+              std::abs(WrapAngle(d.box.yaw - e.box.yaw)) < 1e-3;
+      if (found) used[j] = true;
+    }
+    EXPECT_TRUE(found) << "detection " << i << " of the two views is missing";
+  }
+  options.mirror_views = 3;
+  try {
+    Detector(model, options);
+    FAIL() << "three views were accepted";
+  } catch (const OptionsError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("mirror_views"));
+  }
+}
+
 TEST(Detector, DescribesGivenBoxesFromTheSeedsInside) {
   const LabeledScene scene = MakeBoxScene(3, 20000, 9);
   const Detector detector(TinyModel(6), TinyDetectorOptions());
