@@ -93,6 +93,8 @@ DetectionEvaluator::DetectionEvaluator(const DetectionEvalOptions& options) : op
   options_.Check();
   num_ground_truth_.assign(options_.num_classes, 0);
   predictions_.resize(options_.num_classes);
+  label_found_.assign(options_.num_classes, 0);
+  confusion_.assign(options_.num_classes, std::vector<int64_t>(options_.num_classes, 0));
 }
 
 void DetectionEvaluator::AddScene(const std::vector<Detection>& predictions, const std::vector<GroundTruthBox>& truth) {
@@ -153,6 +155,19 @@ void DetectionEvaluator::AddScene(const std::vector<Detection>& predictions, con
   }
   for (const GroundTruthBox& t : truth) ++num_ground_truth_[t.label];
   num_truth_boxes_ += num_truth;
+
+  // Labels: the best-scoring prediction of any label found each box.
+  for (Eigen::Index g = 0; g < num_truth; ++g) {
+    Eigen::Index best = -1;
+    for (Eigen::Index d = 0; d < num_predictions; ++d) {
+      if (iou(d, g) >= options_.iou_thresholds.front() && (best < 0 || predictions[d].score > predictions[best].score)) {
+        best = d;
+      }
+    }
+    if (best < 0) continue;
+    ++label_found_[truth[g].label];
+    ++confusion_[truth[g].label][predictions[best].label];
+  }
 
   // OMQ: the one-to-one assignment of highest total pairwise quality.
   Eigen::MatrixXd quality(num_predictions, num_truth);
@@ -239,6 +254,17 @@ DetectionEvalSummary DetectionEvaluator::Summarize() const {
     summary.thresholds.push_back(std::move(result));
   }
 
+  LabelSummary& labels = summary.labels;
+  labels.iou_threshold = options_.iou_thresholds.front();
+  labels.found = label_found_;
+  labels.confusion = confusion_;
+  int64_t found = 0, correct = 0;
+  for (int c = 0; c < num_classes; ++c) {
+    found += label_found_[c];
+    correct += confusion_[c][c];
+  }
+  labels.accuracy = Ratio(static_cast<double>(correct), static_cast<double>(found));
+
   OmqSummary& omq = summary.omq;
   omq = omq_totals_;
   const double true_positives = static_cast<double>(omq.true_positives);
@@ -273,12 +299,22 @@ std::string DetectionEvalSummary::BriefReport(const std::vector<std::string>& cl
          << total_predictions << " predictions\n\n";
   report << std::left << std::setw(width) << "class" << std::right << std::setw(9) << "#gt";
   for (const ThresholdSummary& t : thresholds) report << std::setw(9) << "AP@" + FormatThreshold(t.iou_threshold);
+  // A summary built by hand may lack the label counts; Summarize() always fills them.
+  const bool has_labels = labels.found.size() == num_classes && labels.confusion.size() == num_classes;
+  const std::string label_at = "@" + FormatThreshold(labels.iou_threshold);
+  if (has_labels) report << std::setw(10) << "found" + label_at << std::setw(10) << "label" + label_at;
   report << "\n";
   int classes_with_truth = 0;
   for (size_t c = 0; c < num_classes; ++c) {
     classes_with_truth += num_ground_truth[c] > 0;
     report << std::left << std::setw(width) << names[c] << std::right << std::setw(9) << num_ground_truth[c];
     for (const ThresholdSummary& t : thresholds) report << std::setw(9) << FormatMetric(t.average_precision[c]);
+    if (has_labels) {
+      report << std::setw(10)
+             << FormatMetric(Ratio(static_cast<double>(labels.found[c]), static_cast<double>(num_ground_truth[c])))
+             << std::setw(10)
+             << FormatMetric(Ratio(static_cast<double>(labels.confusion[c][c]), static_cast<double>(labels.found[c])));
+    }
     report << "\n";
   }
   // One "label   value" line, the values aligned in one column.
@@ -292,6 +328,26 @@ std::string DetectionEvalSummary::BriefReport(const std::vector<std::string>& cl
                     << num_classes << " classes)\n";
     row("precision / recall" + at) << FormatMetric(t.precision) << " / " << FormatMetric(t.recall) << "  (TP "
                                    << t.true_positives << ", FP " << t.false_positives << ")\n";
+  }
+  if (has_labels) {
+    int64_t found = 0;
+    for (int64_t n : labels.found) found += n;
+    row("label accuracy" + label_at) << FormatMetric(labels.accuracy) << "  (of " << found
+                                     << " boxes found by a prediction of any label)\n";
+    // Each class's most frequent wrong label among its found boxes.
+    std::string confused;
+    for (size_t t = 0; t < num_classes; ++t) {
+      size_t worst = t;
+      for (size_t p = 0; p < num_classes; ++p) {
+        if (p != t && labels.confusion[t][p] > 0 && (worst == t || labels.confusion[t][p] > labels.confusion[t][worst])) {
+          worst = p;
+        }
+      }
+      if (worst == t) continue;
+      confused += (confused.empty() ? "" : ", ") + names[t] + " as " + names[worst] + " " +
+                  std::to_string(labels.confusion[t][worst]) + "/" + std::to_string(labels.found[t]);
+    }
+    row("most frequent wrong label") << (confused.empty() ? "none" : confused) << "\n";
   }
   report << "\n";
   row("OMQ") << FormatMetric(omq.omq) << "\n";

@@ -81,6 +81,19 @@ struct OmqSummary {
   double false_positive_cost = 0.0;
 };
 
+// Localisation apart from labelling: for each ground-truth box, the highest-scoring prediction of any
+// label that overlaps it at 3D IoU at least iou_threshold (the first of DetectionEvalOptions'), if any.
+// Whether that prediction carries the box's label separates class confusion from missed boxes.
+struct LabelSummary {
+  double iou_threshold = 0.0;
+  // Per ground-truth class, the boxes with such a prediction.
+  std::vector<int64_t> found;
+  // confusion[t][p]: boxes of class t found by a prediction labelled p (the diagonal: labelled right).
+  std::vector<std::vector<int64_t>> confusion;
+  // Over all classes: the diagonal's sum / the sum of found (NaN when nothing was found).
+  double accuracy = 0.0;
+};
+
 struct DetectionEvalSummary {
   int num_scenes = 0;
   // Per class: ground-truth boxes and predictions over all scenes.
@@ -88,10 +101,12 @@ struct DetectionEvalSummary {
   std::vector<int64_t> num_predictions;
   // One per DetectionEvalOptions::iou_thresholds, in that order.
   std::vector<ThresholdSummary> thresholds;
+  LabelSummary labels;
   OmqSummary omq;
 
-  // A compact table (class, #gt, AP at each threshold), then the mAP, precision and recall lines and the
-  // OMQ block. `class_names` names the classes in index order; when empty the classes are numbered.
+  // A compact table (class, #gt, AP at each threshold, share of boxes found and label accuracy), then the
+  // mAP, precision and recall lines, the label accuracy with each class's most frequent wrong label, and
+  // the OMQ block. `class_names` names the classes in index order; when empty the classes are numbered.
   // Throws InputError when it is neither empty nor of num_ground_truth.size() names.
   std::string BriefReport(const std::vector<std::string>& class_names) const;
 };
@@ -140,6 +155,9 @@ class DetectionEvaluator {
   double omq_spatial_sum_ = 0.0;
   double omq_label_sum_ = 0.0;
   std::vector<double> scene_omq_;
+  // LabelSummary counts so far.
+  std::vector<int64_t> label_found_;
+  std::vector<std::vector<int64_t>> confusion_;
 };
 
 }  // namespace smnet::detect

@@ -434,6 +434,27 @@ TEST(DetectionMetrics, OptionsAreChecked) {
   EXPECT_THROW(LoadOptions(OptionsNode::Parse("iou_thresholds: [1.5]\n", "eval.yaml"), &loaded), OptionsError);
 }
 
+TEST(DetectionMetrics, LabelSummaryTakesEachBoxsBestScoringOverlapOfAnyLabel) {
+  Scene scene;
+  scene.truth = {{MakeBox(0, 0, 0.5), 0}, {MakeBox(3, 0, 0.5), 0}, {MakeBox(6, 0, 0.5), 1}, {MakeBox(9, 0, 0.5), 1}};
+  scene.predictions = {
+      MakeDetection(MakeBox(0, 0, 0.5), 1, 0.9),         // box 0 found, labelled 1: wrong
+      MakeDetection(MakeBox(0.1, 0, 0.5), 0, 0.5),       // box 0 again, lower: ignored
+      MakeDetection(MakeBox(3.5, 0, 0.5), 0, 0.8),       // box 1 at IoU 1/3: found, right
+      MakeDetection(MakeBox(6, 0, 0.5), 1, 0.7),         // box 2: found, right
+      MakeDetection(MakeBox(9.9, 0, 0.5), 1, 0.95)};     // box 3 at IoU 0.1/1.9: not found
+  const DetectionEvalSummary summary = Evaluate({scene}, Options(2));
+  const LabelSummary& labels = summary.labels;
+  EXPECT_DOUBLE_EQ(labels.iou_threshold, 0.25);
+  EXPECT_EQ(labels.found, (std::vector<int64_t>{2, 1}));
+  EXPECT_EQ(labels.confusion, (std::vector<std::vector<int64_t>>{{1, 1}, {0, 1}}));
+  EXPECT_DOUBLE_EQ(labels.accuracy, 2.0 / 3.0);
+  const std::string report = summary.BriefReport({"chair", "bag"});
+  EXPECT_THAT(report, HasSubstr("label accuracy@25               0.6667  (of 3 boxes found"));
+  EXPECT_THAT(report, HasSubstr("chair as bag 1/2"));
+  EXPECT_THAT(Evaluate({}, Options(2)).BriefReport({}), HasSubstr("label accuracy@25               -"));
+}
+
 TEST(DetectionMetrics, BriefReportListsClassesAndMetrics) {
   Scene scene;
   scene.truth = {{MakeBox(0, 0, 0.5), 0}};
