@@ -62,6 +62,7 @@ detector:
   window_points: 20000
   min_window_points: 500
   proposal_margin: 1.0      # metres, at most (window_size - window_stride) / 2
+  mirror_views: 1           # 2 or 4 adds mirrored views of each window; no gain on val (models/ card)
   batch_size: 4
   score_threshold: 0.4
   nms: {iou_threshold: 0.05, class_aware: false}
