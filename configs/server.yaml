@@ -41,6 +41,8 @@ service:
     inlier_distance_m: 0.2
     min_inlier_fraction: 0.3
     icp_iterations: 30
+    refine_object_alignment: false         # true: also refine the objects' alignment (models/matchers.md)
+    confident_inlier_fraction: 0.7         # a weaker refinement is checked against a registration
     seed: 0
 
 bus:

@@ -103,14 +103,16 @@ std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, cons
 
 TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Detection>& b, const MatchResult& match,
                           const AlignmentOptions& alignment, const ChangeOptions& options,
-                          const StructureAligner& register_structure) {
+                          const StructureAligner& align_structure) {
   std::vector<Box3> boxes_a, boxes_b;
   for (const Detection& d : a) boxes_a.push_back(d.box);
   for (const Detection& d : b) boxes_b.push_back(d.box);
   TourChanges out;
   out.alignment = AlignMatchedObjects(a, b, match, alignment);
-  if (!out.alignment.ok && register_structure) {
-    if (const std::optional<Yaw3d> b_from_a = register_structure()) {
+  if (align_structure) {
+    std::optional<Yaw3d> objects;
+    if (out.alignment.ok) objects = out.alignment.b_from_a;
+    if (const std::optional<Yaw3d> b_from_a = align_structure(objects)) {
       out.alignment.ok = true;
       out.alignment.b_from_a = *b_from_a;
       out.aligned_by_structure = true;

@@ -69,18 +69,22 @@ std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, cons
                                           const ChangeOptions& options);
 
 // The change step of a tour against the previous one, as the server runs it: the alignment
-// (AlignMatchedObjects, or when too few objects agree and `register_structure` is given, the transform it
-// returns: RegisterStructure of the two tour clouds), the match completed by geometry when aligned
-// (AddStaticPairs), and the change of every object (ClassifyChanges with the completed match).
+// (AlignMatchedObjects; then, when `align_structure` is given, the transform it returns from the two tour
+// clouds, given the objects' transform when they agreed on one: StructureRegistration::Align), the match
+// completed by geometry when aligned (AddStaticPairs), and the change of every object (ClassifyChanges
+// with the completed match).
 struct TourChanges {
+  // When aligned_by_structure, b_from_a is the structure's and the other fields the objects' estimate.
   AlignmentResult alignment;
   bool aligned_by_structure = false;
   MatchResult match;
   std::vector<ObjectChange> changes;
 };
-using StructureAligner = std::function<std::optional<Yaw3d>()>;
+// The tours' b_from_a from their structure, given the objects' when they agreed on one; nullopt keeps the
+// objects' alignment (or none).
+using StructureAligner = std::function<std::optional<Yaw3d>(const std::optional<Yaw3d>& objects_b_from_a)>;
 TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Detection>& b, const MatchResult& match,
                           const AlignmentOptions& alignment, const ChangeOptions& options,
-                          const StructureAligner& register_structure = {});
+                          const StructureAligner& align_structure = {});
 
 }  // namespace smnet::match

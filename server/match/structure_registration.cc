@@ -89,6 +89,36 @@ void Support(const Cloud& a, const pcl::KdTreeFLANN<pcl::PointXYZ>& b_tree, cons
   result->rms_m = inliers > 0 ? std::sqrt(sum / static_cast<double>(inliers)) : 0.0;
 }
 
+// `candidate` (a 4 x 4 b_from_a) refined by ICP from coarse to fine: correspondences up to 4, 2, then 1
+// times the inlier distance.
+Eigen::Matrix4f RefineByIcp(const Cloud::Ptr& a, const Cloud::Ptr& b, Eigen::Matrix4f candidate,
+                            const StructureRegistrationOptions& options) {
+  if (options.icp_iterations == 0) return candidate;
+  Cloud aligned;
+  for (const double scale : {4.0, 2.0, 1.0}) {
+    pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+    icp.setInputSource(a);
+    icp.setInputTarget(b);
+    icp.setMaxCorrespondenceDistance(scale * options.inlier_distance_m);
+    icp.setMaximumIterations(options.icp_iterations);
+    icp.align(aligned, candidate);
+    if (icp.hasConverged()) candidate = icp.getFinalTransformation();
+  }
+  return candidate;
+}
+
+// The 4 x 4 matrix of a gravity-aligned transform.
+Eigen::Matrix4f ToMatrix(const Yaw3d& b_from_a) {
+  Eigen::Matrix4f m = Eigen::Matrix4f::Identity();
+  const float c = static_cast<float>(std::cos(b_from_a.yaw)), s = static_cast<float>(std::sin(b_from_a.yaw));
+  m(0, 0) = c;
+  m(0, 1) = -s;
+  m(1, 0) = s;
+  m(1, 1) = c;
+  m.block<3, 1>(0, 3) = b_from_a.translation.cast<float>();
+  return m;
+}
+
 }  // namespace
 
 void StructureRegistrationOptions::Check() const {
@@ -101,6 +131,8 @@ void StructureRegistrationOptions::Check() const {
   CheckOptionPositive("StructureRegistrationOptions", "inlier_distance_m", inlier_distance_m);
   CheckOptionRange("StructureRegistrationOptions", "min_inlier_fraction", min_inlier_fraction, 0.0, 1.0);
   CheckOptionRange("StructureRegistrationOptions", "icp_iterations", icp_iterations, 0, 10'000);
+  CheckOptionRange("StructureRegistrationOptions", "confident_inlier_fraction", confident_inlier_fraction,
+                   min_inlier_fraction, 1.0);
 }
 
 void ReadOptions(const OptionsNode& node, StructureRegistrationOptions* options) {
@@ -113,6 +145,8 @@ void ReadOptions(const OptionsNode& node, StructureRegistrationOptions* options)
   node.Get("inlier_distance_m", &options->inlier_distance_m);
   node.Get("min_inlier_fraction", &options->min_inlier_fraction);
   node.Get("icp_iterations", &options->icp_iterations);
+  node.Get("refine_object_alignment", &options->refine_object_alignment);
+  node.Get("confident_inlier_fraction", &options->confident_inlier_fraction);
   int seed = static_cast<int>(options->seed);
   node.Get("seed", &seed);
   if (seed < 0) throw OptionsError(node.Where("seed") + "must be >= 0");
@@ -134,13 +168,50 @@ std::string StructureRegistrationResult::BriefReport() const {
   return text;
 }
 
-StructureRegistrationResult RegisterStructure(const PointCloud& a, const PointCloud& b,
-                                              const StructureRegistrationOptions& options) {
+struct StructureRegistration::Impl {
+  StructureRegistrationOptions options;
+  Cloud::Ptr a, b;
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree_b;
+  // Register()'s result once computed: it depends on the clouds alone.
+  mutable std::optional<StructureRegistrationResult> registered;
+
+  bool Usable() const { return a->size() >= kMinPoints && b->size() >= kMinPoints; }
+
+  // The support of `candidate`, ok when enough of A lies on B.
+  StructureRegistrationResult Score(const Eigen::Matrix4f& candidate) const {
+    StructureRegistrationResult result;
+    result.b_from_a = ToYaw(candidate);
+    Support(*a, tree_b, result.b_from_a, options.inlier_distance_m, &result);
+    result.ok = result.inlier_fraction >= options.min_inlier_fraction;
+    return result;
+  }
+};
+
+StructureRegistration::StructureRegistration(const PointCloud& a, const PointCloud& b,
+                                             const StructureRegistrationOptions& options)
+    : impl_(std::make_unique<Impl>()) {
   options.Check();
+  impl_->options = options;
+  impl_->a = Downsample(a, options.voxel_size_m, options.min_height_m, options.max_height_m);
+  impl_->b = Downsample(b, options.voxel_size_m, options.min_height_m, options.max_height_m);
+  if (!impl_->b->empty()) impl_->tree_b.setInputCloud(impl_->b);
+}
+
+StructureRegistration::~StructureRegistration() = default;
+StructureRegistration::StructureRegistration(StructureRegistration&&) noexcept = default;
+StructureRegistration& StructureRegistration::operator=(StructureRegistration&&) noexcept = default;
+
+StructureRegistrationResult StructureRegistration::Register() const {
+  if (!impl_->registered) impl_->registered = RegisterFromScratch();
+  return *impl_->registered;
+}
+
+StructureRegistrationResult StructureRegistration::RegisterFromScratch() const {
+  const StructureRegistrationOptions& options = impl_->options;
   StructureRegistrationResult result;
-  const Cloud::Ptr cloud_a = Downsample(a, options.voxel_size_m, options.min_height_m, options.max_height_m);
-  const Cloud::Ptr cloud_b = Downsample(b, options.voxel_size_m, options.min_height_m, options.max_height_m);
-  if (cloud_a->size() < kMinPoints || cloud_b->size() < kMinPoints) return result;
+  if (!impl_->Usable()) return result;
+  const Cloud::Ptr& cloud_a = impl_->a;
+  const Cloud::Ptr& cloud_b = impl_->b;
   const Features::Ptr features_a = DescribeStructure(cloud_a, options);
   const Features::Ptr features_b = DescribeStructure(cloud_b, options);
 
@@ -165,8 +236,6 @@ StructureRegistrationResult RegisterStructure(const PointCloud& a, const PointCl
   Eigen::Vector4f centroid_b, centroid_a;
   pcl::compute3DCentroid(*cloud_b, centroid_b);
   pcl::compute3DCentroid(aligned, centroid_a);
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree_b;
-  tree_b.setInputCloud(cloud_b);
   for (int turn = 0; turn < 8; ++turn) {
     // Turns about B's centroid and about the centroid of A as RANSAC placed it.
     const Eigen::Vector3f pivot = (turn < 4 ? centroid_b : centroid_a).head<3>();
@@ -174,26 +243,26 @@ StructureRegistrationResult RegisterStructure(const PointCloud& a, const PointCl
     spin.translate(pivot);
     spin.rotate(Eigen::AngleAxisf(static_cast<float>((turn % 4) * M_PI / 2), Eigen::Vector3f::UnitZ()));
     spin.translate(-pivot);
-    Eigen::Matrix4f candidate = spin.matrix() * found;
-    // ICP from coarse to fine: correspondences up to 4, 2, then 1 times the inlier distance.
-    for (const double scale : {4.0, 2.0, 1.0}) {
-      if (options.icp_iterations == 0) break;
-      pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
-      icp.setInputSource(cloud_a);
-      icp.setInputTarget(cloud_b);
-      icp.setMaxCorrespondenceDistance(scale * options.inlier_distance_m);
-      icp.setMaximumIterations(options.icp_iterations);
-      icp.align(aligned, candidate);
-      if (icp.hasConverged()) candidate = icp.getFinalTransformation();
-    }
-    StructureRegistrationResult tried;
-    tried.b_from_a = ToYaw(candidate);
-    Support(*cloud_a, tree_b, tried.b_from_a, options.inlier_distance_m, &tried);
+    const StructureRegistrationResult tried = impl_->Score(RefineByIcp(cloud_a, cloud_b, spin.matrix() * found, options));
     if (turn == 0 || tried.inlier_fraction > result.inlier_fraction) result = tried;
   }
-  result.ok = result.inlier_fraction >= options.min_inlier_fraction;
   if (!result.ok) result.b_from_a = Yaw3d();
   return result;
+}
+
+StructureRegistrationResult StructureRegistration::Refine(const Yaw3d& initial) const {
+  if (!impl_->Usable()) return StructureRegistrationResult();
+  StructureRegistrationResult result = impl_->Score(RefineByIcp(impl_->a, impl_->b, ToMatrix(initial), impl_->options));
+  if (!result.ok) result.b_from_a = Yaw3d();
+  return result;
+}
+
+StructureRegistrationResult StructureRegistration::Align(const std::optional<Yaw3d>& initial) const {
+  if (!initial) return Register();
+  const StructureRegistrationResult refined = Refine(*initial);
+  if (refined.inlier_fraction >= impl_->options.confident_inlier_fraction) return refined;
+  const StructureRegistrationResult registered = Register();
+  return registered.ok && registered.inlier_fraction > refined.inlier_fraction ? registered : refined;
 }
 
 }  // namespace smnet::match

@@ -464,22 +464,25 @@ struct Service::Impl {
         previous = env.latest_map;
         max_uid = env.history.max_uid();
       }
-      // The tours' clouds are read from their chunks only when their objects do not align.
-      const match::StructureAligner register_structure = [&]() -> std::optional<Yaw3d> {
+      // The tours' clouds, read from their chunks, refine the objects' alignment or stand in for it.
+      const match::StructureAligner align_structure =
+          [&](const std::optional<Yaw3d>& objects) -> std::optional<Yaw3d> {
+        if (objects && !options.structure_registration.refine_object_alignment) return std::nullopt;
         uint32_t previous_chunks;
         {
           std::lock_guard<std::mutex> guard(mutex);
           previous_chunks = environments[env_name].tours[previous->tour.str()].commit->commit.chunk_count;
         }
-        const match::StructureRegistrationResult result =
-            match::RegisterStructure(LoadCloud(env_id, previous->tour, previous_chunks),
-                                     LoadCloud(env_id, tour_id, chunk_count), options.structure_registration);
+        const match::StructureRegistration registration(LoadCloud(env_id, previous->tour, previous_chunks),
+                                                        LoadCloud(env_id, tour_id, chunk_count),
+                                                        options.structure_registration);
+        const match::StructureRegistrationResult result = registration.Align(objects);
         spdlog::info("{}/{}: {}", env_name, name, result.BriefReport());
         if (!result.ok) return std::nullopt;
         return result.b_from_a;
       };
       MatchedTour matched = MatchTour(previous ? &*previous : nullptr, detections, worker_stages, options.alignment,
-                                      options.change, max_uid, proto::NowNs(), register_structure);
+                                      options.change, max_uid, proto::NowNs(), align_structure);
       store.WriteResult(env_id, tour_id, matched.map, matched.report);
       std::lock_guard<std::mutex> guard(mutex);
       Environment& env = environments[env_name];

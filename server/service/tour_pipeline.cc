@@ -109,7 +109,7 @@ ObjectMap DetectionsToMap(const EnvId& env, const TourId& tour, const std::vecto
 
 MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b, const TourStages& stages,
                       const match::AlignmentOptions& alignment, const match::ChangeOptions& change, uint64_t max_uid,
-                      uint64_t stamp_ns, const match::StructureAligner& register_structure) {
+                      uint64_t stamp_ns, const match::StructureAligner& align_structure) {
   MatchedTour out;
   out.map = detections_b;
   proto::ChangeReport& report = out.report;
@@ -129,8 +129,8 @@ MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b, con
     match = match::MakeMatchResult(Eigen::MatrixXd::Zero(0, static_cast<Eigen::Index>(objects_b.size())), {});
   }
   const match::TourChanges detected =
-      match::DetectChanges(objects_a, objects_b, match, alignment, change, map_a ? register_structure : nullptr);
-  if (detected.aligned_by_structure) spdlog::info("{}: aligned from the static structure", report.tour_b);
+      match::DetectChanges(objects_a, objects_b, match, alignment, change, map_a ? align_structure : nullptr);
+  if (detected.aligned_by_structure) spdlog::info("{}: aligned on the static structure", report.tour_b);
   report.aligned = map_a != nullptr && detected.alignment.ok;
   out.b_from_a = detected.alignment.b_from_a;
   report.b_from_a_yaw = out.b_from_a.yaw;

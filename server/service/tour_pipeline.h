@@ -58,11 +58,11 @@ struct MatchedTour {
 // The outcome of tour B (`detections_b`, uids unassigned) given the environment's previous done tour A
 // (`map_a` with uids; nullptr for a first tour, whose objects are all added). A matched object of B keeps
 // its A uid; every other object of B gets the next uid after `max_uid`. Pairs are unchanged or moved by
-// their displacement after alignment; A objects left unmatched are removed. `register_structure`, when
-// set, aligns the two tours from their clouds when their objects do not (match::DetectChanges). Throws
+// their displacement after alignment; A objects left unmatched are removed. `align_structure`, when set,
+// aligns the two tours from their clouds, refining the objects' alignment (match::DetectChanges). Throws
 // InputError when the matcher rejects the maps.
 MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b, const TourStages& stages,
                       const match::AlignmentOptions& alignment, const match::ChangeOptions& change, uint64_t max_uid,
-                      uint64_t stamp_ns, const match::StructureAligner& register_structure = {});
+                      uint64_t stamp_ns, const match::StructureAligner& align_structure = {});
 
 }  // namespace smnet::service

@@ -136,7 +136,7 @@ match::ChangeStep ReadChangeStep(const std::string& server_config, const std::st
   if (service.Has("structure_registration")) {
     match::ReadOptions(service.Child("structure_registration"), &registration);
   }
-  step.register_structure = match::DatasetStructureAligner(dataset, registration);
+  step.align_structure = match::DatasetStructureAligner(dataset, registration);
   return step;
 }
 

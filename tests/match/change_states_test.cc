@@ -138,26 +138,37 @@ TEST(DetectChangesTest, AlignsOnCandidatesAndPairsTheObjectsThatStayed) {
                                               ChangeState::kMoved, ChangeState::kAdded}));
 }
 
-TEST(DetectChangesTest, FallsBackOnTheStructureOnlyWhenTheObjectsDoNotAlign) {
+TEST(DetectChangesTest, TheStructureAlignsOrRefinesAndGetsTheObjectsEstimate) {
   const Revisit r = MakeRevisit();
   AlignmentOptions alignment;
-  int calls = 0;
-  const StructureAligner structure = [&]() -> std::optional<Yaw3d> {
-    ++calls;
-    return r.b_from_a;
+  std::vector<std::optional<Yaw3d>> asked;
+  const Yaw3d refined(r.b_from_a.yaw + 0.01, r.b_from_a.translation);
+  const StructureAligner structure = [&](const std::optional<Yaw3d>& objects) -> std::optional<Yaw3d> {
+    asked.push_back(objects);
+    return objects ? refined : r.b_from_a;
   };
   alignment.candidates_per_object = 0;  // the two matched pairs do not align: the structure does
   const TourChanges fallback = DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), structure);
-  EXPECT_EQ(calls, 1);
+  ASSERT_EQ(asked.size(), 1u);
+  EXPECT_FALSE(asked[0].has_value());
   ASSERT_TRUE(fallback.alignment.ok);
   EXPECT_TRUE(fallback.aligned_by_structure);
   EXPECT_EQ(fallback.match.pairs.size(), 5u);  // the static objects paired after the structure's alignment
-  alignment.candidates_per_object = 1;  // the objects align: the structure is not asked
-  EXPECT_FALSE(DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), structure).aligned_by_structure);
-  EXPECT_EQ(calls, 1);
+
+  alignment.candidates_per_object = 1;  // the objects align: the structure gets their transform to refine
+  const TourChanges both = DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), structure);
+  ASSERT_EQ(asked.size(), 2u);
+  ASSERT_TRUE(asked[1].has_value());
+  EXPECT_LT(CompareTransforms(*asked[1], r.b_from_a).yaw_rad, 1e-9);
+  EXPECT_TRUE(both.aligned_by_structure);
+  EXPECT_DOUBLE_EQ(both.alignment.b_from_a.yaw, refined.yaw);
+
+  const StructureAligner declining = [](const std::optional<Yaw3d>&) { return std::optional<Yaw3d>(); };
+  const TourChanges kept = DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), declining);
+  EXPECT_TRUE(kept.alignment.ok);  // the objects' own alignment stays
+  EXPECT_FALSE(kept.aligned_by_structure);
   alignment.candidates_per_object = 0;
-  const StructureAligner failing = [] { return std::optional<Yaw3d>(); };
-  EXPECT_FALSE(DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), failing).alignment.ok);
+  EXPECT_FALSE(DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), declining).alignment.ok);
 }
 
 TEST(AddStaticPairsTest, PairsOnlyUnmatchedObjectsThatOverlapEnough) {

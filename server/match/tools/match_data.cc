@@ -81,9 +81,11 @@ ReidAccumulator Evaluate(const MatchData& data, const std::function<MatchResult(
     reid.match = match_of(e);
     // The change states are the product's (DetectChanges completes the match by geometry); the
     // re-identification metrics score the matcher's own match.
-    StructureAligner register_structure;
-    if (step.register_structure) register_structure = [&] { return step.register_structure(episode.id); };
-    TourChanges detected = DetectChanges(episode.a, episode.b, reid.match, step.alignment, step.change, register_structure);
+    StructureAligner align_structure;
+    if (step.align_structure) {
+      align_structure = [&](const std::optional<Yaw3d>& objects) { return step.align_structure(episode.id, objects); };
+    }
+    TourChanges detected = DetectChanges(episode.a, episode.b, reid.match, step.alignment, step.change, align_structure);
     spdlog::debug("{}: {} of {} true pairs matched; {}", episode.id, CountTruePairs(reid.match, episode),
                   episode.pairs.size(), detected.alignment.BriefReport());
     reid.alignment = std::move(detected.alignment);
@@ -95,19 +97,22 @@ ReidAccumulator Evaluate(const MatchData& data, const std::function<MatchResult(
 
 }  // namespace
 
-std::function<std::optional<Yaw3d>(const std::string& episode_id)> DatasetStructureAligner(
-    const std::string& dataset_dir, const StructureRegistrationOptions& options) {
-  // The registration depends on the clouds alone, so each episode is registered once for all matchers.
-  auto done = std::make_shared<std::map<std::string, std::optional<Yaw3d>>>();
-  return [dataset_dir, options, done](const std::string& episode_id) -> std::optional<Yaw3d> {
-    const auto known = done->find(episode_id);
-    if (known != done->end()) return known->second;
-    const sim::Episode episode = sim::Dataset(dataset_dir).Load(episode_id);
-    const StructureRegistrationResult result = RegisterStructure(episode.a.cloud, episode.b.cloud, options);
+std::function<std::optional<Yaw3d>(const std::string& episode_id, const std::optional<Yaw3d>& objects_b_from_a)>
+DatasetStructureAligner(const std::string& dataset_dir, const StructureRegistrationOptions& options) {
+  // Each episode's clouds are read and downsampled once for all matchers (tens of thousands of points).
+  auto registrations = std::make_shared<std::map<std::string, StructureRegistration>>();
+  return [dataset_dir, options, registrations](const std::string& episode_id,
+                                               const std::optional<Yaw3d>& objects) -> std::optional<Yaw3d> {
+    if (objects && !options.refine_object_alignment) return std::nullopt;
+    auto known = registrations->find(episode_id);
+    if (known == registrations->end()) {
+      const sim::Episode episode = sim::Dataset(dataset_dir).Load(episode_id);
+      known = registrations->emplace(episode_id, StructureRegistration(episode.a.cloud, episode.b.cloud, options)).first;
+    }
+    const StructureRegistrationResult result = known->second.Align(objects);
     spdlog::debug("{}: {}", episode_id, result.BriefReport());
-    std::optional<Yaw3d> b_from_a;
-    if (result.ok) b_from_a = result.b_from_a;
-    return (*done)[episode_id] = b_from_a;
+    if (!result.ok) return std::nullopt;
+    return result.b_from_a;
   };
 }
 

@@ -28,17 +28,20 @@ struct MatchData {
 MatchData LoadMatchData(const sim::Dataset& dataset, sim::Split split, const detect::DetectionSet& maps,
                         int max_episodes, const IdentityOptions& identity);
 
-// How the tools run the server's change step (DetectChanges): its options and, for episodes whose objects
-// do not align, the registration of the episode's tour clouds (empty: no fallback).
+// How the tools run the server's change step (DetectChanges): its options and the alignment of an
+// episode's tour clouds, given the objects' alignment when they agreed on one (empty: objects only).
 struct ChangeStep {
   AlignmentOptions alignment;
   ChangeOptions change;
-  std::function<std::optional<Yaw3d>(const std::string& episode_id)> register_structure;
+  std::function<std::optional<Yaw3d>(const std::string& episode_id, const std::optional<Yaw3d>& objects_b_from_a)>
+      align_structure;
 };
 
-// RegisterStructure of an episode's two tour clouds, read from `dataset_dir` when asked; nullopt when it fails.
-std::function<std::optional<Yaw3d>(const std::string& episode_id)> DatasetStructureAligner(
-    const std::string& dataset_dir, const StructureRegistrationOptions& options);
+// StructureRegistration::Align of an episode's two tour clouds, read from `dataset_dir` once per episode
+// (kept downsampled); nullopt when it fails, or when the objects aligned and options.refine_object_alignment
+// is off.
+std::function<std::optional<Yaw3d>(const std::string& episode_id, const std::optional<Yaw3d>& objects_b_from_a)>
+DatasetStructureAligner(const std::string& dataset_dir, const StructureRegistrationOptions& options);
 
 // Matches every episode with `matcher`, runs the change step and scores the result.
 ReidAccumulator EvaluateMatcher(const Matcher& matcher, const MatchData& data, const ChangeStep& step);
