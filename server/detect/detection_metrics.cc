@@ -299,23 +299,18 @@ std::string DetectionEvalSummary::BriefReport(const std::vector<std::string>& cl
          << total_predictions << " predictions\n\n";
   report << std::left << std::setw(width) << "class" << std::right << std::setw(9) << "#gt";
   for (const ThresholdSummary& t : thresholds) report << std::setw(9) << "AP@" + FormatThreshold(t.iou_threshold);
-  // A summary built by hand may lack the label counts; Summarize() always fills them.
-  const bool has_labels = labels.found.size() == num_classes && labels.confusion.size() == num_classes;
   const std::string label_at = "@" + FormatThreshold(labels.iou_threshold);
-  if (has_labels) report << std::setw(10) << "found" + label_at << std::setw(10) << "label" + label_at;
-  report << "\n";
+  report << std::setw(10) << "found" + label_at << std::setw(10) << "label" + label_at << "\n";
   int classes_with_truth = 0;
   for (size_t c = 0; c < num_classes; ++c) {
     classes_with_truth += num_ground_truth[c] > 0;
     report << std::left << std::setw(width) << names[c] << std::right << std::setw(9) << num_ground_truth[c];
     for (const ThresholdSummary& t : thresholds) report << std::setw(9) << FormatMetric(t.average_precision[c]);
-    if (has_labels) {
-      report << std::setw(10)
-             << FormatMetric(Ratio(static_cast<double>(labels.found[c]), static_cast<double>(num_ground_truth[c])))
-             << std::setw(10)
-             << FormatMetric(Ratio(static_cast<double>(labels.confusion[c][c]), static_cast<double>(labels.found[c])));
-    }
-    report << "\n";
+    report << std::setw(10)
+           << FormatMetric(Ratio(static_cast<double>(labels.found[c]), static_cast<double>(num_ground_truth[c])))
+           << std::setw(10)
+           << FormatMetric(Ratio(static_cast<double>(labels.confusion[c][c]), static_cast<double>(labels.found[c])))
+           << "\n";
   }
   // One "label   value" line, the values aligned in one column.
   const auto row = [&report](const std::string& label) -> std::ostream& {
@@ -329,26 +324,24 @@ std::string DetectionEvalSummary::BriefReport(const std::vector<std::string>& cl
     row("precision / recall" + at) << FormatMetric(t.precision) << " / " << FormatMetric(t.recall) << "  (TP "
                                    << t.true_positives << ", FP " << t.false_positives << ")\n";
   }
-  if (has_labels) {
-    int64_t found = 0;
-    for (int64_t n : labels.found) found += n;
-    row("label accuracy" + label_at) << FormatMetric(labels.accuracy) << "  (of " << found
-                                     << " boxes found by a prediction of any label)\n";
-    // Each class's most frequent wrong label among its found boxes.
-    std::string confused;
-    for (size_t t = 0; t < num_classes; ++t) {
-      size_t worst = t;
-      for (size_t p = 0; p < num_classes; ++p) {
-        if (p != t && labels.confusion[t][p] > 0 && (worst == t || labels.confusion[t][p] > labels.confusion[t][worst])) {
-          worst = p;
-        }
+  int64_t found = 0;
+  for (int64_t n : labels.found) found += n;
+  row("label accuracy" + label_at) << FormatMetric(labels.accuracy) << "  (of " << found
+                                   << " boxes found by a prediction of any label)\n";
+  // Each class's most frequent wrong label among its found boxes.
+  std::string confused;
+  for (size_t t = 0; t < num_classes; ++t) {
+    size_t worst = t;
+    for (size_t p = 0; p < num_classes; ++p) {
+      if (p != t && labels.confusion[t][p] > 0 && (worst == t || labels.confusion[t][p] > labels.confusion[t][worst])) {
+        worst = p;
       }
-      if (worst == t) continue;
-      confused += (confused.empty() ? "" : ", ") + names[t] + " as " + names[worst] + " " +
-                  std::to_string(labels.confusion[t][worst]) + "/" + std::to_string(labels.found[t]);
     }
-    row("most frequent wrong label") << (confused.empty() ? "none" : confused) << "\n";
+    if (worst == t) continue;
+    confused += (confused.empty() ? "" : ", ") + names[t] + " as " + names[worst] + " " +
+                std::to_string(labels.confusion[t][worst]) + "/" + std::to_string(labels.found[t]);
   }
+  row("most frequent wrong label") << (confused.empty() ? "none" : confused) << "\n";
   report << "\n";
   row("OMQ") << FormatMetric(omq.omq) << "\n";
   row("mean scene OMQ") << FormatMetric(omq.mean_scene_omq) << "\n";
