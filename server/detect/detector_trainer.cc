@@ -329,6 +329,9 @@ void DetectorTrainerOptions::Check() const {
   CheckOptionRange("DetectorTrainerOptions", "log_every_steps", log_every_steps, 1, 1000000);
   CheckOptionRange("DetectorTrainerOptions", "val_scenes", val_scenes, 0, 1000000);
   val_detector.Check();
+  if (freeze_backbone && init_model.empty()) {
+    throw OptionsError("DetectorTrainerOptions.freeze_backbone needs init_model: a random backbone cannot stay fixed");
+  }
   CheckOptionRange("DetectorTrainerOptions", "threads", threads, 0, 1024);
   CheckOptionRange("DetectorTrainerOptions", "stop_after_steps", stop_after_steps, int64_t{0}, int64_t{1} << 40);
   if (crop.num_points < model.sa[0].num_centroids) {
@@ -364,6 +367,8 @@ void ReadOptions(const OptionsNode& root, DetectorTrainerOptions* options) {
     node.Get("checkpoint_seconds", &options->checkpoint_seconds);
     node.Get("log_every_steps", &options->log_every_steps);
     node.Get("val_scenes", &options->val_scenes);
+    node.Get("init_model", &options->init_model);
+    node.Get("freeze_backbone", &options->freeze_backbone);
     node.Get("device", &options->device);
     node.Get("threads", &options->threads);
     node.Get("stop_after_steps", &options->stop_after_steps);
@@ -372,7 +377,6 @@ void ReadOptions(const OptionsNode& root, DetectorTrainerOptions* options) {
     options->seed = static_cast<uint64_t>(seed);
     node.CheckNoUnknownKeys();
   }
-  options->Check();
 }
 
 std::string DetectorTrainingSummary::BriefReport() const {
@@ -394,14 +398,29 @@ DetectorTrainingSummary TrainDetector(const std::vector<LabeledScene>& train, co
   if (num_classes == 0) throw InputError("detector training: no class names");
   CheckScenes(train, num_classes, "train");
   CheckScenes(val, num_classes, "val");
-  if (options.mean_sizes_from_data) options.model.mean_sizes = MeanSizes(train, num_classes);
+  InstallCachingCpuAllocator();
+  if (options.threads > 0) torch::set_num_threads(options.threads);
+  const torch::Device device = ParseDevice(options.device);
+  DetectorModel initial;
+  if (!options.init_model.empty()) {
+    initial = LoadDetectorModel(options.init_model, device);
+    if (initial.class_names != class_names) {
+      throw InputError(options.init_model + ": its classes are not the data's (configs/categories.yaml)");
+    }
+    VoteNetOptions without_sizes = initial.net->options();
+    without_sizes.mean_sizes = options.model.mean_sizes;
+    if (VoteNetOptionsToYaml(without_sizes) != VoteNetOptionsToYaml(options.model)) {
+      throw OptionsError("DetectorTrainerOptions.init_model " + options.init_model +
+                         " was built with other model options than DetectorTrainerOptions.model");
+    }
+    options.model = initial.net->options();
+  } else if (options.mean_sizes_from_data) {
+    options.model.mean_sizes = MeanSizes(train, num_classes);
+  }
   if (options.model.NumClasses() != num_classes) {
     throw OptionsError("DetectorTrainerOptions.model.mean_sizes has " + std::to_string(options.model.NumClasses()) +
                        " classes, the data " + std::to_string(num_classes));
   }
-  InstallCachingCpuAllocator();
-  if (options.threads > 0) torch::set_num_threads(options.threads);
-  const torch::Device device = ParseDevice(options.device);
   fs::create_directories(out_dir);
   const std::string checkpoint_path = (fs::path(out_dir) / "checkpoint.pt").string();
   const std::string model_path = (fs::path(out_dir) / "model.pt").string();
@@ -415,10 +434,12 @@ DetectorTrainingSummary TrainDetector(const std::vector<LabeledScene>& train, co
   const int64_t total_steps = options.max_steps > 0 ? options.max_steps : per_epoch * options.epochs;
 
   torch::manual_seed(options.seed);
-  DetectorModel model;
-  model.class_names = class_names;
-  model.net = VoteNet(options.model);
-  model.net->to(device);
+  DetectorModel model = initial;
+  if (!model.net) {
+    model.class_names = class_names;
+    model.net = VoteNet(options.model);
+    model.net->to(device);
+  }
   DetectorTrainingSummary summary;
   int64_t step = 0;
   double train_seconds = 0.0;
@@ -441,11 +462,16 @@ DetectorTrainingSummary TrainDetector(const std::vector<LabeledScene>& train, co
     summary.resumed_at_step = step;
     spdlog::info("resuming detector training from {} at step {} of {}", checkpoint_path, step, total_steps);
   }
-  torch::optim::Adam optimizer(model.net->parameters(),
+  if (options.freeze_backbone) model.net->FreezeBackbone();
+  torch::optim::Adam optimizer(model.net->TrainableParameters(),
                                torch::optim::AdamOptions(options.learning_rate).weight_decay(options.weight_decay));
   if (resume) optimizer.load(optimizer_archive);
   spdlog::info("detector training: {} train scenes, {} {} crops, {} steps per epoch of batch {}, {} steps, device {}",
                train.size(), samples.size(), options.crops, per_epoch, options.batch_size, total_steps, device.str());
+  if (!options.init_model.empty()) {
+    spdlog::info("detector training starts from {}{}", options.init_model,
+                 options.freeze_backbone ? ", its backbone fixed" : "");
+  }
 
   const std::vector<std::string>& loss_names = VoteNetLosses::Names();
   const size_t total_index =

@@ -56,6 +56,13 @@ struct DetectorTrainerOptions {
   // with these options (a low threshold, so that the ranking behind AP sees every proposal).
   int val_scenes = 8;
   DetectorOptions val_detector;
+  // Start from this detector model file's weights and mean sizes instead of random ones ("": from scratch),
+  // with a fresh optimiser and schedule. Its classes must be the data's and its options `model`'s, mean
+  // sizes aside (it keeps its own, which its size head was trained against).
+  std::string init_model;
+  // Train only the voting and proposal modules (VoteNetImpl::FreezeBackbone): the seed features, which are
+  // the descriptors, stay init_model's, so matchers trained on its object maps stay valid. Needs init_model.
+  bool freeze_backbone = false;
   std::string device = "cpu";
   int threads = 0;
   uint64_t seed = 2024;
@@ -67,7 +74,9 @@ struct DetectorTrainerOptions {
   void Check() const;
 };
 
-// Reads the sections model, loss, crop, training and val_detector of configs/detector.yaml.
+// Reads the sections model, loss, crop, training and val_detector of configs/detector.yaml over `options`
+// (keys the file lacks keep their values). It does not Check() the whole, so that several files and
+// command-line overrides can be layered first; TrainDetector checks on entry.
 void ReadOptions(const OptionsNode& root, DetectorTrainerOptions* options);
 
 struct DetectorTrainingSummary {

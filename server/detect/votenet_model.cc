@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -267,20 +268,47 @@ VoteNetOutput VoteNetImpl::forward(const torch::Tensor& points) {
   const torch::Tensor xyz = points.slice(2, 0, 3).contiguous();
   const torch::Tensor features =
       (options_.use_color ? points.slice(2, 3, 7) : points.slice(2, 6, 7)).transpose(1, 2).contiguous();
-  const SetAbstractionOutput l1 = sa1_(xyz, features);
-  const SetAbstractionOutput l2 = sa2_(l1.xyz, l1.features);
-  const SetAbstractionOutput l3 = sa3_(l2.xyz, l2.features);
-  const SetAbstractionOutput l4 = sa4_(l3.xyz, l3.features);
-  const torch::Tensor f3 = fp1_(l3.xyz, l4.xyz, l3.features, l4.features);
-  const torch::Tensor f2 = fp2_(l2.xyz, l3.xyz, l2.features, f3);
-
   VoteNetOutput out;
-  out.seed_xyz = l2.xyz;
-  out.seed_features = f2;
-  out.seed_indices = l1.indices.gather(1, l2.indices);
+  {
+    std::optional<torch::NoGradGuard> no_grad;
+    if (backbone_frozen_) no_grad.emplace();
+    const SetAbstractionOutput l1 = sa1_(xyz, features);
+    const SetAbstractionOutput l2 = sa2_(l1.xyz, l1.features);
+    const SetAbstractionOutput l3 = sa3_(l2.xyz, l2.features);
+    const SetAbstractionOutput l4 = sa4_(l3.xyz, l3.features);
+    const torch::Tensor f3 = fp1_(l3.xyz, l4.xyz, l3.features, l4.features);
+    out.seed_xyz = l2.xyz;
+    out.seed_features = fp2_(l2.xyz, l3.xyz, l2.features, f3);
+    out.seed_indices = l1.indices.gather(1, l2.indices);
+  }
   std::tie(out.vote_xyz, out.vote_features) = voting_(out.seed_xyz, out.seed_features);
   static_cast<ProposalOutput&>(out) = proposal_(out.vote_xyz, out.vote_features);
   return out;
+}
+
+void VoteNetImpl::FreezeBackbone() {
+  backbone_frozen_ = true;
+  for (torch::nn::Module* m : BackboneModules()) {
+    for (torch::Tensor p : m->parameters()) p.set_requires_grad(false);
+  }
+  train(is_training());
+}
+
+std::vector<torch::Tensor> VoteNetImpl::TrainableParameters() const {
+  if (!backbone_frozen_) return parameters();
+  std::vector<torch::Tensor> trainable = voting_->parameters();
+  for (const torch::Tensor& p : proposal_->parameters()) trainable.push_back(p);
+  return trainable;
+}
+
+void VoteNetImpl::train(bool on) {
+  torch::nn::Module::train(on);
+  if (!backbone_frozen_) return;
+  for (torch::nn::Module* m : BackboneModules()) m->eval();
+}
+
+std::vector<torch::nn::Module*> VoteNetImpl::BackboneModules() {
+  return {sa1_.get(), sa2_.get(), sa3_.get(), sa4_.get(), fp1_.get(), fp2_.get()};
 }
 
 }  // namespace smnet::detect

@@ -146,8 +146,20 @@ class VoteNetImpl : public torch::nn::Module {
   // [NS, 3] mean size of each size cluster, metres.
   const torch::Tensor& mean_sizes() const { return proposal_->mean_sizes(); }
 
+  // Fixes the backbone (sa1-sa4, fp1, fp2: what computes the seed features, which are the matchers'
+  // descriptors) for fine-tuning the voting and proposal modules: its parameters take no gradient, its
+  // batch norms stay in eval mode and forward runs it without autograd. Not saved with the model.
+  void FreezeBackbone();
+  bool backbone_frozen() const { return backbone_frozen_; }
+  // The parameters an optimiser should update: all of them, or those of voting and proposal when frozen.
+  std::vector<torch::Tensor> TrainableParameters() const;
+  void train(bool on = true) override;
+
  private:
+  std::vector<torch::nn::Module*> BackboneModules();
+
   VoteNetOptions options_;
+  bool backbone_frozen_ = false;
   SetAbstraction sa1_{nullptr}, sa2_{nullptr}, sa3_{nullptr}, sa4_{nullptr};
   FeaturePropagation fp1_{nullptr}, fp2_{nullptr};
   VotingModule voting_{nullptr};

@@ -21,8 +21,9 @@ namespace {
 struct DetectorArgs {
   std::string dataset;
   std::string out;
-  std::string config = "configs/detector.yaml";
+  std::vector<std::string> configs = {"configs/detector.yaml"};
   std::string categories = "configs/categories.yaml";
+  std::string init_model;
   int max_train_episodes = 0;
   int max_val_episodes = 0;
   int epochs = 0;
@@ -39,8 +40,10 @@ struct DetectorArgs {
 
 int TrainDetectorCommand(const DetectorArgs& args) {
   DetectorTrainerOptions options;
-  ReadOptions(OptionsNode::LoadFile(args.config), &options);
-  // Command-line overrides, for the appendix's ablations and for short runs.
+  // Each file overrides the keys it sets in the ones before it.
+  for (const std::string& config : args.configs) ReadOptions(OptionsNode::LoadFile(config), &options);
+  // Command-line overrides, for fine-tuning, the appendix's ablations and short runs.
+  if (!args.init_model.empty()) options.init_model = args.init_model;
   if (args.epochs > 0) options.epochs = args.epochs;
   if (args.max_steps >= 0) options.max_steps = args.max_steps;
   if (!args.device.empty()) options.device = args.device;
@@ -127,7 +130,8 @@ int main(int argc, char** argv) {
   CLI::App* cmd = app.add_subcommand("detector", "train the VoteNet detector (resumes from OUT/checkpoint.pt)");
   cmd->add_option("--dataset", detector.dataset, "dataset directory (scripts/make-dataset.sh)")->required()->check(CLI::ExistingDirectory);
   cmd->add_option("--out", detector.out, "output directory: checkpoint.pt, log.csv, model.pt")->required();
-  cmd->add_option("--config", detector.config, "detector options (model, loss, crop, training, val_detector)")->check(CLI::ExistingFile);
+  cmd->add_option("--config", detector.configs, "detector options (model, loss, crop, training, val_detector); several files are read in order, each overriding the keys it sets")->check(CLI::ExistingFile);
+  cmd->add_option("--init", detector.init_model, "override training.init_model: start from this detector model file")->check(CLI::ExistingFile);
   cmd->add_option("--categories", detector.categories, "class catalog")->check(CLI::ExistingFile);
   cmd->add_option("--max-train-episodes", detector.max_train_episodes, "use the first N train episodes (0: all)")->check(CLI::NonNegativeNumber);
   cmd->add_option("--max-val-episodes", detector.max_val_episodes, "load the first N val episodes (0: enough for val_scenes)")->check(CLI::NonNegativeNumber);

@@ -424,6 +424,84 @@ TEST(DetectorTrainer, SlidingCropsTrainWhateverTheRotation) {
   fs::remove_all(dir);
 }
 
+// Fine-tuning with a fixed backbone starts from the given model and changes only the voting and proposal
+// modules, so every seed feature (the descriptors the matchers learned) is the initial model's.
+TEST(DetectorTrainer, FineTuningAFixedBackboneKeepsTheInitialSeedFeatures) {
+  const std::vector<LabeledScene> train = {MakeBoxScene(4, 8000, 31)};
+  const std::vector<std::string> classes = {"chair", "bag", "shoe"};
+  const fs::path dir = TempDir("frozen");
+  const std::string init_path = (dir / "init.pt").string();
+  SaveDetectorModel(TinyModel(5), init_path);
+  DetectorTrainerOptions options = TinyTrainerOptions();
+  options.init_model = init_path;
+  options.freeze_backbone = true;
+  options.val_scenes = 0;
+  options.learning_rate = 0.01;
+  ASSERT_TRUE(TrainDetector(train, {}, classes, options, (dir / "tuned").string()).finished);
+
+  DetectorModel init = LoadDetectorModel(init_path, torch::kCPU);
+  DetectorModel tuned = LoadDetectorModel((dir / "tuned" / "model.pt").string(), torch::kCPU);
+  EXPECT_TRUE(torch::equal(tuned.net->mean_sizes(), init.net->mean_sizes()));
+  const auto before = init.net->named_parameters(), after = tuned.net->named_parameters();
+  const auto buffers_before = init.net->named_buffers(), buffers_after = tuned.net->named_buffers();
+  int changed = 0;
+  for (const auto& item : before) {
+    const std::string& name = item.key();
+    const bool head = name.rfind("voting.", 0) == 0 || name.rfind("proposal.", 0) == 0;
+    const bool same = torch::equal(item.value(), after[name]);
+    if (!head) {
+      EXPECT_TRUE(same) << name << " of the fixed backbone changed";
+    }
+    changed += head && !same;
+  }
+  EXPECT_GT(changed, 0) << "no voting or proposal parameter trained";
+  for (const auto& item : buffers_before) {
+    const std::string& name = item.key();
+    if (name.rfind("voting.", 0) != 0 && name.rfind("proposal.", 0) != 0) {
+      EXPECT_TRUE(torch::equal(item.value(), buffers_after[name])) << name << " (batch-norm statistics) changed";
+    }
+  }
+  torch::manual_seed(3);
+  const torch::Tensor crop = torch::rand({1, 1024, 7});
+  torch::NoGradGuard no_grad;
+  EXPECT_TRUE(torch::equal(tuned.net->forward(crop).seed_features, init.net->forward(crop).seed_features));
+  fs::remove_all(dir);
+}
+
+TEST(DetectorTrainer, RejectsAFixedBackboneWithoutAnInitialModelAndAnInitialModelThatDoesNotFit) {
+  const std::vector<LabeledScene> train = {MakeBoxScene(4, 8000, 32)};
+  const fs::path dir = TempDir("init");
+  const std::string init_path = (dir / "init.pt").string();
+  SaveDetectorModel(TinyModel(6), init_path);
+  DetectorTrainerOptions options = TinyTrainerOptions();
+  options.freeze_backbone = true;
+  try {
+    options.Check();
+    FAIL() << "a fixed random backbone was accepted";
+  } catch (const OptionsError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("freeze_backbone"));
+  }
+  options.init_model = init_path;
+  options.val_scenes = 0;
+  try {
+    TrainDetector(train, {}, {"chair", "bag", "lamp"}, options, (dir / "a").string());
+    FAIL() << "a model of other classes was fine-tuned";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("classes"));
+  }
+  options.model.num_heading_bins = 6;
+  try {
+    TrainDetector(train, {}, {"chair", "bag", "shoe"}, options, (dir / "b").string());
+    FAIL() << "a model of other options was fine-tuned";
+  } catch (const OptionsError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("init_model"));
+  }
+  options = TinyTrainerOptions();
+  options.init_model = (dir / "missing.pt").string();
+  EXPECT_THROW(TrainDetector(train, {}, {"chair", "bag", "shoe"}, options, (dir / "c").string()), InputError);
+  fs::remove_all(dir);
+}
+
 TEST(DetectorTrainer, RejectsBadLabelsAndCheckpointsOfOtherOptions) {
   const std::vector<std::string> classes = {"chair", "bag", "shoe"};
   std::vector<LabeledScene> train = {MakeBoxScene(4, 8000, 14)};
