@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # End-to-end test of the detector and matcher command lines on a tiny generated dataset and a tiny
-# model: smnet-train detector (and its resumption), smnet-detect on a cloud and on a split, smnet-eval
-# detect (dataset and JSON files), smnet-train matcher, smnet-eval match and tables, and bad input.
+# model: smnet-train detector (its resumption and fine-tuning), smnet-detect on a cloud and on a split,
+# smnet-eval detect (dataset and JSON files), smnet-train matcher, smnet-eval match and tables, bad input.
 set -euo pipefail
 bin=$1
 work=$(mktemp -d)
@@ -36,6 +36,12 @@ grep -q "resuming detector training" "$work/log2" || fail "the second run did no
 [ -f "$work/run/model.pt" ] || fail "no model.pt"
 [ "$(grep -c '^val,' "$work/run/log.csv")" = 2 ] || fail "log.csv should hold one val row per epoch"
 model=$work/run/model.pt
+# Fine-tuning: a second config file layered over the first, the initial model from --init.
+printf 'training: {freeze_backbone: true, epochs: 1}\n' >"$work/finetune.yaml"
+"$bin/smnet-train" detector --dataset "$data" --out "$work/tuned" --config "$work/tiny.yaml" \
+  --config "$work/finetune.yaml" --init "$model" 2>"$work/tuned.log" || fail "fine-tuning failed: $(tail -2 "$work/tuned.log")"
+grep -q "its backbone fixed" "$work/tuned.log" || fail "the fine-tuning did not fix the backbone: $(tail -3 "$work/tuned.log")"
+[ -f "$work/tuned/model.pt" ] || fail "the fine-tuning wrote no model.pt"
 
 "$bin/smnet-detect" "$data/test-00000/a.drc" --model "$model" --config "$work/tiny.yaml" --out "$work/dets.json" 2>/dev/null
 grep -q '"schema": "smnet.detections"' "$work/dets.json" || fail "smnet-detect wrote no detections file"
@@ -88,6 +94,10 @@ expect_error() {
 }
 printf 'not a model' >"$work/garbage.pt"
 expect_error "garbage.pt" "$bin/smnet-detect" "$data/test-00000/a.drc" --model "$work/garbage.pt" --config "$work/tiny.yaml" --out "$work/x.json"
+expect_error "freeze_backbone needs init_model" "$bin/smnet-train" detector --dataset "$data" --out "$work/x" \
+  --config "$work/tiny.yaml" --config "$work/finetune.yaml"
+expect_error "garbage.pt" "$bin/smnet-train" detector --dataset "$data" --out "$work/x" --config "$work/tiny.yaml" \
+  --init "$work/garbage.pt"
 expect_error "not a matcher model" "$bin/smnet-eval" match --dataset "$data" --maps "$work/maps-test.json" --matcher "$model"
 expect_error "go together" "$bin/smnet-eval" detect --pred "$work/pred.json"
 expect_error "lack the tours of episode val-00000" "$bin/smnet-eval" match --dataset "$data" --split val --maps "$work/maps-test.json" --matcher h-l2
