@@ -12,13 +12,9 @@ runs=runs
 detector=models/detector-cpu-2024.pt
 mkdir -p models "$runs/eval"
 
-# The detector in two runs: VoteNet from scratch, then its voting and proposal modules fine-tuned with the
-# semantic loss at 1.0 and the backbone fixed (configs/detector-finetune.yaml).
 if [[ ! -f $detector ]]; then
   "$bin/smnet-train" detector --dataset "$dataset" --out "$runs/detector-cpu" --max-train-episodes 128
-  "$bin/smnet-train" detector --dataset "$dataset" --out "$runs/detector-cpu-finetune" --max-train-episodes 128 \
-    --config configs/detector.yaml --config configs/detector-finetune.yaml --init "$runs/detector-cpu/model.pt"
-  cp "$runs/detector-cpu-finetune/model.pt" "$detector"
+  cp "$runs/detector-cpu/model.pt" "$detector"
 fi
 
 for split in train test; do  # the matchers train on train maps and are scored on test maps
