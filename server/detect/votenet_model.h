@@ -150,7 +150,6 @@ class VoteNetImpl : public torch::nn::Module {
   // descriptors) for fine-tuning the voting and proposal modules: its parameters take no gradient, its
   // batch norms stay in eval mode and forward runs it without autograd. Not saved with the model.
   void FreezeBackbone();
-  bool backbone_frozen() const { return backbone_frozen_; }
   // The parameters an optimiser should update: all of them, or those of voting and proposal when frozen.
   std::vector<torch::Tensor> TrainableParameters() const;
   void train(bool on = true) override;
