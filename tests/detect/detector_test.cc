@@ -444,10 +444,13 @@ TEST(DetectorTrainer, FineTuningAFixedBackboneKeepsTheInitialSeedFeatures) {
   EXPECT_TRUE(torch::equal(tuned.net->mean_sizes(), init.net->mean_sizes()));
   const auto before = init.net->named_parameters(), after = tuned.net->named_parameters();
   const auto buffers_before = init.net->named_buffers(), buffers_after = tuned.net->named_buffers();
+  auto in_head = [](const std::string& name) {
+    return name.rfind("voting.", 0) == 0 || name.rfind("proposal.", 0) == 0;
+  };
   int changed = 0;
   for (const auto& item : before) {
     const std::string& name = item.key();
-    const bool head = name.rfind("voting.", 0) == 0 || name.rfind("proposal.", 0) == 0;
+    const bool head = in_head(name);
     const bool same = torch::equal(item.value(), after[name]);
     if (!head) {
       EXPECT_TRUE(same) << name << " of the fixed backbone changed";
@@ -457,7 +460,7 @@ TEST(DetectorTrainer, FineTuningAFixedBackboneKeepsTheInitialSeedFeatures) {
   EXPECT_GT(changed, 0) << "no voting or proposal parameter trained";
   for (const auto& item : buffers_before) {
     const std::string& name = item.key();
-    if (name.rfind("voting.", 0) != 0 && name.rfind("proposal.", 0) != 0) {
+    if (!in_head(name)) {
       EXPECT_TRUE(torch::equal(item.value(), buffers_after[name])) << name << " (batch-norm statistics) changed";
     }
   }
