@@ -27,6 +27,16 @@ double LabelQuality(const Detection& prediction, int label) {
   return prediction.class_probabilities[label];
 }
 
+// The median of `values` (the mean of the two middle ones for an even count), NaN when empty.
+double Median(std::vector<double> values) {
+  if (values.empty()) return kNaN;
+  const size_t half = values.size() / 2;
+  std::nth_element(values.begin(), values.begin() + half, values.end());
+  const double upper = values[half];
+  if (values.size() % 2 == 1) return upper;
+  return 0.5 * (upper + *std::max_element(values.begin(), values.begin() + half));
+}
+
 // What a false positive costs: its largest class probability, or 1 when it has none.
 double LabelConfidence(const Detection& prediction) {
   if (prediction.class_probabilities.empty()) return 1.0;
@@ -167,6 +177,12 @@ void DetectionEvaluator::AddScene(const std::vector<Detection>& predictions, con
     if (best < 0) continue;
     ++label_found_[truth[g].label];
     ++confusion_[truth[g].label][predictions[best].label];
+    const Box3& found = predictions[best].box;
+    const Box3& true_box = truth[g].box;
+    const double yaw_error = std::fmod(std::abs(found.yaw - true_box.yaw), M_PI);
+    yaw_errors_deg_.push_back(std::min(yaw_error, M_PI - yaw_error) * 180.0 / M_PI);
+    center_errors_.push_back((found.center - true_box.center).norm());
+    size_errors_.push_back((found.size.array() / true_box.size.array()).log().abs().mean());
   }
 
   // OMQ: the one-to-one assignment of highest total pairwise quality.
@@ -264,6 +280,9 @@ DetectionEvalSummary DetectionEvaluator::Summarize() const {
     correct += confusion_[c][c];
   }
   labels.accuracy = Ratio(static_cast<double>(correct), static_cast<double>(found));
+  labels.median_yaw_error_deg = Median(yaw_errors_deg_);
+  labels.median_center_error = Median(center_errors_);
+  labels.median_size_error = Median(size_errors_);
 
   OmqSummary& omq = summary.omq;
   omq = omq_totals_;
@@ -342,6 +361,9 @@ std::string DetectionEvalSummary::BriefReport(const std::vector<std::string>& cl
                 std::to_string(labels.confusion[t][worst]) + "/" + std::to_string(labels.found[t]);
   }
   row("most frequent wrong label") << (confused.empty() ? "none" : confused) << "\n";
+  row("median error of found boxes") << "yaw " << FormatMetric(labels.median_yaw_error_deg) << " deg, centre "
+                                     << FormatMetric(labels.median_center_error) << " m, size "
+                                     << FormatMetric(labels.median_size_error) << " (|ln ratio|)\n";
   report << "\n";
   row("OMQ") << FormatMetric(omq.omq) << "\n";
   row("mean scene OMQ") << FormatMetric(omq.mean_scene_omq) << "\n";

@@ -92,6 +92,12 @@ struct LabelSummary {
   std::vector<std::vector<int64_t>> confusion;
   // Over all classes: the diagonal's sum / the sum of found (NaN when nothing was found).
   double accuracy = 0.0;
+  // Medians over the found boxes of the finding prediction's errors, NaN when nothing was found: yaw in
+  // degrees modulo 180 (a box turned by half a turn is the same box), the centre distance in metres, and
+  // the size error as the mean over the box's x, y and z extents of |ln(predicted / true)|.
+  double median_yaw_error_deg = 0.0;
+  double median_center_error = 0.0;
+  double median_size_error = 0.0;
 };
 
 struct DetectionEvalSummary {
@@ -105,8 +111,8 @@ struct DetectionEvalSummary {
   OmqSummary omq;
 
   // A compact table (class, #gt, AP at each threshold, share of boxes found and label accuracy), then the
-  // mAP, precision and recall lines, the label accuracy with each class's most frequent wrong label, and
-  // the OMQ block. `class_names` names the classes in index order; when empty the classes are numbered.
+  // mAP, precision and recall lines, the label accuracy with each class's most frequent wrong label, the
+  // found boxes' median errors, and the OMQ block. `class_names` names the classes in index order; when empty the classes are numbered.
   // Throws InputError when it is neither empty nor of num_ground_truth.size() names.
   std::string BriefReport(const std::vector<std::string>& class_names) const;
 };
@@ -158,6 +164,9 @@ class DetectionEvaluator {
   // LabelSummary counts so far.
   std::vector<int64_t> label_found_;
   std::vector<std::vector<int64_t>> confusion_;
+  std::vector<double> yaw_errors_deg_;
+  std::vector<double> center_errors_;
+  std::vector<double> size_errors_;
 };
 
 }  // namespace smnet::detect

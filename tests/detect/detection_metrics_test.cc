@@ -455,6 +455,28 @@ TEST(DetectionMetrics, LabelSummaryTakesEachBoxsBestScoringOverlapOfAnyLabel) {
   EXPECT_THAT(Evaluate({}, Options(2)).BriefReport({}), HasSubstr("label accuracy@25               -"));
 }
 
+TEST(DetectionMetrics, LabelSummaryGivesTheMedianErrorsOfTheFoundBoxes) {
+  // Yaw errors 0.1 (a half turn off), 0.2, 0.3 and 0.4 rad; centre errors 0, 0.3, 0.1 and 0.2 m; size
+  // errors ln 1.1, 0, ln 1.2 and ln 1.3: each median is the mean of the two middle values.
+  Scene scene;
+  scene.truth = {{MakeBox(0, 0, 0.5), 0}, {MakeBox(3, 0, 0.5), 0}, {MakeBox(6, 0, 0.5), 1}, {MakeBox(9, 0, 0.5), 1}};
+  scene.predictions = {MakeDetection(MakeBox(0, 0, 0.5, 1.1, M_PI + 0.1), 0, 0.9),
+                       MakeDetection(MakeBox(3.3, 0, 0.5, 1.0, -0.2), 1, 0.8),
+                       MakeDetection(MakeBox(6, 0.1, 0.5, 1.2, 0.3), 1, 0.7),
+                       MakeDetection(MakeBox(9, 0, 0.7, 1.3, 0.4), 1, 0.6)};
+  const DetectionEvalSummary summary = Evaluate({scene}, Options(2));
+  const LabelSummary& labels = summary.labels;
+  ASSERT_EQ(labels.found, (std::vector<int64_t>{2, 2}));
+  EXPECT_NEAR(labels.median_yaw_error_deg, 0.25 * 180.0 / M_PI, 1e-9);
+  EXPECT_NEAR(labels.median_center_error, 0.15, 1e-9);
+  EXPECT_NEAR(labels.median_size_error, 0.5 * (std::log(1.1) + std::log(1.2)), 1e-9);
+  EXPECT_THAT(summary.BriefReport({"chair", "bag"}), HasSubstr("yaw 14.3239 deg, centre 0.1500 m, size 0.1388"));
+  const LabelSummary nothing_found = Evaluate({}, Options(2)).labels;
+  EXPECT_TRUE(std::isnan(nothing_found.median_yaw_error_deg));
+  EXPECT_TRUE(std::isnan(nothing_found.median_center_error));
+  EXPECT_TRUE(std::isnan(nothing_found.median_size_error));
+}
+
 TEST(DetectionMetrics, BriefReportListsClassesAndMetrics) {
   Scene scene;
   scene.truth = {{MakeBox(0, 0, 0.5), 0}};
