@@ -112,7 +112,8 @@ struct DetectionEvalSummary {
 
   // A compact table (class, #gt, AP at each threshold, share of boxes found and label accuracy), then the
   // mAP, precision and recall lines, the label accuracy with each class's most frequent wrong label, the
-  // found boxes' median errors, and the OMQ block. `class_names` names the classes in index order; when empty the classes are numbered.
+  // found boxes' median errors, and the OMQ block. `class_names` names the classes in index order; when
+  // empty the classes are numbered.
   // Throws InputError when it is neither empty nor of num_ground_truth.size() names.
   std::string BriefReport(const std::vector<std::string>& class_names) const;
 };
