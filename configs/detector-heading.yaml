@@ -1,4 +1,4 @@
-# The heading-class loss at 3.0 instead of 1.0, read over a fine-tuning file, to train the yaw back into the
+# The heading-class loss at 3.0 instead of 1.0, layered with a fine-tuning file, to train the yaw back into the
 # semantic-1.0 model (configs/detector-semantic.yaml), whose heading loss stayed near chance:
 #   smnet-train detector --config configs/detector.yaml --config configs/detector-finetune-whole.yaml \
 #     --config configs/detector-heading.yaml --init MODEL ...
