@@ -179,7 +179,7 @@ void DetectionEvaluator::AddScene(const std::vector<Detection>& predictions, con
     ++confusion_[truth[g].label][predictions[best].label];
     const Box3& found = predictions[best].box;
     const Box3& true_box = truth[g].box;
-    const double yaw_error = std::fmod(std::abs(found.yaw - true_box.yaw), M_PI);
+    const double yaw_error = std::abs(WrapAngle(found.yaw - true_box.yaw));
     yaw_errors_deg_.push_back(std::min(yaw_error, M_PI - yaw_error) * 180.0 / M_PI);
     center_errors_.push_back((found.center - true_box.center).norm());
     size_errors_.push_back((found.size.array() / true_box.size.array()).log().abs().mean());
