@@ -85,4 +85,67 @@ std::vector<size_t> NonMaxSuppression3D(const std::vector<Box3>& boxes, const st
   return kept;
 }
 
+Box3 AlignBoxYaw(const Box3& box, double reference_yaw) {
+  const double quarter = 0.5 * M_PI;
+  const double turns = std::round(WrapAngle(reference_yaw - box.yaw) / quarter);
+  Box3 aligned = box;
+  aligned.yaw = reference_yaw - WrapAngle(reference_yaw - box.yaw - turns * quarter);
+  if (std::abs(static_cast<long>(turns)) % 2 == 1) std::swap(aligned.size.x(), aligned.size.y());
+  return aligned;
+}
+
+std::vector<std::vector<size_t>> FusionGroups(const std::vector<Box3>& boxes, const std::vector<size_t>& kept,
+                                              double iou_threshold, const std::vector<int>* labels) {
+  if (!(iou_threshold > 0.0 && iou_threshold <= 1.0)) {
+    throw OptionsError("FusionGroups: iou_threshold is " + std::to_string(iou_threshold) + ", not in (0, 1]");
+  }
+  if (labels != nullptr && labels->size() != boxes.size()) {
+    throw InputError("FusionGroups: " + std::to_string(boxes.size()) + " boxes but " + std::to_string(labels->size()) +
+                     " labels");
+  }
+  std::vector<Bounds> bounds(boxes.size());
+  for (size_t i = 0; i < boxes.size(); ++i) bounds[i] = ComputeBounds(boxes[i]);
+  std::vector<std::vector<size_t>> groups;
+  groups.reserve(kept.size());
+  for (const size_t k : kept) {
+    if (k >= boxes.size()) throw InputError("FusionGroups: kept index " + std::to_string(k) + " is out of range");
+    std::vector<size_t> group = {k};
+    for (size_t j = 0; j < boxes.size(); ++j) {
+      if (j == k || (labels != nullptr && (*labels)[j] != (*labels)[k])) continue;
+      if (!BoundsOverlap(bounds[k], bounds[j])) continue;
+      if (BoxIoU3D(boxes[k], boxes[j]) >= iou_threshold) group.push_back(j);
+    }
+    groups.push_back(std::move(group));
+  }
+  return groups;
+}
+
+Box3 FuseBoxes(const std::vector<Box3>& boxes, const std::vector<double>& weights, const std::vector<size_t>& members) {
+  if (members.empty()) throw InputError("FuseBoxes: no members");
+  if (weights.size() != boxes.size()) {
+    throw InputError("FuseBoxes: " + std::to_string(boxes.size()) + " boxes but " + std::to_string(weights.size()) +
+                     " weights");
+  }
+  const size_t first = members.front();
+  if (first >= boxes.size()) throw InputError("FuseBoxes: member " + std::to_string(first) + " is out of range");
+  Eigen::Vector3d center = Eigen::Vector3d::Zero(), size = Eigen::Vector3d::Zero();
+  double yaw_offset = 0.0, total = 0.0;
+  for (const size_t m : members) {
+    if (m >= boxes.size()) throw InputError("FuseBoxes: member " + std::to_string(m) + " is out of range");
+    if (!(std::isfinite(weights[m]) && weights[m] > 0.0)) {
+      throw InputError("FuseBoxes: weight " + std::to_string(m) + " is not positive and finite");
+    }
+    const Box3 aligned = AlignBoxYaw(boxes[m], boxes[first].yaw);
+    center += weights[m] * aligned.center;
+    size += weights[m] * aligned.size;
+    yaw_offset += weights[m] * (aligned.yaw - boxes[first].yaw);
+    total += weights[m];
+  }
+  Box3 fused;
+  fused.center = center / total;
+  fused.size = size / total;
+  fused.yaw = boxes[first].yaw + yaw_offset / total;
+  return fused;
+}
+
 }  // namespace smnet

@@ -28,4 +28,19 @@ void ReadOptions(const OptionsNode& node, NmsOptions* options);
 std::vector<size_t> NonMaxSuppression3D(const std::vector<Box3>& boxes, const std::vector<double>& scores,
                                         const NmsOptions& options, const std::vector<int>* labels = nullptr);
 
+// `box` turned by a multiple of a quarter turn, sizes swapped to match, so that its yaw lies within
+// 45 degrees of `reference_yaw` (radians); the solid box is unchanged.
+Box3 AlignBoxYaw(const Box3& box, double reference_yaw);
+
+// For each of `kept` (indices into `boxes`), the indices of the boxes whose rotated 3D IoU with it is at
+// least `iou_threshold` in (0, 1], itself first; with `labels`, only boxes of its label. A box may join
+// several groups. Throws InputError for a bad index or size and OptionsError for the threshold.
+std::vector<std::vector<size_t>> FusionGroups(const std::vector<Box3>& boxes, const std::vector<size_t>& kept,
+                                              double iou_threshold, const std::vector<int>* labels = nullptr);
+
+// Weighted box fusion: the `weights`-weighted mean centre, size and yaw of boxes[members], each box first
+// aligned to the first member's yaw (AlignBoxYaw). Throws InputError when `members` is empty, an index is
+// out of range or the weights are not positive and finite.
+Box3 FuseBoxes(const std::vector<Box3>& boxes, const std::vector<double>& weights, const std::vector<size_t>& members);
+
 }  // namespace smnet

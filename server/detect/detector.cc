@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <random>
 #include <sstream>
 
@@ -116,6 +117,21 @@ void CheckCloud(const PointCloud& cloud) {
   }
 }
 
+// Sets `fused`'s class probabilities to the score-weighted mean of those of detections[members], and its
+// label to their argmax; no change when the detections carry no probabilities.
+void FuseClassProbabilities(const std::vector<Detection>& detections, const std::vector<size_t>& members,
+                            Detection* fused) {
+  if (fused->class_probabilities.empty()) return;
+  std::vector<double> sum(fused->class_probabilities.size(), 0.0);
+  for (const size_t m : members) {
+    const Detection& d = detections[m];
+    for (size_t c = 0; c < sum.size(); ++c) sum[c] += d.score * d.class_probabilities[c];
+  }
+  const double total = std::accumulate(sum.begin(), sum.end(), 0.0);
+  for (size_t c = 0; c < sum.size(); ++c) fused->class_probabilities[c] = static_cast<float>(sum[c] / total);
+  fused->label = static_cast<int>(std::max_element(sum.begin(), sum.end()) - sum.begin());
+}
+
 }  // namespace
 
 void DetectorOptions::Check() const {
@@ -135,6 +151,7 @@ void DetectorOptions::Check() const {
   CheckOptionRange("DetectorOptions", "batch_size", batch_size, 1, 256);
   CheckOptionRange("DetectorOptions", "score_threshold", score_threshold, 0.0, 1.0);
   nms.Check();
+  CheckOptionRange("DetectorOptions", "fusion_iou", fusion_iou, 0.0, 1.0);
   CheckOptionRange("DetectorOptions", "floor_quantile", floor_quantile, 0.0, 0.5);
   if (descriptor != "seeds" && descriptor != "proposal" && descriptor != "none") {
     throw OptionsError("DetectorOptions.descriptor must be seeds, proposal or none, got '" + descriptor + "'");
@@ -157,6 +174,8 @@ void ReadOptions(const OptionsNode& node, DetectorOptions* options) {
   node.Get("batch_size", &options->batch_size);
   node.Get("score_threshold", &options->score_threshold);
   if (node.Has("nms")) ReadOptions(node.Child("nms"), &options->nms);
+  node.Get("fusion_iou", &options->fusion_iou);
+  node.Get("fuse_labels", &options->fuse_labels);
   node.Get("floor_quantile", &options->floor_quantile);
   node.Get("descriptor", &options->descriptor);
   node.Get("device", &options->device);
@@ -317,8 +336,18 @@ std::vector<Detection> Detector::Detect(const PointCloud& cloud, DetectionSummar
       scores.push_back(d.score);
       labels.push_back(d.label);
     }
+    const std::vector<size_t> survivors = NonMaxSuppression3D(boxes, scores, options.nms, &labels);
     std::vector<Detection> result;
-    for (size_t i : NonMaxSuppression3D(boxes, scores, options.nms, &labels)) result.push_back(std::move(kept[i]));
+    result.reserve(survivors.size());
+    for (size_t i : survivors) result.push_back(kept[i]);
+    if (options.fusion_iou > 0.0) {
+      const std::vector<std::vector<size_t>> groups =
+          FusionGroups(boxes, survivors, options.fusion_iou, options.nms.class_aware ? &labels : nullptr);
+      for (size_t r = 0; r < result.size(); ++r) {
+        result[r].box = FuseBoxes(boxes, scores, groups[r]);
+        if (options.fuse_labels) FuseClassProbabilities(kept, groups[r], &result[r]);
+      }
+    }
     kept = std::move(result);
   }
   stats.detections = static_cast<int>(kept.size());

@@ -221,5 +221,74 @@ TEST(NmsOptionsLoading, ReadsKeysAndChecksRange) {
               HasSubstr("NmsOptions.iou_threshold = 1.5: must be in [0, 1]"));
 }
 
+TEST(AlignBoxYaw, KeepsTheSolidBoxAndBringsItsYawWithin45Degrees) {
+  const Scene scene = RandomScene(30, 60);
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> angle(-10.0, 10.0);
+  for (const Box3& box : scene.boxes) {
+    const double reference = angle(rng);
+    const Box3 aligned = AlignBoxYaw(box, reference);
+    EXPECT_LE(std::abs(WrapAngle(aligned.yaw - reference)), 0.25 * M_PI + 1e-9);
+    EXPECT_NEAR(BoxIoU3D(aligned, box), 1.0, 1e-6) << "yaw " << box.yaw << " reference " << reference;
+  }
+  const Box3 half = AlignBoxYaw(MakeBox(Eigen::Vector3d::Zero(), Eigen::Vector3d(2, 1, 3), 0.0), M_PI);
+  EXPECT_NEAR(half.yaw, M_PI, 1e-12);
+  EXPECT_EQ(half.size, Eigen::Vector3d(2, 1, 3));
+  const Box3 quarter = AlignBoxYaw(MakeBox(Eigen::Vector3d::Zero(), Eigen::Vector3d(2, 1, 3), 0.1), 0.5 * M_PI + 0.2);
+  EXPECT_NEAR(quarter.yaw, 0.5 * M_PI + 0.1, 1e-12);
+  EXPECT_EQ(quarter.size, Eigen::Vector3d(1, 2, 3));
+}
+
+TEST(FusionGroups, MatchesBruteForceOnRandomScenes) {
+  for (unsigned seed = 40; seed <= 42; ++seed) {
+    const Scene scene = RandomScene(seed, 200);
+    const std::vector<size_t> kept = NonMaxSuppression3D(scene.boxes, scene.scores, Options(0.25));
+    for (const double threshold : {0.1, 0.25, 0.6, 1.0}) {
+      for (const bool class_aware : {false, true}) {
+        const std::vector<std::vector<size_t>> groups =
+            FusionGroups(scene.boxes, kept, threshold, class_aware ? &scene.labels : nullptr);
+        ASSERT_EQ(groups.size(), kept.size());
+        for (size_t g = 0; g < kept.size(); ++g) {
+          std::vector<size_t> expected = {kept[g]};
+          for (size_t j = 0; j < scene.boxes.size(); ++j) {
+            if (j == kept[g] || (class_aware && scene.labels[j] != scene.labels[kept[g]])) continue;
+            if (BoxIoU3D(scene.boxes[kept[g]], scene.boxes[j]) >= threshold) expected.push_back(j);
+          }
+          EXPECT_EQ(groups[g], expected) << "seed " << seed << " threshold " << threshold << " group " << g;
+        }
+      }
+    }
+  }
+}
+
+TEST(FuseBoxes, WeightsCentresSizesAndYawsInTheFirstBoxFrame) {
+  const std::vector<Box3> boxes = {
+      MakeBox(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(2, 1, 1), 0.1),
+      // The same solid as a box of yaw -0.1 and size (2, 1.4, 1), written turned by a quarter turn.
+      MakeBox(Eigen::Vector3d(1, 2, 0.4), Eigen::Vector3d(1.4, 2, 1), -0.1 + 0.5 * M_PI),
+      MakeBox(Eigen::Vector3d(9, 9, 9), Eigen::Vector3d(5, 5, 5), 1.0),
+  };
+  const std::vector<double> weights = {1.0, 3.0, 0.5};
+  const Box3 fused = FuseBoxes(boxes, weights, {0, 1});
+  EXPECT_TRUE(fused.center.isApprox(Eigen::Vector3d(0.75, 1.5, 0.3), 1e-12));
+  EXPECT_TRUE(fused.size.isApprox(Eigen::Vector3d(2, 1.3, 1), 1e-12));
+  EXPECT_NEAR(fused.yaw, -0.05, 1e-12);
+  const Box3 alone = FuseBoxes(boxes, weights, {2});
+  EXPECT_TRUE(alone.center.isApprox(boxes[2].center) && alone.size.isApprox(boxes[2].size));
+  EXPECT_DOUBLE_EQ(alone.yaw, 1.0);
+}
+
+TEST(FuseBoxes, BadInputThrows) {
+  const std::vector<Box3> boxes(2);
+  EXPECT_THAT(ThrownMessage<InputError>([&] { FuseBoxes(boxes, {1.0, 1.0}, {}); }), HasSubstr("no members"));
+  EXPECT_THAT(ThrownMessage<InputError>([&] { FuseBoxes(boxes, {1.0}, {0}); }), HasSubstr("2 boxes but 1 weights"));
+  EXPECT_THAT(ThrownMessage<InputError>([&] { FuseBoxes(boxes, {1.0, 1.0}, {0, 2}); }),
+              HasSubstr("member 2 is out of range"));
+  EXPECT_THAT(ThrownMessage<InputError>([&] { FuseBoxes(boxes, {1.0, 0.0}, {0, 1}); }),
+              HasSubstr("weight 1 is not positive"));
+  EXPECT_THAT(ThrownMessage<OptionsError>([&] { FusionGroups(boxes, {0}, 0.0); }), HasSubstr("iou_threshold"));
+  EXPECT_THAT(ThrownMessage<InputError>([&] { FusionGroups(boxes, {3}, 0.5); }), HasSubstr("kept index 3"));
+}
+
 }  // namespace
 }  // namespace smnet
