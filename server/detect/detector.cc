@@ -148,6 +148,7 @@ void DetectorOptions::Check() const {
   if (mirror_views != 1 && mirror_views != 2 && mirror_views != 4) {
     throw OptionsError("DetectorOptions.mirror_views must be 1, 2 or 4, got " + std::to_string(mirror_views));
   }
+  CheckOptionRange("DetectorOptions", "num_proposals", num_proposals, 0, 4096);
   CheckOptionRange("DetectorOptions", "batch_size", batch_size, 1, 256);
   CheckOptionRange("DetectorOptions", "score_threshold", score_threshold, 0.0, 1.0);
   nms.Check();
@@ -170,6 +171,7 @@ void ReadOptions(const OptionsNode& node, DetectorOptions* options) {
   node.Get("window_points", &options->window_points);
   node.Get("min_window_points", &options->min_window_points);
   node.Get("proposal_margin", &options->proposal_margin);
+  node.Get("num_proposals", &options->num_proposals);
   node.Get("mirror_views", &options->mirror_views);
   node.Get("batch_size", &options->batch_size);
   node.Get("score_threshold", &options->score_threshold);
@@ -267,6 +269,7 @@ Detector::Detector(const std::string& model_path, const DetectorOptions& options
   impl_->device = ParseDevice(options.device);
   if (options.threads > 0) torch::set_num_threads(options.threads);
   impl_->model = LoadDetectorModel(model_path, impl_->device);
+  if (options.num_proposals > 0) impl_->model = WithNumProposals(impl_->model, options.num_proposals);
 }
 
 Detector::Detector(const DetectorModel& model, const DetectorOptions& options) : impl_(std::make_unique<Impl>()) {
@@ -274,7 +277,7 @@ Detector::Detector(const DetectorModel& model, const DetectorOptions& options) :
   SMNET_CHECK(model.net);
   InstallCachingCpuAllocator();
   impl_->options = options;
-  impl_->model = model;
+  impl_->model = options.num_proposals > 0 ? WithNumProposals(model, options.num_proposals) : model;
   impl_->device = model.net->parameters().front().device();
 }
 

@@ -39,6 +39,8 @@ struct DetectorOptions {
   // see only part of their object and a neighbouring window covers them. At most half of size - stride,
   // so that the kept regions still cover the plane.
   double proposal_margin = 0.0;
+  // Vote clusters (proposals) per window, 0 for the model's own count (VoteNetOptions.num_proposals).
+  int num_proposals = 0;
   // Views of each window run and merged before NMS: 1 (as is), 2 (also mirrored in x) or 4 (also
   // mirrored in y and in both); test-time augmentation at the cost of that many forward passes.
   int mirror_views = 1;

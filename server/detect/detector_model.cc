@@ -103,6 +103,22 @@ DetectorModel LoadDetectorModel(const std::string& path, const torch::Device& de
   return ReadDetectorModel(&archive, device, path);
 }
 
+DetectorModel WithNumProposals(const DetectorModel& model, int num_proposals) {
+  VoteNetOptions options = model.net->options();
+  options.num_proposals = num_proposals;
+  DetectorModel copy;
+  copy.class_names = model.class_names;
+  copy.net = VoteNet(options);
+  copy.net->to(model.net->parameters().front().device());
+  torch::NoGradGuard no_grad;
+  const auto parameters = model.net->named_parameters();
+  for (auto& p : copy.net->named_parameters()) p.value().copy_(parameters[p.key()]);
+  const auto buffers = model.net->named_buffers();
+  for (auto& b : copy.net->named_buffers()) b.value().copy_(buffers[b.key()]);
+  copy.net->eval();
+  return copy;
+}
+
 torch::Device ParseDevice(const std::string& name) {
   try {
     const torch::Device device(name);

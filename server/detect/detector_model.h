@@ -31,6 +31,10 @@ void WriteDetectorModel(const DetectorModel& model, torch::serialize::OutputArch
 DetectorModel ReadDetectorModel(torch::serialize::InputArchive* archive, const torch::Device& device,
                                 const std::string& source);
 
+// A copy of `model` that picks `num_proposals` vote clusters per input (VoteNetOptions.num_proposals)
+// with the same weights: the proposal count is a sampling size, not a learned shape.
+DetectorModel WithNumProposals(const DetectorModel& model, int num_proposals);
+
 // Parses a device string ("cpu", "cuda", "cuda:1"), InputError naming it when LibTorch rejects it or
 // has no such device.
 torch::Device ParseDevice(const std::string& name);

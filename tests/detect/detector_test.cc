@@ -263,6 +263,43 @@ TEST(Detector, ProposalMarginKeepsOnlyProposalsCentredInsideTheirWindow) {
   }
 }
 
+TEST(Detector, BoxFusionMovesBoxesAndKeepsScoresLabelsAndDescriptors) {
+  const LabeledScene scene = MakeBoxScene(4, 20000, 7);
+  DetectorOptions options = TinyDetectorOptions();
+  const std::vector<Detection> plain = Detector(TinyModel(4), options).Detect(scene.cloud);
+  options.fusion_iou = 1.0;  // only exact copies join a group, so no box moves
+  const std::vector<Detection> copies = Detector(TinyModel(4), options).Detect(scene.cloud);
+  options.fusion_iou = 0.1;
+  const std::vector<Detection> fused = Detector(TinyModel(4), options).Detect(scene.cloud);
+  ASSERT_FALSE(plain.empty());
+  ASSERT_EQ(fused.size(), plain.size());
+  ASSERT_EQ(copies.size(), plain.size());
+  int moved = 0;
+  for (size_t i = 0; i < plain.size(); ++i) {
+    EXPECT_EQ(fused[i].score, plain[i].score);
+    EXPECT_EQ(fused[i].label, plain[i].label);
+    EXPECT_EQ(fused[i].descriptor, plain[i].descriptor);
+    EXPECT_TRUE(fused[i].box.IsValid());
+    EXPECT_NEAR((copies[i].box.center - plain[i].box.center).norm(), 0.0, 1e-9);
+    EXPECT_NEAR((copies[i].box.size - plain[i].box.size).norm(), 0.0, 1e-9);
+    if ((fused[i].box.center - plain[i].box.center).norm() > 1e-6) ++moved;
+  }
+  EXPECT_GT(moved, 0);
+  options.fusion_iou = 1.5;
+  EXPECT_THROW(Detector(TinyModel(4), options), OptionsError);
+}
+
+TEST(Detector, NumProposalsOverridesTheModelsVoteClusters) {
+  const LabeledScene scene = MakeBoxScene(4, 20000, 7);
+  DetectorOptions options = TinyDetectorOptions();
+  options.num_proposals = 16;
+  DetectionSummary summary;
+  Detector(TinyModel(4), options).Detect(scene.cloud, &summary);
+  EXPECT_EQ(summary.proposals, 6 * 16);
+  options.num_proposals = 100000;
+  EXPECT_THROW(Detector(TinyModel(4), options), OptionsError);
+}
+
 // The scene's points inside [0, 4] x [0, 4] m plus two floor corners, so that one 4 x 4 m window centred at
 // (2, 2) covers it exactly; with `mirrored` every x becomes 4 - x (the same window, mirrored about its centre).
 PointCloud OneWindowCloud(const PointCloud& scene, bool mirrored) {
@@ -273,7 +310,7 @@ PointCloud OneWindowCloud(const PointCloud& scene, bool mirrored) {
     cloud.positions.emplace_back(mirrored ? 4.0f - p.x() : p.x(), p.y(), p.z());
     cloud.colors.push_back(scene.colors[i]);
   }
-  for (const Eigen::Vector3f corner : {Eigen::Vector3f(0.0f, 0.0f, 0.0f), Eigen::Vector3f(4.0f, 4.0f, 0.0f)}) {
+  for (const Eigen::Vector3f& corner : {Eigen::Vector3f(0.0f, 0.0f, 0.0f), Eigen::Vector3f(4.0f, 4.0f, 0.0f)}) {
     cloud.positions.push_back(corner);
     cloud.colors.push_back({120, 110, 100});
   }
