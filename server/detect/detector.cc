@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <numeric>
 #include <random>
 #include <sstream>
 
@@ -117,21 +116,6 @@ void CheckCloud(const PointCloud& cloud) {
   }
 }
 
-// Sets `fused`'s class probabilities to the score-weighted mean of those of detections[members], and its
-// label to their argmax; no change when the detections carry no probabilities.
-void FuseClassProbabilities(const std::vector<Detection>& detections, const std::vector<size_t>& members,
-                            Detection* fused) {
-  if (fused->class_probabilities.empty()) return;
-  std::vector<double> sum(fused->class_probabilities.size(), 0.0);
-  for (const size_t m : members) {
-    const Detection& d = detections[m];
-    for (size_t c = 0; c < sum.size(); ++c) sum[c] += d.score * d.class_probabilities[c];
-  }
-  const double total = std::accumulate(sum.begin(), sum.end(), 0.0);
-  for (size_t c = 0; c < sum.size(); ++c) fused->class_probabilities[c] = static_cast<float>(sum[c] / total);
-  fused->label = static_cast<int>(std::max_element(sum.begin(), sum.end()) - sum.begin());
-}
-
 }  // namespace
 
 void DetectorOptions::Check() const {
@@ -177,7 +161,6 @@ void ReadOptions(const OptionsNode& node, DetectorOptions* options) {
   node.Get("score_threshold", &options->score_threshold);
   if (node.Has("nms")) ReadOptions(node.Child("nms"), &options->nms);
   node.Get("fusion_iou", &options->fusion_iou);
-  node.Get("fuse_labels", &options->fuse_labels);
   node.Get("floor_quantile", &options->floor_quantile);
   node.Get("descriptor", &options->descriptor);
   node.Get("device", &options->device);
@@ -346,10 +329,7 @@ std::vector<Detection> Detector::Detect(const PointCloud& cloud, DetectionSummar
     if (options.fusion_iou > 0.0) {
       const std::vector<std::vector<size_t>> groups =
           FusionGroups(boxes, survivors, options.fusion_iou, options.nms.class_aware ? &labels : nullptr);
-      for (size_t r = 0; r < result.size(); ++r) {
-        result[r].box = FuseBoxes(boxes, scores, groups[r]);
-        if (options.fuse_labels) FuseClassProbabilities(kept, groups[r], &result[r]);
-      }
+      for (size_t r = 0; r < result.size(); ++r) result[r].box = FuseBoxes(boxes, scores, groups[r]);
     }
     kept = std::move(result);
   }

@@ -52,9 +52,8 @@ struct DetectorOptions {
   NmsOptions nms{0.05, false};
   // Weighted box fusion after NMS: each detection's box becomes the score-weighted mean of the
   // above-threshold proposals whose 3D IoU with it is at least this (of its label when nms.class_aware),
-  // and with fuse_labels its class probabilities too; 0 keeps NMS's boxes.
+  // averaging out the noise of single proposals; its score, label and descriptor stay. 0 keeps NMS's boxes.
   double fusion_iou = 0.0;
-  bool fuse_labels = false;
   // The floor is the cloud's z at this quantile (robust to a few stray points below it).
   double floor_quantile = 0.005;
   // "seeds" (paper 4.1), "proposal" (paper appendix) or "none".
