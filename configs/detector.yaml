@@ -43,11 +43,16 @@ training:
   seed: 2024
 
 # Detection for mAP (validation and smnet-eval detect): a low threshold so that AP sees the whole
-# ranking, class-aware NMS at IoU 0.25 (VoteNet's evaluation protocol), and the product's window margin.
+# ranking, class-aware NMS at IoU 0.25 (VoteNet's evaluation protocol), and each kept box fused with the
+# proposals it overlaps at IoU 0.25 or more, from a 0.5 m window margin and two views of each window.
+# On the first 16 val episodes this lifts the shipped model's mAP@50 from 0.296 to 0.413 (VoteNet's
+# protocol) for 1.6 times the detection time; the sweep is in the models/ card.
 val_detector:
   score_threshold: 0.05
   nms: {iou_threshold: 0.25, class_aware: true}
-  proposal_margin: 1.0
+  fusion_iou: 0.25
+  proposal_margin: 0.5
+  mirror_views: 2
 
 # Detection in the product (the object map): 3D NMS at the paper's IoU 0.05, each window keeping only the
 # proposals centred 1 m inside its edges, and the confidence threshold at 0.4 instead of the paper's 0.99: our
