@@ -90,7 +90,8 @@ class Detector {
   // Loads a model file (see detector_model.h). Throws InputError for a bad model file, OptionsError for
   // bad options.
   Detector(const std::string& model_path, const DetectorOptions& options);
-  // Wraps a model already in memory (the trainer's validation), sharing its weights.
+  // Wraps a model already in memory (the trainer's validation), sharing its weights (a copy of them when
+  // options.num_proposals is set).
   Detector(const DetectorModel& model, const DetectorOptions& options);
   ~Detector();
   Detector(Detector&&) noexcept;
