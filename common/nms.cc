@@ -127,7 +127,6 @@ Box3 FuseBoxes(const std::vector<Box3>& boxes, const std::vector<double>& weight
                      " weights");
   }
   const size_t first = members.front();
-  if (first >= boxes.size()) throw InputError("FuseBoxes: member " + std::to_string(first) + " is out of range");
   Eigen::Vector3d center = Eigen::Vector3d::Zero(), size = Eigen::Vector3d::Zero();
   double yaw_offset = 0.0, total = 0.0;
   for (const size_t m : members) {

@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 
+#include "common/angles.h"
 #include "common/box_iou.h"
 #include "common/error.h"
 #include "common/hungarian.h"
@@ -180,7 +181,7 @@ void DetectionEvaluator::AddScene(const std::vector<Detection>& predictions, con
     const Box3& found = predictions[best].box;
     const Box3& true_box = truth[g].box;
     const double yaw_error = std::abs(WrapAngle(found.yaw - true_box.yaw));
-    yaw_errors_deg_.push_back(std::min(yaw_error, M_PI - yaw_error) * 180.0 / M_PI);
+    yaw_errors_deg_.push_back(std::min(yaw_error, M_PI - yaw_error) * kRadiansToDegrees);
     center_errors_.push_back((found.center - true_box.center).norm());
     size_errors_.push_back((found.size.array() / true_box.size.array()).log().abs().mean());
   }

@@ -325,7 +325,7 @@ std::vector<Detection> Detector::Detect(const PointCloud& cloud, DetectionSummar
     const std::vector<size_t> survivors = NonMaxSuppression3D(boxes, scores, options.nms, &labels);
     std::vector<Detection> result;
     result.reserve(survivors.size());
-    for (size_t i : survivors) result.push_back(kept[i]);
+    for (size_t i : survivors) result.push_back(std::move(kept[i]));
     if (options.fusion_iou > 0.0) {
       const std::vector<std::vector<size_t>> groups =
           FusionGroups(boxes, survivors, options.fusion_iou, options.nms.class_aware ? &labels : nullptr);

@@ -8,6 +8,7 @@
 #include <random>
 #include <set>
 
+#include "common/angles.h"
 #include "common/error.h"
 #include "common/options.h"
 
@@ -15,7 +16,6 @@ namespace smnet::match {
 namespace {
 
 constexpr int kMaxRefinements = 10;
-constexpr double kRadiansToDegrees = 180.0 / M_PI;
 
 struct Consensus {
   std::vector<char> inliers;

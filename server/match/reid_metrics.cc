@@ -5,6 +5,7 @@
 #include <map>
 #include <sstream>
 
+#include "common/angles.h"
 #include "common/box_iou.h"
 #include "common/error.h"
 #include "common/hungarian.h"
@@ -14,7 +15,6 @@ namespace smnet::match {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kRadiansToDegrees = 180.0 / M_PI;
 // An empty side of a tuple (identities are uids >= 0 or -1).
 constexpr int64_t kNull = -2;
 

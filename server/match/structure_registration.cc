@@ -15,6 +15,7 @@
 #include <pcl/registration/sample_consensus_prerejective.h>
 #include <pcl/search/kdtree.h>
 
+#include "common/angles.h"
 #include "common/error.h"
 
 namespace smnet::match {
@@ -162,7 +163,7 @@ std::string StructureRegistrationResult::BriefReport() const {
     std::snprintf(text, sizeof(text),
                   "structure b_from_a: yaw %.3f deg, translation (%.3f, %.3f, %.3f) m; %.0f%% of A's points on B's "
                   "structure, rms %.3f m",
-                  b_from_a.yaw * 180.0 / M_PI, b_from_a.translation.x(), b_from_a.translation.y(),
+                  b_from_a.yaw * kRadiansToDegrees, b_from_a.translation.x(), b_from_a.translation.y(),
                   b_from_a.translation.z(), 100.0 * inlier_fraction, rms_m);
   }
   return text;
