@@ -1,13 +1,14 @@
 // Detector speed on CPU: one VoteNet forward over 20k-point windows for the CPU and reference presets
-// (latency per window at batch 1 and 4), and sliding-window detection over a whole ~2M-point tour of
-// 24 x 18 m (a 3 x 3 grid of the seeded synthetic room) with its peak memory. Weights are random: speed
-// does not depend on them.
-// Run: ./build/bin/detector_bench --benchmark_min_time=1
+// (latency per window at batch 1 and 4, random weights: speed does not depend on them), and the shipped
+// model's sliding-window detection with the product's options over a whole ~2M-point tour of 24 x 18 m
+// (a 3 x 3 grid of the seeded synthetic room) with its peak memory.
+// Run from the repository root: ./build/bin/detector_bench --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
 #include <torch/torch.h>
 
 #include "bench/process_memory.h"
+#include "common/options.h"
 #include "server/detect/cpu_allocator.h"
 #include "server/detect/detector.h"
 #include "server/detect/detector_model.h"
@@ -62,12 +63,13 @@ void BM_WindowForward(benchmark::State& state) {
 }
 BENCHMARK(BM_WindowForward)->Args({0, 1})->Args({0, 4})->Args({1, 1})->Args({1, 4})->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// A 24 x 18 m tour of about 2M points: nine copies of the 8 x 6 m synthetic room side by side.
+// A 24 x 18 m tour of about 2M points (nine copies of the 8 x 6 m synthetic room side by side) through
+// models/detector-cpu-2024.pt with the `detector` section of configs/detector.yaml, as the server runs it.
 void BM_WholeTour(benchmark::State& state) {
   static const PointCloud tour = testing::MakeGridTourCloud(222222, 5);
   DetectorOptions options;
-  options.score_threshold = 0.99;
-  const Detector detector(RandomModel(false), options);
+  ReadOptions(OptionsNode::LoadFile("configs/detector.yaml").Child("detector"), &options);
+  const Detector detector("models/detector-cpu-2024.pt", options);
   DetectionSummary summary;
   const double resident_before = bench::ResidentBytes();
   bench::ResetPeakResident();
@@ -80,6 +82,7 @@ void BM_WholeTour(benchmark::State& state) {
   state.counters["peak_above_start_MiB"] = (bench::PeakResidentBytes() - resident_before) / (1 << 20);
   state.counters["points"] = static_cast<double>(summary.input_points);
   state.counters["windows"] = summary.windows_run;
+  state.counters["views"] = options.mirror_views;
   state.counters["Mpoints_per_s"] = static_cast<double>(summary.input_points) / summary.seconds / 1e6;
 }
 BENCHMARK(BM_WholeTour)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(2);

@@ -7,14 +7,15 @@ model:
   preset: cpu
   use_color: true
 
-# VoteNet's loss weights (the reference's), but the heading class at 1.0 instead of 0.1: with 0.1 its
-# cross-entropy stayed at ln(12) for 5000 steps on our data (uniform object yaws), with 1.0 it fell from
-# 2.50 to 2.27 within 800 steps of the same batches (runs of 2026-12-13, see models/ card).
+# VoteNet's loss weights (the reference's), but the heading class and the semantic loss at 1.0 instead of
+# 0.1. With 0.1 the heading cross-entropy stayed at ln(12) for 5000 steps on our data (uniform object yaws);
+# with 1.0 it fell from 2.50 to 2.27 within 800 steps of the same batches. With the semantic loss at 0.1 the
+# model labelled 64% of the test boxes it found right, with 1.0 it labels 88% (see the models/ card).
 loss:
   near_threshold: 0.3
   far_threshold: 0.6
   objectness_weight: 0.5
-  semantic_weight: 0.1
+  semantic_weight: 1.0
   heading_class_weight: 1.0
 
 # Training crops: 4 x 4 x 3 m (x, y, z up), 20000 points, random flips and yaw rotations.
@@ -54,22 +55,23 @@ val_detector:
   proposal_margin: 0.5
   mirror_views: 2
 
-# Detection in the product (the object map): 3D NMS at the paper's IoU 0.05, each window keeping only the
-# proposals centred 1 m inside its edges, and the confidence threshold at 0.4 instead of the paper's 0.99: our
-# model's objectness is less confident. On the first 6 val episodes (12 tours, 294 objects), 0.99 keeps 60
-# detections (OMQ 0.06); with the margin, 0.4 gives the best OMQ, 0.356 (precision@25 0.42, recall@25 0.51),
-# where the best without it was 0.288 at 0.8 (393 detections, precision 0.34, recall 0.45):
-#   smnet-eval detect --dataset data/smnet-medium-2024 --split val --max-episodes 6 \
-#     --model models/detector-cpu-2024.pt --section detector --threshold 0.2 --score-thresholds 0.2 0.3 0.4 0.5 0.6
+# Detection in the product (the object map): 3D NMS at the paper's IoU 0.05, each kept box fused with the
+# proposals it overlaps at IoU 0.25 or more, proposals centred 0.5 m inside the window edges, two views of
+# each window, and the confidence threshold at 0.9 instead of the paper's 0.99 (our model's objectness is
+# less confident). On the first 16 val episodes (32 tours, 834 objects) 0.9 gives the best Object Map
+# Quality, 0.489 (precision@25 0.73, recall@25 0.71), against 0.466 at 0.8 and 0.458 at 0.95:
+#   smnet-eval detect --dataset data/smnet-medium-2024 --split val --max-episodes 16 \
+#     --model models/detector-cpu-2024.pt --section detector --threshold 0.7 --score-thresholds 0.7 0.8 0.85 0.9 0.95 0.98
 detector:
   window_size: [4.0, 4.0, 3.0]
   window_stride: [2.0, 2.0, 1.5]
   window_points: 20000
   min_window_points: 500
-  proposal_margin: 1.0      # metres, at most (window_size - window_stride) / 2
-  mirror_views: 1           # 2 or 4 adds mirrored views of each window; no gain on val (models/ card)
+  proposal_margin: 0.5      # metres, at most (window_size - window_stride) / 2
+  mirror_views: 2           # 1, 2 or 4 views of each window (identity and mirrors), each a forward pass
+  fusion_iou: 0.25          # 0: no box fusion
   batch_size: 4
-  score_threshold: 0.4
+  score_threshold: 0.9
   nms: {iou_threshold: 0.05, class_aware: false}
   floor_quantile: 0.005
   descriptor: seeds         # seeds (paper 4.1), proposal (appendix) or none

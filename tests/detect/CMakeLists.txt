@@ -23,4 +23,4 @@ smnet_add_test(smnet_detect_shipped_test
   SOURCES shipped_model_test.cc
   LINKS smnet_detect_tools
   LABELS integration)
-target_compile_definitions(smnet_detect_shipped_test PRIVATE SHIPPED_MIN_RECALL=0.4 SHIPPED_MIN_PRECISION=0.33)
+target_compile_definitions(smnet_detect_shipped_test PRIVATE SHIPPED_MIN_RECALL=0.52 SHIPPED_MIN_PRECISION=0.6)

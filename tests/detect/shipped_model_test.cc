@@ -1,7 +1,7 @@
 // The shipped detector on a freshly generated small-preset test episode, end to end: the episode
 // generator renders both tours, the detector runs its sliding windows with the product's options
 // (configs/detector.yaml), and the objects found with their class (3D IoU >= 0.25) stay above the floors
-// set from the measurement in models/detector-cpu-2024.md (recall 0.48, precision 0.39 on this episode).
+// set from the measurement in models/detector-cpu-2024.md (recall 0.61, precision 0.74 on this episode).
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
