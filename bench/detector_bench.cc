@@ -67,8 +67,7 @@ BENCHMARK(BM_WindowForward)->Args({0, 1})->Args({0, 4})->Args({1, 1})->Args({1, 
 // models/detector-cpu-2024.pt with the `detector` section of configs/detector.yaml, as the server runs it.
 void BM_WholeTour(benchmark::State& state) {
   static const PointCloud tour = testing::MakeGridTourCloud(222222, 5);
-  DetectorOptions options;
-  ReadOptions(OptionsNode::LoadFile("configs/detector.yaml").Child("detector"), &options);
+  const DetectorOptions options = LoadOptionsFile<DetectorOptions>("configs/detector.yaml", "detector");
   const Detector detector("models/detector-cpu-2024.pt", options);
   DetectionSummary summary;
   const double resident_before = bench::ResidentBytes();

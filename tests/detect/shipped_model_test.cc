@@ -22,8 +22,7 @@ TEST(ShippedDetector, FindsTheObjectsOfAGeneratedTestEpisode) {
   const sim::AssetLibrary assets(LoadOptionsFile<sim::CategoryCatalogOptions>("configs/categories.yaml", "catalog"));
   const sim::EpisodeOptions episode_options = sim::LoadEpisodeOptions("configs/sim.yaml", "small");
   const sim::Episode episode = sim::GenerateEpisode(episode_options, assets, sim::Split::kTest, 777, "test-shipped");
-  DetectorOptions options;
-  ReadOptions(OptionsNode::LoadFile("configs/detector.yaml").Child("detector"), &options);
+  const DetectorOptions options = LoadOptionsFile<DetectorOptions>("configs/detector.yaml", "detector");
   const Detector detector(kModel, options);
   EXPECT_EQ(detector.class_names(), CatalogClassNames("configs/categories.yaml"));
   EXPECT_EQ(detector.descriptor_dim(), 256);
