@@ -10,7 +10,7 @@ smnet_add_executable(smnet-train
 
 smnet_add_executable(smnet-eval
   SOURCES tools/eval_main.cc
-  LINKS smnet_detect_tools smnet_match_tools CLI11::CLI11 spdlog::spdlog)
+  LINKS smnet_detect_tools smnet_match_tools smnet_service CLI11::CLI11 spdlog::spdlog)
 
 # The service and smnet-server.
 add_subdirectory(service)

@@ -1,13 +1,16 @@
-# The matcher layer. The torch-free core: the matcher interface, the Hungarian matchers, tour alignment,
-# change states, the inference optimal transport and the re-identification metrics.
+# The matcher layer. The torch-free core: the matcher interface, the Hungarian matchers, tour alignment
+# (objects, then verified on the structure), geometric evidence per object, change states, the inference optimal transport and the re-identification metrics.
 smnet_add_library(smnet_match_core
   SOURCES
     alignment.cc
     change_states.cc
     hungarian_matchers.cc
     matching.cc
+    object_evidence.cc
     optimal_transport.cc
     reid_metrics.cc
+    tour_geometry.cc
+    tour_registration.cc
   LINKS smnet_common smnet_detect_metrics
   PRIVATE_LINKS nlohmann_json::nlohmann_json)
 

@@ -1,73 +1,80 @@
 #include "server/match/change_states.h"
 
 #include <algorithm>
-#include <set>
+#include <string>
 
 #include "common/box_iou.h"
 #include "common/error.h"
 #include "common/options.h"
 
 namespace smnet::match {
+namespace {
 
-const char* ChangeStateName(ChangeState state) {
-  switch (state) {
-    case ChangeState::kUnchanged:
-      return "unchanged";
-    case ChangeState::kMoved:
-      return "moved";
-    case ChangeState::kAdded:
-      return "added";
-    case ChangeState::kRemoved:
-      return "removed";
+// The options key of a basis: its name with underscores for spaces and no hyphen.
+std::string BasisKey(ChangeBasis basis) {
+  std::string key = ChangeBasisName(basis);
+  key.erase(std::remove(key.begin(), key.end(), '-'), key.end());
+  std::replace(key.begin(), key.end(), ' ', '_');
+  return key;
+}
+
+std::vector<Detection> Subset(const std::vector<Detection>& all, const std::vector<int>& indices) {
+  std::vector<Detection> subset;
+  subset.reserve(indices.size());
+  for (const int i : indices) subset.push_back(all[static_cast<size_t>(i)]);
+  return subset;
+}
+
+}  // namespace
+
+const char* ChangeBasisName(ChangeBasis basis) {
+  switch (basis) {
+    case ChangeBasis::kInPlace: return "in place";
+    case ChangeBasis::kStillThere: return "still there";
+    case ChangeBasis::kNotSeen: return "not seen";
+    case ChangeBasis::kReidentified: return "re-identified";
+    case ChangeBasis::kGone: return "gone";
+    case ChangeBasis::kAppeared: return "appeared";
+    case ChangeBasis::kUnaligned: return "unaligned";
   }
   return "unknown";
 }
 
-ChangeState ChangeStateFromName(const std::string& name) {
-  for (int s = 0; s < kNumChangeStates; ++s) {
-    const ChangeState state = static_cast<ChangeState>(s);
-    if (name == ChangeStateName(state)) return state;
+void ChangeConfidence::Check() const {
+  for (int k = 0; k < kNumChangeBases; ++k) {
+    CheckOptionRange("ChangeConfidence", BasisKey(static_cast<ChangeBasis>(k)).c_str(), by_basis[static_cast<size_t>(k)],
+                     0.0, 1.0);
   }
-  throw InputError("unknown object state '" + name + "' (expected unchanged, moved, added or removed)");
+}
+
+void ReadOptions(const OptionsNode& node, ChangeConfidence* options) {
+  for (int k = 0; k < kNumChangeBases; ++k) {
+    node.Get(BasisKey(static_cast<ChangeBasis>(k)), &options->by_basis[static_cast<size_t>(k)]);
+  }
 }
 
 void ChangeOptions::Check() const {
   CheckOptionPositive("ChangeOptions", "moved_threshold_m", moved_threshold_m);
   CheckOptionRange("ChangeOptions", "static_pair_iou", static_pair_iou, 0.0, 1.0);
+  CheckOptionRange("ChangeOptions", "in_place_distance_m", in_place_distance_m, 0.0, 5.0);
+  evidence.Check();
+  confidence.Check();
 }
 
 void ReadOptions(const OptionsNode& node, ChangeOptions* options) {
   node.Get("moved_threshold_m", &options->moved_threshold_m);
   node.Get("static_pair_iou", &options->static_pair_iou);
+  node.Get("in_place_distance_m", &options->in_place_distance_m);
+  node.Get("reid_same_label", &options->reid_same_label);
+  if (node.Has("evidence")) LoadOptions(node.Child("evidence"), &options->evidence);
+  if (node.Has("confidence")) LoadOptions(node.Child("confidence"), &options->confidence);
 }
 
-MatchResult AddStaticPairs(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b, const MatchResult& match,
-                           const Yaw3d& b_from_a, const ChangeOptions& options) {
-  options.Check();
-  match.Check(static_cast<int>(boxes_a.size()), static_cast<int>(boxes_b.size()));
-  if (options.static_pair_iou <= 0.0) return match;
-  struct Overlap {
-    double iou;
-    int i, j;
-  };
-  std::vector<Overlap> overlaps;
-  for (const int i : match.unmatched_a) {
-    const Box3 moved = b_from_a.Apply(boxes_a[static_cast<size_t>(i)]);
-    for (const int j : match.unmatched_b) {
-      const double iou = BoxIoU3D(moved, boxes_b[static_cast<size_t>(j)]);
-      if (iou >= options.static_pair_iou) overlaps.push_back({iou, i, j});
-    }
-  }
-  std::stable_sort(overlaps.begin(), overlaps.end(), [](const Overlap& x, const Overlap& y) { return x.iou > y.iou; });
-  std::vector<std::pair<int, int>> pairs = match.pairs;
-  std::set<int> used_a, used_b;
-  for (const Overlap& o : overlaps) {
-    if (used_a.count(o.i) || used_b.count(o.j)) continue;
-    used_a.insert(o.i);
-    used_b.insert(o.j);
-    pairs.emplace_back(o.i, o.j);
-  }
-  return MakeMatchResult(match.scores, std::move(pairs));
+void ChangeStepOptions::Check() const {
+  geometry.Check();
+  alignment.Check();
+  registration.Check();
+  change.Check();
 }
 
 std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b,
@@ -81,45 +88,180 @@ std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, cons
     ObjectChange change;
     change.index_a = i;
     change.index_b = j;
-    change.displacement = boxes_b[j].center - b_from_a * boxes_a[i].center;
-    change.state =
-        change.displacement.norm() > options.moved_threshold_m ? ChangeState::kMoved : ChangeState::kUnchanged;
+    change.basis = ChangeBasis::kReidentified;
+    change.displacement = boxes_b[static_cast<size_t>(j)].center - b_from_a * boxes_a[static_cast<size_t>(i)].center;
+    change.state = change.displacement.norm() > options.moved_threshold_m ? ObjectState::kMoved : ObjectState::kUnchanged;
     changes.push_back(change);
   }
   for (const int i : match.unmatched_a) {
     ObjectChange change;
     change.index_a = i;
-    change.state = ChangeState::kRemoved;
+    change.state = ObjectState::kRemoved;
+    change.basis = ChangeBasis::kGone;
     changes.push_back(change);
   }
   for (const int j : match.unmatched_b) {
     ObjectChange change;
     change.index_b = j;
-    change.state = ChangeState::kAdded;
+    change.state = ObjectState::kAdded;
+    change.basis = ChangeBasis::kAppeared;
     changes.push_back(change);
   }
   return changes;
 }
 
-TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Detection>& b, const MatchResult& match,
-                          const AlignmentOptions& alignment, const ChangeOptions& options,
-                          const StructureAligner& align_structure) {
-  std::vector<Box3> boxes_a, boxes_b;
-  for (const Detection& d : a) boxes_a.push_back(d.box);
-  for (const Detection& d : b) boxes_b.push_back(d.box);
-  TourChanges out;
-  out.alignment = AlignMatchedObjects(a, b, match, alignment);
-  if (align_structure) {
-    std::optional<Yaw3d> objects;
-    if (out.alignment.ok) objects = out.alignment.b_from_a;
-    if (const std::optional<Yaw3d> b_from_a = align_structure(objects)) {
-      out.alignment.ok = true;
-      out.alignment.b_from_a = *b_from_a;
-      out.aligned_by_structure = true;
+std::vector<std::pair<int, int>> PairInPlace(const std::vector<Detection>& a, const std::vector<Detection>& b,
+                                             const Yaw3d& b_from_a, const ChangeOptions& options) {
+  options.Check();
+  struct Candidate {
+    double iou, distance;
+    int i, j;
+  };
+  std::vector<Candidate> candidates;
+  for (size_t i = 0; i < a.size(); ++i) {
+    const Box3 carried = b_from_a.Apply(a[i].box);
+    for (size_t j = 0; j < b.size(); ++j) {
+      const double distance = (carried.center - b[j].box.center).head<2>().norm();
+      const double iou = BoxIoU3D(carried, b[j].box);
+      const bool close = a[i].label == b[j].label && distance <= options.in_place_distance_m;
+      if ((options.static_pair_iou > 0.0 && iou >= options.static_pair_iou) || close) {
+        candidates.push_back({iou >= options.static_pair_iou ? iou : 0.0, distance, static_cast<int>(i),
+                              static_cast<int>(j)});
+      }
     }
   }
-  out.match = out.alignment.ok ? AddStaticPairs(boxes_a, boxes_b, match, out.alignment.b_from_a, options) : match;
-  out.changes = ClassifyChanges(boxes_a, boxes_b, out.match, out.alignment.b_from_a, options);
+  std::stable_sort(candidates.begin(), candidates.end(), [](const Candidate& x, const Candidate& y) {
+    return x.iou != y.iou ? x.iou > y.iou : x.distance < y.distance;
+  });
+  std::vector<char> used_a(a.size(), 0), used_b(b.size(), 0);
+  std::vector<std::pair<int, int>> pairs;
+  for (const Candidate& c : candidates) {
+    if (used_a[static_cast<size_t>(c.i)] || used_b[static_cast<size_t>(c.j)]) continue;
+    used_a[static_cast<size_t>(c.i)] = used_b[static_cast<size_t>(c.j)] = 1;
+    pairs.emplace_back(c.i, c.j);
+  }
+  std::sort(pairs.begin(), pairs.end());
+  return pairs;
+}
+
+TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Detection>& b,
+                          const Reidentifier& reidentify, const TourGeometry* geometry_a,
+                          const TourGeometry* geometry_b, const ChangeStepOptions& options) {
+  options.Check();
+  const ChangeOptions& change = options.change;
+  const int num_a = static_cast<int>(a.size()), num_b = static_cast<int>(b.size());
+  TourChanges out;
+  auto add = [&](int i, int j, ObjectState state, ChangeBasis basis) {
+    ObjectChange c;
+    c.index_a = i;
+    c.index_b = j;
+    c.state = state;
+    c.basis = basis;
+    if (i >= 0 && j >= 0) {
+      c.displacement = b[static_cast<size_t>(j)].box.center - out.b_from_a * a[static_cast<size_t>(i)].box.center;
+    }
+    c.confidence = change.confidence.by_basis[static_cast<size_t>(basis)];
+    out.changes.push_back(c);
+  };
+  // Step 5's matcher on a subset, its pairs restricted to shared labels; indices are the subsets' own.
+  auto match_subsets = [&](const std::vector<int>& ia, const std::vector<int>& ib) {
+    std::vector<std::pair<int, int>> pairs;
+    if (ia.empty() || ib.empty()) return pairs;
+    const MatchResult match = reidentify(Subset(a, ia), Subset(b, ib));
+    match.Check(static_cast<int>(ia.size()), static_cast<int>(ib.size()));
+    for (const auto& [x, y] : match.pairs) {
+      const Detection& da = a[static_cast<size_t>(ia[static_cast<size_t>(x)])];
+      const Detection& db = b[static_cast<size_t>(ib[static_cast<size_t>(y)])];
+      if (!change.reid_same_label || da.label == db.label) pairs.emplace_back(x, y);
+    }
+    return pairs;
+  };
+  std::vector<int> all_a(static_cast<size_t>(num_a)), all_b(static_cast<size_t>(num_b));
+  for (int i = 0; i < num_a; ++i) all_a[static_cast<size_t>(i)] = i;
+  for (int j = 0; j < num_b; ++j) all_b[static_cast<size_t>(j)] = j;
+
+  // 1. Align: the objects propose, the structure verifies.
+  if (num_a > 0 && num_b > 0) {
+    const MatchResult first = reidentify(a, b);
+    out.objects_alignment = AlignMatchedObjects(a, b, first, options.alignment);
+  }
+  if (geometry_a != nullptr && geometry_b != nullptr) {
+    const TourRegistration registration(*geometry_a, *geometry_b, options.registration);
+    std::optional<Yaw3d> proposal;
+    if (out.objects_alignment.ok) proposal = out.objects_alignment.b_from_a;
+    out.registration = registration.Align(proposal);
+    out.aligned = out.registration.ok;
+    if (out.aligned) out.b_from_a = out.registration.b_from_a;
+  } else {
+    out.registration.failure = "a tour's cloud is unknown";
+  }
+  if (!out.aligned) {
+    // No shared frame: identities may still be linked, but no place can be compared.
+    std::vector<char> paired_a(static_cast<size_t>(num_a), 0), paired_b(static_cast<size_t>(num_b), 0);
+    for (const auto& [i, j] : match_subsets(all_a, all_b)) {
+      paired_a[static_cast<size_t>(i)] = paired_b[static_cast<size_t>(j)] = 1;
+      add(i, j, ObjectState::kUnobserved, ChangeBasis::kUnaligned);
+      out.changes.back().displacement.setZero();
+    }
+    for (int i = 0; i < num_a; ++i) {
+      if (!paired_a[static_cast<size_t>(i)]) add(i, -1, ObjectState::kUnobserved, ChangeBasis::kUnaligned);
+    }
+    for (int j = 0; j < num_b; ++j) {
+      if (!paired_b[static_cast<size_t>(j)]) add(-1, j, ObjectState::kUnobserved, ChangeBasis::kUnaligned);
+    }
+    return out;
+  }
+
+  // 2. Look at every object's place in the other tour.
+  const Yaw3d a_from_b = out.b_from_a.Inverse();
+  for (const Detection& d : a) {
+    out.evidence_a.push_back(LookAtPlace(d.box, *geometry_a, out.b_from_a.Apply(d.box), *geometry_b, change.evidence));
+  }
+  for (const Detection& d : b) {
+    out.evidence_b.push_back(LookAtPlace(d.box, *geometry_b, a_from_b.Apply(d.box), *geometry_a, change.evidence));
+  }
+
+  // 3. Pair in place.
+  std::vector<char> done_a(static_cast<size_t>(num_a), 0), done_b(static_cast<size_t>(num_b), 0);
+  for (const auto& [i, j] : PairInPlace(a, b, out.b_from_a, change)) {
+    done_a[static_cast<size_t>(i)] = done_b[static_cast<size_t>(j)] = 1;
+    add(i, j, ObjectState::kUnchanged, ChangeBasis::kInPlace);
+  }
+
+  // 4. Sort the rest by what the other tour shows at their place.
+  std::vector<int> left, appeared;
+  for (int i = 0; i < num_a; ++i) {
+    if (done_a[static_cast<size_t>(i)]) continue;
+    switch (out.evidence_a[static_cast<size_t>(i)].verdict) {
+      case PlaceVerdict::kStillThere: add(i, -1, ObjectState::kUnchanged, ChangeBasis::kStillThere); break;
+      case PlaceVerdict::kNotSeen: add(i, -1, ObjectState::kUnobserved, ChangeBasis::kNotSeen); break;
+      case PlaceVerdict::kSeenEmpty: left.push_back(i); break;
+    }
+  }
+  for (int j = 0; j < num_b; ++j) {
+    if (done_b[static_cast<size_t>(j)]) continue;
+    switch (out.evidence_b[static_cast<size_t>(j)].verdict) {
+      case PlaceVerdict::kStillThere: add(-1, j, ObjectState::kUnchanged, ChangeBasis::kStillThere); break;
+      case PlaceVerdict::kNotSeen: add(-1, j, ObjectState::kUnobserved, ChangeBasis::kNotSeen); break;
+      case PlaceVerdict::kSeenEmpty: appeared.push_back(j); break;
+    }
+  }
+
+  // 5. Re-identify what left against what appeared.
+  std::vector<char> reid_a(left.size(), 0), reid_b(appeared.size(), 0);
+  for (const auto& [x, y] : match_subsets(left, appeared)) {
+    reid_a[static_cast<size_t>(x)] = reid_b[static_cast<size_t>(y)] = 1;
+    const int i = left[static_cast<size_t>(x)], j = appeared[static_cast<size_t>(y)];
+    const double distance = (b[static_cast<size_t>(j)].box.center - out.b_from_a * a[static_cast<size_t>(i)].box.center).norm();
+    add(i, j, distance > change.moved_threshold_m ? ObjectState::kMoved : ObjectState::kUnchanged,
+        ChangeBasis::kReidentified);
+  }
+  for (size_t x = 0; x < left.size(); ++x) {
+    if (!reid_a[x]) add(left[x], -1, ObjectState::kRemoved, ChangeBasis::kGone);
+  }
+  for (size_t y = 0; y < appeared.size(); ++y) {
+    if (!reid_b[y]) add(-1, appeared[y], ObjectState::kAdded, ChangeBasis::kAppeared);
+  }
   return out;
 }
 

@@ -1,90 +1,151 @@
-// What changed between two tours, per object (beyond the paper): from the matches and the estimated
-// alignment, each matched pair is unchanged or moved, each unmatched object of A removed and each unmatched
-// object of B added.
+// What changed between two tours, per object (beyond the paper, which stops at re-identification). The
+// change step, in this order:
+//   1. align: the objects propose b_from_a (AlignMatchedObjects over a first match of all objects) and the
+//      tours' static structure verifies the proposal or replaces it (TourRegistration::Align); without a
+//      verified alignment, no place is compared and every object is unobserved;
+//   2. look: every object of A at its place in B, every object of B at its place in A (LookAtPlace);
+//   3. pair in place: detections of A and B that overlap after the alignment (PairInPlace) are unchanged;
+//   4. sort the rest: an object whose surface the other tour still holds is unchanged (the other tour's
+//      detector missed it); one whose place the other tour never saw is unobserved; the others left their
+//      place (A) or appeared (B);
+//   5. re-identify only those that left against those that appeared (the learned matcher, same label):
+//      a pair is moved (or unchanged when it barely moved); the rest are removed (A) and added (B).
+// Every change carries the basis it was decided on and a calibrated confidence (ChangeConfidence).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "common/box3.h"
+#include "common/object_state.h"
 #include "common/options.h"
 #include "common/rigid_transform.h"
 #include "server/match/alignment.h"
 #include "server/match/matching.h"
+#include "server/match/object_evidence.h"
+#include "server/match/tour_geometry.h"
+#include "server/match/tour_registration.h"
 
 namespace smnet::match {
 
-// The generator's object states (sim/layout.h ObjectState) carry the same names.
-enum class ChangeState : uint8_t { kUnchanged, kMoved, kAdded, kRemoved };
-constexpr int kNumChangeStates = 4;
+// What decided an object's change; each has its own calibrated confidence.
+enum class ChangeBasis : uint8_t {
+  // Detected in both tours at the same place after the alignment.
+  kInPlace,
+  // Detected in one tour; the other tour holds its surface at its place.
+  kStillThere,
+  // The other tour never saw its place.
+  kNotSeen,
+  // Left its place in A and re-identified among what appeared in B.
+  kReidentified,
+  // Left its place and no object that appeared is it (removed), or appeared and is no object that left (added).
+  kGone,
+  kAppeared,
+  // The tours could not be aligned.
+  kUnaligned,
+};
+constexpr int kNumChangeBases = 7;
+// "in place", "still there", "not seen", "re-identified", "gone", "appeared", "unaligned".
+const char* ChangeBasisName(ChangeBasis basis);
 
-// "unchanged", "moved", "added", "removed".
-const char* ChangeStateName(ChangeState state);
-// The state of one of those names; throws InputError naming `name` for any other.
-ChangeState ChangeStateFromName(const std::string& name);
+// The probability that a change is right, per basis: the fraction of right changes of that basis on the
+// validation split (smnet-eval changes --split val prints them), so that changes reported with confidence
+// 0.9 are right about 9 times in 10.
+struct ChangeConfidence {
+  std::array<double, kNumChangeBases> by_basis = {0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5};
+
+  void Check() const;
+};
+// Reads the mapping of basis names (spaces as underscores: in_place, still_there, ...) to values in [0, 1].
+void ReadOptions(const OptionsNode& node, ChangeConfidence* options);
 
 struct ChangeOptions {
-  // A matched pair is moved when its displacement after alignment is longer than this, metres (3D), else
-  // unchanged. Half the generator's least move of 1 m (LayoutOptions::min_move_distance), and several
+  // A re-identified pair is moved when its displacement after alignment is longer than this, metres (3D),
+  // else unchanged. Half the generator's least move of 1 m (LayoutOptions::min_move_distance), several
   // times the centre error of a detection plus the residual of the alignment (about 0.1 m together).
   double moved_threshold_m = 0.5;
-  // AddStaticPairs pairs an A and a B object that the match left unmatched when A's box, moved into B's
-  // frame by the alignment, overlaps B's by at least this 3D IoU: the one-to-one matchers leave many
-  // objects that stayed in place in their dustbins. 0 turns it off.
+  // PairInPlace pairs an A and a B detection when A's box, carried into B's frame, overlaps B's by at least
+  // this 3D IoU, or when they share a label and their centres are within in_place_distance_m in plan view.
   double static_pair_iou = 0.25;
+  double in_place_distance_m = 0.3;
+  // Re-identified pairs must share a label (the detector's labels are right for 88% of the objects).
+  bool reid_same_label = true;
+  EvidenceOptions evidence;
+  ChangeConfidence confidence;
 
   // Throws OptionsError naming the field that is out of range.
   void Check() const;
 };
-// Reads moved_threshold_m and static_pair_iou.
+// Reads moved_threshold_m, static_pair_iou, in_place_distance_m, reid_same_label and the mappings
+// evidence and confidence.
 void ReadOptions(const OptionsNode& node, ChangeOptions* options);
 
 struct ObjectChange {
-  // The object's index in map A and in map B; -1 when it is not in that map (added: no A; removed: no B).
+  // The object's index in map A and in map B; -1 when it is not in that map (for example removed: no B;
+  // still there but missed by B's detector: no B either).
   int index_a = -1;
   int index_b = -1;
-  ChangeState state = ChangeState::kUnchanged;
-  // For a matched pair, box_b.center - b_from_a * box_a.center: how far it went, in B's frame after the
-  // alignment, metres; zero for added and removed objects.
+  ObjectState state = ObjectState::kUnchanged;
+  ChangeBasis basis = ChangeBasis::kInPlace;
+  // For a pair, box_b.center - b_from_a * box_a.center, in B's frame, metres; zero otherwise.
   Eigen::Vector3d displacement = Eigen::Vector3d::Zero();
+  // The calibrated probability that the state (and the pairing) is right, 0 to 1.
+  double confidence = 0.0;
 };
 
-// `match` completed by geometry after a successful alignment `b_from_a`: among the objects it left
-// unmatched, pairs of ChangeOptions::static_pair_iou or more, taken greedily by IoU, highest first. Scores
-// are kept. `match` must be valid for the boxes (MatchResult::Check).
-MatchResult AddStaticPairs(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b, const MatchResult& match,
-                           const Yaw3d& b_from_a, const ChangeOptions& options);
-
-// One change per object: the pairs of `match` in its order (unchanged or moved), then the unmatched objects
-// of A (removed), then those of B (added). `boxes_a` are in A's frame and `boxes_b` in B's; `b_from_a` is
-// the alignment (EstimateBFromA). Throws InputError when `match` is not a valid MatchResult for those
-// boxes (MatchResult::Check), OptionsError for bad options.
+// The matched pairs of `match` classified after the alignment `b_from_a`: one change per pair (unchanged
+// or moved by ChangeOptions::moved_threshold_m) in its order, then the unmatched objects of A (removed) and
+// of B (added). The paper's change-state metric scores this on every detection (reid_metrics.h); the
+// server's step is DetectChanges. Throws InputError when `match` is not valid for the boxes.
 std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, const std::vector<Box3>& boxes_b,
                                           const MatchResult& match, const Yaw3d& b_from_a,
                                           const ChangeOptions& options);
 
-// The change step of a tour against the previous one, as the server runs it: the alignment
-// (AlignMatchedObjects; then, when `align_structure` is given, the transform it returns from the two tour
-// clouds, given the objects' transform when they agreed on one: StructureRegistration::Align), the match
-// completed by geometry when aligned (AddStaticPairs), and the change of every object (ClassifyChanges
-// with the completed match).
+// Pairs (index in A, index in B) of detections at the same place after `b_from_a` (ChangeOptions), taken
+// greedily: by IoU, highest first, then by plan-view distance, nearest first; each index at most once.
+std::vector<std::pair<int, int>> PairInPlace(const std::vector<Detection>& a, const std::vector<Detection>& b,
+                                             const Yaw3d& b_from_a, const ChangeOptions& options);
+
+// The change step's matcher: scores and assignment of the objects it is given (step 1: all of them; step 5:
+// those that left against those that appeared).
+using Reidentifier = std::function<MatchResult(const std::vector<Detection>& a, const std::vector<Detection>& b)>;
+
+// The options of the whole step; `geometry` is how the caller builds the tours' TourGeometry.
+struct ChangeStepOptions {
+  TourGeometryOptions geometry;
+  AlignmentOptions alignment;
+  TourRegistrationOptions registration;
+  ChangeOptions change;
+  void Check() const;
+};
+
 struct TourChanges {
-  // When aligned_by_structure, b_from_a is the structure's and the other fields the objects' estimate.
-  AlignmentResult alignment;
-  bool aligned_by_structure = false;
-  MatchResult match;
+  // The objects' proposal (step 1), and its verification on the structure.
+  AlignmentResult objects_alignment;
+  TourRegistrationResult registration;
+  bool aligned = false;
+  // A's frame to B's; identity when !aligned.
+  Yaw3d b_from_a;
+  // Step 2 per object of A and of B; empty when !aligned.
+  std::vector<PlaceEvidence> evidence_a;
+  std::vector<PlaceEvidence> evidence_b;
+  // One per object: every index of A and of B appears exactly once.
   std::vector<ObjectChange> changes;
 };
-// The tours' b_from_a from their structure, given the objects' when they agreed on one; nullopt keeps the
-// objects' alignment (or none).
-using StructureAligner = std::function<std::optional<Yaw3d>(const std::optional<Yaw3d>& objects_b_from_a)>;
-TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Detection>& b, const MatchResult& match,
-                          const AlignmentOptions& alignment, const ChangeOptions& options,
-                          const StructureAligner& align_structure = {});
+
+// The change step of tour B against tour A: `a` and `b` are the detections (A's frame, B's frame), and
+// `geometry_a` / `geometry_b` the tours' clouds (nullptr when unknown: then nothing can be verified and
+// the tours are not aligned). Throws InputError when the matcher's results do not fit its inputs,
+// OptionsError for bad options.
+TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Detection>& b,
+                          const Reidentifier& reidentify, const TourGeometry* geometry_a,
+                          const TourGeometry* geometry_b, const ChangeStepOptions& options);
 
 }  // namespace smnet::match

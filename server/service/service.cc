@@ -437,13 +437,14 @@ struct Service::Impl {
         chunk_count = tour.commit->commit.chunk_count;
       }
       ObjectMap detections;
+      std::optional<PointCloud> cloud;
       if (has_detections) {
         detections = store.ReadDetections(env_id, tour_id);
       } else {
         SetState(env_name, name, TourState::kDetecting, 0.0f, false);
-        const PointCloud cloud = LoadCloud(env_id, tour_id, chunk_count);
+        cloud = LoadCloud(env_id, tour_id, chunk_count);
         const auto start = Clock::now();
-        const std::vector<detect::Detection> found = worker_stages.Detect(cloud, [&](double fraction) {
+        const std::vector<detect::Detection> found = worker_stages.Detect(*cloud, [&](double fraction) {
           {
             std::lock_guard<std::mutex> guard(mutex);
             if (stopping) throw Cancelled{};
@@ -453,36 +454,38 @@ struct Service::Impl {
         detections = DetectionsToMap(env_id, tour_id, found, worker_stages.class_names());
         store.WriteDetections(env_id, tour_id, detections);
         spdlog::info("{}/{}: {} objects detected in {} points ({:.1f} s)", env_name, name, detections.objects.size(),
-                     cloud.size(), std::chrono::duration<double>(Clock::now() - start).count());
+                     cloud->size(), std::chrono::duration<double>(Clock::now() - start).count());
       }
       SetState(env_name, name, TourState::kMatching, 0.0f, false);
       std::optional<ObjectMap> previous;
       uint64_t max_uid;
+      uint32_t previous_chunks = 0;
       {
         std::lock_guard<std::mutex> guard(mutex);
-        const Environment& env = environments[env_name];
+        Environment& env = environments[env_name];
         previous = env.latest_map;
         max_uid = env.history.max_uid();
+        if (previous) previous_chunks = env.tours[previous->tour.str()].commit->commit.chunk_count;
       }
-      // The tours' clouds, read from their chunks, refine the objects' alignment or stand in for it.
-      const match::StructureAligner align_structure =
-          [&](const std::optional<Yaw3d>& objects) -> std::optional<Yaw3d> {
-        if (objects && !options.structure_registration.refine_object_alignment) return std::nullopt;
-        uint32_t previous_chunks;
-        {
-          std::lock_guard<std::mutex> guard(mutex);
-          previous_chunks = environments[env_name].tours[previous->tour.str()].commit->commit.chunk_count;
-        }
-        const match::StructureRegistration registration(LoadCloud(env_id, previous->tour, previous_chunks),
-                                                        LoadCloud(env_id, tour_id, chunk_count),
-                                                        options.structure_registration);
-        const match::StructureRegistrationResult result = registration.Align(objects);
-        spdlog::info("{}/{}: {}", env_name, name, result.BriefReport());
-        if (!result.ok) return std::nullopt;
-        return result.b_from_a;
+      // Both tours' clouds, read from their chunks, for the change step's alignment and evidence.
+      const auto start = Clock::now();
+      std::optional<match::TourGeometry> geometry_a, geometry_b;
+      if (previous) {
+        const match::TourGeometryOptions& geometry = options.change_step.geometry;
+        geometry_a.emplace(LoadCloud(env_id, previous->tour, previous_chunks), geometry);
+        geometry_b.emplace(cloud ? *cloud : LoadCloud(env_id, tour_id, chunk_count), geometry);
+      }
+      cloud.reset();
+      const match::Reidentifier reidentify = [&](const std::vector<detect::Detection>& a,
+                                                 const std::vector<detect::Detection>& b) {
+        return worker_stages.Match(a, b);
       };
-      MatchedTour matched = MatchTour(previous ? &*previous : nullptr, detections, worker_stages, options.alignment,
-                                      options.change, max_uid, proto::NowNs(), align_structure);
+      MatchedTour matched = MatchTour(previous ? &*previous : nullptr, detections, worker_stages.class_names(),
+                                      reidentify, options.change_step,
+                                      geometry_a ? &*geometry_a : nullptr, geometry_b ? &*geometry_b : nullptr,
+                                      max_uid, proto::NowNs());
+      spdlog::info("{}/{}: change step in {:.2f} s", env_name, name,
+                   std::chrono::duration<double>(Clock::now() - start).count());
       store.WriteResult(env_id, tour_id, matched.map, matched.report);
       std::lock_guard<std::mutex> guard(mutex);
       Environment& env = environments[env_name];

@@ -36,9 +36,7 @@ void ServiceOptions::Check() const {
   CheckOptionRange("ServiceOptions", "status_period_s", status_period_s, 0.0, 60.0);
   limits.Check();
   decode.Check();
-  alignment.Check();
-  change.Check();
-  structure_registration.Check();
+  change_step.Check();
 }
 
 void ReadOptions(const OptionsNode& node, ServiceOptions* options) {
@@ -55,11 +53,11 @@ void ReadOptions(const OptionsNode& node, ServiceOptions* options) {
   node.Get("status_period_s", &options->status_period_s);
   if (node.Has("limits")) LoadOptions(node.Child("limits"), &options->limits);
   if (node.Has("decode")) LoadOptions(node.Child("decode"), &options->decode);
-  if (node.Has("alignment")) LoadOptions(node.Child("alignment"), &options->alignment);
-  if (node.Has("change")) LoadOptions(node.Child("change"), &options->change);
-  if (node.Has("structure_registration")) {
-    LoadOptions(node.Child("structure_registration"), &options->structure_registration);
-  }
+  match::ChangeStepOptions& step = options->change_step;
+  if (node.Has("geometry")) LoadOptions(node.Child("geometry"), &step.geometry);
+  if (node.Has("alignment")) LoadOptions(node.Child("alignment"), &step.alignment);
+  if (node.Has("registration")) LoadOptions(node.Child("registration"), &step.registration);
+  if (node.Has("change")) LoadOptions(node.Child("change"), &step.change);
 }
 
 }  // namespace smnet::service

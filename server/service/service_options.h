@@ -7,9 +7,7 @@
 
 #include "common/draco_codec.h"
 #include "common/options.h"
-#include "server/match/alignment.h"
 #include "server/match/change_states.h"
-#include "server/match/structure_registration.h"
 
 namespace smnet::service {
 
@@ -55,15 +53,14 @@ struct ServiceOptions {
   double status_period_s = 0.25;
   UploadLimits limits;
   DecodeLimits decode;
-  match::AlignmentOptions alignment;
-  match::ChangeOptions change;
-  // The alignment from the tours' clouds when their objects do not align.
-  match::StructureRegistrationOptions structure_registration;
+  // The change step: the tours' geometry, the objects' alignment, its verification on the structure, and
+  // the change of every object.
+  match::ChangeStepOptions change_step;
 
   void Check() const;
 };
-// Reads the `service` section: the scalar fields above and the nested mappings limits, decode,
-// alignment, change and structure_registration.
+// Reads the `service` section: the scalar fields above and the nested mappings limits, decode, and the
+// change step's geometry, alignment, registration and change.
 void ReadOptions(const OptionsNode& node, ServiceOptions* options);
 
 }  // namespace smnet::service

@@ -50,16 +50,6 @@ std::vector<detect::Detection> MapToDetections(const ObjectMap& map, const std::
   return detections;
 }
 
-proto::ObjectState ToObjectState(match::ChangeState state) {
-  switch (state) {
-    case match::ChangeState::kUnchanged: return proto::ObjectState::kUnchanged;
-    case match::ChangeState::kMoved: return proto::ObjectState::kMoved;
-    case match::ChangeState::kAdded: return proto::ObjectState::kAdded;
-    case match::ChangeState::kRemoved: return proto::ObjectState::kRemoved;
-  }
-  return proto::ObjectState::kUnchanged;
-}
-
 }  // namespace
 
 std::unique_ptr<TourStages> MakeModelStages(const ServiceOptions& options) {
@@ -107,9 +97,10 @@ ObjectMap DetectionsToMap(const EnvId& env, const TourId& tour, const std::vecto
   return map;
 }
 
-MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b, const TourStages& stages,
-                      const match::AlignmentOptions& alignment, const match::ChangeOptions& change, uint64_t max_uid,
-                      uint64_t stamp_ns, const match::StructureAligner& align_structure) {
+MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b,
+                      const std::vector<std::string>& class_names, const match::Reidentifier& reidentify,
+                      const match::ChangeStepOptions& step, const match::TourGeometry* geometry_a,
+                      const match::TourGeometry* geometry_b, uint64_t max_uid, uint64_t stamp_ns) {
   MatchedTour out;
   out.map = detections_b;
   proto::ChangeReport& report = out.report;
@@ -118,34 +109,55 @@ MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b, con
   report.stamp_ns = stamp_ns;
   uint64_t next_uid = max_uid;
 
-  const std::vector<match::Detection> objects_b = MapToDetections(detections_b, stages.class_names());
+  const std::vector<match::Detection> objects_b = MapToDetections(detections_b, class_names);
   std::vector<match::Detection> objects_a;
-  match::MatchResult match;
   if (map_a != nullptr) {
     report.tour_a = map_a->tour.str();
-    objects_a = MapToDetections(*map_a, stages.class_names());
-    match = stages.Match(objects_a, objects_b);
-  } else {
-    match = match::MakeMatchResult(Eigen::MatrixXd::Zero(0, static_cast<Eigen::Index>(objects_b.size())), {});
+    objects_a = MapToDetections(*map_a, class_names);
   }
-  const match::TourChanges detected =
-      match::DetectChanges(objects_a, objects_b, match, alignment, change, map_a ? align_structure : nullptr);
-  if (detected.aligned_by_structure) spdlog::info("{}: aligned on the static structure", report.tour_b);
-  report.aligned = map_a != nullptr && detected.alignment.ok;
-  out.b_from_a = detected.alignment.b_from_a;
+  match::TourChanges detected;
+  if (map_a != nullptr) {
+    detected = match::DetectChanges(objects_a, objects_b, reidentify, geometry_a, geometry_b, step);
+    spdlog::info("{}: {}", report.tour_b, detected.registration.BriefReport());
+  } else {
+    for (int j = 0; j < static_cast<int>(objects_b.size()); ++j) {
+      match::ObjectChange c;
+      c.index_b = j;
+      c.state = ObjectState::kAdded;
+      c.basis = match::ChangeBasis::kAppeared;
+      c.confidence = 1.0;
+      detected.changes.push_back(c);
+    }
+  }
+  report.aligned = detected.aligned;
+  out.b_from_a = detected.b_from_a;
   report.b_from_a_yaw = out.b_from_a.yaw;
   report.b_from_a_translation = out.b_from_a.translation;
 
   for (const match::ObjectChange& c : detected.changes) {
     proto::ObjectChange o;
-    o.state = ToObjectState(c.state);
+    o.state = c.state;
+    o.confidence = c.confidence;
+    o.displacement = c.displacement;
     if (c.index_a >= 0) {
       const MapObject& a = map_a->objects[static_cast<size_t>(c.index_a)];
       o.uid = a.uid.value();
       o.label = a.label;
-      o.has_before = true;
-      o.before = out.b_from_a.Apply(a.box);
-      o.confidence = a.score;
+      if (detected.aligned) {
+        o.has_before = true;
+        o.before = out.b_from_a.Apply(a.box);
+      }
+      // An object the tour did not detect but that is still there, or whose place it never saw, stays in
+      // the environment's map at its place in this tour's frame, so that its identity goes on.
+      if (c.index_b < 0 && detected.aligned && c.state != ObjectState::kRemoved) {
+        MapObject carried = a;
+        carried.box = o.before;
+        out.map.objects.push_back(std::move(carried));
+        if (c.state == ObjectState::kUnchanged) {
+          o.has_after = true;
+          o.after = o.before;
+        }
+      }
     }
     if (c.index_b >= 0) {
       MapObject& b = out.map.objects[static_cast<size_t>(c.index_b)];
@@ -154,9 +166,12 @@ MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b, con
       o.label = b.label;
       o.has_after = true;
       o.after = b.box;
-      o.confidence = b.score;
+      // Missed by A's detector but there in A: it was in the same place before.
+      if (c.index_a < 0 && c.basis == match::ChangeBasis::kStillThere) {
+        o.has_before = true;
+        o.before = b.box;
+      }
     }
-    o.displacement = c.displacement;
     report.objects.push_back(std::move(o));
   }
   return out;

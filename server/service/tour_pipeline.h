@@ -14,8 +14,8 @@
 #include "common/rigid_transform.h"
 #include "proto/messages.h"
 #include "server/detect/detection.h"
-#include "server/match/alignment.h"
 #include "server/match/change_states.h"
+#include "server/match/tour_geometry.h"
 #include "server/match/matching.h"
 #include "server/service/service_options.h"
 
@@ -56,13 +56,16 @@ struct MatchedTour {
 };
 
 // The outcome of tour B (`detections_b`, uids unassigned) given the environment's previous done tour A
-// (`map_a` with uids; nullptr for a first tour, whose objects are all added). A matched object of B keeps
-// its A uid; every other object of B gets the next uid after `max_uid`. Pairs are unchanged or moved by
-// their displacement after alignment; A objects left unmatched are removed. `align_structure`, when set,
-// aligns the two tours from their clouds, refining the objects' alignment (match::DetectChanges). Throws
-// InputError when the matcher rejects the maps.
-MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b, const TourStages& stages,
-                      const match::AlignmentOptions& alignment, const match::ChangeOptions& change, uint64_t max_uid,
-                      uint64_t stamp_ns, const match::StructureAligner& align_structure = {});
+// (`map_a` with uids; nullptr for a first tour, whose objects are all added): the change step
+// (match::DetectChanges) on the tours' geometries (nullptr when a cloud is unknown: then the tours are not
+// aligned). An object of B keeps the uid of the A object it was paired with; every other object of B gets
+// the next uid after `max_uid`. Objects of A that B did not detect but are still there, or whose place B
+// never saw, are carried into B's map at their place in B's frame. Report confidences are the change
+// step's calibrated ones. `class_names` name the detector's labels and `reidentify` is the matcher
+// (TourStages::Match). Throws InputError when the matcher rejects the maps.
+MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b,
+                      const std::vector<std::string>& class_names, const match::Reidentifier& reidentify,
+                      const match::ChangeStepOptions& step, const match::TourGeometry* geometry_a,
+                      const match::TourGeometry* geometry_b, uint64_t max_uid, uint64_t stamp_ns);
 
 }  // namespace smnet::service

@@ -2,12 +2,15 @@
 // and Object Map Quality, either of a model on a dataset split or of two JSON files (docs/formats.md);
 // `smnet-eval match` gives the re-identification metrics of section 5 for matchers on a split's object maps;
 // `smnet-eval tables` writes the paper's tables on our data; `smnet-eval changes` compares a server's change
-// report with its episode's ground truth.
+// report with its episode's ground truth, or runs a split through the server's change step and scores it
+// object by object.
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <map>
+#include <memory>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
@@ -24,6 +27,8 @@
 #include "server/match/tools/match_data.h"
 #include "server/match/tools/pr_curve.h"
 #include "server/match/tools/report_truth.h"
+#include "server/service/service_options.h"
+#include "server/service/tour_pipeline.h"
 
 namespace smnet::detect {
 namespace {
@@ -125,19 +130,10 @@ int EvalDetect(const DetectArgs& args) {
   return 0;
 }
 
-// The change step as the server runs it: `service.alignment`, `service.change` and
-// `service.structure_registration` of a server configuration, the registration reading `dataset`'s clouds.
-match::ChangeStep ReadChangeStep(const std::string& server_config, const std::string& dataset) {
-  match::ChangeStep step;
-  match::StructureRegistrationOptions registration;
-  const OptionsNode service = OptionsNode::LoadFile(server_config).Child("service");
-  if (service.Has("alignment")) match::ReadOptions(service.Child("alignment"), &step.alignment);
-  if (service.Has("change")) match::ReadOptions(service.Child("change"), &step.change);
-  if (service.Has("structure_registration")) {
-    match::ReadOptions(service.Child("structure_registration"), &registration);
-  }
-  step.align_structure = match::DatasetStructureAligner(dataset, registration);
-  return step;
+// The paper tables' change states: `service.alignment` and `service.change` of a server configuration.
+match::ChangeStep ReadChangeStep(const std::string& server_config) {
+  const service::ServiceOptions options = LoadOptionsFile<service::ServiceOptions>(server_config, "service");
+  return {options.change_step.alignment, options.change_step.change};
 }
 
 struct MatchArgs {
@@ -148,7 +144,7 @@ struct MatchArgs {
 };
 
 int EvalMatch(const MatchArgs& args) {
-  const match::ChangeStep step = ReadChangeStep(args.server_config, args.dataset);
+  const match::ChangeStep step = ReadChangeStep(args.server_config);
   const sim::Dataset dataset(args.dataset);
   const match::MatchData data =
       match::LoadMatchData(dataset, sim::ParseSplit(args.split), ReadDetectionSet(args.maps), args.max_episodes, {});
@@ -196,7 +192,7 @@ std::string ModelFile(const std::string& dir, const std::string& name) {
 // change-state and alignment figures, a long CSV of every number, and the matching PR curves.
 int EvalTables(const TablesArgs& args) {
   namespace fs = std::filesystem;
-  const match::ChangeStep step = ReadChangeStep(args.server_config, args.dataset);
+  const match::ChangeStep step = ReadChangeStep(args.server_config);
   const sim::Dataset dataset(args.dataset);
   const sim::Split split = sim::ParseSplit(args.split);
   const match::MatchData data = match::LoadMatchData(dataset, split, ReadDetectionSet(args.maps), args.max_episodes, {});
@@ -276,6 +272,72 @@ int EvalTables(const TablesArgs& args) {
   return 0;
 }
 
+struct ChangesArgs {
+  std::string dataset, split = "test", maps, server_config = "configs/server.yaml", out;
+  int max_episodes = 0;
+  std::string episode, report;
+  double min_agreement = 0.0;
+};
+
+// One report against its episode, or every episode of a split through the server's change step
+// (service::MatchTour on the tours' clouds and object maps, with the server configuration's matcher).
+int EvalChanges(const ChangesArgs& args) {
+  if (!args.report.empty()) {
+    const match::ReportAgreement agreement = match::CompareReportWithTruth(
+        proto::ChangeReportFromJson(ReadFileToString(args.report), args.report), sim::ReadEpisode(args.episode, false));
+    std::cout << agreement.Table();
+    return agreement.Fraction() >= args.min_agreement ? 0 : 1;
+  }
+  const service::ServiceOptions options = LoadOptionsFile<service::ServiceOptions>(args.server_config, "service");
+  const std::unique_ptr<match::Matcher> matcher = match::MakeMatcher(options.matcher);
+  const match::Reidentifier reidentify = [&](const std::vector<Detection>& a, const std::vector<Detection>& b) {
+    return matcher->Match(a, b);
+  };
+  const sim::Dataset dataset(args.dataset);
+  const DetectionSet maps = ReadDetectionSet(args.maps);
+  std::map<std::string, const DetectionScene*> scenes;
+  for (const DetectionScene& scene : maps.scenes) scenes[scene.id] = &scene;
+  std::vector<sim::ManifestEntry> entries = dataset.Episodes(sim::ParseSplit(args.split));
+  if (args.max_episodes > 0 && entries.size() > static_cast<size_t>(args.max_episodes)) {
+    entries.resize(static_cast<size_t>(args.max_episodes));
+  }
+  match::ChangeScore score;
+  double step_seconds = 0.0;
+  for (const sim::ManifestEntry& entry : entries) {
+    const auto a = scenes.find(entry.id + "/a"), b = scenes.find(entry.id + "/b");
+    if (a == scenes.end() || b == scenes.end()) {
+      throw InputError(args.maps + " lacks the tours of episode " + entry.id + ": run smnet-detect --dataset on its split");
+    }
+    const sim::Episode episode = dataset.Load(entry.id);
+    const EnvId env(entry.id);
+    ObjectMap map_a = service::MatchTour(nullptr, service::DetectionsToMap(env, TourId("a"), a->second->detections, maps.classes),
+                                         maps.classes, reidentify, options.change_step, nullptr, nullptr, 0, 0)
+                          .map;
+    const ObjectMap map_b = service::DetectionsToMap(env, TourId("b"), b->second->detections, maps.classes);
+    const auto start = std::chrono::steady_clock::now();
+    const match::TourGeometry geometry_a(episode.a.cloud, options.change_step.geometry);
+    const match::TourGeometry geometry_b(episode.b.cloud, options.change_step.geometry);
+    const service::MatchedTour matched = service::MatchTour(&map_a, map_b, maps.classes, reidentify, options.change_step,
+                                                            &geometry_a, &geometry_b, map_a.objects.size(), 0);
+    step_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const match::ReportAgreement agreement = match::CompareReportWithTruth(matched.report, episode);
+    spdlog::info("{}: {} of {} objects right, {} phantoms of {} reported", entry.id, agreement.num_agree(),
+                 agreement.rows.size(), agreement.num_phantoms(), agreement.reported.size());
+    spdlog::debug("{}", agreement.Table());
+    score.Add(agreement);
+  }
+  const std::string title = "Change step on " + args.split + " (" + std::to_string(score.episodes()) + " episodes, " +
+                            options.matcher + ")";
+  std::printf("%s\nmean change step %.3f s per episode (geometry, alignment, evidence, matching)\n",
+              score.Markdown(title).c_str(), entries.empty() ? 0.0 : step_seconds / static_cast<double>(entries.size()));
+  if (!args.out.empty()) {
+    std::filesystem::create_directories(args.out);
+    WriteFileAtomically((std::filesystem::path(args.out) / "changes.md").string(), score.Markdown(title));
+    WriteFileAtomically((std::filesystem::path(args.out) / "changes.json").string(), score.Json() + "\n");
+  }
+  return score.Accuracy() >= args.min_agreement ? 0 : 1;
+}
+
 }  // namespace
 }  // namespace smnet::detect
 
@@ -329,21 +391,27 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   tcmd->add_option("--max-episodes", tables.max_episodes, "the first N episodes (0: all)")->check(CLI::NonNegativeNumber);
 
-  std::string episode_dir, report_path;
-  double min_agreement = 0.0;
-  CLI::App* ccmd = app.add_subcommand("changes", "a change report (smnet watch --json) against its episode's ground truth");
-  ccmd->add_option("--episode", episode_dir, "episode directory (smnet-sim generate)")->required()->check(CLI::ExistingDirectory);
-  ccmd->add_option("--report", report_path, "smnet.change_report JSON of the episode's tours a then b")->required()->check(CLI::ExistingFile);
-  ccmd->add_option("--min-agreement", min_agreement, "exit 1 when fewer objects than this fraction agree")->check(CLI::Range(0.0, 1.0));
-
+  ChangesArgs changes;
+  CLI::App* ccmd = app.add_subcommand(
+      "changes", "object-level change accuracy: a split through the server's change step, or one report (smnet watch --json)");
+  ccmd->add_option("--dataset", changes.dataset, "dataset directory")->check(CLI::ExistingDirectory);
+  ccmd->add_option("--split", changes.split, "train, val or test")->check(CLI::IsMember({"train", "val", "test"}));
+  ccmd->add_option("--maps", changes.maps, "the split's object maps (smnet-detect --dataset)")->check(CLI::ExistingFile);
+  ccmd->add_option("--server-config", changes.server_config, "the change step's options and matcher: service section")
+      ->check(CLI::ExistingFile);
+  ccmd->add_option("--max-episodes", changes.max_episodes, "the first N episodes (0: all)")->check(CLI::NonNegativeNumber);
+  ccmd->add_option("--out", changes.out, "write changes.md and changes.json here");
+  ccmd->add_option("--episode", changes.episode, "one episode directory (smnet-sim generate), with --report")->check(CLI::ExistingDirectory);
+  ccmd->add_option("--report", changes.report, "smnet.change_report JSON of the episode's tours a then b")->check(CLI::ExistingFile);
+  ccmd->add_option("--min-agreement", changes.min_agreement, "exit 1 when fewer objects than this fraction are right")
+      ->check(CLI::Range(0.0, 1.0));
   CLI11_PARSE(app, argc, argv);
   return smnet::RunTool("smnet-eval", log_level, [&] {
     if (ccmd->parsed()) {
-      const smnet::match::ReportAgreement agreement = smnet::match::CompareReportWithTruth(
-          smnet::proto::ChangeReportFromJson(smnet::ReadFileToString(report_path), report_path),
-          smnet::sim::ReadEpisode(episode_dir, false));
-      std::cout << agreement.Table();
-      return agreement.Fraction() >= min_agreement ? 0 : 1;
+      const bool one = !changes.report.empty() && !changes.episode.empty();
+      const bool split = !changes.dataset.empty() && !changes.maps.empty();
+      if (one == split) throw smnet::InputError("smnet-eval changes: give --episode and --report, or --dataset and --maps");
+      return EvalChanges(changes);
     }
     if (cmd->parsed()) return EvalDetect(args);
     if (mcmd->parsed()) return EvalMatch(match_args);

@@ -79,42 +79,19 @@ ReidAccumulator Evaluate(const MatchData& data, const std::function<MatchResult(
     const MatchEpisode& episode = data.episodes[e];
     ReidEpisode reid = data.reid[e];
     reid.match = match_of(e);
-    // The change states are the product's (DetectChanges completes the match by geometry); the
-    // re-identification metrics score the matcher's own match.
-    StructureAligner align_structure;
-    if (step.align_structure) {
-      align_structure = [&](const std::optional<Yaw3d>& objects) { return step.align_structure(episode.id, objects); };
-    }
-    TourChanges detected = DetectChanges(episode.a, episode.b, reid.match, step.alignment, step.change, align_structure);
+    std::vector<Box3> boxes_a, boxes_b;
+    for (const Detection& d : episode.a) boxes_a.push_back(d.box);
+    for (const Detection& d : episode.b) boxes_b.push_back(d.box);
+    reid.alignment = AlignMatchedObjects(episode.a, episode.b, reid.match, step.alignment);
     spdlog::debug("{}: {} of {} true pairs matched; {}", episode.id, CountTruePairs(reid.match, episode),
-                  episode.pairs.size(), detected.alignment.BriefReport());
-    reid.alignment = std::move(detected.alignment);
-    reid.changes = std::move(detected.changes);
+                  episode.pairs.size(), reid.alignment.BriefReport());
+    reid.changes = ClassifyChanges(boxes_a, boxes_b, reid.match, reid.alignment.b_from_a, step.change);
     accumulator.Add(EvaluateEpisode(reid));
   }
   return accumulator;
 }
 
 }  // namespace
-
-std::function<std::optional<Yaw3d>(const std::string& episode_id, const std::optional<Yaw3d>& objects_b_from_a)>
-DatasetStructureAligner(const std::string& dataset_dir, const StructureRegistrationOptions& options) {
-  // Each episode's clouds are read and downsampled once for all matchers (tens of thousands of points).
-  auto registrations = std::make_shared<std::map<std::string, StructureRegistration>>();
-  return [dataset_dir, options, registrations](const std::string& episode_id,
-                                               const std::optional<Yaw3d>& objects) -> std::optional<Yaw3d> {
-    if (objects && !options.refine_object_alignment) return std::nullopt;
-    auto known = registrations->find(episode_id);
-    if (known == registrations->end()) {
-      const sim::Episode episode = sim::Dataset(dataset_dir).Load(episode_id);
-      known = registrations->emplace(episode_id, StructureRegistration(episode.a.cloud, episode.b.cloud, options)).first;
-    }
-    const StructureRegistrationResult result = known->second.Align(objects);
-    spdlog::debug("{}: {}", episode_id, result.BriefReport());
-    if (!result.ok) return std::nullopt;
-    return result.b_from_a;
-  };
-}
 
 ReidAccumulator EvaluateMatcher(const Matcher& matcher, const MatchData& data, const ChangeStep& step) {
   return Evaluate(

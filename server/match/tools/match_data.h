@@ -3,15 +3,13 @@
 // by 3D IoU with the generator's boxes, the true pairs, and the truth the re-ID metrics need.
 #pragma once
 
-#include <functional>
-#include <optional>
 #include <string>
 #include <vector>
 
 #include "server/detect/detection_io.h"
 #include "server/match/learned_matchers.h"
 #include "server/match/reid_metrics.h"
-#include "server/match/structure_registration.h"
+#include "server/match/change_states.h"
 #include "sim/episode_io.h"
 
 namespace smnet::match {
@@ -28,20 +26,13 @@ struct MatchData {
 MatchData LoadMatchData(const sim::Dataset& dataset, sim::Split split, const detect::DetectionSet& maps,
                         int max_episodes, const IdentityOptions& identity);
 
-// How the tools run the server's change step (DetectChanges): its options and the alignment of an
-// episode's tour clouds, given the objects' alignment when they agreed on one (empty: objects only).
+// The paper's change states (reid_metrics.h) as the tables score them: the objects' alignment of the
+// matcher's pairs (AlignMatchedObjects), then every pair classified (ClassifyChanges). The product's own
+// change step, with the tours' clouds, is scored by `smnet-eval changes` (change_eval.h).
 struct ChangeStep {
   AlignmentOptions alignment;
   ChangeOptions change;
-  std::function<std::optional<Yaw3d>(const std::string& episode_id, const std::optional<Yaw3d>& objects_b_from_a)>
-      align_structure;
 };
-
-// StructureRegistration::Align of an episode's two tour clouds, read from `dataset_dir` once per episode
-// (kept downsampled); nullopt when it fails, or when the objects aligned and options.refine_object_alignment
-// is off.
-std::function<std::optional<Yaw3d>(const std::string& episode_id, const std::optional<Yaw3d>& objects_b_from_a)>
-DatasetStructureAligner(const std::string& dataset_dir, const StructureRegistrationOptions& options);
 
 // Matches every episode with `matcher`, runs the change step and scores the result.
 ReidAccumulator EvaluateMatcher(const Matcher& matcher, const MatchData& data, const ChangeStep& step);

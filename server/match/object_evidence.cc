@@ -1,0 +1,61 @@
+#include "server/match/object_evidence.h"
+
+#include <algorithm>
+
+namespace smnet::match {
+
+void EvidenceOptions::Check() const {
+  CheckOptionRange("EvidenceOptions", "box_margin_m", box_margin_m, 0.0, 1.0);
+  CheckOptionPositive("EvidenceOptions", "present_ratio", present_ratio);
+  CheckOptionPositive("EvidenceOptions", "max_color_distance", max_color_distance);
+  CheckOptionRange("EvidenceOptions", "min_voxels", min_voxels, 1, 100000);
+  CheckOptionRange("EvidenceOptions", "seen_margin_m", seen_margin_m, 0.0, 5.0);
+  CheckOptionRange("EvidenceOptions", "seen_below_m", seen_below_m, 0.0, 1.0);
+  CheckOptionRange("EvidenceOptions", "min_seen_fraction", min_seen_fraction, 0.0, 1.0);
+}
+
+void ReadOptions(const OptionsNode& node, EvidenceOptions* options) {
+  node.Get("box_margin_m", &options->box_margin_m);
+  node.Get("present_ratio", &options->present_ratio);
+  node.Get("max_color_distance", &options->max_color_distance);
+  node.Get("min_voxels", &options->min_voxels);
+  node.Get("seen_margin_m", &options->seen_margin_m);
+  node.Get("seen_below_m", &options->seen_below_m);
+  node.Get("min_seen_fraction", &options->min_seen_fraction);
+}
+
+const char* PlaceVerdictName(PlaceVerdict verdict) {
+  switch (verdict) {
+    case PlaceVerdict::kStillThere: return "still there";
+    case PlaceVerdict::kSeenEmpty: return "seen empty";
+    case PlaceVerdict::kNotSeen: return "not seen";
+  }
+  return "unknown";
+}
+
+PlaceEvidence LookAtPlace(const Box3& own_box, const TourGeometry& own, const Box3& other_box,
+                          const TourGeometry& other, const EvidenceOptions& options) {
+  options.Check();
+  PlaceEvidence evidence;
+  const BoxContents mine = own.Contents(own_box, options.box_margin_m);
+  const BoxContents theirs = other.Contents(other_box, options.box_margin_m);
+  evidence.own_voxels = mine.voxels;
+  evidence.other_voxels = theirs.voxels;
+  evidence.ratio = static_cast<double>(theirs.voxels) / static_cast<double>(std::max<int64_t>(mine.voxels, options.min_voxels));
+  if (own.has_colors() && other.has_colors() && mine.points > 0 && theirs.points > 0) {
+    evidence.color_distance = (mine.mean_rgb - theirs.mean_rgb).norm();
+  }
+  evidence.seen_fraction = other.FootprintCoverage(other_box, options.seen_margin_m,
+                                                   other_box.ZMin() - options.seen_below_m, other_box.ZMax());
+  if (evidence.ratio >= options.present_ratio &&
+      evidence.color_distance <= options.max_color_distance) {
+    evidence.verdict = PlaceVerdict::kStillThere;
+  } else if (evidence.seen_fraction >= options.min_seen_fraction) {
+    evidence.verdict = PlaceVerdict::kSeenEmpty;
+  } else {
+    evidence.verdict = PlaceVerdict::kNotSeen;
+  }
+  return evidence;
+}
+
+}  // namespace smnet::match
