@@ -31,8 +31,6 @@ find_package(embree 3 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Torch REQUIRED)
-# PCL by component: PCL_LIBRARIES would drag in ~40 VTK targets.
-find_package(PCL 1.13 REQUIRED COMPONENTS common filters kdtree search features registration)
 
 if(SMNET_BUILD_TESTS)
   find_package(GTest REQUIRED)

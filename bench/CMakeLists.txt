@@ -14,3 +14,6 @@ smnet_add_executable(server_bench
 smnet_add_executable(matcher_bench
   SOURCES matcher_bench.cc
   LINKS smnet_match benchmark::benchmark)
+smnet_add_executable(change_step_bench
+  SOURCES change_step_bench.cc
+  LINKS smnet_match_core smnet_testing benchmark::benchmark)

@@ -21,29 +21,54 @@ service:
   decode:
     max_points: 2000000                    # per chunk
     max_payload_bytes: 8388608
-  alignment:
+  geometry:                                # each tour's cloud in columns (server/match/tour_geometry.h)
+    cell_m: 0.05
+    max_cells: 8000000
+    outlier_fraction: 0.001
+    structure_min_height_m: 0.3            # walls and furniture above the floor, below the ceiling
+    structure_max_height_m: 2.0
+    structure_min_slabs: 3
+    coverage_cell_m: 0.25
+  alignment:                               # the objects' proposal (server/match/alignment.h)
     inlier_threshold_m: 0.3
     iterations: 5000
     min_inliers: 3
     min_sample_separation_m: 0.5
     seed: 0
     candidates_per_object: 3               # each A object's best B objects offered to RANSAC besides the pairs
-  change:
+  registration:                            # verified on the structure, any yaw (server/match/tour_registration.h)
+    coarse_cell_m: 0.2
+    yaw_peaks: 4
+    translation_peaks: 2
+    direction_radius_m: 0.25
+    inlier_distance_m: 0.1
+    icp_iterations: 15
+    max_points: 6000
+    min_inlier_fraction: 0.5               # an accepted transform puts this share of the structure on the other's
+    min_overlap_fraction: 0.2
+    ambiguity_margin: 0.03
+    prefer_objects_margin: 0.05
+  change:                                  # server/match/change_states.h
     moved_threshold_m: 0.5
-    static_pair_iou: 0.25                  # unmatched objects overlapping after alignment are paired
-  structure_registration:                  # the tours' clouds, when their objects do not align
-    min_height_m: 0.3                      # walls and furniture above the floor, below the ceiling
-    max_height_m: 2.0
-    voxel_size_m: 0.15
-    normal_radius_m: 0.4
-    feature_radius_m: 0.75                 # FPFH
-    ransac_iterations: 20000
-    inlier_distance_m: 0.2
-    min_inlier_fraction: 0.3
-    icp_iterations: 30
-    refine_object_alignment: false         # true: also refine the objects' alignment (models/matchers.md)
-    confident_inlier_fraction: 0.7         # a weaker refinement is checked against a registration
-    seed: 0
+    static_pair_iou: 0.25                  # detections at the same place after alignment are unchanged
+    in_place_distance_m: 0.3
+    reid_same_label: true
+    evidence:                              # server/match/object_evidence.h
+      box_margin_m: 0.05
+      present_ratio: 0.5
+      max_color_distance: 60
+      min_voxels: 8
+      seen_margin_m: 0.2
+      seen_below_m: 0.15
+      min_seen_fraction: 0.3
+    confidence:                            # right share of each basis on val (smnet-eval changes --split val)
+      in_place: 0.5
+      still_there: 0.5
+      not_seen: 0.5
+      reidentified: 0.5
+      gone: 0.5
+      appeared: 0.5
+      unaligned: 0.5
 
 bus:
   domain_id: 0

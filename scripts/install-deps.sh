@@ -13,7 +13,7 @@ packages=(
   # sim
   libembree-dev libopencv-dev libassimp-dev assimp-testmodels
   # detect / match
-  libtorch-dev libopenblas0-pthread libpcl-dev
+  libtorch-dev libopenblas0-pthread
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
 )

@@ -1,5 +1,6 @@
 # The matcher layer. The torch-free core: the matcher interface, the Hungarian matchers, tour alignment
-# (objects, then verified on the structure), geometric evidence per object, change states, the inference optimal transport and the re-identification metrics.
+# (proposed by the objects, verified on the structure), geometric evidence per object, the change step,
+# the inference optimal transport and the re-identification metrics.
 smnet_add_library(smnet_match_core
   SOURCES
     alignment.cc
@@ -14,15 +15,6 @@ smnet_add_library(smnet_match_core
   LINKS smnet_common smnet_detect_metrics
   PRIVATE_LINKS nlohmann_json::nlohmann_json)
 
-# Tour alignment from the static structure of the two clouds (PCL), for when too few objects agree.
-smnet_add_library(smnet_match_registration
-  SOURCES structure_registration.cc
-  LINKS smnet_common
-  PRIVATE_LINKS pcl_common pcl_filters pcl_kdtree pcl_search pcl_features pcl_registration)
-target_include_directories(smnet_match_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-# GCC 12 flags Eigen's unaligned loads inside PCL's registration templates; the code is PCL's, not ours.
-target_compile_options(smnet_match_registration PRIVATE -Wno-array-bounds)
-
 # The learned matchers in LibTorch (Sinkhorn, 3D-SMNet): optimal transport with dustbins and its loss.
 smnet_add_library(smnet_match
   SOURCES
@@ -36,5 +28,5 @@ smnet_add_library(smnet_match_tools
     tools/match_data.cc
     tools/pr_curve.cc
     tools/report_truth.cc
-  LINKS smnet_match smnet_match_registration smnet_sim smnet_proto
+  LINKS smnet_match smnet_sim smnet_proto
   PRIVATE_LINKS ${OpenCV_LIBS})

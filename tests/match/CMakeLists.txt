@@ -20,10 +20,6 @@ smnet_add_test(smnet_match_tools_test
     report_truth_test.cc
   LINKS smnet_match_tools)
 
-smnet_add_test(smnet_match_registration_test
-  SOURCES structure_registration_test.cc
-  LINKS smnet_match_registration smnet_sim)
-
 smnet_add_test(smnet_match_geometry_test
   SOURCES tour_registration_test.cc
   LINKS smnet_match_core smnet_sim)
