@@ -290,6 +290,30 @@ bool EmbreeRenderer::CastRay(const Eigen::Vector3d& origin, const Eigen::Vector3
   return true;
 }
 
+bool EmbreeRenderer::Occluded(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_t) const {
+  SMNET_CHECK_MSG(origin.allFinite() && direction.allFinite() && direction.squaredNorm() > 0.0,
+                  "Occluded needs a finite origin and a finite non-zero direction");
+  SMNET_CHECK_MSG(max_t > 0.0, "Occluded needs max_t > 0");
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRay ray;
+  ray.org_x = static_cast<float>(origin.x());
+  ray.org_y = static_cast<float>(origin.y());
+  ray.org_z = static_cast<float>(origin.z());
+  ray.tnear = 0.0f;
+  ray.dir_x = static_cast<float>(direction.x());
+  ray.dir_y = static_cast<float>(direction.y());
+  ray.dir_z = static_cast<float>(direction.z());
+  ray.time = 0.0f;
+  ray.tfar = static_cast<float>(std::min(max_t, static_cast<double>(std::numeric_limits<float>::max())));
+  ray.mask = 0xFFFFFFFFu;
+  ray.id = 0;
+  ray.flags = 0;
+  rtcOccluded1(impl_->scene, &context, &ray);
+  // Embree sets tfar to -inf when the ray is occluded.
+  return ray.tfar < 0.0f;
+}
+
 PointCloud UnprojectFrame(const RgbdFrame& frame, const PinholeCamera& camera, const Rigid3d& world_from_camera,
                           double max_height_above_camera, std::vector<int32_t>* instances) {
   const size_t num_pixels = static_cast<size_t>(frame.width) * frame.height;

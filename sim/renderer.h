@@ -66,6 +66,10 @@ class EmbreeRenderer {
   bool CastRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_t, double* t,
                int32_t* instance, Eigen::Vector3d* normal) const;
 
+  // Whether anything is hit along origin + t * direction (world, direction need not be unit) for t
+  // in (0, max_t]: an Embree occlusion ray, cheaper than CastRay as it stops at any hit.
+  bool Occluded(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_t) const;
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
