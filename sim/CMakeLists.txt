@@ -9,6 +9,7 @@ smnet_add_library(smnet_sim
     mesh.cc
     mesh_io.cc
     navigation.cc
+    place_visibility.cc
     renderer.cc
     topdown.cc
     tour.cc

@@ -7,6 +7,7 @@ smnet_add_test(smnet_sim_test
     mesh_io_test.cc
     mesh_test.cc
     navigation_test.cc
+    place_visibility_test.cc
     renderer_test.cc
     tour_test.cc
   LINKS smnet_sim)
