@@ -89,6 +89,7 @@ episode:
   max_height_above_camera: 0.5  # metres; higher points (mostly ceiling) are dropped
   voxel_size: 0.03              # metres
   min_observed_voxels: 20       # an object with fewer seen voxels is not observed
+  min_seen_place_samples: 3     # of 10 sample points of a place; fewer seen by the other tour: place not seen
   depth_noise: false            # range-dependent noise and grazing dropouts, for robustness runs
   depth_noise_sigma_at_1m: 0.0025
   depth_noise_dropout_grazing_degrees: 78

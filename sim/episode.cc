@@ -9,6 +9,7 @@
 
 #include "common/error.h"
 #include "common/options.h"
+#include "sim/place_visibility.h"
 
 namespace smnet::sim {
 namespace {
@@ -33,6 +34,7 @@ void ReadEpisodeSection(const OptionsNode& node, EpisodeOptions* options) {
   node.Get("max_height_above_camera", &options->max_height_above_camera);
   node.Get("voxel_size", &options->voxel_grid.voxel_size);
   node.Get("min_observed_voxels", &options->min_observed_voxels);
+  node.Get("min_seen_place_samples", &options->min_seen_place_samples);
   node.Get("keep_frames", &options->keep_frames);
   node.Get("depth_noise", &options->depth_noise.enabled);
   node.Get("depth_noise_sigma_at_1m", &options->depth_noise.sigma_at_1m);
@@ -53,10 +55,11 @@ void LoadSection(const OptionsNode& root, const std::string& section, Read read,
   }
 }
 
-// Renders a tour of `scene` and accumulates its cloud and the voxels seen of each object.
-TourRecord RenderTour(const Scene& scene, const NavigationMap& nav, const EpisodeOptions& options, double floor_z,
-                      std::mt19937_64* rng, std::map<int64_t, int>* observed_voxels,
-                      const std::function<void(double)>& progress, double progress_offset) {
+// Renders a tour of `scene` with `renderer` (built on it) and accumulates its cloud and the voxels seen of each object.
+TourRecord RenderTour(const Scene& scene, const EmbreeRenderer& renderer, const NavigationMap& nav,
+                      const EpisodeOptions& options, double floor_z, std::mt19937_64* rng,
+                      std::map<int64_t, int>* observed_voxels, const std::function<void(double)>& progress,
+                      double progress_offset) {
   TourRecord record;
   const Tour tour = PlanTour(nav, options.tour, rng);
   record.agent = tour.poses;
@@ -64,7 +67,6 @@ TourRecord RenderTour(const Scene& scene, const NavigationMap& nav, const Episod
     record.world_from_camera.push_back(AgentCameraPose(pose.xy.x(), pose.xy.y(), pose.heading, floor_z,
                                                        options.camera_height, options.tilt_down_degrees));
   }
-  const EmbreeRenderer renderer(scene);
   VoxelGridAccumulator cloud(options.voxel_grid);
   std::map<int64_t, VoxelGridAccumulator> object_voxels;
   const size_t n = record.world_from_camera.size();
@@ -102,6 +104,19 @@ TourRecord RenderTour(const Scene& scene, const NavigationMap& nav, const Episod
   return record;
 }
 
+// Whether the tour `record`, rendered with `renderer`, saw the place of each object of `layout`
+// (boxes in the tour's frame), by uid.
+std::map<int64_t, bool> PlacesSeenByTour(const EmbreeRenderer& renderer, const EpisodeOptions& options,
+                                         const TourRecord& record, const Layout& layout) {
+  std::vector<Box3> places;
+  for (const PlacedObject& object : layout.objects) places.push_back(object.box);
+  const PlaceVisibility visibility(renderer, options.camera, record.world_from_camera);
+  const std::vector<bool> seen = visibility.PlacesSeen(places, options.min_seen_place_samples);
+  std::map<int64_t, bool> by_uid;
+  for (size_t i = 0; i < layout.objects.size(); ++i) by_uid[layout.objects[i].uid] = seen[i];
+  return by_uid;
+}
+
 }  // namespace
 
 void EpisodeOptions::Check() const {
@@ -116,6 +131,7 @@ void EpisodeOptions::Check() const {
   voxel_grid.Check();
   depth_noise.Check();
   CheckOptionRange("EpisodeOptions", "min_observed_voxels", min_observed_voxels, 1, 1000000);
+  CheckOptionRange("EpisodeOptions", "min_seen_place_samples", min_seen_place_samples, 1, kNumPlaceSamples);
   if (environment_up_axis != "y" && environment_up_axis != "z") {
     throw OptionsError("EpisodeOptions.environment_up_axis = " + environment_up_axis + ": must be y or z");
   }
@@ -184,16 +200,26 @@ Episode GenerateEpisode(const EpisodeOptions& options, const AssetLibrary& asset
   episode.b_from_a = layouts.b_from_a;
 
   // Tours walk among the objects of their own layout, in their own frame, on independent paths.
+  // Each tour then looks for the other layout's places in its own scene: B's boxes moved into
+  // frame A (modified_in_a, as sampled) and A's boxes moved into frame B by b_from_a.
   std::map<int64_t, int> seen_a, seen_b;
+  std::map<int64_t, bool> place_seen_in_a, place_seen_in_b;
   {
     const NavigationMap nav_a(world.scene_a, environment, options.navigation);
+    const EmbreeRenderer renderer(world.scene_a);
     std::mt19937_64 rng(world.tour_seed_a);
-    episode.a = RenderTour(world.scene_a, nav_a, options, environment.floor_z, &rng, &seen_a, progress, 0.0);
+    episode.a =
+        RenderTour(world.scene_a, renderer, nav_a, options, environment.floor_z, &rng, &seen_a, progress, 0.0);
+    place_seen_in_a = PlacesSeenByTour(renderer, options, episode.a, layouts.modified_in_a);
   }
   {
     const NavigationMap nav_b(world.scene_b, environment, options.navigation, layouts.b_from_a);
+    const EmbreeRenderer renderer(world.scene_b);
     std::mt19937_64 rng(world.tour_seed_b);
-    episode.b = RenderTour(world.scene_b, nav_b, options, environment.floor_z, &rng, &seen_b, progress, 0.5);
+    episode.b =
+        RenderTour(world.scene_b, renderer, nav_b, options, environment.floor_z, &rng, &seen_b, progress, 0.5);
+    place_seen_in_b =
+        PlacesSeenByTour(renderer, options, episode.b, TransformLayout(layouts.initial, layouts.b_from_a));
   }
 
   std::map<int64_t, ObjectTruth> truths;
@@ -208,6 +234,7 @@ Episode GenerateEpisode(const EpisodeOptions& options, const AssetLibrary& asset
       truth.category = object.category;
       truth.instance = object.instance;
       truth.label = assets.CategoryName(object.category);
+      truth.has_place_seen = true;
       const std::map<int64_t, int>& seen = in_a ? seen_a : seen_b;
       const auto it = seen.find(object.uid);
       const int voxels = it == seen.end() ? 0 : it->second;
@@ -216,11 +243,13 @@ Episode GenerateEpisode(const EpisodeOptions& options, const AssetLibrary& asset
         truth.box_a = object.box;
         truth.observed_voxels_a = voxels;
         truth.observed_a = voxels >= options.min_observed_voxels;
+        truth.place_seen_in_b = place_seen_in_b.at(object.uid);
       } else {
         truth.in_b = true;
         truth.box_b = object.box;
         truth.observed_voxels_b = voxels;
         truth.observed_b = voxels >= options.min_observed_voxels;
+        truth.place_seen_in_a = place_seen_in_a.at(object.uid);
       }
     }
   };

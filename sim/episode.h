@@ -39,6 +39,9 @@ struct EpisodeOptions {
   DepthNoiseOptions depth_noise;
   // An object counts as observed when at least this many 3 cm voxels of it were seen.
   int min_observed_voxels = 20;
+  // The other tour saw an object's place when it saw at least this many of the place's 10 sample
+  // points (PlaceSamplePoints: centre, octant centres, bottom-face centre), in [1, 10].
+  int min_seen_place_samples = 3;
   // When set, the environment is this mesh file (OBJ, PLY, glTF) instead of a procedural one.
   std::string environment_mesh;
   // Its up axis ("y" or "z") and the scale that turns its units into metres.
@@ -80,6 +83,16 @@ struct ObjectTruth {
   int observed_voxels_b = 0;
   bool observed_a = false;
   bool observed_b = false;
+  // Whether the other tour saw this object's place (PlaceVisibility, at least
+  // EpisodeOptions::min_seen_place_samples sample points): place_seen_in_b, for an object in A,
+  // whether tour B saw box_a moved into frame B by b_from_a, in B's scene; place_seen_in_a, for an
+  // object in B, whether tour A saw box_b moved into frame A, in A's scene. The place is where the
+  // object stood in that layout, whatever its state: the object itself may or may not be there in
+  // the other scene. A flag is false when the object is not in its layout; both are false and
+  // has_place_seen is false in episodes written before these flags.
+  bool has_place_seen = false;
+  bool place_seen_in_b = false;
+  bool place_seen_in_a = false;
 };
 
 struct Episode {

@@ -5,10 +5,12 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include "common/error.h"
 #include "common/file_io.h"
 #include "sim/episode_io.h"
+#include "sim/place_visibility.h"
 #include "sim/topdown.h"
 
 namespace smnet::sim {
@@ -61,6 +63,48 @@ TEST(Episode, StatesFollowThePaperAndTruthIsConsistent) {
   int observed = 0;
   for (const ObjectTruth& o : episode.objects) observed += o.observed_a + o.observed_b;
   EXPECT_GT(observed, 0);
+}
+
+TEST(Episode, PlaceSeenFlagsMatchTheOtherToursViewsWhateverTheThreads) {
+  const EpisodeOptions options = TestOptions();
+  const Episode episode = GenerateEpisode(options, Assets(), Split::kTest, 11, "test-00000");
+  // Counts per flag, as the report of this check: {seen, not seen} of A's places by tour B and of B's by tour A.
+  int in_b[2] = {0, 0}, in_a[2] = {0, 0};
+  int unchanged_observed = 0, unchanged_observed_seen = 0;
+  for (const ObjectTruth& o : episode.objects) {
+    EXPECT_TRUE(o.has_place_seen);
+    if (o.in_a) ++in_b[o.place_seen_in_b ? 0 : 1];
+    if (o.in_b) ++in_a[o.place_seen_in_a ? 0 : 1];
+    EXPECT_TRUE(o.in_a || !o.place_seen_in_b);
+    EXPECT_TRUE(o.in_b || !o.place_seen_in_a);
+    if (o.state == ObjectState::kUnchanged && o.observed_b) {
+      // Tour B saw this object's voxels where it stands, which is its place in A.
+      ++unchanged_observed;
+      unchanged_observed_seen += o.place_seen_in_b;
+    }
+  }
+  std::printf("place_seen_in_b: %d true, %d false; place_seen_in_a: %d true, %d false; unchanged and observed in B: "
+              "%d of %d seen\n",
+              in_b[0], in_b[1], in_a[0], in_a[1], unchanged_observed_seen, unchanged_observed);
+  EXPECT_EQ(in_b[0] + in_b[1], 30);
+  EXPECT_EQ(in_a[0] + in_a[1], 30);
+  // A short tour sees some places of the other layout and misses others.
+  EXPECT_GT(in_b[0], 0);
+  EXPECT_GT(in_b[1], 0);
+  EXPECT_GT(in_a[0], 0);
+  EXPECT_GT(in_a[1], 0);
+  EXPECT_GE(unchanged_observed_seen, (3 * unchanged_observed) / 4);
+
+  // The same flags from one thread, straight from the scene B and tour B.
+  const tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
+  const EpisodeWorld world = BuildEpisodeWorld(options, Assets(), Split::kTest, 11);
+  const EmbreeRenderer renderer(world.scene_b);
+  const PlaceVisibility visibility(renderer, options.camera, episode.b.world_from_camera);
+  for (const ObjectTruth& o : episode.objects) {
+    if (!o.in_a) continue;
+    EXPECT_EQ(visibility.PlaceSeen(episode.b_from_a.Apply(o.box_a), options.min_seen_place_samples), o.place_seen_in_b)
+        << "uid " << o.uid;
+  }
 }
 
 TEST(Episode, CloudsAreVoxelisedAndBelowTheHeightLimit) {
