@@ -41,9 +41,13 @@ json TourJson(const TourRecord& tour) {
               {"world_from_camera", cameras}};
 }
 
-json PresenceJson(bool present, const Box3& box, int voxels, bool observed) {
+// One layout's presence of an object; `place_seen_key` names its place-seen flag, written when `has_place_seen`.
+json PresenceJson(bool present, const Box3& box, int voxels, bool observed, bool has_place_seen,
+                  const char* place_seen_key, bool place_seen) {
   if (!present) return nullptr;
-  return json{{"box", BoxToJsonValue(box)}, {"observed_voxels", voxels}, {"observed", observed}};
+  json presence{{"box", BoxToJsonValue(box)}, {"observed_voxels", voxels}, {"observed", observed}};
+  if (has_place_seen) presence[place_seen_key] = place_seen;
+  return presence;
 }
 
 json ParseFile(const std::string& path) { return JsonReader(path).Parse(ReadFileToString(path)); }
@@ -142,8 +146,10 @@ void WriteEpisode(const Episode& episode, const std::string& dir) {
                            {"category", o.category},
                            {"instance", o.instance},
                            {"state", ObjectStateName(o.state)},
-                           {"a", PresenceJson(o.in_a, o.box_a, o.observed_voxels_a, o.observed_a)},
-                           {"b", PresenceJson(o.in_b, o.box_b, o.observed_voxels_b, o.observed_b)}});
+                           {"a", PresenceJson(o.in_a, o.box_a, o.observed_voxels_a, o.observed_a, o.has_place_seen,
+                                              "place_seen_in_b", o.place_seen_in_b)},
+                           {"b", PresenceJson(o.in_b, o.box_b, o.observed_voxels_b, o.observed_b, o.has_place_seen,
+                                              "place_seen_in_a", o.place_seen_in_a)}});
     if (o.in_a && o.in_b) matches.push_back(o.uid);
   }
   const PinholeCamera& c = episode.camera;
@@ -216,6 +222,8 @@ Episode ReadEpisode(const std::string& dir, bool load_clouds, bool load_frames) 
     truth.category = static_cast<int>(reader.Integer(reader.Field(o, p, "category"), p + ".category"));
     truth.instance = static_cast<int>(reader.Integer(reader.Field(o, p, "instance"), p + ".instance"));
     truth.state = ParseState(reader, reader.String(reader.Field(o, p, "state"), p + ".state"), p + ".state");
+    // Episodes written before the place-seen flags have none; a newer one has one in every presence.
+    int num_presences = 0, num_place_seen = 0;
     for (const char* layout : {"a", "b"}) {
       const json& presence = reader.Field(o, p, layout);
       if (presence.is_null()) continue;
@@ -223,18 +231,29 @@ Episode ReadEpisode(const std::string& dir, bool load_clouds, bool load_frames) 
       const Box3 box = reader.Box(reader.Field(presence, q, "box"), q + ".box");
       const int voxels = static_cast<int>(reader.Integer(reader.Field(presence, q, "observed_voxels"), q + ".observed_voxels"));
       const bool observed = reader.Bool(reader.Field(presence, q, "observed"), q + ".observed");
+      const char* place_seen_key = layout[0] == 'a' ? "place_seen_in_b" : "place_seen_in_a";
+      const bool has_place_seen = presence.contains(place_seen_key);
+      const bool place_seen = has_place_seen && reader.Bool(presence.at(place_seen_key), q + "." + place_seen_key);
+      ++num_presences;
+      num_place_seen += has_place_seen ? 1 : 0;
       if (layout[0] == 'a') {
         truth.in_a = true;
         truth.box_a = box;
         truth.observed_voxels_a = voxels;
         truth.observed_a = observed;
+        truth.place_seen_in_b = place_seen;
       } else {
         truth.in_b = true;
         truth.box_b = box;
         truth.observed_voxels_b = voxels;
         truth.observed_b = observed;
+        truth.place_seen_in_a = place_seen;
       }
     }
+    if (num_place_seen != 0 && num_place_seen != num_presences) {
+      reader.Fail(p, "place_seen_in_b / place_seen_in_a given for one layout but not the other");
+    }
+    truth.has_place_seen = num_place_seen > 0;
     const bool consistent = (truth.state == ObjectState::kRemoved && truth.in_a && !truth.in_b) ||
                             (truth.state == ObjectState::kAdded && !truth.in_a && truth.in_b) ||
                             ((truth.state == ObjectState::kMoved || truth.state == ObjectState::kUnchanged) &&

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <map>
+#include <regex>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -182,6 +183,72 @@ TEST(EpisodeIo, SameSeedGivesTheSameBytesAndFilesRoundTrip) {
   EXPECT_GT(fs::file_size(dir1 + "/changes.png"), 1000u);
   fs::remove_all(dir1);
   fs::remove_all(dir2);
+}
+
+// A generated-free episode: an unchanged, a removed and an added object, tours of one pose, no points.
+Episode HandBuiltEpisode() {
+  Episode episode;
+  episode.id = "test-00042";
+  episode.split = Split::kTest;
+  episode.seed = 42;
+  episode.preset = "small";
+  episode.b_from_a = Yaw3d(0.5, Eigen::Vector3d(1.0, 2.0, 0.0));
+  for (const ObjectState state : {ObjectState::kUnchanged, ObjectState::kRemoved, ObjectState::kAdded}) {
+    ObjectTruth o;
+    o.uid = static_cast<int64_t>(episode.objects.size());
+    o.label = "chair";
+    o.state = state;
+    o.in_a = state != ObjectState::kAdded;
+    o.in_b = state != ObjectState::kRemoved;
+    o.has_place_seen = true;
+    o.place_seen_in_b = o.in_a && state == ObjectState::kUnchanged;
+    o.place_seen_in_a = o.in_b && state == ObjectState::kUnchanged;
+    episode.objects.push_back(o);
+  }
+  for (TourRecord* tour : {&episode.a, &episode.b}) {
+    tour->agent.push_back(AgentPose());
+    tour->world_from_camera.push_back(Rigid3d());
+  }
+  return episode;
+}
+
+TEST(EpisodeIo, PlaceSeenFlagsRoundTrip) {
+  const Episode episode = HandBuiltEpisode();
+  const std::string dir = TempDir("place_seen");
+  WriteEpisode(episode, dir);
+  const std::string text = ReadFileToString(dir + "/episode.json");
+  EXPECT_NE(text.find("\"place_seen_in_b\": true"), std::string::npos);
+  EXPECT_NE(text.find("\"place_seen_in_a\": false"), std::string::npos);
+  const Episode back = ReadEpisode(dir);
+  ASSERT_EQ(back.objects.size(), episode.objects.size());
+  for (size_t i = 0; i < back.objects.size(); ++i) {
+    EXPECT_TRUE(back.objects[i].has_place_seen);
+    EXPECT_EQ(back.objects[i].place_seen_in_b, episode.objects[i].place_seen_in_b) << i;
+    EXPECT_EQ(back.objects[i].place_seen_in_a, episode.objects[i].place_seen_in_a) << i;
+  }
+  fs::remove_all(dir);
+}
+
+TEST(EpisodeIo, EpisodesWithoutPlaceSeenFlagsStillLoad) {
+  const std::string dir = TempDir("old");
+  WriteEpisode(HandBuiltEpisode(), dir);
+  const std::string text = ReadFileToString(dir + "/episode.json");
+  // The file as written before the flags existed.
+  const std::regex flag(R"(,\s*"place_seen_in_[ab]": (true|false))");
+  WriteFileAtomically(dir + "/episode.json", std::regex_replace(text, flag, ""));
+  const Episode back = ReadEpisode(dir);
+  ASSERT_EQ(back.objects.size(), 3u);
+  for (const ObjectTruth& o : back.objects) {
+    EXPECT_FALSE(o.has_place_seen);
+    EXPECT_FALSE(o.place_seen_in_b);
+    EXPECT_FALSE(o.place_seen_in_a);
+  }
+  // An object with the flag in one layout only is malformed.
+  const std::regex flag_in_a(R"(,\s*"place_seen_in_a": (true|false))");
+  WriteFileAtomically(dir + "/episode.json", std::regex_replace(text, flag_in_a, ""));
+  EXPECT_THAT([&] { ReadEpisode(dir); },
+              ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("$.objects[0]: place_seen_in_b")));
+  fs::remove_all(dir);
 }
 
 TEST(EpisodeIo, FramesRoundTripAsPngs) {
