@@ -221,13 +221,15 @@ int Stats(const std::string& dir) {
   const Dataset dataset(dir);
   std::printf("dataset %s: preset %s, seed %llu\n", dir.c_str(), dataset.manifest().preset.c_str(),
               static_cast<unsigned long long>(dataset.manifest().seed));
-  std::printf("%-6s %9s %-40s %-18s %-44s %-38s %-36s\n", "split", "episodes", "objects / episode (A u B)",
-              "observed", "points / layout", "steps / tour", "floor area");
+  std::printf("%-6s %9s %-40s %-18s %-22s %-44s %-38s %-36s\n", "split", "episodes", "objects / episode (A u B)",
+              "observed", "place seen by other", "points / layout", "steps / tour", "floor area");
   for (Split split : {Split::kTrain, Split::kVal, Split::kTest}) {
     const auto entries = dataset.Episodes(split);
     if (entries.empty()) continue;
     Summary objects, points, steps, area;
     int seen = 0, total = 0;
+    // Presences whose place the other tour saw, among those of episodes that carry the flags.
+    int place_seen = 0, place_total = 0;
     for (const ManifestEntry& entry : entries) {
       const Episode episode = dataset.Load(entry.id, /*load_clouds=*/false);
       objects.Add(static_cast<double>(episode.objects.size()));
@@ -237,6 +239,9 @@ int Stats(const std::string& dir) {
           if (!present) continue;
           ++total;
           seen += (layout == 0 ? o.observed_a : o.observed_b) ? 1 : 0;
+          if (!o.has_place_seen) continue;
+          ++place_total;
+          place_seen += (layout == 0 ? o.place_seen_in_b : o.place_seen_in_a) ? 1 : 0;
         }
       }
       // The tours' point counts are stored in episode.json, so stats need not decode clouds.
@@ -248,8 +253,12 @@ int Stats(const std::string& dir) {
     }
     char observed[64];
     std::snprintf(observed, sizeof(observed), "%.1f%% of %d", total ? 100.0 * seen / total : 0.0, total);
-    std::printf("%-6s %9zu %-40s %-18s %-44s %-38s %-36s\n", SplitName(split), entries.size(),
-                objects.Format("").c_str(), observed, points.Format("").c_str(), steps.Format("").c_str(),
+    char place[64] = "-";
+    if (place_total > 0) {
+      std::snprintf(place, sizeof(place), "%.1f%% of %d", 100.0 * place_seen / place_total, place_total);
+    }
+    std::printf("%-6s %9zu %-40s %-18s %-22s %-44s %-38s %-36s\n", SplitName(split), entries.size(),
+                objects.Format("").c_str(), observed, place, points.Format("").c_str(), steps.Format("").c_str(),
                 area.Format("m2").c_str());
   }
   return 0;
