@@ -2,13 +2,16 @@
 
 #include <filesystem>
 #include <map>
+#include <regex>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include "common/error.h"
 #include "common/file_io.h"
 #include "sim/episode_io.h"
+#include "sim/place_visibility.h"
 #include "sim/topdown.h"
 
 namespace smnet::sim {
@@ -61,6 +64,48 @@ TEST(Episode, StatesFollowThePaperAndTruthIsConsistent) {
   int observed = 0;
   for (const ObjectTruth& o : episode.objects) observed += o.observed_a + o.observed_b;
   EXPECT_GT(observed, 0);
+}
+
+TEST(Episode, PlaceSeenFlagsMatchTheOtherToursViewsWhateverTheThreads) {
+  const EpisodeOptions options = TestOptions();
+  const Episode episode = GenerateEpisode(options, Assets(), Split::kTest, 11, "test-00000");
+  // Counts per flag, as the report of this check: {seen, not seen} of A's places by tour B and of B's by tour A.
+  int in_b[2] = {0, 0}, in_a[2] = {0, 0};
+  int unchanged_observed = 0, unchanged_observed_seen = 0;
+  for (const ObjectTruth& o : episode.objects) {
+    EXPECT_TRUE(o.has_place_seen);
+    if (o.in_a) ++in_b[o.place_seen_in_b ? 0 : 1];
+    if (o.in_b) ++in_a[o.place_seen_in_a ? 0 : 1];
+    EXPECT_TRUE(o.in_a || !o.place_seen_in_b);
+    EXPECT_TRUE(o.in_b || !o.place_seen_in_a);
+    if (o.state == ObjectState::kUnchanged && o.observed_b) {
+      // Tour B saw this object's voxels where it stands, which is its place in A.
+      ++unchanged_observed;
+      unchanged_observed_seen += o.place_seen_in_b;
+    }
+  }
+  std::printf("place_seen_in_b: %d true, %d false; place_seen_in_a: %d true, %d false; unchanged and observed in B: "
+              "%d of %d seen\n",
+              in_b[0], in_b[1], in_a[0], in_a[1], unchanged_observed_seen, unchanged_observed);
+  EXPECT_EQ(in_b[0] + in_b[1], 30);
+  EXPECT_EQ(in_a[0] + in_a[1], 30);
+  // A short tour sees some places of the other layout and misses others.
+  EXPECT_GT(in_b[0], 0);
+  EXPECT_GT(in_b[1], 0);
+  EXPECT_GT(in_a[0], 0);
+  EXPECT_GT(in_a[1], 0);
+  EXPECT_GE(unchanged_observed_seen, (3 * unchanged_observed) / 4);
+
+  // The same flags from one thread, straight from the scene B and tour B.
+  const tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
+  const EpisodeWorld world = BuildEpisodeWorld(options, Assets(), Split::kTest, 11);
+  const EmbreeRenderer renderer(world.scene_b);
+  const PlaceVisibility visibility(renderer, options.camera, episode.b.world_from_camera);
+  for (const ObjectTruth& o : episode.objects) {
+    if (!o.in_a) continue;
+    EXPECT_EQ(visibility.PlaceSeen(episode.b_from_a.Apply(o.box_a), options.min_seen_place_samples), o.place_seen_in_b)
+        << "uid " << o.uid;
+  }
 }
 
 TEST(Episode, CloudsAreVoxelisedAndBelowTheHeightLimit) {
@@ -138,6 +183,72 @@ TEST(EpisodeIo, SameSeedGivesTheSameBytesAndFilesRoundTrip) {
   EXPECT_GT(fs::file_size(dir1 + "/changes.png"), 1000u);
   fs::remove_all(dir1);
   fs::remove_all(dir2);
+}
+
+// A generated-free episode: an unchanged, a removed and an added object, tours of one pose, no points.
+Episode HandBuiltEpisode() {
+  Episode episode;
+  episode.id = "test-00042";
+  episode.split = Split::kTest;
+  episode.seed = 42;
+  episode.preset = "small";
+  episode.b_from_a = Yaw3d(0.5, Eigen::Vector3d(1.0, 2.0, 0.0));
+  for (const ObjectState state : {ObjectState::kUnchanged, ObjectState::kRemoved, ObjectState::kAdded}) {
+    ObjectTruth o;
+    o.uid = static_cast<int64_t>(episode.objects.size());
+    o.label = "chair";
+    o.state = state;
+    o.in_a = state != ObjectState::kAdded;
+    o.in_b = state != ObjectState::kRemoved;
+    o.has_place_seen = true;
+    o.place_seen_in_b = o.in_a && state == ObjectState::kUnchanged;
+    o.place_seen_in_a = o.in_b && state == ObjectState::kUnchanged;
+    episode.objects.push_back(o);
+  }
+  for (TourRecord* tour : {&episode.a, &episode.b}) {
+    tour->agent.push_back(AgentPose());
+    tour->world_from_camera.push_back(Rigid3d());
+  }
+  return episode;
+}
+
+TEST(EpisodeIo, PlaceSeenFlagsRoundTrip) {
+  const Episode episode = HandBuiltEpisode();
+  const std::string dir = TempDir("place_seen");
+  WriteEpisode(episode, dir);
+  const std::string text = ReadFileToString(dir + "/episode.json");
+  EXPECT_NE(text.find("\"place_seen_in_b\": true"), std::string::npos);
+  EXPECT_NE(text.find("\"place_seen_in_a\": false"), std::string::npos);
+  const Episode back = ReadEpisode(dir);
+  ASSERT_EQ(back.objects.size(), episode.objects.size());
+  for (size_t i = 0; i < back.objects.size(); ++i) {
+    EXPECT_TRUE(back.objects[i].has_place_seen);
+    EXPECT_EQ(back.objects[i].place_seen_in_b, episode.objects[i].place_seen_in_b) << i;
+    EXPECT_EQ(back.objects[i].place_seen_in_a, episode.objects[i].place_seen_in_a) << i;
+  }
+  fs::remove_all(dir);
+}
+
+TEST(EpisodeIo, EpisodesWithoutPlaceSeenFlagsStillLoad) {
+  const std::string dir = TempDir("old");
+  WriteEpisode(HandBuiltEpisode(), dir);
+  const std::string text = ReadFileToString(dir + "/episode.json");
+  // The file as written before the flags existed.
+  const std::regex flag(R"(,\s*"place_seen_in_[ab]": (true|false))");
+  WriteFileAtomically(dir + "/episode.json", std::regex_replace(text, flag, ""));
+  const Episode back = ReadEpisode(dir);
+  ASSERT_EQ(back.objects.size(), 3u);
+  for (const ObjectTruth& o : back.objects) {
+    EXPECT_FALSE(o.has_place_seen);
+    EXPECT_FALSE(o.place_seen_in_b);
+    EXPECT_FALSE(o.place_seen_in_a);
+  }
+  // An object with the flag in one layout only is malformed.
+  const std::regex flag_in_a(R"(,\s*"place_seen_in_a": (true|false))");
+  WriteFileAtomically(dir + "/episode.json", std::regex_replace(text, flag_in_a, ""));
+  EXPECT_THAT([&] { ReadEpisode(dir); },
+              ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("$.objects[0]: place_seen_in_b")));
+  fs::remove_all(dir);
 }
 
 TEST(EpisodeIo, FramesRoundTripAsPngs) {
