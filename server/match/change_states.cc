@@ -10,14 +10,6 @@
 namespace smnet::match {
 namespace {
 
-// The options key of a basis: its name with underscores for spaces and no hyphen.
-std::string BasisKey(ChangeBasis basis) {
-  std::string key = ChangeBasisName(basis);
-  key.erase(std::remove(key.begin(), key.end(), '-'), key.end());
-  std::replace(key.begin(), key.end(), ' ', '_');
-  return key;
-}
-
 std::vector<Detection> Subset(const std::vector<Detection>& all, const std::vector<int>& indices) {
   std::vector<Detection> subset;
   subset.reserve(indices.size());
@@ -40,16 +32,23 @@ const char* ChangeBasisName(ChangeBasis basis) {
   return "unknown";
 }
 
+std::string ChangeBasisKey(ChangeBasis basis) {
+  std::string key = ChangeBasisName(basis);
+  key.erase(std::remove(key.begin(), key.end(), '-'), key.end());
+  std::replace(key.begin(), key.end(), ' ', '_');
+  return key;
+}
+
 void ChangeConfidence::Check() const {
   for (int k = 0; k < kNumChangeBases; ++k) {
-    CheckOptionRange("ChangeConfidence", BasisKey(static_cast<ChangeBasis>(k)).c_str(), by_basis[static_cast<size_t>(k)],
+    CheckOptionRange("ChangeConfidence", ChangeBasisKey(static_cast<ChangeBasis>(k)).c_str(), by_basis[static_cast<size_t>(k)],
                      0.0, 1.0);
   }
 }
 
 void ReadOptions(const OptionsNode& node, ChangeConfidence* options) {
   for (int k = 0; k < kNumChangeBases; ++k) {
-    node.Get(BasisKey(static_cast<ChangeBasis>(k)), &options->by_basis[static_cast<size_t>(k)]);
+    node.Get(ChangeBasisKey(static_cast<ChangeBasis>(k)), &options->by_basis[static_cast<size_t>(k)]);
   }
 }
 

@@ -54,6 +54,8 @@ enum class ChangeBasis : uint8_t {
 constexpr int kNumChangeBases = 7;
 // "in place", "still there", "not seen", "re-identified", "gone", "appeared", "unaligned".
 const char* ChangeBasisName(ChangeBasis basis);
+// Its options key: the name with underscores for spaces and no hyphen ("in_place", "reidentified").
+std::string ChangeBasisKey(ChangeBasis basis);
 
 // The probability that a change is right, per basis: the fraction of right changes of that basis on the
 // validation split (smnet-eval changes --split val prints them), so that changes reported with confidence

@@ -173,6 +173,7 @@ MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b,
       }
     }
     report.objects.push_back(std::move(o));
+    out.bases.push_back(c.basis);
   }
   return out;
 }

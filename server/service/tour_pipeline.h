@@ -51,6 +51,8 @@ struct MatchedTour {
   // Tour B's objects with their uids.
   ObjectMap map;
   proto::ChangeReport report;
+  // What decided each report object's state, in report order.
+  std::vector<match::ChangeBasis> bases;
   // The estimated transform from A's frame to B's (identity when not aligned or no A).
   Yaw3d b_from_a;
 };

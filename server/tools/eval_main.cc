@@ -4,6 +4,8 @@
 // `smnet-eval tables` writes the paper's tables on our data; `smnet-eval changes` compares a server's change
 // report with its episode's ground truth, or runs a split through the server's change step and scores it
 // object by object.
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -303,6 +305,8 @@ int EvalChanges(const ChangesArgs& args) {
   }
   match::ChangeScore score;
   double step_seconds = 0.0;
+  // Per basis of the change step: report objects and the right ones, the confidence each should carry.
+  std::array<int64_t, match::kNumChangeBases> basis_total{}, basis_right{};
   for (const sim::ManifestEntry& entry : entries) {
     const auto a = scenes.find(entry.id + "/a"), b = scenes.find(entry.id + "/b");
     if (a == scenes.end() || b == scenes.end()) {
@@ -325,14 +329,42 @@ int EvalChanges(const ChangesArgs& args) {
                  agreement.rows.size(), agreement.num_phantoms(), agreement.reported.size());
     spdlog::debug("{}", agreement.Table());
     score.Add(agreement);
+    for (size_t j = 0; j < matched.bases.size(); ++j) {
+      ++basis_total[static_cast<size_t>(matched.bases[j])];
+      basis_right[static_cast<size_t>(matched.bases[j])] += agreement.reported[j].right ? 1 : 0;
+    }
+  }
+  std::string bases = "\n| basis | reported | right |\n|---|---|---|\n";
+  std::string confidence = "confidence:  # service.change of configs/server.yaml, from " + args.split + "\n";
+  for (int k = 0; k < match::kNumChangeBases; ++k) {
+    const size_t i = static_cast<size_t>(k);
+    const double right = basis_total[i] > 0 ? static_cast<double>(basis_right[i]) / static_cast<double>(basis_total[i]) : 0.5;
+    char line[160];
+    std::snprintf(line, sizeof(line), "| %s | %lld | %.3f |\n", match::ChangeBasisName(static_cast<match::ChangeBasis>(k)),
+                  static_cast<long long>(basis_total[i]), right);
+    bases += line;
+    std::snprintf(line, sizeof(line), "  %s: %.3f\n", match::ChangeBasisKey(static_cast<match::ChangeBasis>(k)).c_str(), right);
+    confidence += line;
   }
   const std::string title = "Change step on " + args.split + " (" + std::to_string(score.episodes()) + " episodes, " +
                             options.matcher + ")";
-  std::printf("%s\nmean change step %.3f s per episode (geometry, alignment, evidence, matching)\n",
-              score.Markdown(title).c_str(), entries.empty() ? 0.0 : step_seconds / static_cast<double>(entries.size()));
+  std::printf("%s%s\n%s\nmean change step %.3f s per episode (geometry, alignment, evidence, matching)\n",
+              score.Markdown(title).c_str(), bases.c_str(), confidence.c_str(),
+              entries.empty() ? 0.0 : step_seconds / static_cast<double>(entries.size()));
   if (!args.out.empty()) {
     std::filesystem::create_directories(args.out);
-    WriteFileAtomically((std::filesystem::path(args.out) / "changes.md").string(), score.Markdown(title));
+    WriteFileAtomically((std::filesystem::path(args.out) / "changes.md").string(), score.Markdown(title) + bases);
+    WriteFileAtomically((std::filesystem::path(args.out) / "confidence.yaml").string(), confidence);
+    // The reliability diagram: per confidence decile with reports, their mean confidence and right share.
+    std::vector<std::pair<double, double>> reliability;
+    for (size_t k = 0; k < score.confidence_counts().size(); ++k) {
+      if (score.confidence_counts()[k] == 0) continue;
+      const double n = static_cast<double>(score.confidence_counts()[k]);
+      reliability.emplace_back(score.confidence_sums()[k] / n, static_cast<double>(score.confidence_right()[k]) / n);
+    }
+    match::WriteCurvesPng((std::filesystem::path(args.out) / "reliability.png").string(),
+                          {{"change step", reliability}, {"calibrated", {{0.0, 0.0}, {1.0, 1.0}}}}, "confidence",
+                          "right share");
     WriteFileAtomically((std::filesystem::path(args.out) / "changes.json").string(), score.Json() + "\n");
   }
   return score.Accuracy() >= args.min_agreement ? 0 : 1;

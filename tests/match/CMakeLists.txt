@@ -6,7 +6,7 @@ smnet_add_test(smnet_match_test
     matching_test.cc
     optimal_transport_test.cc
     reid_metrics_test.cc
-  LINKS smnet_match_core)
+  LINKS smnet_match_core smnet_testing)
 
 smnet_add_test(smnet_match_nets_test
   SOURCES
@@ -22,4 +22,4 @@ smnet_add_test(smnet_match_tools_test
 
 smnet_add_test(smnet_match_geometry_test
   SOURCES tour_registration_test.cc
-  LINKS smnet_match_core smnet_sim)
+  LINKS smnet_match_core smnet_sim smnet_testing)

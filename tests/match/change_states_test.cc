@@ -1,12 +1,15 @@
 #include "server/match/change_states.h"
 
 #include <cmath>
+#include <map>
 #include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "common/error.h"
+#include "server/match/hungarian_matchers.h"
+#include "tests/testing/synthetic.h"
 
 namespace smnet::match {
 namespace {
@@ -17,24 +20,6 @@ Box3 BoxAt(double x, double y, double z) {
   Box3 box;
   box.center = Eigen::Vector3d(x, y, z);
   return box;
-}
-
-TEST(ChangeStateTest, NamesRoundTripAndMatchTheGenerator) {
-  // The generator's names (sim/layout.cc ObjectStateName), which this layer must read without linking sim.
-  EXPECT_STREQ(ChangeStateName(ChangeState::kUnchanged), "unchanged");
-  EXPECT_STREQ(ChangeStateName(ChangeState::kMoved), "moved");
-  EXPECT_STREQ(ChangeStateName(ChangeState::kAdded), "added");
-  EXPECT_STREQ(ChangeStateName(ChangeState::kRemoved), "removed");
-  for (int s = 0; s < kNumChangeStates; ++s) {
-    const ChangeState state = static_cast<ChangeState>(s);
-    EXPECT_EQ(ChangeStateFromName(ChangeStateName(state)), state);
-  }
-  try {
-    ChangeStateFromName("gone");
-    ADD_FAILURE() << "expected an InputError";
-  } catch (const InputError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("'gone'"));
-  }
 }
 
 TEST(ClassifyChangesTest, ClassifiesPairsAndUnmatchedObjectsAfterAlignment) {
@@ -51,24 +36,24 @@ TEST(ClassifyChangesTest, ClassifiesPairsAndUnmatchedObjectsAfterAlignment) {
   ASSERT_EQ(changes.size(), 5u);
   EXPECT_EQ(changes[0].index_a, 0);
   EXPECT_EQ(changes[0].index_b, 1);
-  EXPECT_EQ(changes[0].state, ChangeState::kUnchanged);
+  EXPECT_EQ(changes[0].state, ObjectState::kUnchanged);
   EXPECT_LT(changes[0].displacement.norm(), 1e-12);
-  EXPECT_EQ(changes[1].state, ChangeState::kMoved);
+  EXPECT_EQ(changes[1].state, ObjectState::kMoved);
   EXPECT_LT((changes[1].displacement - Eigen::Vector3d(1.5, 0.0, 0.0)).norm(), 1e-12);
-  EXPECT_EQ(changes[2].state, ChangeState::kUnchanged);
+  EXPECT_EQ(changes[2].state, ObjectState::kUnchanged);
   EXPECT_NEAR(changes[2].displacement.norm(), 0.4, 1e-12);
   EXPECT_EQ(changes[3].index_a, 3);
   EXPECT_EQ(changes[3].index_b, -1);
-  EXPECT_EQ(changes[3].state, ChangeState::kRemoved);
+  EXPECT_EQ(changes[3].state, ObjectState::kRemoved);
   EXPECT_EQ(changes[3].displacement, Eigen::Vector3d::Zero());
   EXPECT_EQ(changes[4].index_a, -1);
   EXPECT_EQ(changes[4].index_b, 3);
-  EXPECT_EQ(changes[4].state, ChangeState::kAdded);
+  EXPECT_EQ(changes[4].state, ObjectState::kAdded);
 
   // A tighter threshold turns the 0.4 m pair into a move.
   ChangeOptions tight;
   tight.moved_threshold_m = 0.3;
-  EXPECT_EQ(ClassifyChanges(a, b, match, b_from_a, tight)[2].state, ChangeState::kMoved);
+  EXPECT_EQ(ClassifyChanges(a, b, match, b_from_a, tight)[2].state, ObjectState::kMoved);
 }
 
 TEST(ClassifyChangesTest, RejectsAMatchOfOtherMapsAndBadOptions) {
@@ -85,108 +70,155 @@ TEST(ClassifyChangesTest, RejectsAMatchOfOtherMapsAndBadOptions) {
   }
 }
 
-// A scene of six objects on a 3 x 2 grid 3 m apart, seen again from a frame turned 90 degrees and shifted:
-// objects 0-3 stayed, 4 moved 2 m, 5 was removed and a new one was added. The matcher found only the
-// moved object and one static one; the rest of its scores still rank each A object's true B object first.
+TEST(ChangeBasisTest, NamesAndConfidenceOptions) {
+  EXPECT_STREQ(ChangeBasisName(ChangeBasis::kStillThere), "still there");
+  const OptionsNode node = OptionsNode::Parse("in_place: 0.97\nnot_seen: 0.8\n", "test");
+  ChangeConfidence confidence;
+  LoadOptions(node, &confidence);
+  EXPECT_DOUBLE_EQ(confidence.by_basis[static_cast<size_t>(ChangeBasis::kInPlace)], 0.97);
+  EXPECT_DOUBLE_EQ(confidence.by_basis[static_cast<size_t>(ChangeBasis::kNotSeen)], 0.8);
+  try {
+    LoadOptions(OptionsNode::Parse("gone: 1.5\n", "test"), &confidence);
+    ADD_FAILURE() << "expected an OptionsError";
+  } catch (const OptionsError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("ChangeConfidence.gone"));
+  }
+}
+
+Detection Object(const Box3& box, int label, int id) {
+  Detection d;
+  d.box = box;
+  d.label = label;
+  d.score = 0.9;
+  d.descriptor.assign(8, 0.0f);
+  d.descriptor[static_cast<size_t>(id)] = 1.0f;
+  return d;
+}
+
+Box3 Cube(double x, double y) {
+  Box3 box;
+  box.center = Eigen::Vector3d(x, y, 0.3);
+  box.size = Eigen::Vector3d(0.6, 0.6, 0.6);
+  return box;
+}
+
+// Two tours of the synthetic L-shaped flat, B's frame turned by 0.6 rad and shifted. In A's frame:
+// object 0 stays and both detect it; 1 stays but B's detector misses it; 2 moves 2.5 m; 3 is removed (B sees
+// the floor there); 4 stands in the wing, which B never enters; 5 is added in B.
 struct Revisit {
-  std::vector<Box3> a, b;
-  std::vector<Detection> objects_a, objects_b;  // the same boxes as detections
-  Yaw3d b_from_a{M_PI / 2, Eigen::Vector3d(5, -1, 0)};
-  MatchResult match;
+  Yaw3d b_from_a{0.6, Eigen::Vector3d(2.0, -1.0, 0.0)};
+  std::vector<Detection> a, b;
+  PointCloud cloud_a, cloud_b;
 };
 
 Revisit MakeRevisit() {
   Revisit r;
-  for (int k = 0; k < 6; ++k) r.a.push_back(BoxAt(3.0 * (k % 3), 3.0 * (k / 3), 0.5));
-  for (int k = 0; k < 4; ++k) r.b.push_back(r.b_from_a.Apply(r.a[static_cast<size_t>(k)]));
-  r.b.push_back(r.b_from_a.Apply(BoxAt(3.0 + 2.0, 3.0, 0.5)));  // object 4, moved 2 m in x
-  r.b.push_back(r.b_from_a.Apply(BoxAt(-4.0, -4.0, 0.5)));      // added
-  for (size_t k = 0; k < 6; ++k) {
-    r.objects_a.push_back({});
-    r.objects_a.back().box = r.a[k];
-    r.objects_b.push_back({});
-    r.objects_b.back().box = r.b[k];
+  const std::vector<Box3> places = {Cube(1.5, 1.0), Cube(5.0, 1.0), Cube(6.5, 3.0), Cube(2.0, 3.0), Cube(1.5, 6.0)};
+  const Box3 moved_to = Cube(4.5, 1.5), added = Cube(7.0, 1.2);
+  r.cloud_a = testing::MakeFlatCloud(true);
+  PointCloud b = testing::MakeFlatCloud(false);
+  for (int k = 0; k < 5; ++k) {
+    testing::AddBoxSurface(places[static_cast<size_t>(k)], 0.03, Rgb(40 * k, 200, 100), &r.cloud_a);
+    r.a.push_back(Object(places[static_cast<size_t>(k)], k % 2, k));
   }
-  Eigen::MatrixXd scores = Eigen::MatrixXd::Constant(6, 6, 0.01);
-  for (int k = 0; k < 5; ++k) scores(k, k) = 0.3;
-  r.match = MakeMatchResult(scores, {{1, 1}, {4, 4}});
+  for (const int k : {0, 1}) testing::AddBoxSurface(places[static_cast<size_t>(k)], 0.03, Rgb(40 * k, 200, 100), &b);
+  testing::AddBoxSurface(moved_to, 0.03, Rgb(80, 200, 100), &b);
+  testing::AddBoxSurface(added, 0.03, Rgb(250, 20, 20), &b);
+  r.cloud_b = r.b_from_a.Apply(b);
+  r.b.push_back(Object(r.b_from_a.Apply(places[0]), 0, 0));
+  r.b.push_back(Object(r.b_from_a.Apply(moved_to), 0, 2));
+  r.b.push_back(Object(r.b_from_a.Apply(added), 2, 5));  // a label no object of A has
   return r;
 }
 
-TEST(DetectChangesTest, AlignsOnCandidatesAndPairsTheObjectsThatStayed) {
-  const Revisit r = MakeRevisit();
-  AlignmentOptions alignment;
-  alignment.candidates_per_object = 0;  // two matched pairs only: too few to align
-  EXPECT_FALSE(DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions()).alignment.ok);
-
-  // Each A object's best-scored B object as a candidate finds the objects that stayed.
-  alignment.candidates_per_object = 1;
-  const TourChanges detected = DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions());
-  ASSERT_TRUE(detected.alignment.ok);
-  EXPECT_LT(CompareTransforms(detected.alignment.b_from_a, r.b_from_a).yaw_rad, 1e-9);
-  EXPECT_LT(CompareTransforms(detected.alignment.b_from_a, r.b_from_a).translation_m, 1e-9);
-  const std::vector<std::pair<int, int>> pairs = {{0, 0}, {1, 1}, {2, 2}, {3, 3}, {4, 4}};
-  EXPECT_EQ(detected.match.pairs, pairs);
-  EXPECT_EQ(detected.match.unmatched_a, std::vector<int>{5});
-  EXPECT_EQ(detected.match.unmatched_b, std::vector<int>{5});
-  std::vector<ChangeState> states(6);
-  for (const ObjectChange& c : detected.changes) {
-    if (c.index_b >= 0) states[static_cast<size_t>(c.index_b)] = c.state;
-  }
-  EXPECT_EQ(states, (std::vector<ChangeState>{ChangeState::kUnchanged, ChangeState::kUnchanged,
-                                              ChangeState::kUnchanged, ChangeState::kUnchanged,
-                                              ChangeState::kMoved, ChangeState::kAdded}));
+Reidentifier L2() {
+  return [](const std::vector<Detection>& a, const std::vector<Detection>& b) { return HungarianL2Matcher().Match(a, b); };
 }
 
-TEST(DetectChangesTest, TheStructureAlignsOrRefinesAndGetsTheObjectsEstimate) {
+TEST(DetectChangesTest, AlignsLooksThenReidentifiesWhatIsLeft) {
   const Revisit r = MakeRevisit();
-  AlignmentOptions alignment;
-  std::vector<std::optional<Yaw3d>> asked;
-  const Yaw3d refined(r.b_from_a.yaw + 0.01, r.b_from_a.translation);
-  const StructureAligner structure = [&](const std::optional<Yaw3d>& objects) -> std::optional<Yaw3d> {
-    asked.push_back(objects);
-    return objects ? refined : r.b_from_a;
+  const ChangeStepOptions options;
+  const TourGeometry geometry_a(r.cloud_a, options.geometry), geometry_b(r.cloud_b, options.geometry);
+  std::vector<std::pair<size_t, size_t>> asked;
+  const Reidentifier counting = [&](const std::vector<Detection>& a, const std::vector<Detection>& b) {
+    asked.emplace_back(a.size(), b.size());
+    return L2()(a, b);
   };
-  alignment.candidates_per_object = 0;  // the two matched pairs do not align: the structure does
-  const TourChanges fallback = DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), structure);
-  ASSERT_EQ(asked.size(), 1u);
-  EXPECT_FALSE(asked[0].has_value());
-  ASSERT_TRUE(fallback.alignment.ok);
-  EXPECT_TRUE(fallback.aligned_by_structure);
-  EXPECT_EQ(fallback.match.pairs.size(), 5u);  // the static objects paired after the structure's alignment
-
-  alignment.candidates_per_object = 1;  // the objects align: the structure gets their transform to refine
-  const TourChanges both = DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), structure);
+  const TourChanges changes = DetectChanges(r.a, r.b, counting, &geometry_a, &geometry_b, options);
+  ASSERT_TRUE(changes.aligned) << changes.registration.BriefReport();
+  EXPECT_LT(CompareTransforms(changes.b_from_a, r.b_from_a).yaw_rad, 0.01);
+  EXPECT_LT(CompareTransforms(changes.b_from_a, r.b_from_a).translation_m, 0.05);
+  // The matcher saw every object once (the objects' proposal), then only what left (2, 3) and what appeared.
   ASSERT_EQ(asked.size(), 2u);
-  ASSERT_TRUE(asked[1].has_value());
-  EXPECT_LT(CompareTransforms(*asked[1], r.b_from_a).yaw_rad, 1e-9);
-  EXPECT_TRUE(both.aligned_by_structure);
-  EXPECT_DOUBLE_EQ(both.alignment.b_from_a.yaw, refined.yaw);
+  EXPECT_EQ(asked[0], std::make_pair(size_t{5}, size_t{3}));
+  EXPECT_EQ(asked[1], std::make_pair(size_t{2}, size_t{2}));
 
-  const StructureAligner declining = [](const std::optional<Yaw3d>&) { return std::optional<Yaw3d>(); };
-  const TourChanges kept = DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), declining);
-  EXPECT_TRUE(kept.alignment.ok);  // the objects' own alignment stays
-  EXPECT_FALSE(kept.aligned_by_structure);
-  alignment.candidates_per_object = 0;
-  EXPECT_FALSE(DetectChanges(r.objects_a, r.objects_b, r.match, alignment, ChangeOptions(), declining).alignment.ok);
+  std::map<int, ObjectChange> of_a, of_b;
+  for (const ObjectChange& c : changes.changes) {
+    if (c.index_a >= 0) of_a[c.index_a] = c;
+    if (c.index_b >= 0) of_b[c.index_b] = c;
+  }
+  ASSERT_EQ(of_a.size(), 5u);
+  ASSERT_EQ(of_b.size(), 3u);
+  EXPECT_EQ(changes.changes.size(), 6u);  // five objects of A, one added in B
+  EXPECT_EQ(of_a[0].state, ObjectState::kUnchanged);
+  EXPECT_EQ(of_a[0].basis, ChangeBasis::kInPlace);
+  EXPECT_EQ(of_a[0].index_b, 0);
+  EXPECT_EQ(of_a[1].state, ObjectState::kUnchanged);
+  EXPECT_EQ(of_a[1].basis, ChangeBasis::kStillThere);
+  EXPECT_EQ(of_a[1].index_b, -1);
+  EXPECT_EQ(of_a[2].state, ObjectState::kMoved);
+  EXPECT_EQ(of_a[2].basis, ChangeBasis::kReidentified);
+  EXPECT_EQ(of_a[2].index_b, 1);
+  EXPECT_NEAR(of_a[2].displacement.norm(), std::hypot(2.0, 1.5), 0.1);
+  EXPECT_EQ(of_a[3].state, ObjectState::kRemoved);
+  EXPECT_EQ(of_a[3].basis, ChangeBasis::kGone);
+  EXPECT_EQ(of_a[4].state, ObjectState::kUnobserved);
+  EXPECT_EQ(of_a[4].basis, ChangeBasis::kNotSeen);
+  EXPECT_EQ(of_b[2].state, ObjectState::kAdded);
+  EXPECT_EQ(of_b[2].basis, ChangeBasis::kAppeared);
+  EXPECT_EQ(changes.evidence_a[1].verdict, PlaceVerdict::kStillThere);
+  EXPECT_EQ(changes.evidence_a[3].verdict, PlaceVerdict::kSeenEmpty);
+  EXPECT_EQ(changes.evidence_a[4].verdict, PlaceVerdict::kNotSeen);
+  EXPECT_DOUBLE_EQ(of_a[1].confidence, options.change.confidence.by_basis[static_cast<size_t>(ChangeBasis::kStillThere)]);
 }
 
-TEST(AddStaticPairsTest, PairsOnlyUnmatchedObjectsThatOverlapEnough) {
+TEST(DetectChangesTest, WithoutAVerifiedAlignmentEveryObjectIsUnobserved) {
   const Revisit r = MakeRevisit();
-  ChangeOptions options;
-  const MatchResult completed = AddStaticPairs(r.a, r.b, r.match, r.b_from_a, options);
-  EXPECT_EQ(completed.pairs.size(), 5u);  // 0, 2 and 3 join 1 and 4; removed 5 and the added object stay apart
-  EXPECT_EQ(completed.scores, r.match.scores);
-  options.static_pair_iou = 0.0;
-  EXPECT_EQ(AddStaticPairs(r.a, r.b, r.match, r.b_from_a, options).pairs, r.match.pairs);
-  // Shifted by 0.5 m, a unit box overlaps its old place by IoU 1/3: paired at 0.25, not at 0.5.
-  options.static_pair_iou = 0.25;
-  const Yaw3d off(r.b_from_a.yaw, r.b_from_a.translation + Eigen::Vector3d(0.5, 0, 0));
-  EXPECT_EQ(AddStaticPairs(r.a, r.b, r.match, off, options).pairs.size(), 5u);
-  options.static_pair_iou = 0.5;
-  EXPECT_EQ(AddStaticPairs(r.a, r.b, r.match, off, options).pairs.size(), 2u);
-  options.static_pair_iou = 1.5;
-  EXPECT_THROW(AddStaticPairs(r.a, r.b, r.match, r.b_from_a, options), OptionsError);
+  const ChangeStepOptions options;
+  // No clouds: nothing can be verified, whatever the objects propose.
+  const TourChanges blind = DetectChanges(r.a, r.b, L2(), nullptr, nullptr, options);
+  EXPECT_FALSE(blind.aligned);
+  EXPECT_EQ(blind.b_from_a.translation, Eigen::Vector3d::Zero());
+  int a_seen = 0, b_seen = 0;
+  for (const ObjectChange& c : blind.changes) {
+    EXPECT_EQ(c.state, ObjectState::kUnobserved);
+    EXPECT_EQ(c.basis, ChangeBasis::kUnaligned);
+    a_seen += c.index_a >= 0;
+    b_seen += c.index_b >= 0;
+  }
+  EXPECT_EQ(a_seen, 5);
+  EXPECT_EQ(b_seen, 3);
+  // A tour of another place: the structure supports no transform.
+  PointCloud elsewhere;
+  for (int k = 0; k < 20000; ++k) elsewhere.Add(Eigen::Vector3f(0.01f * (k % 100), 0.01f * (k / 100), 0.0f), Rgb(1, 2, 3));
+  const TourGeometry geometry_a(r.cloud_a, options.geometry), geometry_b(elsewhere, options.geometry);
+  EXPECT_FALSE(DetectChanges(r.a, r.b, L2(), &geometry_a, &geometry_b, options).aligned);
+}
+
+TEST(PairInPlaceTest, PairsByOverlapThenByDistanceWithinALabel) {
+  const Yaw3d b_from_a(0.3, Eigen::Vector3d(1, 2, 0));
+  const std::vector<Detection> a = {Object(Cube(0, 0), 0, 0), Object(Cube(3, 0), 1, 1), Object(Cube(6, 0), 1, 2)};
+  Box3 shifted = Cube(3.25, 0.1);  // 0.27 m off: IoU below 0.25 but close, same label
+  Box3 small = Cube(6, 0.2);
+  small.size = Eigen::Vector3d(0.1, 0.1, 0.1);  // inside A's third box, another label, far from its centre
+  const std::vector<Detection> b = {Object(b_from_a.Apply(shifted), 1, 3), Object(b_from_a.Apply(Cube(0, 0)), 0, 4),
+                                    Object(b_from_a.Apply(small), 0, 5)};
+  const ChangeOptions options;
+  EXPECT_EQ(PairInPlace(a, b, b_from_a, options), (std::vector<std::pair<int, int>>{{0, 1}, {1, 0}}));
+  ChangeOptions strict;
+  strict.in_place_distance_m = 0.0;
+  EXPECT_EQ(PairInPlace(a, b, b_from_a, strict), (std::vector<std::pair<int, int>>{{0, 1}}));
 }
 
 }  // namespace

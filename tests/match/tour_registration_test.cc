@@ -13,6 +13,7 @@
 #include "common/error.h"
 #include "sim/assets.h"
 #include "sim/episode.h"
+#include "tests/testing/synthetic.h"
 
 namespace smnet::match {
 namespace {
@@ -139,41 +140,11 @@ TEST(TourRegistrationTest, FailsOnCloudsWithoutStructureAndRejectsBadOptions) {
   EXPECT_THROW(TourRegistration(geometry, geometry, bad), OptionsError);
 }
 
-}  // namespace
-}  // namespace smnet::match
-
-namespace smnet::match {
-namespace {
-
-// Walls of an L-shaped flat with a partition, 5 cm spacing, 0.3-1.9 m high, and a floor.
-PointCloud Flat(const Yaw3d& frame_from_flat) {
-  PointCloud cloud;
-  auto wall = [&](Eigen::Vector2d from, Eigen::Vector2d to) {
-    const int n = static_cast<int>((to - from).norm() / 0.03);
-    for (int i = 0; i <= n; ++i) {
-      const Eigen::Vector2d p = from + (to - from) * i / n;
-      for (double z = 0.0; z < 2.0; z += 0.05) cloud.Add(Eigen::Vector3f(p.x(), p.y(), z), Rgb(200, 200, 200));
-    }
-  };
-  wall({0, 0}, {8, 0});
-  wall({8, 0}, {8, 4});
-  wall({8, 4}, {3, 4});
-  wall({3, 4}, {3, 7});
-  wall({3, 7}, {0, 7});
-  wall({0, 7}, {0, 0});
-  wall({3, 0}, {3, 2.5});
-  for (double x = 0.0; x < 8.0; x += 0.05) {
-    for (double y = 0.0; y < 7.0; y += 0.05) {
-      if (x < 3.0 || y < 4.0) cloud.Add(Eigen::Vector3f(x, y, 0.0f), Rgb(100, 100, 100));
-    }
-  }
-  return frame_from_flat.Apply(cloud);
-}
 
 TEST(TourRegistrationTest, RefinesARoughEstimateOntoTheTruth) {
   const Yaw3d truth(0.6, Eigen::Vector3d(2.0, -1.0, 0.0));
-  const TourGeometry a(Flat(Yaw3d()), TourGeometryOptions());
-  const TourGeometry b(Flat(truth), TourGeometryOptions());
+  const TourGeometry a(testing::MakeFlatCloud(), TourGeometryOptions());
+  const TourGeometry b(truth.Apply(testing::MakeFlatCloud()), TourGeometryOptions());
   const TourRegistration registration(a, b, TourRegistrationOptions());
   const TourRegistrationResult verified =
       registration.Verify(Yaw3d(truth.yaw + 2 * kDegrees, truth.translation + Eigen::Vector3d(0.15, -0.1, 0.0)));

@@ -1,6 +1,6 @@
 smnet_add_test(smnet_service_test
   SOURCES service_test.cc
-  LINKS smnet_service)
+  LINKS smnet_service smnet_testing)
 
 # smnet-server as its own process with the shipped models, driven over loopback DDS. Its episode's report
 # agreed with the ground truth on 19 of 40 objects (0.475); the floor is below that.

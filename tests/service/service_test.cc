@@ -17,6 +17,7 @@
 #include "proto/tour_chunks.h"
 #include "server/service/service.h"
 #include "server/service/tour_store.h"
+#include "tests/testing/synthetic.h"
 
 namespace smnet::service {
 namespace {
@@ -25,11 +26,14 @@ namespace fs = std::filesystem;
 using std::chrono::milliseconds;
 using ::testing::HasSubstr;
 
-// A tour cloud: object k is 300 points in a 0.5 m cube around its centre, coloured (k, 0, 0).
+// A tour cloud: a 14 x 14 m walled room around the world origin with two partitions (so that the change
+// step can align the tours), and object k as 300 points in a 0.5 m cube around its centre, coloured (k, 0, 0).
 PointCloud ObjectsCloud(const std::map<int, Eigen::Vector3d>& centres, const Yaw3d& tour_from_world, uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<float> jitter(-0.25f, 0.25f);
-  PointCloud cloud;
+  PointCloud cloud = tour_from_world.Apply(testing::MakeWalledCloud(
+      {{{-7, -7}, {7, -7}}, {{7, -7}, {7, 7}}, {{7, 7}, {-7, 7}}, {{-7, 7}, {-7, -7}}, {{-7, -5}, {-1, -5}}, {{5, -7}, {5, -2}}},
+      {-7, -7}, {7, 7}, [](double, double) { return true; }, 0.1));
   for (const auto& [k, centre] : centres) {
     for (int i = 0; i < 300; ++i) {
       const Eigen::Vector3d p = centre + Eigen::Vector3d(jitter(rng), jitter(rng), jitter(rng));
@@ -39,7 +43,7 @@ PointCloud ObjectsCloud(const std::map<int, Eigen::Vector3d>& centres, const Yaw
   return cloud;
 }
 
-// Finds one object per red value: its centre is the mean of its points, its descriptor encodes the value.
+// Finds one object per red value of the points with no green (the room has some): its centre is the mean of its points, its descriptor encodes the value.
 class BlobStages : public TourStages {
  public:
   std::vector<detect::Detection> Detect(const PointCloud& cloud, const std::function<void(double)>& progress) override {
@@ -50,6 +54,7 @@ class BlobStages : public TourStages {
     }
     std::map<int, std::pair<Eigen::Vector3d, int>> sums;
     for (size_t i = 0; i < cloud.size(); ++i) {
+      if (cloud.colors[i].y() != 0) continue;  // the room
       auto [it, inserted] = sums.try_emplace(cloud.colors[i].x(), Eigen::Vector3d::Zero(), 0);
       auto& [sum, n] = it->second;
       sum += cloud.positions[i].cast<double>();

@@ -125,4 +125,65 @@ PointCloud MakeGridTourCloud(size_t points_per_room, uint32_t seed) {
   return tour;
 }
 
+PointCloud MakeWalledCloud(const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& walls,
+                           const Eigen::Vector2d& lo, const Eigen::Vector2d& hi,
+                           const std::function<bool(double x, double y)>& has_floor, double spacing) {
+  PointCloud cloud;
+  const Rgb wall_color(200, 200, 190), floor_color(120, 100, 80);
+  const int levels = static_cast<int>(2.0 / spacing);
+  for (const auto& [from, to] : walls) {
+    const int n = std::max(1, static_cast<int>((to - from).norm() / spacing));
+    for (int i = 0; i <= n; ++i) {
+      const Eigen::Vector2d p = from + (to - from) * (static_cast<double>(i) / n);
+      for (int k = 0; k < levels; ++k) {
+        cloud.Add(Eigen::Vector3f(p.x(), p.y(), static_cast<float>(spacing * k)), wall_color);
+      }
+    }
+  }
+  for (double x = lo.x() + 0.5 * spacing; x < hi.x(); x += spacing) {
+    for (double y = lo.y() + 0.5 * spacing; y < hi.y(); y += spacing) {
+      if (has_floor(x, y)) cloud.Add(Eigen::Vector3f(x, y, 0.0f), floor_color);
+    }
+  }
+  return cloud;
+}
+
+PointCloud MakeFlatCloud(bool with_wing) {
+  using Wall = std::pair<Eigen::Vector2d, Eigen::Vector2d>;
+  std::vector<Wall> walls = {{{0, 0}, {8, 0}}, {{8, 0}, {8, 4}}, {{3, 0}, {3, 2.5}}};
+  if (with_wing) {
+    walls.insert(walls.end(), {{{8, 4}, {3, 4}}, {{3, 4}, {3, 7}}, {{3, 7}, {0, 7}}, {{0, 7}, {0, 0}}});
+  } else {
+    walls.insert(walls.end(), {{{8, 4}, {0, 4}}, {{0, 4}, {0, 0}}});
+  }
+  return MakeWalledCloud(walls, {0, 0}, {8, 7}, [&](double x, double y) { return y < 4.0 || (with_wing && x < 3.0); },
+                         0.05);
+}
+
+void AddBoxSurface(const Box3& box, double spacing, const Rgb& color, PointCloud* cloud) {
+  const Eigen::Vector3d half = 0.5 * box.size;
+  const int nx = std::max(1, static_cast<int>(box.size.x() / spacing));
+  const int ny = std::max(1, static_cast<int>(box.size.y() / spacing));
+  const int nz = std::max(1, static_cast<int>(box.size.z() / spacing));
+  const Eigen::Matrix2d r = Eigen::Rotation2Dd(box.yaw).toRotationMatrix();
+  auto add = [&](double u, double v, double w) {
+    const Eigen::Vector2d xy = r * Eigen::Vector2d(u, v) + box.center.head<2>();
+    cloud->Add(Eigen::Vector3f(xy.x(), xy.y(), box.center.z() + w), color);
+  };
+  for (int i = 0; i <= nx; ++i) {
+    for (int j = 0; j <= ny; ++j) add(-half.x() + box.size.x() * i / nx, -half.y() + box.size.y() * j / ny, half.z());
+  }
+  for (int k = 0; k <= nz; ++k) {
+    const double w = -half.z() + box.size.z() * k / nz;
+    for (int i = 0; i <= nx; ++i) {
+      add(-half.x() + box.size.x() * i / nx, -half.y(), w);
+      add(-half.x() + box.size.x() * i / nx, half.y(), w);
+    }
+    for (int j = 0; j <= ny; ++j) {
+      add(-half.x(), -half.y() + box.size.y() * j / ny, w);
+      add(half.x(), -half.y() + box.size.y() * j / ny, w);
+    }
+  }
+}
+
 }  // namespace smnet::testing

@@ -1,5 +1,5 @@
 // Precision and recall of a dustbin matcher's pairs as its match threshold varies (the paper's appendix
-// curves), and a PNG of such curves.
+// curves), and a PNG of such curves (or of any curves on the unit square, such as a reliability diagram).
 #pragma once
 
 #include <string>
@@ -22,7 +22,12 @@ struct PrPoint {
 std::vector<PrPoint> MatchingPrCurve(const LearnedMatcher& matcher, const MatchData& data,
                                      const std::vector<double>& thresholds);
 
-// Draws the named curves (recall on x, precision on y, both 0..1) into a `width` x `height` PNG.
+// Draws the named curves of (x, y) points, both 0..1, into a `width` x `height` PNG with axes so labelled.
+void WriteCurvesPng(const std::string& path,
+                    const std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>>& curves,
+                    const std::string& x_label, const std::string& y_label, int width = 640, int height = 480);
+
+// WriteCurvesPng of the named curves, recall on x and precision on y.
 void WritePrCurvesPng(const std::string& path, const std::vector<std::pair<std::string, std::vector<PrPoint>>>& curves,
                       int width = 640, int height = 480);
 

@@ -81,6 +81,8 @@ class ChangeScore {
   // Per confidence decile [k/10, (k+1)/10): report objects and the right ones among them.
   const std::array<int64_t, 10>& confidence_counts() const { return bin_total_; }
   const std::array<int64_t, 10>& confidence_right() const { return bin_right_; }
+  // The sum of the confidences in each decile.
+  const std::array<double, 10>& confidence_sums() const { return bin_confidence_; }
   // The mean of |confidence - accuracy| over the deciles, weighted by their report objects.
   double CalibrationError() const;
 
