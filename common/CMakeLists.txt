@@ -12,6 +12,7 @@ set(SMNET_COMMON_SOURCES
   logging.cc
   nms.cc
   object_map.cc
+  object_state.cc
   options.cc
   ply_io.cc
   point_cloud.cc

@@ -8,6 +8,7 @@ smnet_add_test(smnet_common_test
     ids_test.cc
     json_io_test.cc
     nms_test.cc
+    object_state_test.cc
     options_test.cc
     ply_io_test.cc
     point_cloud_ops_test.cc
