@@ -81,16 +81,18 @@ Eigen::Vector2i ChangePicture::Pixel(const Eigen::Vector2d& xy) const {
                          static_cast<int>(std::floor((top_left.y() - xy.y()) * pixels_per_metre)));
 }
 
-Rgb StateColor(proto::ObjectState state) {
+Rgb StateColor(ObjectState state) {
   switch (state) {
-    case proto::ObjectState::kAdded:
+    case ObjectState::kAdded:
       return Rgb(230, 40, 40);
-    case proto::ObjectState::kRemoved:
+    case ObjectState::kRemoved:
       return Rgb(255, 150, 0);
-    case proto::ObjectState::kMoved:
+    case ObjectState::kMoved:
       return Rgb(40, 190, 40);
-    case proto::ObjectState::kUnchanged:
+    case ObjectState::kUnchanged:
       return Rgb(20, 80, 200);
+    case ObjectState::kUnobserved:
+      return Rgb(128, 128, 128);
   }
   return Rgb(0, 0, 0);
 }
@@ -145,14 +147,14 @@ ChangePicture DrawChangePicture(const proto::ChangeReport& report, const PointCl
     picture.image.Set(q.x(), q.y(), Rgb(grey, grey, grey));
   }
 
-  // Unchanged objects first, so the changes are drawn over them.
-  const proto::ObjectState draw_order[] = {proto::ObjectState::kUnchanged, proto::ObjectState::kRemoved,
-                                           proto::ObjectState::kAdded, proto::ObjectState::kMoved};
-  for (const proto::ObjectState state : draw_order) {
+  // Unobserved and unchanged objects first, so the changes are drawn over them.
+  const ObjectState draw_order[] = {ObjectState::kUnobserved, ObjectState::kUnchanged, ObjectState::kRemoved,
+                                    ObjectState::kAdded, ObjectState::kMoved};
+  for (const ObjectState state : draw_order) {
     const Rgb color = StateColor(state);
     for (const proto::ObjectChange& object : report.objects) {
       if (object.state != state) continue;
-      if (state == proto::ObjectState::kMoved && object.has_before && object.has_after) {
+      if (state == ObjectState::kMoved && object.has_before && object.has_after) {
         DrawBox(picture, &picture.image, object.before, 1, color);
         DrawArrow(picture, &picture.image, object.before.center.head<2>(), object.after.center.head<2>(),
                   options.line_width_px, color);

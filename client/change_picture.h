@@ -1,6 +1,7 @@
 // A top-down picture of a change report as the paper draws its figures: the tour's points from above in
 // grey (higher points darker), each object's box outline coloured by state (added red, removed orange,
-// moved green with an arrow from the old place to the new one, unchanged blue) on white.
+// moved green with an arrow from the old place to the new one, unchanged blue, unobserved mid grey) on
+// white.
 #pragma once
 
 #include <string>
@@ -8,6 +9,7 @@
 #include <Eigen/Core>
 
 #include "client/png_io.h"
+#include "common/object_state.h"
 #include "common/options.h"
 #include "common/point_cloud.h"
 #include "proto/messages.h"
@@ -42,8 +44,8 @@ struct ChangePicture {
 };
 
 // The colour of a state in the picture: added (230, 40, 40), removed (255, 150, 0), moved (40, 190, 40),
-// unchanged (20, 80, 200), RGB.
-Rgb StateColor(proto::ObjectState state);
+// unchanged (20, 80, 200), unobserved (128, 128, 128), RGB.
+Rgb StateColor(ObjectState state);
 
 // Draws `report` (boxes in its tour_b's frame) over `points` (the same frame; may be empty, then only the
 // boxes are drawn).

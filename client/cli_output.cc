@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "common/object_state.h"
 #include "proto/message_json.h"
 
 namespace smnet::client {
@@ -69,7 +70,7 @@ std::string FormatDuration(double seconds) {
 }  // namespace
 
 std::string FormatReport(const proto::ChangeReport& report) {
-  std::map<proto::ObjectState, int> counts;
+  std::map<ObjectState, int> counts;
   for (const proto::ObjectChange& o : report.objects) ++counts[o.state];
   std::ostringstream out;
   out << report.environment << ": ";
@@ -85,17 +86,16 @@ std::string FormatReport(const proto::ChangeReport& report) {
     }
   }
   out << ", " << FormatTime(report.stamp_ns) << "; " << report.objects.size() << " objects";
-  const proto::ObjectState states[] = {proto::ObjectState::kUnchanged, proto::ObjectState::kMoved,
-                                       proto::ObjectState::kAdded, proto::ObjectState::kRemoved};
-  for (const proto::ObjectState state : states) {
-    if (counts[state] > 0) out << ", " << counts[state] << " " << proto::ObjectStateName(state);
+  for (int s = 0; s < kNumObjectStates; ++s) {
+    const ObjectState state = static_cast<ObjectState>(s);
+    if (counts[state] > 0) out << ", " << counts[state] << " " << ObjectStateName(state);
   }
   out << "\n";
   if (report.objects.empty()) return out.str();
   std::vector<std::vector<std::string>> rows;
   for (const proto::ObjectChange& o : report.objects) {
     const bool matched = o.has_before && o.has_after;
-    rows.push_back({std::to_string(o.uid), o.label, proto::ObjectStateName(o.state),
+    rows.push_back({std::to_string(o.uid), o.label, ObjectStateName(o.state),
                     o.has_before ? Centre(o.before.center) : "-", o.has_after ? Centre(o.after.center) : "-",
                     matched ? Fixed(o.displacement.norm(), 2) : "-", Fixed(o.confidence, 3)});
   }
@@ -107,7 +107,7 @@ std::string FormatLocations(const proto::ObjectQueryReply& reply) {
   if (reply.objects.empty()) return "no objects\n";
   std::vector<std::vector<std::string>> rows;
   for (const proto::ObjectLocation& o : reply.objects) {
-    rows.push_back({std::to_string(o.uid), o.label, proto::ObjectStateName(o.state),
+    rows.push_back({std::to_string(o.uid), o.label, ObjectStateName(o.state),
                     Centre(o.now.center) + (o.present ? "" : " (gone)"), o.now_tour,
                     o.has_was ? Centre(o.was.center) : "-", o.has_was ? o.was_tour : "-",
                     o.changed_tour.empty() ? "-" : o.changed_tour, FormatTime(o.changed_ns)});

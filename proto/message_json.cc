@@ -31,13 +31,6 @@ json LocationToJson(const ObjectLocation& o) {
 
 }  // namespace
 
-ObjectState ObjectStateFromName(const std::string& name) {
-  for (ObjectState state : {ObjectState::kUnchanged, ObjectState::kMoved, ObjectState::kAdded, ObjectState::kRemoved}) {
-    if (name == ObjectStateName(state)) return state;
-  }
-  throw InputError("unknown object state '" + name + "' (expected unchanged, moved, added or removed)");
-}
-
 std::string ChangeReportToJson(const ChangeReport& report, int indent) {
   json objects = json::array();
   for (const ObjectChange& o : report.objects) {

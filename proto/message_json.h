@@ -21,7 +21,4 @@ std::string QueryReplyToJson(const ObjectQueryReply& reply, int indent = 1);
 // {"schema": "smnet.tour_status", ...}.
 std::string TourStatusToJson(const TourStatus& status, int indent = 1);
 
-// The state of one of the names ObjectStateName gives; InputError naming `name` otherwise.
-ObjectState ObjectStateFromName(const std::string& name);
-
 }  // namespace smnet::proto

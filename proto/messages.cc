@@ -29,18 +29,4 @@ const char* TourStateName(TourState state) {
   return "unknown";
 }
 
-const char* ObjectStateName(ObjectState state) {
-  switch (state) {
-    case ObjectState::kUnchanged:
-      return "unchanged";
-    case ObjectState::kMoved:
-      return "moved";
-    case ObjectState::kAdded:
-      return "added";
-    case ObjectState::kRemoved:
-      return "removed";
-  }
-  return "unknown";
-}
-
 }  // namespace smnet::proto

@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 
 #include "common/box3.h"
+#include "common/object_state.h"
 
 namespace smnet::proto {
 
@@ -58,11 +59,8 @@ struct TourStatus {
 };
 constexpr size_t kMaxListedMissing = 1024;
 
-enum class ObjectState : uint8_t { kUnchanged, kMoved, kAdded, kRemoved };
-// "unchanged", "moved", "added", "removed".
-const char* ObjectStateName(ObjectState state);
-
-// One object of a change report; boxes in the frame of the report's tour_b.
+// One object of a change report; boxes in the frame of the report's tour_b. An unobserved object has the
+// box of the tour that saw it: `before` when only tour_a did, `after` when only tour_b did.
 struct ObjectChange {
   uint64_t uid = 0;
   std::string label;
@@ -109,9 +107,10 @@ struct ObjectQuery {
 struct ObjectLocation {
   uint64_t uid = 0;
   std::string label;
-  // Its state in the last tour that changed it (a first sighting is "added").
+  // Its state in the last tour that changed it (a first sighting is "added"); unobserved while the latest
+  // tours did not see its place, and then `now` is where it was last seen.
   ObjectState state = ObjectState::kAdded;
-  // False once removed: then `now` is where it was last seen.
+  // False once removed: then `now` is where it was last seen. An unobserved object stays present.
   bool present = true;
   Box3 now;
   std::string now_tour;

@@ -13,8 +13,12 @@ static_assert(static_cast<int>(TourState::kReceiving) == smnet_proto_TOUR_RECEIV
                   static_cast<int>(TourState::kBusy) == smnet_proto_TOUR_BUSY,
               "TourState must list the IDL enumerators in order");
 static_assert(static_cast<int>(ObjectState::kUnchanged) == smnet_proto_OBJECT_UNCHANGED &&
-                  static_cast<int>(ObjectState::kRemoved) == smnet_proto_OBJECT_REMOVED,
-              "ObjectState must list the IDL enumerators in order");
+                  static_cast<int>(ObjectState::kMoved) == smnet_proto_OBJECT_MOVED &&
+                  static_cast<int>(ObjectState::kAdded) == smnet_proto_OBJECT_ADDED &&
+                  static_cast<int>(ObjectState::kRemoved) == smnet_proto_OBJECT_REMOVED &&
+                  static_cast<int>(ObjectState::kUnobserved) == smnet_proto_OBJECT_UNOBSERVED &&
+                  kNumObjectStates == smnet_proto_OBJECT_UNOBSERVED + 1,
+              "ObjectState (common/object_state.h) must list the IDL enumerators in order");
 static_assert(static_cast<int>(QueryKind::kLabel) == smnet_proto_QUERY_LABEL &&
                   static_cast<int>(QueryKind::kChangesSince) == smnet_proto_QUERY_CHANGES_SINCE,
               "QueryKind must list the IDL enumerators in order");

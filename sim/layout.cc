@@ -173,20 +173,6 @@ void PlaceAll(const Placer& placer, const AssetLibrary& assets, const LayoutOpti
 
 }  // namespace
 
-const char* ObjectStateName(ObjectState state) {
-  switch (state) {
-    case ObjectState::kUnchanged:
-      return "unchanged";
-    case ObjectState::kMoved:
-      return "moved";
-    case ObjectState::kRemoved:
-      return "removed";
-    case ObjectState::kAdded:
-      return "added";
-  }
-  return "unknown";
-}
-
 void LayoutOptions::Check() const {
   CheckOptionRange("LayoutOptions", "initial_objects", initial_objects, 1, 100000);
   CheckOptionRange("LayoutOptions", "moved_fraction", moved_fraction, 0.0, 1.0);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "common/box3.h"
+#include "common/object_state.h"
 #include "common/rigid_transform.h"
 #include "sim/assets.h"
 #include "sim/navigation.h"
@@ -18,9 +19,6 @@ class OptionsNode;
 }
 
 namespace smnet::sim {
-
-enum class ObjectState : uint8_t { kUnchanged, kMoved, kRemoved, kAdded };
-const char* ObjectStateName(ObjectState state);
 
 struct PlacedObject {
   // Unique within the episode; shared by an object's placements in both layouts.
@@ -69,7 +67,8 @@ struct LayoutPair {
   Layout modified;
   // The same modified layout in frame A, as sampled (what SceneWithObjects takes for both layouts).
   Layout modified_in_a;
-  // State of every uid: unchanged, moved, removed (only in initial) or added (only in modified).
+  // State of every uid: unchanged, moved, removed (only in initial) or added (only in modified); never
+  // unobserved, since the layouts say what happened to every object.
   std::vector<std::pair<int64_t, ObjectState>> states;
   // The random rigid motion from the initial environment's frame to the modified one's.
   Yaw3d b_from_a;

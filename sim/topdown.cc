@@ -13,7 +13,7 @@
 namespace smnet::sim {
 namespace {
 
-// Colours of the paper's figures, BGR.
+// Colours of the paper's figures, BGR; unobserved, which no ground truth has, in the client's mid grey.
 cv::Scalar StateColor(ObjectState state) {
   switch (state) {
     case ObjectState::kAdded:
@@ -24,6 +24,8 @@ cv::Scalar StateColor(ObjectState state) {
       return cv::Scalar(40, 190, 40);
     case ObjectState::kUnchanged:
       return cv::Scalar(200, 80, 20);
+    case ObjectState::kUnobserved:
+      return cv::Scalar(128, 128, 128);
   }
   return cv::Scalar(0, 0, 0);
 }

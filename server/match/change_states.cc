@@ -9,28 +9,6 @@
 
 namespace smnet::match {
 
-const char* ChangeStateName(ChangeState state) {
-  switch (state) {
-    case ChangeState::kUnchanged:
-      return "unchanged";
-    case ChangeState::kMoved:
-      return "moved";
-    case ChangeState::kAdded:
-      return "added";
-    case ChangeState::kRemoved:
-      return "removed";
-  }
-  return "unknown";
-}
-
-ChangeState ChangeStateFromName(const std::string& name) {
-  for (int s = 0; s < kNumChangeStates; ++s) {
-    const ChangeState state = static_cast<ChangeState>(s);
-    if (name == ChangeStateName(state)) return state;
-  }
-  throw InputError("unknown object state '" + name + "' (expected unchanged, moved, added or removed)");
-}
-
 void ChangeOptions::Check() const {
   CheckOptionPositive("ChangeOptions", "moved_threshold_m", moved_threshold_m);
   CheckOptionRange("ChangeOptions", "static_pair_iou", static_pair_iou, 0.0, 1.0);
@@ -83,19 +61,19 @@ std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, cons
     change.index_b = j;
     change.displacement = boxes_b[j].center - b_from_a * boxes_a[i].center;
     change.state =
-        change.displacement.norm() > options.moved_threshold_m ? ChangeState::kMoved : ChangeState::kUnchanged;
+        change.displacement.norm() > options.moved_threshold_m ? ObjectState::kMoved : ObjectState::kUnchanged;
     changes.push_back(change);
   }
   for (const int i : match.unmatched_a) {
     ObjectChange change;
     change.index_a = i;
-    change.state = ChangeState::kRemoved;
+    change.state = ObjectState::kRemoved;
     changes.push_back(change);
   }
   for (const int j : match.unmatched_b) {
     ObjectChange change;
     change.index_b = j;
-    change.state = ChangeState::kAdded;
+    change.state = ObjectState::kAdded;
     changes.push_back(change);
   }
   return changes;

@@ -12,21 +12,13 @@
 #include <Eigen/Core>
 
 #include "common/box3.h"
+#include "common/object_state.h"
 #include "common/options.h"
 #include "common/rigid_transform.h"
 #include "server/match/alignment.h"
 #include "server/match/matching.h"
 
 namespace smnet::match {
-
-// The generator's object states (sim/layout.h ObjectState) carry the same names.
-enum class ChangeState : uint8_t { kUnchanged, kMoved, kAdded, kRemoved };
-constexpr int kNumChangeStates = 4;
-
-// "unchanged", "moved", "added", "removed".
-const char* ChangeStateName(ChangeState state);
-// The state of one of those names; throws InputError naming `name` for any other.
-ChangeState ChangeStateFromName(const std::string& name);
 
 struct ChangeOptions {
   // A matched pair is moved when its displacement after alignment is longer than this, metres (3D), else
@@ -48,7 +40,7 @@ struct ObjectChange {
   // The object's index in map A and in map B; -1 when it is not in that map (added: no A; removed: no B).
   int index_a = -1;
   int index_b = -1;
-  ChangeState state = ChangeState::kUnchanged;
+  ObjectState state = ObjectState::kUnchanged;
   // For a matched pair, box_b.center - b_from_a * box_a.center: how far it went, in B's frame after the
   // alignment, metres; zero for added and removed objects.
   Eigen::Vector3d displacement = Eigen::Vector3d::Zero();

@@ -19,7 +19,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr int64_t kNull = -2;
 
 constexpr ReidGroup kAllGroups[kNumReidGroups] = {ReidGroup::kAll, ReidGroup::kUnchanged, ReidGroup::kMoved,
-                                                  ReidGroup::kAdded, ReidGroup::kRemoved};
+                                                  ReidGroup::kAdded, ReidGroup::kRemoved, ReidGroup::kUnobserved};
 
 double Ratio(double numerator, double denominator) { return denominator > 0.0 ? numerator / denominator : kNaN; }
 
@@ -27,7 +27,7 @@ double Ratio(double numerator, double denominator) { return denominator > 0.0 ? 
 // item's ground-truth state.
 class GroupMean {
  public:
-  void Add(ChangeState state, double value) {
+  void Add(ObjectState state, double value) {
     for (const ReidGroup g : {ReidGroup::kAll, GroupOf(state)}) {
       sum_[static_cast<int>(g)] += value;
       ++count_[static_cast<int>(g)];
@@ -44,8 +44,8 @@ class GroupMean {
   std::array<int, kNumReidGroups> count_{};
 };
 
-bool InLayoutA(ChangeState state) { return state != ChangeState::kAdded; }
-bool InLayoutB(ChangeState state) { return state != ChangeState::kRemoved; }
+bool InLayoutA(ObjectState state) { return state != ObjectState::kAdded; }
+bool InLayoutB(ObjectState state) { return state != ObjectState::kRemoved; }
 
 // uid -> detection index of one tour's identities, after checking each is -1 or the uid of an object of
 // that tour's layout, and no uid repeats.
@@ -60,7 +60,7 @@ std::map<int64_t, int> DetectionOfUid(const std::vector<int64_t>& identities,
     const auto it = truth.find(uid);
     if (it == truth.end()) throw InputError(where + ": not -1 and not the uid of a ground-truth object");
     if (!(tour_a ? InLayoutA(it->second->state) : InLayoutB(it->second->state))) {
-      throw InputError(where + ": the object is " + ChangeStateName(it->second->state) + ", not in layout " +
+      throw InputError(where + ": the object is " + ObjectStateName(it->second->state) + ", not in layout " +
                        (tour_a ? "A" : "B"));
     }
     const auto [previous, inserted] = detection_of_uid.emplace(uid, static_cast<int>(k));
@@ -72,9 +72,9 @@ std::map<int64_t, int> DetectionOfUid(const std::vector<int64_t>& identities,
 // Whether a change's state fits the sides it has: a pair is unchanged or moved, an object of A alone removed,
 // an object of B alone added.
 bool StateFitsIndices(const ObjectChange& c) {
-  if (c.index_a >= 0 && c.index_b >= 0) return c.state == ChangeState::kUnchanged || c.state == ChangeState::kMoved;
-  if (c.index_a >= 0) return c.state == ChangeState::kRemoved;
-  return c.index_b >= 0 && c.state == ChangeState::kAdded;
+  if (c.index_a >= 0 && c.index_b >= 0) return c.state == ObjectState::kUnchanged || c.state == ObjectState::kMoved;
+  if (c.index_a >= 0) return c.state == ObjectState::kRemoved;
+  return c.index_b >= 0 && c.state == ObjectState::kAdded;
 }
 
 // The predicted state of each detection of A and of B from `changes`, checked to cover each exactly once.
@@ -89,7 +89,7 @@ void ChangeStates(const std::vector<ObjectChange>& changes, int num_a, int num_b
       throw InputError(where + "index out of range");
     }
     if (!StateFitsIndices(c)) {
-      throw InputError(where + "state " + ChangeStateName(c.state) + " does not fit its indices");
+      throw InputError(where + "state " + ObjectStateName(c.state) + " does not fit its indices");
     }
     if (c.index_a >= 0) {
       if ((*state_a)[c.index_a] >= 0) throw InputError(where + "A detection " + std::to_string(c.index_a) + " again");
@@ -136,7 +136,7 @@ struct EpisodeIndex {
   std::map<int64_t, int> a_of_uid;
   std::map<int64_t, int> b_of_uid;
 
-  ChangeState StateOf(int64_t uid) const { return truth.at(uid)->state; }
+  ObjectState StateOf(int64_t uid) const { return truth.at(uid)->state; }
 };
 
 EpisodeIndex IndexEpisode(const ReidEpisode& episode) {
@@ -148,7 +148,7 @@ EpisodeIndex IndexEpisode(const ReidEpisode& episode) {
     if (object.uid < 0) throw InputError(where + ": uid must be >= 0");
     if (!index.truth.emplace(object.uid, &object).second) throw InputError(where + ": uid repeats");
     if ((object.observed_a && !InLayoutA(object.state)) || (object.observed_b && !InLayoutB(object.state))) {
-      throw InputError(where + ": " + ChangeStateName(object.state) + " but observed by the other tour");
+      throw InputError(where + ": " + ObjectStateName(object.state) + " but observed by the other tour");
     }
   }
   try {
@@ -172,7 +172,7 @@ void QueryMetrics(const ReidEpisode& episode, const EpisodeIndex& index, Episode
   for (int j = 0; j < num_b; ++j) {
     const int64_t uid = episode.identity_b[j];
     if (uid < 0) continue;
-    const ChangeState state = index.StateOf(uid);
+    const ObjectState state = index.StateOf(uid);
     const auto counterpart = index.a_of_uid.find(uid);
     if (counterpart == index.a_of_uid.end()) {
       matching.Add(state, partner_of_b[j] == -1);
@@ -248,8 +248,8 @@ void StateMetrics(const ReidEpisode& episode, const EpisodeIndex& index, Episode
   }
   for (int i = 0; i < num_a; ++i) {
     const int64_t uid = episode.identity_a[i];
-    if (uid >= 0 && index.StateOf(uid) == ChangeState::kRemoved) {
-      states.Add(ChangeState::kRemoved, state_a[i] == static_cast<int>(ChangeState::kRemoved));
+    if (uid >= 0 && index.StateOf(uid) == ObjectState::kRemoved) {
+      states.Add(ObjectState::kRemoved, state_a[i] == static_cast<int>(ObjectState::kRemoved));
     }
   }
   states.Store(ReidMetric::kStateAccuracy, metrics);
@@ -339,27 +339,31 @@ const char* ReidGroupName(ReidGroup group) {
     case ReidGroup::kAll:
       return "all";
     case ReidGroup::kUnchanged:
-      return ChangeStateName(ChangeState::kUnchanged);
+      return ObjectStateName(ObjectState::kUnchanged);
     case ReidGroup::kMoved:
-      return ChangeStateName(ChangeState::kMoved);
+      return ObjectStateName(ObjectState::kMoved);
     case ReidGroup::kAdded:
-      return ChangeStateName(ChangeState::kAdded);
+      return ObjectStateName(ObjectState::kAdded);
     case ReidGroup::kRemoved:
-      return ChangeStateName(ChangeState::kRemoved);
+      return ObjectStateName(ObjectState::kRemoved);
+    case ReidGroup::kUnobserved:
+      return ObjectStateName(ObjectState::kUnobserved);
   }
   return "unknown";
 }
 
-ReidGroup GroupOf(ChangeState state) {
+ReidGroup GroupOf(ObjectState state) {
   switch (state) {
-    case ChangeState::kUnchanged:
+    case ObjectState::kUnchanged:
       return ReidGroup::kUnchanged;
-    case ChangeState::kMoved:
+    case ObjectState::kMoved:
       return ReidGroup::kMoved;
-    case ChangeState::kAdded:
+    case ObjectState::kAdded:
       return ReidGroup::kAdded;
-    case ChangeState::kRemoved:
+    case ObjectState::kRemoved:
       return ReidGroup::kRemoved;
+    case ObjectState::kUnobserved:
+      return ReidGroup::kUnobserved;
   }
   return ReidGroup::kAll;
 }

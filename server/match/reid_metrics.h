@@ -33,7 +33,8 @@
 // the detection counted (change states), of the tuple (joint metrics: a ground-truth tuple's object's state;
 // a predicted tuple's B identity, or its A identity when B is null or a false positive; a tuple of false
 // positives only is in no group). The alignment metrics have only the "all" group. A value with nothing to
-// be computed over (no query, no tuple, no object of that state) is NaN and left out of the mean.
+// be computed over (no query, no tuple, no object of that state) is NaN and left out of the mean; so is
+// every value of the unobserved group, since no ground-truth object is unobserved.
 #pragma once
 
 #include <array>
@@ -80,7 +81,7 @@ std::vector<int64_t> AssignIdentities(const std::vector<Detection>& detections, 
 // Ground truth of one object of the episode. It is in layout A unless added, in layout B unless removed.
 struct TruthObject {
   int64_t uid = 0;
-  ChangeState state = ChangeState::kUnchanged;
+  ObjectState state = ObjectState::kUnchanged;
   // Whether each tour observed it (the generator's observed flags; false when not in that layout).
   bool observed_a = false;
   bool observed_b = false;
@@ -123,11 +124,12 @@ const char* ReidMetricName(ReidMetric metric);
 // True for the fractions in [0, 1] (shown in percent), false for the errors in degrees and metres.
 bool IsRate(ReidMetric metric);
 
-enum class ReidGroup : uint8_t { kAll, kUnchanged, kMoved, kAdded, kRemoved };
-constexpr int kNumReidGroups = 5;
+// "all", then one group per object state in the order of ObjectState.
+enum class ReidGroup : uint8_t { kAll, kUnchanged, kMoved, kAdded, kRemoved, kUnobserved };
+constexpr int kNumReidGroups = 1 + kNumObjectStates;
 // "all", then the state names.
 const char* ReidGroupName(ReidGroup group);
-ReidGroup GroupOf(ChangeState state);
+ReidGroup GroupOf(ObjectState state);
 
 // The metrics of one episode, each over all objects and per group; NaN where undefined.
 struct EpisodeMetrics {

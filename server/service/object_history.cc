@@ -12,7 +12,7 @@ void ObjectHistory::Apply(const proto::ChangeReport& report, const Yaw3d& env_fr
     const bool first_sighting = record.label.empty();
     record.label = change.label;
     if (change.has_after) {
-      if (change.state == proto::ObjectState::kMoved && !first_sighting) {
+      if (change.state == ObjectState::kMoved && !first_sighting) {
         record.has_was = true;
         record.was = record.now;
         record.was_tour = record.now_tour;
@@ -24,8 +24,8 @@ void ObjectHistory::Apply(const proto::ChangeReport& report, const Yaw3d& env_fr
       record.now = env_from_b.Apply(change.before);
       record.now_tour = report.tour_a;
     }
-    if (change.state == proto::ObjectState::kRemoved) record.present = false;
-    if (change.state != proto::ObjectState::kUnchanged || first_sighting) {
+    if (change.state == ObjectState::kRemoved) record.present = false;
+    if (change.state != ObjectState::kUnchanged || first_sighting) {
       record.state = change.state;
       record.changed_tour = report.tour_b;
       record.changed_order = applied_;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "common/box3.h"
+#include "common/object_state.h"
 #include "common/rigid_transform.h"
 #include "proto/messages.h"
 
@@ -39,7 +40,7 @@ class ObjectHistory {
  private:
   struct Record {
     std::string label;
-    proto::ObjectState state = proto::ObjectState::kAdded;
+    ObjectState state = ObjectState::kAdded;
     bool present = true;
     Box3 now;  // environment frame
     std::string now_tour;

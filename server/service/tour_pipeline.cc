@@ -50,16 +50,6 @@ std::vector<detect::Detection> MapToDetections(const ObjectMap& map, const std::
   return detections;
 }
 
-proto::ObjectState ToObjectState(match::ChangeState state) {
-  switch (state) {
-    case match::ChangeState::kUnchanged: return proto::ObjectState::kUnchanged;
-    case match::ChangeState::kMoved: return proto::ObjectState::kMoved;
-    case match::ChangeState::kAdded: return proto::ObjectState::kAdded;
-    case match::ChangeState::kRemoved: return proto::ObjectState::kRemoved;
-  }
-  return proto::ObjectState::kUnchanged;
-}
-
 }  // namespace
 
 std::unique_ptr<TourStages> MakeModelStages(const ServiceOptions& options) {
@@ -138,7 +128,7 @@ MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b, con
 
   for (const match::ObjectChange& c : detected.changes) {
     proto::ObjectChange o;
-    o.state = ToObjectState(c.state);
+    o.state = c.state;
     if (c.index_a >= 0) {
       const MapObject& a = map_a->objects[static_cast<size_t>(c.index_a)];
       o.uid = a.uid.value();

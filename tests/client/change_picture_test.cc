@@ -11,7 +11,6 @@
 namespace smnet::client {
 namespace {
 
-using proto::ObjectState;
 using testing::MakeChange;
 
 proto::ChangeReport FourStatesReport() {

@@ -153,8 +153,8 @@ class CliServerTest : public ::testing::Test {
   CliServerTest() {
     behaviour_.tour_a = "monday";
     behaviour_.objects.push_back(
-        testing::MakeChange(4, "chair", proto::ObjectState::kMoved, {2.0, 0.0, 0.5}, {2.0, 1.5, 0.5}));
-    behaviour_.objects.push_back(testing::MakeChange(5, "bed", proto::ObjectState::kAdded, {}, {3.0, -1.0, 0.5}));
+        testing::MakeChange(4, "chair", ObjectState::kMoved, {2.0, 0.0, 0.5}, {2.0, 1.5, 0.5}));
+    behaviour_.objects.push_back(testing::MakeChange(5, "bed", ObjectState::kAdded, {}, {3.0, -1.0, 0.5}));
   }
 
   // A short walk: three frames looking along +x, 0.3 m apart.
@@ -200,7 +200,7 @@ TEST_F(CliServerTest, QueryPrintsTheServersErrorText) {
     proto::ObjectLocation chair;
     chair.uid = 4;
     chair.label = query.label;
-    chair.state = proto::ObjectState::kMoved;
+    chair.state = ObjectState::kMoved;
     chair.now = testing::UnitBox(Eigen::Vector3d(2.0, 1.5, 0.5));
     chair.now_tour = "tuesday";
     chair.has_was = true;
@@ -246,8 +246,8 @@ TEST_F(CliServerTest, ReportWatchAndStatusReadWhatTheServerPublished) {
   for (int y = 0; y < picture.height; ++y) {
     for (int x = 0; x < picture.width; ++x) {
       const Rgb c = picture.At(x, y);
-      moved += c == StateColor(proto::ObjectState::kMoved);
-      added += c == StateColor(proto::ObjectState::kAdded);
+      moved += c == StateColor(ObjectState::kMoved);
+      added += c == StateColor(ObjectState::kAdded);
       grey += c[0] == c[1] && c[1] == c[2] && c[0] < 255;
     }
   }

@@ -28,14 +28,14 @@ Box3 UnitBox(const Eigen::Vector3d& center) {
   return box;
 }
 
-proto::ObjectChange MakeChange(uint64_t uid, const std::string& label, proto::ObjectState state,
+proto::ObjectChange MakeChange(uint64_t uid, const std::string& label, ObjectState state,
                                const Eigen::Vector3d& before, const Eigen::Vector3d& after) {
   proto::ObjectChange change;
   change.uid = uid;
   change.label = label;
   change.state = state;
-  change.has_before = state != proto::ObjectState::kAdded;
-  change.has_after = state != proto::ObjectState::kRemoved;
+  change.has_before = state != ObjectState::kAdded;
+  change.has_after = state != ObjectState::kRemoved;
   if (change.has_before) change.before = UnitBox(before);
   if (change.has_after) change.after = UnitBox(after);
   if (change.has_before && change.has_after) change.displacement = after - before;

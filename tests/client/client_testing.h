@@ -34,7 +34,7 @@ class ScratchDir {
 Box3 UnitBox(const Eigen::Vector3d& center);
 
 // An object of a change report; `before`/`after` are left out for added/removed objects.
-proto::ObjectChange MakeChange(uint64_t uid, const std::string& label, proto::ObjectState state,
+proto::ObjectChange MakeChange(uint64_t uid, const std::string& label, ObjectState state,
                                const Eigen::Vector3d& before, const Eigen::Vector3d& after);
 
 // A camera looking along world +x from `position`: camera x is world -y, camera y is world -z.

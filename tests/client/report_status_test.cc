@@ -30,7 +30,7 @@ proto::ChangeReport MakeReport(const std::string& environment, const std::string
   report.tour_a = "a";
   report.tour_b = tour_b;
   report.objects.push_back(
-      testing::MakeChange(1, "chair", proto::ObjectState::kAdded, Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 1, 0)));
+      testing::MakeChange(1, "chair", ObjectState::kAdded, Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 1, 0)));
   report.stamp_ns = proto::NowNs();
   return report;
 }

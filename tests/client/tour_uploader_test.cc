@@ -21,7 +21,6 @@
 namespace smnet::client {
 namespace {
 
-using proto::ObjectState;
 using proto::TourState;
 using testing::FakeServer;
 using testing::FakeServerBehaviour;

@@ -19,24 +19,6 @@ Box3 BoxAt(double x, double y, double z) {
   return box;
 }
 
-TEST(ChangeStateTest, NamesRoundTripAndMatchTheGenerator) {
-  // The generator's names (sim/layout.cc ObjectStateName), which this layer must read without linking sim.
-  EXPECT_STREQ(ChangeStateName(ChangeState::kUnchanged), "unchanged");
-  EXPECT_STREQ(ChangeStateName(ChangeState::kMoved), "moved");
-  EXPECT_STREQ(ChangeStateName(ChangeState::kAdded), "added");
-  EXPECT_STREQ(ChangeStateName(ChangeState::kRemoved), "removed");
-  for (int s = 0; s < kNumChangeStates; ++s) {
-    const ChangeState state = static_cast<ChangeState>(s);
-    EXPECT_EQ(ChangeStateFromName(ChangeStateName(state)), state);
-  }
-  try {
-    ChangeStateFromName("gone");
-    ADD_FAILURE() << "expected an InputError";
-  } catch (const InputError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("'gone'"));
-  }
-}
-
 TEST(ClassifyChangesTest, ClassifiesPairsAndUnmatchedObjectsAfterAlignment) {
   const Yaw3d b_from_a(0.7, Eigen::Vector3d(3.0, -2.0, 0.1));
   const std::vector<Box3> a = {BoxAt(0, 0, 0.5), BoxAt(2, 1, 0.5), BoxAt(-1, 3, 0.2), BoxAt(4, 4, 1.0)};
@@ -51,24 +33,24 @@ TEST(ClassifyChangesTest, ClassifiesPairsAndUnmatchedObjectsAfterAlignment) {
   ASSERT_EQ(changes.size(), 5u);
   EXPECT_EQ(changes[0].index_a, 0);
   EXPECT_EQ(changes[0].index_b, 1);
-  EXPECT_EQ(changes[0].state, ChangeState::kUnchanged);
+  EXPECT_EQ(changes[0].state, ObjectState::kUnchanged);
   EXPECT_LT(changes[0].displacement.norm(), 1e-12);
-  EXPECT_EQ(changes[1].state, ChangeState::kMoved);
+  EXPECT_EQ(changes[1].state, ObjectState::kMoved);
   EXPECT_LT((changes[1].displacement - Eigen::Vector3d(1.5, 0.0, 0.0)).norm(), 1e-12);
-  EXPECT_EQ(changes[2].state, ChangeState::kUnchanged);
+  EXPECT_EQ(changes[2].state, ObjectState::kUnchanged);
   EXPECT_NEAR(changes[2].displacement.norm(), 0.4, 1e-12);
   EXPECT_EQ(changes[3].index_a, 3);
   EXPECT_EQ(changes[3].index_b, -1);
-  EXPECT_EQ(changes[3].state, ChangeState::kRemoved);
+  EXPECT_EQ(changes[3].state, ObjectState::kRemoved);
   EXPECT_EQ(changes[3].displacement, Eigen::Vector3d::Zero());
   EXPECT_EQ(changes[4].index_a, -1);
   EXPECT_EQ(changes[4].index_b, 3);
-  EXPECT_EQ(changes[4].state, ChangeState::kAdded);
+  EXPECT_EQ(changes[4].state, ObjectState::kAdded);
 
   // A tighter threshold turns the 0.4 m pair into a move.
   ChangeOptions tight;
   tight.moved_threshold_m = 0.3;
-  EXPECT_EQ(ClassifyChanges(a, b, match, b_from_a, tight)[2].state, ChangeState::kMoved);
+  EXPECT_EQ(ClassifyChanges(a, b, match, b_from_a, tight)[2].state, ObjectState::kMoved);
 }
 
 TEST(ClassifyChangesTest, RejectsAMatchOfOtherMapsAndBadOptions) {
@@ -129,13 +111,13 @@ TEST(DetectChangesTest, AlignsOnCandidatesAndPairsTheObjectsThatStayed) {
   EXPECT_EQ(detected.match.pairs, pairs);
   EXPECT_EQ(detected.match.unmatched_a, std::vector<int>{5});
   EXPECT_EQ(detected.match.unmatched_b, std::vector<int>{5});
-  std::vector<ChangeState> states(6);
+  std::vector<ObjectState> states(6);
   for (const ObjectChange& c : detected.changes) {
     if (c.index_b >= 0) states[static_cast<size_t>(c.index_b)] = c.state;
   }
-  EXPECT_EQ(states, (std::vector<ChangeState>{ChangeState::kUnchanged, ChangeState::kUnchanged,
-                                              ChangeState::kUnchanged, ChangeState::kUnchanged,
-                                              ChangeState::kMoved, ChangeState::kAdded}));
+  EXPECT_EQ(states, (std::vector<ObjectState>{ObjectState::kUnchanged, ObjectState::kUnchanged,
+                                              ObjectState::kUnchanged, ObjectState::kUnchanged,
+                                              ObjectState::kMoved, ObjectState::kAdded}));
 }
 
 TEST(DetectChangesTest, TheStructureAlignsOrRefinesAndGetsTheObjectsEstimate) {

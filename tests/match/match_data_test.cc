@@ -75,7 +75,7 @@ TEST(MatchData, PairsFollowTheIdentitiesAndPerfectMatchersScoreFull) {
   const MatchEpisode& e = data.episodes[0];
   const ReidEpisode& reid = data.reid[0];
   EXPECT_EQ(e.a.size(), maps.scenes[0].detections.size());
-  std::map<int64_t, sim::ObjectState> state;
+  std::map<int64_t, ObjectState> state;
   for (const sim::ObjectTruth& o : episode.objects) state[o.uid] = o.state;
   for (const auto& [i, j] : e.pairs) {
     EXPECT_EQ(reid.identity_a[static_cast<size_t>(i)], reid.identity_b[static_cast<size_t>(j)]);
@@ -87,7 +87,7 @@ TEST(MatchData, PairsFollowTheIdentitiesAndPerfectMatchersScoreFull) {
     // An unmatched A object was removed, or tour B did not see it.
     bool seen_in_b = false;
     for (const sim::ObjectTruth& o : episode.objects) seen_in_b |= o.uid == uid && o.in_b && o.observed_b;
-    EXPECT_TRUE(state[uid] == sim::ObjectState::kRemoved || !seen_in_b) << "uid " << uid;
+    EXPECT_TRUE(state[uid] == ObjectState::kRemoved || !seen_in_b) << "uid " << uid;
   }
   EXPECT_EQ(reid.identity_a.back(), -1);  // the false positive has no identity
   EXPECT_EQ(e.unmatched_a.back(), static_cast<int>(e.a.size()) - 1);
@@ -98,7 +98,7 @@ TEST(MatchData, PairsFollowTheIdentitiesAndPerfectMatchersScoreFull) {
     // An unmatched B object was added, or tour A did not see it.
     bool seen_in_a = false;
     for (const sim::ObjectTruth& o : episode.objects) seen_in_a |= o.uid == uid && o.in_a && o.observed_a;
-    EXPECT_TRUE(state[uid] == sim::ObjectState::kAdded || !seen_in_a) << "uid " << uid;
+    EXPECT_TRUE(state[uid] == ObjectState::kAdded || !seen_in_a) << "uid " << uid;
   }
 
   const ReidAccumulator l2 = EvaluateMatcher(HungarianL2Matcher(), data, ChangeStep());

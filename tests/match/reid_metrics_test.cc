@@ -20,7 +20,7 @@ using ::testing::HasSubstr;
 
 constexpr double kDegrees = M_PI / 180.0;
 
-TruthObject Truth(int64_t uid, ChangeState state, bool observed_a, bool observed_b) {
+TruthObject Truth(int64_t uid, ObjectState state, bool observed_a, bool observed_b) {
   TruthObject object;
   object.uid = uid;
   object.state = state;
@@ -36,9 +36,9 @@ TruthObject Truth(int64_t uid, ChangeState state, bool observed_a, bool observed
 //   pairs (A, B): (0, 1) right, (1, 3) wrong, (3, 0) false positive with uid 2; unmatched A 2, 4; B 2, 4.
 ReidEpisode HandEpisode() {
   ReidEpisode episode;
-  episode.truth = {Truth(1, ChangeState::kUnchanged, true, true),  Truth(2, ChangeState::kMoved, true, true),
-                   Truth(3, ChangeState::kRemoved, true, false),   Truth(4, ChangeState::kAdded, false, true),
-                   Truth(5, ChangeState::kUnchanged, true, false), Truth(6, ChangeState::kMoved, true, true)};
+  episode.truth = {Truth(1, ObjectState::kUnchanged, true, true),  Truth(2, ObjectState::kMoved, true, true),
+                   Truth(3, ObjectState::kRemoved, true, false),   Truth(4, ObjectState::kAdded, false, true),
+                   Truth(5, ObjectState::kUnchanged, true, false), Truth(6, ObjectState::kMoved, true, true)};
   episode.identity_a = {1, 2, 3, -1, 5};
   episode.identity_b = {2, 1, 4, 6, -1};
   Eigen::MatrixXd scores = Eigen::MatrixXd::Zero(5, 5);
@@ -47,17 +47,17 @@ ReidEpisode HandEpisode() {
   // Query B1 (uid 1, counterpart A0): A2 ties A0 but comes after it: rank 1.
   scores.col(1) << 0.5, 0.2, 0.5, 0.1, 0.3;
   episode.match = MakeMatchResult(scores, {{0, 1}, {1, 3}, {3, 0}});
-  const auto change = [](int a, int b, ChangeState state) {
+  const auto change = [](int a, int b, ObjectState state) {
     ObjectChange c;
     c.index_a = a;
     c.index_b = b;
     c.state = state;
     return c;
   };
-  episode.changes = {change(0, 1, ChangeState::kUnchanged), change(1, 3, ChangeState::kMoved),
-                     change(3, 0, ChangeState::kUnchanged), change(2, -1, ChangeState::kRemoved),
-                     change(4, -1, ChangeState::kRemoved),  change(-1, 2, ChangeState::kAdded),
-                     change(-1, 4, ChangeState::kAdded)};
+  episode.changes = {change(0, 1, ObjectState::kUnchanged), change(1, 3, ObjectState::kMoved),
+                     change(3, 0, ObjectState::kUnchanged), change(2, -1, ObjectState::kRemoved),
+                     change(4, -1, ObjectState::kRemoved),  change(-1, 2, ObjectState::kAdded),
+                     change(-1, 4, ObjectState::kAdded)};
   AlignmentResult alignment;
   alignment.ok = true;
   alignment.b_from_a = Yaw3d(0.1, Eigen::Vector3d(1.0, 2.0, 0.0));
@@ -67,6 +67,7 @@ ReidEpisode HandEpisode() {
 }
 
 void ExpectValues(const EpisodeMetrics& m, ReidMetric metric, const std::vector<double>& by_group) {
+  ASSERT_EQ(by_group.size(), static_cast<size_t>(kNumReidGroups));
   for (int g = 0; g < kNumReidGroups; ++g) {
     const double value = m.at(metric, static_cast<ReidGroup>(g));
     const std::string where = std::string(ReidMetricName(metric)) + " " + ReidGroupName(static_cast<ReidGroup>(g));
@@ -82,25 +83,26 @@ const double kNaN = std::nan("");
 
 TEST(EvaluateEpisodeTest, RankAndAveragePrecisionOfTheQueries) {
   const EpisodeMetrics m = EvaluateEpisode(HandEpisode());
-  // Groups: all, unchanged, moved, added, removed. Queries: B1 (unchanged, rank 1) and B0 (moved, rank 3).
-  ExpectValues(m, ReidMetric::kRank1, {0.5, 1.0, 0.0, kNaN, kNaN});
-  ExpectValues(m, ReidMetric::kRank5, {1.0, 1.0, 1.0, kNaN, kNaN});
-  ExpectValues(m, ReidMetric::kMeanAveragePrecision, {(1.0 + 1.0 / 3.0) / 2.0, 1.0, 1.0 / 3.0, kNaN, kNaN});
+  // Groups: all, unchanged, moved, added, removed, unobserved (no truth has it: always NaN). Queries: B1
+  // (unchanged, rank 1) and B0 (moved, rank 3).
+  ExpectValues(m, ReidMetric::kRank1, {0.5, 1.0, 0.0, kNaN, kNaN, kNaN});
+  ExpectValues(m, ReidMetric::kRank5, {1.0, 1.0, 1.0, kNaN, kNaN, kNaN});
+  ExpectValues(m, ReidMetric::kMeanAveragePrecision, {(1.0 + 1.0 / 3.0) / 2.0, 1.0, 1.0 / 3.0, kNaN, kNaN, kNaN});
 }
 
 TEST(EvaluateEpisodeTest, MatchingAccuracyOverTheObjectsOfB) {
   // B0 (moved) paired with a false positive: wrong; B1 (unchanged) with its counterpart: right; B2 (added)
   // unmatched: right; B3 (moved, no A detection) paired: wrong; B4 is a false positive and not counted.
-  ExpectValues(EvaluateEpisode(HandEpisode()), ReidMetric::kMatchingAccuracy, {0.5, 1.0, 0.0, 1.0, kNaN});
+  ExpectValues(EvaluateEpisode(HandEpisode()), ReidMetric::kMatchingAccuracy, {0.5, 1.0, 0.0, 1.0, kNaN, kNaN});
 }
 
 TEST(EvaluateEpisodeTest, JointMetricsOverTuples) {
   // Ground truth: (1,1) (2,2) (6,6) (3,-) (5,-) (-,4). Predicted: (1,1) TP, (2,6) FP, (fp,2) FP, (3,-) TP,
   // (5,-) TP, (-,4) TP, (-,fp) FP. TP 4, FP 3, FN 2.
   const EpisodeMetrics m = EvaluateEpisode(HandEpisode());
-  ExpectValues(m, ReidMetric::kJointAccuracy, {4.0 / 9.0, 1.0, 0.0, 1.0, 1.0});
-  ExpectValues(m, ReidMetric::kJointPrecision, {4.0 / 7.0, 1.0, 0.0, 1.0, 1.0});
-  ExpectValues(m, ReidMetric::kJointRecall, {4.0 / 6.0, 1.0, 0.0, 1.0, 1.0});
+  ExpectValues(m, ReidMetric::kJointAccuracy, {4.0 / 9.0, 1.0, 0.0, 1.0, 1.0, kNaN});
+  ExpectValues(m, ReidMetric::kJointPrecision, {4.0 / 7.0, 1.0, 0.0, 1.0, 1.0, kNaN});
+  ExpectValues(m, ReidMetric::kJointRecall, {4.0 / 6.0, 1.0, 0.0, 1.0, 1.0, kNaN});
 }
 
 TEST(EvaluateEpisodeTest, AnObjectDetectedButNotFlaggedObservedStillCounts) {
@@ -110,39 +112,39 @@ TEST(EvaluateEpisodeTest, AnObjectDetectedButNotFlaggedObservedStillCounts) {
   // Predicted (2, 6) is still wrong; the truth tuples are (1,1) (2,2) (3,-) (5,-) (-,4) (-,6): TP 4, FP 3,
   // FN 2 as before, and B3 (uid 6) has no counterpart either way.
   const EpisodeMetrics m = EvaluateEpisode(episode);
-  ExpectValues(m, ReidMetric::kJointAccuracy, {4.0 / 9.0, 1.0, 0.0, 1.0, 1.0});
+  ExpectValues(m, ReidMetric::kJointAccuracy, {4.0 / 9.0, 1.0, 0.0, 1.0, 1.0, kNaN});
   // Unobserved everywhere, uid 5 undetected: no truth tuple at all.
   episode.truth[4].observed_a = false;
   episode.identity_a[4] = -1;
   const EpisodeMetrics fewer = EvaluateEpisode(episode);
   // Now (fp, -) replaces (5, -): TP 3, FP 4, FN 2 (truth 5 tuples); unchanged: TP 1 of truth 1, FP 0.
-  ExpectValues(fewer, ReidMetric::kJointAccuracy, {3.0 / 9.0, 1.0, 0.0, 1.0, 1.0});
-  ExpectValues(fewer, ReidMetric::kJointRecall, {3.0 / 5.0, 1.0, 0.0, 1.0, 1.0});
+  ExpectValues(fewer, ReidMetric::kJointAccuracy, {3.0 / 9.0, 1.0, 0.0, 1.0, 1.0, kNaN});
+  ExpectValues(fewer, ReidMetric::kJointRecall, {3.0 / 5.0, 1.0, 0.0, 1.0, 1.0, kNaN});
 }
 
 TEST(EvaluateEpisodeTest, ChangeStateAccuracyAndAlignment) {
   // B0 (moved) said unchanged: wrong; B1 unchanged, B2 added, B3 moved: right; A2 (removed) said removed.
   const EpisodeMetrics m = EvaluateEpisode(HandEpisode());
-  ExpectValues(m, ReidMetric::kStateAccuracy, {0.8, 1.0, 0.5, 1.0, 1.0});
-  ExpectValues(m, ReidMetric::kAlignmentSuccess, {1.0, kNaN, kNaN, kNaN, kNaN});
-  ExpectValues(m, ReidMetric::kYawErrorDeg, {1.0, kNaN, kNaN, kNaN, kNaN});
-  ExpectValues(m, ReidMetric::kTranslationErrorM, {0.3, kNaN, kNaN, kNaN, kNaN});
+  ExpectValues(m, ReidMetric::kStateAccuracy, {0.8, 1.0, 0.5, 1.0, 1.0, kNaN});
+  ExpectValues(m, ReidMetric::kAlignmentSuccess, {1.0, kNaN, kNaN, kNaN, kNaN, kNaN});
+  ExpectValues(m, ReidMetric::kYawErrorDeg, {1.0, kNaN, kNaN, kNaN, kNaN, kNaN});
+  ExpectValues(m, ReidMetric::kTranslationErrorM, {0.3, kNaN, kNaN, kNaN, kNaN, kNaN});
 
   ReidEpisode failed = HandEpisode();
   failed.alignment->ok = false;
   failed.changes.clear();
   const EpisodeMetrics f = EvaluateEpisode(failed);
-  ExpectValues(f, ReidMetric::kAlignmentSuccess, {0.0, kNaN, kNaN, kNaN, kNaN});
-  ExpectValues(f, ReidMetric::kYawErrorDeg, {kNaN, kNaN, kNaN, kNaN, kNaN});
-  ExpectValues(f, ReidMetric::kStateAccuracy, {kNaN, kNaN, kNaN, kNaN, kNaN});
+  ExpectValues(f, ReidMetric::kAlignmentSuccess, {0.0, kNaN, kNaN, kNaN, kNaN, kNaN});
+  ExpectValues(f, ReidMetric::kYawErrorDeg, {kNaN, kNaN, kNaN, kNaN, kNaN, kNaN});
+  ExpectValues(f, ReidMetric::kStateAccuracy, {kNaN, kNaN, kNaN, kNaN, kNaN, kNaN});
   failed.alignment.reset();
-  ExpectValues(EvaluateEpisode(failed), ReidMetric::kAlignmentSuccess, {kNaN, kNaN, kNaN, kNaN, kNaN});
+  ExpectValues(EvaluateEpisode(failed), ReidMetric::kAlignmentSuccess, {kNaN, kNaN, kNaN, kNaN, kNaN, kNaN});
 }
 
 TEST(EvaluateEpisodeTest, PerfectDetectionAndMatchingScoresOne) {
   ReidEpisode episode;
-  episode.truth = {Truth(7, ChangeState::kUnchanged, true, true), Truth(8, ChangeState::kMoved, true, true),
-                   Truth(9, ChangeState::kRemoved, true, false), Truth(10, ChangeState::kAdded, false, true)};
+  episode.truth = {Truth(7, ObjectState::kUnchanged, true, true), Truth(8, ObjectState::kMoved, true, true),
+                   Truth(9, ObjectState::kRemoved, true, false), Truth(10, ObjectState::kAdded, false, true)};
   episode.identity_a = {9, 8, 7};
   episode.identity_b = {7, 10, 8};
   Eigen::MatrixXd scores(3, 3);
@@ -187,7 +189,7 @@ TEST(EvaluateEpisodeTest, RejectsInconsistentInputs) {
   episode.changes.pop_back();
   ExpectEvaluateFails(episode, "changes: no state for B detection 4");
   episode = HandEpisode();
-  episode.changes[0].state = ChangeState::kAdded;
+  episode.changes[0].state = ObjectState::kAdded;
   ExpectEvaluateFails(episode, "changes[0]: state added does not fit its indices");
 }
 

@@ -16,7 +16,7 @@ Box3 BoxAt(double x, double y) {
 sim::Episode SmallEpisode() {
   sim::Episode episode;
   episode.b_from_a = Yaw3d(M_PI / 2, Eigen::Vector3d(1, 0, 0));
-  const auto add = [&](int64_t uid, sim::ObjectState state, bool in_a, bool in_b, const Box3& a, const Box3& b) {
+  const auto add = [&](int64_t uid, ObjectState state, bool in_a, bool in_b, const Box3& a, const Box3& b) {
     sim::ObjectTruth truth;
     truth.uid = uid;
     truth.label = "chair";
@@ -29,10 +29,10 @@ sim::Episode SmallEpisode() {
     truth.observed_b = in_b;
     episode.objects.push_back(truth);
   };
-  add(1, sim::ObjectState::kUnchanged, true, true, BoxAt(0, 0), episode.b_from_a.Apply(BoxAt(0, 0)));
-  add(2, sim::ObjectState::kMoved, true, true, BoxAt(3, 0), BoxAt(5, 5));
-  add(3, sim::ObjectState::kRemoved, true, false, BoxAt(0, 4), Box3());
-  add(4, sim::ObjectState::kAdded, false, true, Box3(), BoxAt(-5, -5));
+  add(1, ObjectState::kUnchanged, true, true, BoxAt(0, 0), episode.b_from_a.Apply(BoxAt(0, 0)));
+  add(2, ObjectState::kMoved, true, true, BoxAt(3, 0), BoxAt(5, 5));
+  add(3, ObjectState::kRemoved, true, false, BoxAt(0, 4), Box3());
+  add(4, ObjectState::kAdded, false, true, Box3(), BoxAt(-5, -5));
   sim::ObjectTruth unseen;
   unseen.uid = 5;
   unseen.box_a = BoxAt(9, 9);
@@ -40,7 +40,7 @@ sim::Episode SmallEpisode() {
   return episode;
 }
 
-proto::ObjectChange Change(uint64_t uid, proto::ObjectState state, const Box3* before, const Box3* after) {
+proto::ObjectChange Change(uint64_t uid, ObjectState state, const Box3* before, const Box3* after) {
   proto::ObjectChange change;
   change.uid = uid;
   change.state = state;
@@ -56,10 +56,10 @@ TEST(ReportTruthTest, PairsObjectsByPlaceAndCountsAgreement) {
   const Box3 unchanged = episode.b_from_a.Apply(BoxAt(0, 0)), moved = BoxAt(5, 5);
   const Box3 removed = episode.b_from_a.Apply(BoxAt(0, 4)), spurious = BoxAt(20, 20);
   proto::ChangeReport report;
-  report.objects = {Change(10, proto::ObjectState::kUnchanged, &unchanged, &unchanged),
-                    Change(11, proto::ObjectState::kAdded, nullptr, &moved),  // a moved object reported as added
-                    Change(12, proto::ObjectState::kRemoved, &removed, nullptr),
-                    Change(13, proto::ObjectState::kAdded, nullptr, &spurious)};
+  report.objects = {Change(10, ObjectState::kUnchanged, &unchanged, &unchanged),
+                    Change(11, ObjectState::kAdded, nullptr, &moved),  // a moved object reported as added
+                    Change(12, ObjectState::kRemoved, &removed, nullptr),
+                    Change(13, ObjectState::kAdded, nullptr, &spurious)};
   const ReportAgreement agreement = CompareReportWithTruth(report, episode);
   ASSERT_EQ(agreement.rows.size(), 4u);  // the unseen object is left out
   EXPECT_EQ(agreement.rows[0].uid, 10u);
@@ -71,7 +71,7 @@ TEST(ReportTruthTest, PairsObjectsByPlaceAndCountsAgreement) {
   EXPECT_EQ(agreement.unpaired_report_objects, 1);
   EXPECT_EQ(agreement.num_agree(), 2);
   EXPECT_DOUBLE_EQ(agreement.Fraction(), 0.5);
-  EXPECT_DOUBLE_EQ(agreement.FractionByState()[static_cast<size_t>(sim::ObjectState::kMoved)], 0.0);
+  EXPECT_DOUBLE_EQ(agreement.FractionByState()[static_cast<size_t>(ObjectState::kMoved)], 0.0);
   EXPECT_THAT(agreement.Table(), ::testing::HasSubstr("agreement: 2 of 4 observed objects"));
 }
 

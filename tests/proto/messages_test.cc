@@ -10,6 +10,7 @@ TEST(MessagesTest, StateNames) {
   EXPECT_STREQ(TourStateName(TourState::kBusy), "busy");
   EXPECT_STREQ(ObjectStateName(ObjectState::kMoved), "moved");
   EXPECT_STREQ(ObjectStateName(ObjectState::kRemoved), "removed");
+  EXPECT_STREQ(ObjectStateName(ObjectState::kUnobserved), "unobserved");
 }
 
 TEST(MessagesTest, FinalStates) {

@@ -197,7 +197,7 @@ TEST_F(ServerProcessTest, TwoToursGiveAReportThatAgreesWithTheGroundTruth) {
   EXPECT_GE(agreement.Fraction(), SERVER_MIN_STATE_AGREEMENT);
   std::optional<proto::ObjectChange> moved_found;
   for (const match::ReportAgreement::Row& row : agreement.rows) {
-    if (!row.agrees || row.truth != sim::ObjectState::kMoved) continue;
+    if (!row.agrees || row.truth != ObjectState::kMoved) continue;
     for (const proto::ObjectChange& c : report->objects) {
       if (c.uid == row.uid) moved_found = c;
     }
@@ -213,7 +213,7 @@ TEST_F(ServerProcessTest, TwoToursGiveAReportThatAgreesWithTheGroundTruth) {
   ASSERT_TRUE(reply.has_value());
   ASSERT_TRUE(reply->ok) << reply->error;
   ASSERT_EQ(reply->objects.size(), 1u);
-  EXPECT_EQ(reply->objects[0].state, proto::ObjectState::kMoved);
+  EXPECT_EQ(reply->objects[0].state, ObjectState::kMoved);
   EXPECT_NEAR((reply->objects[0].now.center - moved_found->after.center).norm(), 0.0, 1e-6);
   EXPECT_TRUE(reply->objects[0].has_was);
 

@@ -201,7 +201,7 @@ TEST_F(ServiceTest, TwoToursGiveTheChangesIdentitiesAndAnswers) {
   ASSERT_EQ(reports.size(), 2u);
   EXPECT_EQ(reports[0].tour_a, "");
   ASSERT_EQ(reports[0].objects.size(), 5u);
-  for (const proto::ObjectChange& c : reports[0].objects) EXPECT_EQ(c.state, proto::ObjectState::kAdded);
+  for (const proto::ObjectChange& c : reports[0].objects) EXPECT_EQ(c.state, ObjectState::kAdded);
 
   // Uids 1-5 follow A's objects in A's order (the blob detector sorts by colour), 6 is new.
   const proto::ChangeReport& report = reports[1];
@@ -212,12 +212,12 @@ TEST_F(ServiceTest, TwoToursGiveTheChangesIdentitiesAndAnswers) {
   EXPECT_NEAR((report.b_from_a_translation - Eigen::Vector3d(1, 2, 0)).norm(), 0.0, 0.05);
   const auto changes = ByUid(report);
   ASSERT_EQ(changes.size(), 6u);
-  for (uint64_t uid : {1, 2, 3}) EXPECT_EQ(changes.at(uid).state, proto::ObjectState::kUnchanged) << uid;
-  EXPECT_EQ(changes.at(4).state, proto::ObjectState::kMoved);
+  for (uint64_t uid : {1, 2, 3}) EXPECT_EQ(changes.at(uid).state, ObjectState::kUnchanged) << uid;
+  EXPECT_EQ(changes.at(4).state, ObjectState::kMoved);
   EXPECT_NEAR(changes.at(4).displacement.norm(), 2.0, 0.05);
-  EXPECT_EQ(changes.at(5).state, proto::ObjectState::kRemoved);
+  EXPECT_EQ(changes.at(5).state, ObjectState::kRemoved);
   EXPECT_FALSE(changes.at(5).has_after);
-  EXPECT_EQ(changes.at(6).state, proto::ObjectState::kAdded);
+  EXPECT_EQ(changes.at(6).state, ObjectState::kAdded);
   EXPECT_FALSE(changes.at(6).has_before);
 
   // "Where did object 4 go": to its place in tour B, and it was at its place in tour A.
@@ -232,7 +232,7 @@ TEST_F(ServiceTest, TwoToursGiveTheChangesIdentitiesAndAnswers) {
   EXPECT_EQ(reply.correlation_id, 7u);
   ASSERT_EQ(reply.objects.size(), 1u);
   const proto::ObjectLocation& where = reply.objects[0];
-  EXPECT_EQ(where.state, proto::ObjectState::kMoved);
+  EXPECT_EQ(where.state, ObjectState::kMoved);
   EXPECT_TRUE(where.present);
   EXPECT_EQ(where.changed_tour, "b");
   EXPECT_NEAR((where.now.center - BFromWorld() * CentresB()[4]).norm(), 0.0, 0.05);
@@ -296,8 +296,8 @@ TEST_F(ServiceTest, RestartReloadsMapsIdentitiesAndReports) {
   Upload(*service, Encode("lab", "c", ObjectsCloud(centres, BFromWorld(), 3)));
   ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
   const auto changes = ByUid(outbox_.reports().back());
-  EXPECT_EQ(changes.at(6).state, proto::ObjectState::kUnchanged);
-  EXPECT_EQ(changes.at(7).state, proto::ObjectState::kAdded);
+  EXPECT_EQ(changes.at(6).state, ObjectState::kUnchanged);
+  EXPECT_EQ(changes.at(7).state, ObjectState::kAdded);
   EXPECT_EQ(outbox_.reports().back().tour_a, "b");
 }
 

@@ -30,8 +30,8 @@ MatchData LoadMatchData(const sim::Dataset& dataset, sim::Split split, const det
     for (const sim::ObjectTruth& object : episode.objects) {
       if (object.in_a) truth_a.push_back({object.box_a, object.category, object.uid});
       if (object.in_b) truth_b.push_back({object.box_b, object.category, object.uid});
-      reid.truth.push_back({object.uid, ChangeStateFromName(sim::ObjectStateName(object.state)),
-                            object.in_a && object.observed_a, object.in_b && object.observed_b});
+      reid.truth.push_back(
+          {object.uid, object.state, object.in_a && object.observed_a, object.in_b && object.observed_b});
     }
     MatchEpisode match;
     match.id = entry.id;

@@ -11,19 +11,6 @@
 #include "common/hungarian.h"
 
 namespace smnet::match {
-namespace {
-
-proto::ObjectState ToProto(sim::ObjectState state) {
-  switch (state) {
-    case sim::ObjectState::kUnchanged: return proto::ObjectState::kUnchanged;
-    case sim::ObjectState::kMoved: return proto::ObjectState::kMoved;
-    case sim::ObjectState::kRemoved: return proto::ObjectState::kRemoved;
-    case sim::ObjectState::kAdded: return proto::ObjectState::kAdded;
-  }
-  return proto::ObjectState::kUnchanged;
-}
-
-}  // namespace
 
 int ReportAgreement::num_agree() const {
   int agree = 0;
@@ -35,15 +22,15 @@ double ReportAgreement::Fraction() const {
   return rows.empty() ? 0.0 : static_cast<double>(num_agree()) / static_cast<double>(rows.size());
 }
 
-std::array<double, 4> ReportAgreement::FractionByState() const {
-  std::array<int, 4> total{}, agree{};
+std::array<double, kNumObjectStates> ReportAgreement::FractionByState() const {
+  std::array<int, kNumObjectStates> total{}, agree{};
   for (const Row& row : rows) {
     const size_t s = static_cast<size_t>(row.truth);
     ++total[s];
     agree[s] += row.agrees ? 1 : 0;
   }
-  std::array<double, 4> fraction;
-  for (size_t s = 0; s < 4; ++s) {
+  std::array<double, kNumObjectStates> fraction;
+  for (size_t s = 0; s < fraction.size(); ++s) {
     fraction[s] = total[s] > 0 ? static_cast<double>(agree[s]) / total[s] : std::numeric_limits<double>::quiet_NaN();
   }
   return fraction;
@@ -58,21 +45,21 @@ std::string ReportAgreement::Table() const {
   for (const Row& row : rows) {
     if (row.found) {
       std::snprintf(line, sizeof(line), "%-5lld %-16s %-10s | %-5llu %-10s %5.2f %s\n",
-                    static_cast<long long>(row.truth_uid), row.label.c_str(), sim::ObjectStateName(row.truth),
-                    static_cast<unsigned long long>(row.uid), proto::ObjectStateName(row.reported), row.iou,
+                    static_cast<long long>(row.truth_uid), row.label.c_str(), ObjectStateName(row.truth),
+                    static_cast<unsigned long long>(row.uid), ObjectStateName(row.reported), row.iou,
                     row.agrees ? "" : "<- differs");
     } else {
       std::snprintf(line, sizeof(line), "%-5lld %-16s %-10s | %-5s %-10s %5s <- not found\n",
-                    static_cast<long long>(row.truth_uid), row.label.c_str(), sim::ObjectStateName(row.truth), "-",
+                    static_cast<long long>(row.truth_uid), row.label.c_str(), ObjectStateName(row.truth), "-",
                     "-", "-");
     }
     out << line;
   }
   out << "agreement: " << num_agree() << " of " << rows.size() << " observed objects";
-  const std::array<double, 4> by_state = FractionByState();
-  for (int s = 0; s < 4; ++s) {
+  const std::array<double, kNumObjectStates> by_state = FractionByState();
+  for (int s = 0; s < kNumObjectStates; ++s) {
     if (std::isnan(by_state[static_cast<size_t>(s)])) continue;
-    std::snprintf(line, sizeof(line), "; %s %.0f%%", sim::ObjectStateName(static_cast<sim::ObjectState>(s)),
+    std::snprintf(line, sizeof(line), "; %s %.0f%%", ObjectStateName(static_cast<ObjectState>(s)),
                   100.0 * by_state[static_cast<size_t>(s)]);
     out << line;
   }
@@ -114,7 +101,7 @@ ReportAgreement CompareReportWithTruth(const proto::ChangeReport& report, const 
     row.uid = o.uid;
     row.reported = o.state;
     row.iou = iou;
-    row.agrees = o.state == ToProto(row.truth);
+    row.agrees = o.state == row.truth;
     paired[static_cast<size_t>(j)] = 1;
   }
   for (char p : paired) agreement.unpaired_report_objects += p ? 0 : 1;

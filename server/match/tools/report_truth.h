@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "common/object_state.h"
 #include "proto/messages.h"
 #include "sim/episode.h"
 
@@ -17,11 +18,11 @@ struct ReportAgreement {
   struct Row {
     int64_t truth_uid = 0;
     std::string label;
-    sim::ObjectState truth = sim::ObjectState::kUnchanged;
+    ObjectState truth = ObjectState::kUnchanged;
     // The paired report object; found is false when none overlaps enough.
     bool found = false;
     uint64_t uid = 0;
-    proto::ObjectState reported = proto::ObjectState::kUnchanged;
+    ObjectState reported = ObjectState::kUnchanged;
     double iou = 0.0;
     bool agrees = false;
   };
@@ -33,8 +34,9 @@ struct ReportAgreement {
   int num_agree() const;
   // Agreeing rows over all rows (0 when there are none).
   double Fraction() const;
-  // Agreeing rows over rows of each true state, indexed by sim::ObjectState; NaN for a state with no row.
-  std::array<double, 4> FractionByState() const;
+  // Agreeing rows over rows of each true state, indexed by ObjectState; NaN for a state with no row (always
+  // for unobserved, which is no truth state).
+  std::array<double, kNumObjectStates> FractionByState() const;
   // The rows side by side (truth, report), then the agreement overall and per state.
   std::string Table() const;
 };
