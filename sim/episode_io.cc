@@ -52,6 +52,9 @@ ObjectState ParseState(const JsonReader& reader, const std::string& name, const 
   for (ObjectState state : {ObjectState::kUnchanged, ObjectState::kMoved, ObjectState::kRemoved, ObjectState::kAdded}) {
     if (name == ObjectStateName(state)) return state;
   }
+  if (name == ObjectStateName(ObjectState::kUnobserved)) {
+    reader.Fail(path, "state 'unobserved' is not a truth state: the truth says what happened to each object");
+  }
   reader.Fail(path, "unknown state '" + name + "' (unchanged, moved, removed, added)");
 }
 

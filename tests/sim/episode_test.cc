@@ -175,6 +175,32 @@ TEST(EpisodeIo, MalformedFilesAreRejectedWithTheFieldNamed) {
   fs::remove_all(dir);
 }
 
+TEST(EpisodeIo, UnobservedIsRejectedAsATruthState) {
+  // The truth says what happened in the layouts; only the server reports unobserved.
+  Episode episode;
+  episode.id = "test-00009";
+  episode.split = Split::kTest;
+  episode.preset = "small";
+  episode.camera = PinholeCamera::FromFov(96, 72, 90.0);
+  ObjectTruth lamp;
+  lamp.label = "lamp";
+  lamp.state = ObjectState::kUnchanged;
+  lamp.in_a = lamp.in_b = true;
+  episode.objects.push_back(lamp);
+  for (TourRecord* tour : {&episode.a, &episode.b}) tour->cloud.Add(Eigen::Vector3f(0.0f, 0.0f, 0.0f), Rgb(9, 9, 9));
+  const std::string dir = TempDir("unobserved");
+  WriteEpisode(episode, dir);
+  EXPECT_EQ(ReadEpisode(dir, false).objects.at(0).state, ObjectState::kUnchanged);
+  std::string text = ReadFileToString(dir + "/episode.json");
+  const std::string unchanged = "\"unchanged\"";
+  text.replace(text.find(unchanged), unchanged.size(), "\"unobserved\"");
+  WriteFileAtomically(dir + "/episode.json", text);
+  EXPECT_THAT([&] { ReadEpisode(dir, false); },
+              ::testing::ThrowsMessage<InputError>(::testing::AllOf(::testing::HasSubstr("$.objects[0].state"),
+                                                                   ::testing::HasSubstr("not a truth state"))));
+  fs::remove_all(dir);
+}
+
 TEST(EpisodeOptions, PresetsLoadAndUnknownOnesAreNamed) {
   for (const char* preset : {"small", "medium", "paper"}) {
     EXPECT_NO_THROW(LoadEpisodeOptions("configs/sim.yaml", preset)) << preset;

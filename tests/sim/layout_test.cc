@@ -146,6 +146,7 @@ TEST_F(LayoutTest, DefaultOptionsGiveTenObjectsInEachState) {
   EXPECT_EQ(counts[ObjectState::kMoved], 10);
   EXPECT_EQ(counts[ObjectState::kRemoved], 10);
   EXPECT_EQ(counts[ObjectState::kAdded], 10);
+  EXPECT_EQ(counts.count(ObjectState::kUnobserved), 0u);  // the layouts say what happened to each object
 
   const auto initial = ByUid(pair.initial), modified = ByUid(pair.modified);
   std::set<std::pair<int, int>> identities;
