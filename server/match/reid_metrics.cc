@@ -69,12 +69,12 @@ std::map<int64_t, int> DetectionOfUid(const std::vector<int64_t>& identities,
   return detection_of_uid;
 }
 
-// Whether a change's state fits the sides it has: a pair is unchanged or moved, an object of A alone removed,
-// an object of B alone added.
+// Whether a change's state fits the sides it has: a pair is unchanged or moved, an object of A alone removed
+// or unobserved, an object of B alone added or unobserved.
 bool StateFitsIndices(const ObjectChange& c) {
   if (c.index_a >= 0 && c.index_b >= 0) return c.state == ObjectState::kUnchanged || c.state == ObjectState::kMoved;
-  if (c.index_a >= 0) return c.state == ObjectState::kRemoved;
-  return c.index_b >= 0 && c.state == ObjectState::kAdded;
+  if (c.index_a >= 0) return c.state == ObjectState::kRemoved || c.state == ObjectState::kUnobserved;
+  return c.index_b >= 0 && (c.state == ObjectState::kAdded || c.state == ObjectState::kUnobserved);
 }
 
 // The predicted state of each detection of A and of B from `changes`, checked to cover each exactly once.
@@ -147,6 +147,9 @@ EpisodeIndex IndexEpisode(const ReidEpisode& episode) {
         "EvaluateEpisode: truth[" + std::to_string(t) + "] (uid " + std::to_string(object.uid) + ")";
     if (object.uid < 0) throw InputError(where + ": uid must be >= 0");
     if (!index.truth.emplace(object.uid, &object).second) throw InputError(where + ": uid repeats");
+    if (object.state == ObjectState::kUnobserved) {
+      throw InputError(where + ": unobserved is not a ground-truth state (the truth says what happened)");
+    }
     if ((object.observed_a && !InLayoutA(object.state)) || (object.observed_b && !InLayoutB(object.state))) {
       throw InputError(where + ": " + ObjectStateName(object.state) + " but observed by the other tour");
     }

@@ -24,7 +24,8 @@
 //   predicted; accuracy = TP / (TP + FP + FN), precision = TP / (TP + FP), recall = TP / (TP + FN).
 // Change-state accuracy: the fraction of detections whose predicted state (ObjectChange of ClassifyChanges)
 //   is their ground-truth state, over the B detections with a uid (states unchanged, moved, added) and the A
-//   detections of removed objects (an object in both layouts is counted once, on the B side).
+//   detections of removed objects (an object in both layouts is counted once, on the B side); a detection
+//   predicted unobserved is wrong, since the ground truth always says what happened.
 // Alignment: success is 1 when AlignmentResult::ok else 0; the yaw error (degrees) and translation error
 //   (metres) of CompareTransforms against the generator's b_from_a over the successful episodes.
 //
@@ -78,7 +79,8 @@ struct IdentityTruth {
 std::vector<int64_t> AssignIdentities(const std::vector<Detection>& detections, const std::vector<IdentityTruth>& truth,
                                       const IdentityOptions& options);
 
-// Ground truth of one object of the episode. It is in layout A unless added, in layout B unless removed.
+// Ground truth of one object of the episode. It is in layout A unless added, in layout B unless removed;
+// its state is never unobserved.
 struct TruthObject {
   int64_t uid = 0;
   ObjectState state = ObjectState::kUnchanged;
@@ -141,10 +143,11 @@ struct EpisodeMetrics {
 };
 
 // The metrics of one episode as defined at the top of this file. Throws InputError, naming what is wrong,
-// for a repeated or negative truth uid, an object observed by a tour of a layout it is not in, an identity
-// that is neither -1 nor the uid of an object of that layout or that repeats, a MatchResult that is not
-// valid for the detections, or changes that do not give every detection exactly one state consistent with
-// its side (pairs unchanged or moved, A alone removed, B alone added).
+// for a repeated or negative truth uid, an unobserved truth state, an object observed by a tour of a layout
+// it is not in, an identity that is neither -1 nor the uid of an object of that layout or that repeats, a
+// MatchResult that is not valid for the detections, or changes that do not give every detection exactly
+// one state consistent with its side (pairs unchanged or moved, A alone removed or unobserved, B alone
+// added or unobserved).
 EpisodeMetrics EvaluateEpisode(const ReidEpisode& episode);
 
 // A metric over episodes: the mean of its defined per-episode values and the standard error of that mean,

@@ -236,8 +236,8 @@ int EvalTables(const TablesArgs& args) {
                                           {ReidMetric::kJointPrecision, ReidGroup::kAll},
                                           {ReidMetric::kJointRecall, ReidGroup::kAll}};
   std::vector<ReidColumn> states;
-  for (ReidGroup g : {ReidGroup::kAll, ReidGroup::kUnchanged, ReidGroup::kMoved, ReidGroup::kAdded, ReidGroup::kRemoved}) {
-    states.push_back({ReidMetric::kStateAccuracy, g});
+  for (int g = 0; g < match::kNumReidGroups; ++g) {
+    states.push_back({ReidMetric::kStateAccuracy, static_cast<ReidGroup>(g)});
   }
   for (ReidMetric m : {ReidMetric::kAlignmentSuccess, ReidMetric::kYawErrorDeg, ReidMetric::kTranslationErrorM}) {
     states.push_back({m, ReidGroup::kAll});

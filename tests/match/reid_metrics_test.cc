@@ -4,6 +4,7 @@
 #include <cmath>
 #include <functional>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -191,6 +192,23 @@ TEST(EvaluateEpisodeTest, RejectsInconsistentInputs) {
   episode = HandEpisode();
   episode.changes[0].state = ObjectState::kAdded;
   ExpectEvaluateFails(episode, "changes[0]: state added does not fit its indices");
+  episode = HandEpisode();
+  episode.changes[0].state = ObjectState::kUnobserved;  // a pair: both tours saw it
+  ExpectEvaluateFails(episode, "changes[0]: state unobserved does not fit its indices");
+  episode = HandEpisode();
+  episode.truth[0].state = ObjectState::kUnobserved;
+  ExpectEvaluateFails(episode, "truth[0] (uid 1): unobserved is not a ground-truth state");
+}
+
+TEST(EvaluateEpisodeTest, AnUnobservedPredictionOfOneSideIsAWrongState) {
+  // A2 (removed) said unobserved, B2 (added) too: of the five counted detections B1 and B3 stay right.
+  ReidEpisode episode = HandEpisode();
+  episode.changes[3].state = ObjectState::kUnobserved;
+  episode.changes[5].state = ObjectState::kUnobserved;
+  const EpisodeMetrics m = EvaluateEpisode(episode);
+  ExpectValues(m, ReidMetric::kStateAccuracy, {0.4, 1.0, 0.5, 0.0, 0.0, kNaN});
+  // The other metrics do not look at the states.
+  ExpectValues(m, ReidMetric::kMatchingAccuracy, {0.5, 1.0, 0.0, 1.0, kNaN, kNaN});
 }
 
 TEST(ReidAccumulatorTest, MeanAndStandardErrorOverEpisodesWithAValue) {
@@ -238,6 +256,16 @@ TEST(ReidAccumulatorTest, BriefReportListsEveryMetricAndGroup) {
   // Two equal episodes: rank@1 over all is 50.00 with a standard error of 0.
   EXPECT_THAT(report, HasSubstr("50.00 ± 0.00"));
   EXPECT_THAT(report, HasSubstr("1.000 ± 0.000"));  // the yaw error, in degrees
+  // The unobserved column closes the table, empty ("-") since no ground-truth object is unobserved; the
+  // removed column before it keeps its figures.
+  std::istringstream lines(report);
+  std::string line, header, state_row;
+  while (std::getline(lines, line)) {
+    if (line.rfind("metric ", 0) == 0) header = line;
+    if (line.rfind("state_acc ", 0) == 0) state_row = line;
+  }
+  EXPECT_THAT(header, ::testing::EndsWith("removed           unobserved"));
+  EXPECT_THAT(state_row, ::testing::EndsWith("100.00 ± 0.00     -"));
 
   const std::vector<ReidColumn> matching = MatchingTableColumns(), joint = JointTableColumns();
   EXPECT_EQ(matching.size(), 13u);

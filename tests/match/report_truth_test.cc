@@ -1,5 +1,7 @@
 #include "server/match/tools/report_truth.h"
 
+#include <cmath>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -73,6 +75,23 @@ TEST(ReportTruthTest, PairsObjectsByPlaceAndCountsAgreement) {
   EXPECT_DOUBLE_EQ(agreement.Fraction(), 0.5);
   EXPECT_DOUBLE_EQ(agreement.FractionByState()[static_cast<size_t>(ObjectState::kMoved)], 0.0);
   EXPECT_THAT(agreement.Table(), ::testing::HasSubstr("agreement: 2 of 4 observed objects"));
+  // Per true state in the order of ObjectState; unobserved, which no truth has, is NaN and not printed.
+  EXPECT_TRUE(std::isnan(agreement.FractionByState()[static_cast<size_t>(ObjectState::kUnobserved)]));
+  EXPECT_THAT(agreement.Table(),
+              ::testing::HasSubstr("; unchanged 100%; moved 0%; added 0%; removed 100%; 1 reported objects"));
+}
+
+TEST(ReportTruthTest, AnUnobservedReportDisagreesWithEveryTruth) {
+  const sim::Episode episode = SmallEpisode();
+  const Box3 moved = BoxAt(5, 5);
+  proto::ChangeReport report;
+  report.objects = {Change(11, ObjectState::kUnobserved, nullptr, &moved)};
+  const ReportAgreement agreement = CompareReportWithTruth(report, episode);
+  ASSERT_EQ(agreement.rows.size(), 4u);
+  EXPECT_TRUE(agreement.rows[1].found);
+  EXPECT_EQ(agreement.rows[1].reported, ObjectState::kUnobserved);
+  EXPECT_FALSE(agreement.rows[1].agrees);
+  EXPECT_THAT(agreement.Table(), ::testing::ContainsRegex("moved +\\| 11 +unobserved"));
 }
 
 }  // namespace
