@@ -25,7 +25,11 @@ void ObjectHistory::Apply(const proto::ChangeReport& report, const Yaw3d& env_fr
       record.now_tour = report.tour_a;
     }
     if (change.state == ObjectState::kRemoved) record.present = false;
-    if (change.state != ObjectState::kUnchanged || first_sighting) {
+    // Moved, added and removed change the object, becoming or ending unobserved changes what is known of it;
+    // unchanged, and unobserved again, keep its last change.
+    const bool unobserved = change.state == ObjectState::kUnobserved;
+    const bool object_changed = change.state != ObjectState::kUnchanged && !unobserved;
+    if (first_sighting || object_changed || unobserved != (record.state == ObjectState::kUnobserved)) {
       record.state = change.state;
       record.changed_tour = report.tour_b;
       record.changed_order = applied_;

@@ -1,6 +1,8 @@
 // The identities of one environment's objects across its tours, and the answers to "where did X go":
 // per uid, where it is (or was last seen), where it was before its last move, and when it last changed.
-// Rebuilt on start by applying the stored change reports in tour order.
+// An object reported unobserved (a tour did not see its place) stays present at its last box with the
+// state unobserved, until a tour sees it again or its place empty. Rebuilt on start by applying the stored
+// change reports in tour order.
 #pragma once
 
 #include <cstdint>
@@ -18,7 +20,9 @@ namespace smnet::service {
 class ObjectHistory {
  public:
   // Applies the change report of the environment's next done tour. `env_from_b` maps that tour's frame to
-  // the environment frame (the frame of its first tour); boxes are kept in the environment frame.
+  // the environment frame (the frame of its first tour); boxes are kept in the environment frame. An object
+  // changes when it is first seen, moved, added or removed, and when it becomes or stops being unobserved;
+  // unchanged, or unobserved again, keeps its last change.
   void Apply(const proto::ChangeReport& report, const Yaw3d& env_from_b);
 
   // Largest uid seen so far (0 when none).

@@ -1,5 +1,5 @@
 smnet_add_test(smnet_service_test
-  SOURCES service_test.cc
+  SOURCES object_history_test.cc service_test.cc
   LINKS smnet_service)
 
 # smnet-server as its own process with the shipped models, driven over loopback DDS. Its episode's report
