@@ -42,7 +42,7 @@ agreement=(--min-agreement "${DEMO_MIN_AGREEMENT:-0}")
 "$bin/smnet-eval" changes --episode "$episode" --report "$out/report.json" "${agreement[@]}" | tee "$out/agreement.txt"
 
 cli report home --png "$out/changes.png" --points "$episode/b"
-echo "== picture: $out/changes.png (added red, removed orange, moved green, unchanged blue)"
+echo "== picture: $out/changes.png (added red, removed orange, moved green, unchanged blue, unobserved grey)"
 
 label=$(awk '$3 == "moved" { print $2; exit }' "$out/report-b.txt")
 if [ -n "$label" ]; then

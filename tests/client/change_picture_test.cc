@@ -49,6 +49,29 @@ TEST(ChangePictureTest, BoxesHaveTheirStateColours) {
   EXPECT_NE(StateColor(ObjectState::kAdded), StateColor(ObjectState::kRemoved));
 }
 
+TEST(ChangePictureTest, UnobservedObjectsAreMidGrey) {
+  EXPECT_EQ(StateColor(ObjectState::kUnobserved), Rgb(128, 128, 128));
+  for (int s = 0; s < kNumObjectStates; ++s) {
+    const ObjectState state = static_cast<ObjectState>(s);
+    if (state != ObjectState::kUnobserved) {
+      EXPECT_NE(StateColor(state), StateColor(ObjectState::kUnobserved)) << ObjectStateName(state);
+    }
+  }
+  proto::ChangeReport report = FourStatesReport();
+  // One only tour_a saw (its box carried into tour_b's frame) and one only tour_b saw.
+  proto::ObjectChange seen_by_a = MakeChange(5, "plant", ObjectState::kUnobserved, {7, 1, 0.5}, {});
+  seen_by_a.has_after = false;
+  proto::ObjectChange seen_by_b = MakeChange(6, "plant", ObjectState::kUnobserved, {}, {10, 1, 0.5});
+  seen_by_b.has_before = false;
+  report.objects.push_back(seen_by_a);
+  report.objects.push_back(seen_by_b);
+  const ChangePicture picture = DrawChangePicture(report, PointCloud());
+  const auto color_at = [&](const Eigen::Vector2i& p) { return picture.image.At(p.x(), p.y()); };
+  EXPECT_EQ(color_at(LeftEdge(picture, {7, 1, 0})), Rgb(128, 128, 128));
+  EXPECT_EQ(color_at(LeftEdge(picture, {10, 1, 0})), Rgb(128, 128, 128));
+  EXPECT_EQ(color_at(LeftEdge(picture, {1, 1, 0})), StateColor(ObjectState::kUnchanged));
+}
+
 TEST(ChangePictureTest, PointsAreGreyAndDarkerHigher) {
   PointCloud points;
   points.Add(Eigen::Vector3f(2.0f, 2.5f, 0.0f), Rgb(255, 0, 0));

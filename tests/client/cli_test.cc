@@ -219,6 +219,39 @@ TEST_F(CliServerTest, QueryPrintsTheServersErrorText) {
   EXPECT_THAT(run.out, HasSubstr("monday"));
 }
 
+TEST_F(CliServerTest, PrintsUnobservedObjectsInReportsAndQueries) {
+  const testing::ScratchDir dir("cli_unobserved");
+  const std::string walk = WriteWalk(dir);
+  proto::ObjectChange lamp = testing::MakeChange(6, "lamp", ObjectState::kUnobserved, {4.0, 2.0, 0.5}, {});
+  lamp.has_after = false;
+  behaviour_.objects.push_back(lamp);
+  FakeServer server(bus_, behaviour_, [](FakeServer& fake, const proto::ObjectQuery& query) {
+    proto::ObjectQueryReply reply;
+    reply.client = query.client;
+    reply.correlation_id = query.correlation_id;
+    reply.ok = true;
+    proto::ObjectLocation where;
+    where.uid = 6;
+    where.label = "lamp";
+    where.state = ObjectState::kUnobserved;
+    where.present = true;
+    where.now = testing::UnitBox(Eigen::Vector3d(4.0, 2.0, 0.5));
+    where.now_tour = "monday";
+    where.changed_tour = "tuesday";
+    reply.objects.push_back(where);
+    fake.Reply(reply);
+  });
+  CliRun run = RunSmnet(Concat({"upload", env_, "tuesday", walk}, BusArgs(10.0)));
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("3 objects, 1 moved, 1 added, 1 unobserved"));
+  EXPECT_THAT(run.out, ::testing::ContainsRegex("6 +lamp +unobserved +4\\.00 2\\.00 0\\.50 +- "));
+  run = RunSmnet(Concat({"query", env_, "lamp"}, BusArgs(10.0)));
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("unobserved"));
+  EXPECT_THAT(run.out, HasSubstr("4.00 2.00 0.50"));
+  EXPECT_THAT(run.out, ::testing::Not(HasSubstr("(gone)")));
+}
+
 TEST_F(CliServerTest, ReportWatchAndStatusReadWhatTheServerPublished) {
   const testing::ScratchDir dir("cli_report");
   const std::string walk = WriteWalk(dir);
