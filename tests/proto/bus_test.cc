@@ -158,6 +158,40 @@ TEST_F(BusTest, ChangeReportRoundTrips) {
   }
 }
 
+TEST_F(BusTest, EveryObjectStateRoundTripsThroughTheIdl) {
+  // Unobserved, the last IDL enumerator, and every other state survive the C sample conversion and Cyclone.
+  ChangeReport report;
+  report.environment = env_;
+  report.tour_b = "tuesday";
+  ObjectQueryReply reply;
+  reply.client = UniqueName("client");
+  reply.correlation_id = 44;
+  reply.ok = true;
+  for (int s = 0; s < kNumObjectStates; ++s) {
+    ObjectChange change;
+    change.uid = 200 + s;
+    change.label = "lamp";
+    change.state = static_cast<ObjectState>(s);
+    change.has_before = true;
+    change.before = MakeBox(s);
+    report.objects.push_back(change);
+    ObjectLocation location;
+    location.uid = 200 + s;
+    location.label = "lamp";
+    location.state = static_cast<ObjectState>(s);
+    reply.objects.push_back(location);
+  }
+  const ChangeReport got_report = RoundTrip(bus_, report);
+  const ObjectQueryReply got_reply = RoundTrip(bus_, reply);
+  ASSERT_EQ(got_report.objects.size(), static_cast<size_t>(kNumObjectStates));
+  ASSERT_EQ(got_reply.objects.size(), static_cast<size_t>(kNumObjectStates));
+  for (int s = 0; s < kNumObjectStates; ++s) {
+    EXPECT_EQ(got_report.objects[s].state, static_cast<ObjectState>(s)) << ObjectStateName(static_cast<ObjectState>(s));
+    EXPECT_EQ(got_reply.objects[s].state, static_cast<ObjectState>(s)) << ObjectStateName(static_cast<ObjectState>(s));
+  }
+  EXPECT_EQ(got_report.objects.back().state, ObjectState::kUnobserved);
+}
+
 TEST_F(BusTest, ObjectQueryRoundTrips) {
   ObjectQuery query;
   query.client = UniqueName("client");
