@@ -24,7 +24,8 @@
 //   predicted; accuracy = TP / (TP + FP + FN), precision = TP / (TP + FP), recall = TP / (TP + FN).
 // Change-state accuracy: the fraction of detections whose predicted state (ObjectChange of ClassifyChanges)
 //   is their ground-truth state, over the B detections with a uid (states unchanged, moved, added) and the A
-//   detections of removed objects (an object in both layouts is counted once, on the B side).
+//   detections of removed objects (an object in both layouts is counted once, on the B side); a detection
+//   predicted unobserved is wrong, since the ground truth always says what happened.
 // Alignment: success is 1 when AlignmentResult::ok else 0; the yaw error (degrees) and translation error
 //   (metres) of CompareTransforms against the generator's b_from_a over the successful episodes.
 //
@@ -33,7 +34,8 @@
 // the detection counted (change states), of the tuple (joint metrics: a ground-truth tuple's object's state;
 // a predicted tuple's B identity, or its A identity when B is null or a false positive; a tuple of false
 // positives only is in no group). The alignment metrics have only the "all" group. A value with nothing to
-// be computed over (no query, no tuple, no object of that state) is NaN and left out of the mean.
+// be computed over (no query, no tuple, no object of that state) is NaN and left out of the mean; so is
+// every value of the unobserved group, since no ground-truth object is unobserved.
 #pragma once
 
 #include <array>
@@ -77,10 +79,11 @@ struct IdentityTruth {
 std::vector<int64_t> AssignIdentities(const std::vector<Detection>& detections, const std::vector<IdentityTruth>& truth,
                                       const IdentityOptions& options);
 
-// Ground truth of one object of the episode. It is in layout A unless added, in layout B unless removed.
+// Ground truth of one object of the episode. It is in layout A unless added, in layout B unless removed;
+// its state is never unobserved.
 struct TruthObject {
   int64_t uid = 0;
-  ChangeState state = ChangeState::kUnchanged;
+  ObjectState state = ObjectState::kUnchanged;
   // Whether each tour observed it (the generator's observed flags; false when not in that layout).
   bool observed_a = false;
   bool observed_b = false;
@@ -123,11 +126,12 @@ const char* ReidMetricName(ReidMetric metric);
 // True for the fractions in [0, 1] (shown in percent), false for the errors in degrees and metres.
 bool IsRate(ReidMetric metric);
 
-enum class ReidGroup : uint8_t { kAll, kUnchanged, kMoved, kAdded, kRemoved };
-constexpr int kNumReidGroups = 5;
+// "all", then one group per object state in the order of ObjectState.
+enum class ReidGroup : uint8_t { kAll, kUnchanged, kMoved, kAdded, kRemoved, kUnobserved };
+constexpr int kNumReidGroups = 1 + kNumObjectStates;
 // "all", then the state names.
 const char* ReidGroupName(ReidGroup group);
-ReidGroup GroupOf(ChangeState state);
+ReidGroup GroupOf(ObjectState state);
 
 // The metrics of one episode, each over all objects and per group; NaN where undefined.
 struct EpisodeMetrics {
@@ -139,10 +143,11 @@ struct EpisodeMetrics {
 };
 
 // The metrics of one episode as defined at the top of this file. Throws InputError, naming what is wrong,
-// for a repeated or negative truth uid, an object observed by a tour of a layout it is not in, an identity
-// that is neither -1 nor the uid of an object of that layout or that repeats, a MatchResult that is not
-// valid for the detections, or changes that do not give every detection exactly one state consistent with
-// its side (pairs unchanged or moved, A alone removed, B alone added).
+// for a repeated or negative truth uid, an unobserved truth state, an object observed by a tour of a layout
+// it is not in, an identity that is neither -1 nor the uid of an object of that layout or that repeats, a
+// MatchResult that is not valid for the detections, or changes that do not give every detection exactly
+// one state consistent with its side (pairs unchanged or moved, A alone removed or unobserved, B alone
+// added or unobserved).
 EpisodeMetrics EvaluateEpisode(const ReidEpisode& episode);
 
 // A metric over episodes: the mean of its defined per-episode values and the standard error of that mean,

@@ -12,7 +12,7 @@ void ObjectHistory::Apply(const proto::ChangeReport& report, const Yaw3d& env_fr
     const bool first_sighting = record.label.empty();
     record.label = change.label;
     if (change.has_after) {
-      if (change.state == proto::ObjectState::kMoved && !first_sighting) {
+      if (change.state == ObjectState::kMoved && !first_sighting) {
         record.has_was = true;
         record.was = record.now;
         record.was_tour = record.now_tour;
@@ -24,8 +24,12 @@ void ObjectHistory::Apply(const proto::ChangeReport& report, const Yaw3d& env_fr
       record.now = env_from_b.Apply(change.before);
       record.now_tour = report.tour_a;
     }
-    if (change.state == proto::ObjectState::kRemoved) record.present = false;
-    if (change.state != proto::ObjectState::kUnchanged || first_sighting) {
+    if (change.state == ObjectState::kRemoved) record.present = false;
+    // Moved, added and removed change the object, becoming or ending unobserved changes what is known of it;
+    // unchanged, and unobserved again, keep its last change.
+    const bool unobserved = change.state == ObjectState::kUnobserved;
+    const bool object_changed = change.state != ObjectState::kUnchanged && !unobserved;
+    if (first_sighting || object_changed || unobserved != (record.state == ObjectState::kUnobserved)) {
       record.state = change.state;
       record.changed_tour = report.tour_b;
       record.changed_order = applied_;

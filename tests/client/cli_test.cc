@@ -153,8 +153,8 @@ class CliServerTest : public ::testing::Test {
   CliServerTest() {
     behaviour_.tour_a = "monday";
     behaviour_.objects.push_back(
-        testing::MakeChange(4, "chair", proto::ObjectState::kMoved, {2.0, 0.0, 0.5}, {2.0, 1.5, 0.5}));
-    behaviour_.objects.push_back(testing::MakeChange(5, "bed", proto::ObjectState::kAdded, {}, {3.0, -1.0, 0.5}));
+        testing::MakeChange(4, "chair", ObjectState::kMoved, {2.0, 0.0, 0.5}, {2.0, 1.5, 0.5}));
+    behaviour_.objects.push_back(testing::MakeChange(5, "bed", ObjectState::kAdded, {}, {3.0, -1.0, 0.5}));
   }
 
   // A short walk: three frames looking along +x, 0.3 m apart.
@@ -200,7 +200,7 @@ TEST_F(CliServerTest, QueryPrintsTheServersErrorText) {
     proto::ObjectLocation chair;
     chair.uid = 4;
     chair.label = query.label;
-    chair.state = proto::ObjectState::kMoved;
+    chair.state = ObjectState::kMoved;
     chair.now = testing::UnitBox(Eigen::Vector3d(2.0, 1.5, 0.5));
     chair.now_tour = "tuesday";
     chair.has_was = true;
@@ -217,6 +217,39 @@ TEST_F(CliServerTest, QueryPrintsTheServersErrorText) {
   ASSERT_EQ(run.status, 0) << run.err;
   EXPECT_THAT(run.out, HasSubstr("2.00 1.50 0.50"));
   EXPECT_THAT(run.out, HasSubstr("monday"));
+}
+
+TEST_F(CliServerTest, PrintsUnobservedObjectsInReportsAndQueries) {
+  const testing::ScratchDir dir("cli_unobserved");
+  const std::string walk = WriteWalk(dir);
+  proto::ObjectChange lamp = testing::MakeChange(6, "lamp", ObjectState::kUnobserved, {4.0, 2.0, 0.5}, {});
+  lamp.has_after = false;
+  behaviour_.objects.push_back(lamp);
+  FakeServer server(bus_, behaviour_, [](FakeServer& fake, const proto::ObjectQuery& query) {
+    proto::ObjectQueryReply reply;
+    reply.client = query.client;
+    reply.correlation_id = query.correlation_id;
+    reply.ok = true;
+    proto::ObjectLocation where;
+    where.uid = 6;
+    where.label = "lamp";
+    where.state = ObjectState::kUnobserved;
+    where.present = true;
+    where.now = testing::UnitBox(Eigen::Vector3d(4.0, 2.0, 0.5));
+    where.now_tour = "monday";
+    where.changed_tour = "tuesday";
+    reply.objects.push_back(where);
+    fake.Reply(reply);
+  });
+  CliRun run = RunSmnet(Concat({"upload", env_, "tuesday", walk}, BusArgs(10.0)));
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("3 objects, 1 moved, 1 added, 1 unobserved"));
+  EXPECT_THAT(run.out, ::testing::ContainsRegex("6 +lamp +unobserved +4\\.00 2\\.00 0\\.50 +- "));
+  run = RunSmnet(Concat({"query", env_, "lamp"}, BusArgs(10.0)));
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("unobserved"));
+  EXPECT_THAT(run.out, HasSubstr("4.00 2.00 0.50"));
+  EXPECT_THAT(run.out, ::testing::Not(HasSubstr("(gone)")));
 }
 
 TEST_F(CliServerTest, ReportWatchAndStatusReadWhatTheServerPublished) {
@@ -246,8 +279,8 @@ TEST_F(CliServerTest, ReportWatchAndStatusReadWhatTheServerPublished) {
   for (int y = 0; y < picture.height; ++y) {
     for (int x = 0; x < picture.width; ++x) {
       const Rgb c = picture.At(x, y);
-      moved += c == StateColor(proto::ObjectState::kMoved);
-      added += c == StateColor(proto::ObjectState::kAdded);
+      moved += c == StateColor(ObjectState::kMoved);
+      added += c == StateColor(ObjectState::kAdded);
       grey += c[0] == c[1] && c[1] == c[2] && c[0] < 255;
     }
   }
