@@ -29,12 +29,19 @@ sim::Episode SmallEpisode() {
     truth.box_b = b;
     truth.observed_a = in_a;
     truth.observed_b = in_b;
+    truth.has_place_seen = true;
+    truth.place_seen_in_b = in_a;
+    truth.place_seen_in_a = in_b;
     episode.objects.push_back(truth);
   };
   add(1, ObjectState::kUnchanged, true, true, BoxAt(0, 0), episode.b_from_a.Apply(BoxAt(0, 0)));
   add(2, ObjectState::kMoved, true, true, BoxAt(3, 0), BoxAt(5, 5));
   add(3, ObjectState::kRemoved, true, false, BoxAt(0, 4), Box3());
   add(4, ObjectState::kAdded, false, true, Box3(), BoxAt(-5, -5));
+  // Object 6 stayed where tour B never looked, so B did not observe it either.
+  add(6, ObjectState::kUnchanged, true, true, BoxAt(-4, 2), episode.b_from_a.Apply(BoxAt(-4, 2)));
+  episode.objects.back().observed_b = false;
+  episode.objects.back().place_seen_in_b = false;
   sim::ObjectTruth unseen;
   unseen.uid = 5;
   unseen.box_a = BoxAt(9, 9);
@@ -53,45 +60,80 @@ proto::ObjectChange Change(uint64_t uid, ObjectState state, const Box3* before, 
   return change;
 }
 
-TEST(ReportTruthTest, PairsObjectsByPlaceAndCountsAgreement) {
+TEST(ReportTruthTest, PairsObjectsByPlaceAndScoresStateAndIdentity) {
   const sim::Episode episode = SmallEpisode();
-  const Box3 unchanged = episode.b_from_a.Apply(BoxAt(0, 0)), moved = BoxAt(5, 5);
-  const Box3 removed = episode.b_from_a.Apply(BoxAt(0, 4)), spurious = BoxAt(20, 20);
+  const Box3 unchanged = episode.b_from_a.Apply(BoxAt(0, 0)), moved_from = episode.b_from_a.Apply(BoxAt(3, 0));
+  const Box3 moved_to = BoxAt(5, 5), removed = episode.b_from_a.Apply(BoxAt(0, 4)), spurious = BoxAt(20, 20);
+  const Box3 unseen = episode.b_from_a.Apply(BoxAt(-4, 2));
   proto::ChangeReport report;
   report.objects = {Change(10, ObjectState::kUnchanged, &unchanged, &unchanged),
-                    Change(11, ObjectState::kAdded, nullptr, &moved),  // a moved object reported as added
+                    Change(11, ObjectState::kMoved, &moved_from, &moved_to),
                     Change(12, ObjectState::kRemoved, &removed, nullptr),
-                    Change(13, ObjectState::kAdded, nullptr, &spurious)};
+                    Change(13, ObjectState::kAdded, nullptr, &spurious),
+                    Change(14, ObjectState::kUnobserved, &unseen, nullptr)};
   const ReportAgreement agreement = CompareReportWithTruth(report, episode);
-  ASSERT_EQ(agreement.rows.size(), 4u);  // the unseen object is left out
+  ASSERT_EQ(agreement.rows.size(), 5u);  // the object neither tour observed is left out
   EXPECT_EQ(agreement.rows[0].uid, 10u);
   EXPECT_TRUE(agreement.rows[0].agrees);
-  EXPECT_TRUE(agreement.rows[1].found);
-  EXPECT_FALSE(agreement.rows[1].agrees);
+  EXPECT_TRUE(agreement.rows[1].agrees);  // moved, from its place in A to its place in B
   EXPECT_TRUE(agreement.rows[2].agrees);
-  EXPECT_FALSE(agreement.rows[3].found);
-  EXPECT_EQ(agreement.unpaired_report_objects, 1);
-  EXPECT_EQ(agreement.num_agree(), 2);
-  EXPECT_DOUBLE_EQ(agreement.Fraction(), 0.5);
-  EXPECT_DOUBLE_EQ(agreement.FractionByState()[static_cast<size_t>(ObjectState::kMoved)], 0.0);
-  EXPECT_THAT(agreement.Table(), ::testing::HasSubstr("agreement: 2 of 4 observed objects"));
-  // Per true state in the order of ObjectState; unobserved, which no truth has, is NaN and not printed.
-  EXPECT_TRUE(std::isnan(agreement.FractionByState()[static_cast<size_t>(ObjectState::kUnobserved)]));
-  EXPECT_THAT(agreement.Table(),
-              ::testing::HasSubstr("; unchanged 100%; moved 0%; added 0%; removed 100%; 1 reported objects"));
+  EXPECT_FALSE(agreement.rows[3].found);  // the added object was not reported
+  EXPECT_TRUE(agreement.rows[4].unobserved_right);
+  EXPECT_TRUE(agreement.rows[4].agrees);
+  EXPECT_EQ(agreement.num_phantoms(), 1);
+  EXPECT_TRUE(agreement.reported[3].phantom);
+  EXPECT_EQ(agreement.num_agree(), 4);
+  EXPECT_DOUBLE_EQ(agreement.Fraction(), 0.8);
+  EXPECT_DOUBLE_EQ(agreement.FractionByState()[static_cast<size_t>(ObjectState::kAdded)], 0.0);
+  EXPECT_DOUBLE_EQ(agreement.FractionByState()[static_cast<size_t>(ObjectState::kUnobserved)], 1.0);
+  EXPECT_THAT(agreement.Table(), ::testing::HasSubstr("agreement: 4 of 5 observed objects"));
+  EXPECT_THAT(agreement.Table(), ::testing::HasSubstr("1 of 5 reported objects match no true object"));
 }
 
-TEST(ReportTruthTest, AnUnobservedReportDisagreesWithEveryTruth) {
+TEST(ReportTruthTest, AMoveNeedsBothPlacesAndUnobservedIsRightOnlyWhereThePlaceWasNotSeen) {
   const sim::Episode episode = SmallEpisode();
-  const Box3 moved = BoxAt(5, 5);
+  const Box3 moved_to = BoxAt(5, 5), wrong_from = BoxAt(-20, 3), unchanged = episode.b_from_a.Apply(BoxAt(0, 0));
   proto::ChangeReport report;
-  report.objects = {Change(11, ObjectState::kUnobserved, nullptr, &moved)};
-  const ReportAgreement agreement = CompareReportWithTruth(report, episode);
-  ASSERT_EQ(agreement.rows.size(), 4u);
+  report.objects = {Change(11, ObjectState::kAdded, nullptr, &moved_to),  // a moved object reported as added
+                    Change(10, ObjectState::kUnobserved, nullptr, &unchanged)};
+  ReportAgreement agreement = CompareReportWithTruth(report, episode);
   EXPECT_TRUE(agreement.rows[1].found);
-  EXPECT_EQ(agreement.rows[1].reported, ObjectState::kUnobserved);
   EXPECT_FALSE(agreement.rows[1].agrees);
-  EXPECT_THAT(agreement.Table(), ::testing::ContainsRegex("moved +\\| 11 +unobserved"));
+  EXPECT_FALSE(agreement.rows[0].agrees);  // B saw object 1's place: unobserved is wrong there
+  report.objects = {Change(11, ObjectState::kMoved, &wrong_from, &moved_to)};  // paired with another object of A
+  agreement = CompareReportWithTruth(report, episode);
+  EXPECT_TRUE(agreement.rows[1].found);
+  EXPECT_FALSE(agreement.rows[1].agrees);
+}
+
+TEST(ChangeScoreTest, AccuracyPrecisionRecallPhantomsAndReliability) {
+  const sim::Episode episode = SmallEpisode();
+  const Box3 unchanged = episode.b_from_a.Apply(BoxAt(0, 0)), removed = episode.b_from_a.Apply(BoxAt(0, 4));
+  const Box3 spurious = BoxAt(20, 20);
+  proto::ChangeReport report;
+  report.objects = {Change(10, ObjectState::kUnchanged, &unchanged, &unchanged),
+                    Change(12, ObjectState::kUnchanged, &removed, &removed),  // wrong: it was removed
+                    Change(13, ObjectState::kAdded, nullptr, &spurious)};
+  report.objects[0].confidence = 0.95;
+  report.objects[1].confidence = 0.95;
+  report.objects[2].confidence = 0.35;
+  ChangeScore score;
+  score.Add(CompareReportWithTruth(report, episode));
+  EXPECT_EQ(score.episodes(), 1);
+  EXPECT_EQ(score.objects(), 5);
+  EXPECT_DOUBLE_EQ(score.Accuracy(), 0.2);
+  EXPECT_DOUBLE_EQ(score.Precision(ObjectState::kUnchanged), 0.5);
+  EXPECT_DOUBLE_EQ(score.Precision(ObjectState::kAdded), 0.0);
+  EXPECT_TRUE(std::isnan(score.Precision(ObjectState::kMoved)));
+  EXPECT_DOUBLE_EQ(score.Recall(ObjectState::kUnchanged), 0.5);  // objects 1 and 6
+  EXPECT_DOUBLE_EQ(score.Recall(ObjectState::kRemoved), 0.0);
+  EXPECT_DOUBLE_EQ(score.PhantomFraction(), 1.0 / 3.0);
+  EXPECT_EQ(score.confidence_counts()[9], 2);
+  EXPECT_EQ(score.confidence_right()[9], 1);
+  // |0.95 - 0.5| for two objects, |0.35 - 0| for one.
+  EXPECT_NEAR(score.CalibrationError(), (2 * 0.45 + 0.35) / 3.0, 1e-12);
+  EXPECT_THAT(score.Markdown("test"), ::testing::HasSubstr("Object-level change accuracy **0.200**"));
+  EXPECT_THAT(score.Json(), ::testing::HasSubstr("\"format\": \"smnet.change_score\""));
 }
 
 }  // namespace

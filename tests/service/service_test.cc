@@ -139,7 +139,7 @@ class ServiceTest : public ::testing::Test {
     options_.detector_model = "no-model";
     options_.matcher = "blob-matcher";
     options_.status_period_s = 0.0;
-    options_.alignment.seed = 1;
+    options_.change_step.alignment.seed = 1;
   }
   void TearDown() override { fs::remove_all(dir_); }
 

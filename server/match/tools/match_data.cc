@@ -82,10 +82,11 @@ ReidAccumulator Evaluate(const MatchData& data, const std::function<MatchResult(
     std::vector<Box3> boxes_a, boxes_b;
     for (const Detection& d : episode.a) boxes_a.push_back(d.box);
     for (const Detection& d : episode.b) boxes_b.push_back(d.box);
-    reid.alignment = AlignMatchedObjects(episode.a, episode.b, reid.match, step.alignment);
+    const AlignmentResult alignment = AlignMatchedObjects(episode.a, episode.b, reid.match, step.alignment);
     spdlog::debug("{}: {} of {} true pairs matched; {}", episode.id, CountTruePairs(reid.match, episode),
-                  episode.pairs.size(), reid.alignment.BriefReport());
-    reid.changes = ClassifyChanges(boxes_a, boxes_b, reid.match, reid.alignment.b_from_a, step.change);
+                  episode.pairs.size(), alignment.BriefReport());
+    reid.changes = ClassifyChanges(boxes_a, boxes_b, reid.match, alignment.b_from_a, step.change);
+    reid.alignment = alignment;
     accumulator.Add(EvaluateEpisode(reid));
   }
   return accumulator;
