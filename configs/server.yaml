@@ -58,6 +58,7 @@ service:
       present_ratio: 0.5
       max_color_distance: 60
       min_voxels: 8
+      seen_cell_m: 0.1
       seen_margin_m: 0.2
       seen_below_m: 0.15
       min_seen_fraction: 0.3

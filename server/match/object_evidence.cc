@@ -9,6 +9,7 @@ void EvidenceOptions::Check() const {
   CheckOptionPositive("EvidenceOptions", "present_ratio", present_ratio);
   CheckOptionPositive("EvidenceOptions", "max_color_distance", max_color_distance);
   CheckOptionRange("EvidenceOptions", "min_voxels", min_voxels, 1, 100000);
+  CheckOptionRange("EvidenceOptions", "seen_cell_m", seen_cell_m, 0.01, 1.0);
   CheckOptionRange("EvidenceOptions", "seen_margin_m", seen_margin_m, 0.0, 5.0);
   CheckOptionRange("EvidenceOptions", "seen_below_m", seen_below_m, 0.0, 1.0);
   CheckOptionRange("EvidenceOptions", "min_seen_fraction", min_seen_fraction, 0.0, 1.0);
@@ -19,6 +20,7 @@ void ReadOptions(const OptionsNode& node, EvidenceOptions* options) {
   node.Get("present_ratio", &options->present_ratio);
   node.Get("max_color_distance", &options->max_color_distance);
   node.Get("min_voxels", &options->min_voxels);
+  node.Get("seen_cell_m", &options->seen_cell_m);
   node.Get("seen_margin_m", &options->seen_margin_m);
   node.Get("seen_below_m", &options->seen_below_m);
   node.Get("min_seen_fraction", &options->min_seen_fraction);
@@ -46,7 +48,8 @@ PlaceEvidence LookAtPlace(const Box3& own_box, const TourGeometry& own, const Bo
     evidence.color_distance = (mine.mean_rgb - theirs.mean_rgb).norm();
   }
   evidence.seen_fraction = other.FootprintCoverage(other_box, options.seen_margin_m,
-                                                   other_box.ZMin() - options.seen_below_m, other_box.ZMax());
+                                                   other_box.ZMin() - options.seen_below_m, other_box.ZMax(),
+                                                   options.seen_cell_m);
   if (evidence.ratio >= options.present_ratio &&
       evidence.color_distance <= options.max_color_distance) {
     evidence.verdict = PlaceVerdict::kStillThere;

@@ -25,8 +25,9 @@ struct EvidenceOptions {
   // from an earlier tour) is still there when the other tour holds this share of that many at its place.
   int min_voxels = 8;
   // The other tour saw the place when, over the box's footprint grown by seen_margin_m, at least
-  // min_seen_fraction of the 5 cm columns hold a point between seen_below_m under the box's bottom (its
-  // support: the floor, a table) and its top.
+  // min_seen_fraction of the cells of seen_cell_m hold a point between seen_below_m under the box's bottom
+  // (its support: the floor, a table) and its top. The cells are coarser than a scan's point spacing.
+  double seen_cell_m = 0.1;
   double seen_margin_m = 0.2;
   double seen_below_m = 0.15;
   double min_seen_fraction = 0.3;

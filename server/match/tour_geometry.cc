@@ -216,7 +216,8 @@ BoxContents TourGeometry::Contents(const Box3& box, double margin_m) const {
   return out;
 }
 
-double TourGeometry::FootprintCoverage(const Box3& box, double margin_m, double z_min, double z_max) const {
+double TourGeometry::FootprintCoverage(const Box3& box, double margin_m, double z_min, double z_max,
+                                       double cell_m) const {
   Box3 grown = box;
   grown.size.head<2>().array() += 2.0 * margin_m;
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
@@ -224,24 +225,24 @@ double TourGeometry::FootprintCoverage(const Box3& box, double margin_m, double 
     lo = lo.cwiseMin(corner);
     hi = hi.cwiseMax(corner);
   }
+  const double cell = std::max(cell_m, cell_m_);
   int64_t inside = 0, seen = 0;
-  ForColumns(lo, hi, [&](int64_t c) {
-    const Eigen::Vector2d centre = origin_ + cell_m_ * Eigen::Vector2d(static_cast<double>(c % nx_) + 0.5,
-                                                                     static_cast<double>(c / nx_) + 0.5);
-    const Eigen::Vector3d probe = grown.ToBoxFrame(Eigen::Vector3d(centre.x(), centre.y(), grown.center.z()));
-    if (std::abs(probe.x()) > 0.5 * grown.size.x() || std::abs(probe.y()) > 0.5 * grown.size.y()) return;
-    ++inside;
-    for (uint32_t k = offsets_[static_cast<size_t>(c)]; k < offsets_[static_cast<size_t>(c) + 1]; ++k) {
-      if (positions_[k].z() >= z_min && positions_[k].z() <= z_max) {
-        ++seen;
-        return;
-      }
+  for (double y = std::floor(lo.y() / cell) * cell; y <= hi.y(); y += cell) {
+    for (double x = std::floor(lo.x() / cell) * cell; x <= hi.x(); x += cell) {
+      const Eigen::Vector3d centre = grown.ToBoxFrame(Eigen::Vector3d(x + 0.5 * cell, y + 0.5 * cell, grown.center.z()));
+      if (std::abs(centre.x()) > 0.5 * grown.size.x() || std::abs(centre.y()) > 0.5 * grown.size.y()) continue;
+      ++inside;
+      bool any = false;
+      ForColumns(Eigen::Vector2d(x, y), Eigen::Vector2d(x + cell - 1e-9, y + cell - 1e-9), [&](int64_t c) {
+        for (uint32_t k = offsets_[static_cast<size_t>(c)]; !any && k < offsets_[static_cast<size_t>(c) + 1]; ++k) {
+          const Eigen::Vector3f& p = positions_[k];
+          any = p.z() >= z_min && p.z() <= z_max && p.x() >= x && p.x() < x + cell && p.y() >= y && p.y() < y + cell;
+        }
+      });
+      seen += any ? 1 : 0;
     }
-  });
-  // Columns outside the tour's bounds were never seen: they count in the footprint but not as seen.
-  const double area_cells = grown.size.x() * grown.size.y() / (cell_m_ * cell_m_);
-  const double footprint = std::max(static_cast<double>(inside), area_cells);
-  return footprint > 0.0 ? static_cast<double>(seen) / footprint : 0.0;
+  }
+  return inside > 0 ? static_cast<double>(seen) / static_cast<double>(inside) : 0.0;
 }
 
 }  // namespace smnet::match

@@ -69,9 +69,11 @@ class TourGeometry {
   bool Covers(const Eigen::Vector2d& xy) const;
   // The points inside `box` grown by `margin_m` on every face.
   BoxContents Contents(const Box3& box, double margin_m = 0.0) const;
-  // Of the columns under `box`'s footprint grown by `margin_m`, the fraction in which the tour has a point
-  // between heights z_min and z_max (tour frame, metres); 0 for a footprint outside the tour's bounds.
-  double FootprintCoverage(const Box3& box, double margin_m, double z_min, double z_max) const;
+  // Of the square cells of edge `cell_m` (at least cell_m()) whose centres lie under `box`'s footprint grown
+  // by `margin_m`, the fraction in which the tour has a point between heights z_min and z_max (tour frame,
+  // metres); cells outside the tour's bounds count as unseen. Cells coarser than the scan's spacing keep it
+  // independent of the density.
+  double FootprintCoverage(const Box3& box, double margin_m, double z_min, double z_max, double cell_m) const;
 
  private:
   // Index of the column of `xy`, or -1 outside the bounds.

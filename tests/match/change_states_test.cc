@@ -208,8 +208,9 @@ TEST(DetectChangesTest, WithoutAVerifiedAlignmentEveryObjectIsUnobserved) {
 
 TEST(PairInPlaceTest, PairsByOverlapThenByDistanceWithinALabel) {
   const Yaw3d b_from_a(0.3, Eigen::Vector3d(1, 2, 0));
-  const std::vector<Detection> a = {Object(Cube(0, 0), 0, 0), Object(Cube(3, 0), 1, 1), Object(Cube(6, 0), 1, 2)};
-  Box3 shifted = Cube(3.25, 0.1);  // 0.27 m off: IoU below 0.25 but close, same label
+  Box3 second = Cube(3, 0), shifted = Cube(3.2, 0.0);  // 0.3 m boxes 0.2 m apart: IoU 0.2, close, same label
+  second.size = shifted.size = Eigen::Vector3d::Constant(0.3);
+  const std::vector<Detection> a = {Object(Cube(0, 0), 0, 0), Object(second, 1, 1), Object(Cube(6, 0), 1, 2)};
   Box3 small = Cube(6, 0.2);
   small.size = Eigen::Vector3d(0.1, 0.1, 0.1);  // inside A's third box, another label, far from its centre
   const std::vector<Detection> b = {Object(b_from_a.Apply(shifted), 1, 3), Object(b_from_a.Apply(Cube(0, 0)), 0, 4),

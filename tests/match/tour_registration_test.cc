@@ -64,9 +64,10 @@ TEST(TourGeometryTest, FindsTheFloorCountsBoxesAndKnowsWhereItSawAnything) {
   EXPECT_NEAR(contents.voxels, 8 * 8, 8);  // about 8 columns of 5 cm along x, 8 slabs of 5 cm
   EXPECT_TRUE(geometry.Covers(Eigen::Vector2d(1.0, 1.0)));
   EXPECT_FALSE(geometry.Covers(Eigen::Vector2d(10.0, 10.0)));
-  EXPECT_GT(geometry.FootprintCoverage(cube, 0.1, 0.2, 1.0), 0.9);
+  EXPECT_GT(geometry.FootprintCoverage(cube, 0.1, 0.2, 1.0, 0.05), 0.9);
+  EXPECT_GT(geometry.FootprintCoverage(cube, 0.1, 0.2, 1.0, 0.2), 0.9);
   cube.center.x() = 20.0;
-  EXPECT_EQ(geometry.FootprintCoverage(cube, 0.1, 0.2, 1.0), 0.0);
+  EXPECT_EQ(geometry.FootprintCoverage(cube, 0.1, 0.2, 1.0, 0.05), 0.0);
 
   TourGeometryOptions bad;
   bad.cell_m = 0.0;

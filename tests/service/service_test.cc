@@ -26,20 +26,27 @@ namespace fs = std::filesystem;
 using std::chrono::milliseconds;
 using ::testing::HasSubstr;
 
-// A tour cloud: a 14 x 14 m walled room around the world origin with two partitions (so that the change
-// step can align the tours), and object k as 300 points in a 0.5 m cube around its centre, coloured (k, 0, 0).
+// A tour cloud: object k as 300 points in a 0.5 m cube around its centre, coloured (k, 0, 0).
 PointCloud ObjectsCloud(const std::map<int, Eigen::Vector3d>& centres, const Yaw3d& tour_from_world, uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<float> jitter(-0.25f, 0.25f);
-  PointCloud cloud = tour_from_world.Apply(testing::MakeWalledCloud(
-      {{{-7, -7}, {7, -7}}, {{7, -7}, {7, 7}}, {{7, 7}, {-7, 7}}, {{-7, 7}, {-7, -7}}, {{-7, -5}, {-1, -5}}, {{5, -7}, {5, -2}}},
-      {-7, -7}, {7, 7}, [](double, double) { return true; }, 0.1));
+  PointCloud cloud;
   for (const auto& [k, centre] : centres) {
     for (int i = 0; i < 300; ++i) {
       const Eigen::Vector3d p = centre + Eigen::Vector3d(jitter(rng), jitter(rng), jitter(rng));
       cloud.Add((tour_from_world * p).cast<float>(), Rgb(static_cast<uint8_t>(k), 0, 0));
     }
   }
+  return cloud;
+}
+
+// ObjectsCloud in a 14 x 14 m walled room around the world origin with two partitions, so that the change
+// step can align two tours and see which places they saw.
+PointCloud RoomCloud(const std::map<int, Eigen::Vector3d>& centres, const Yaw3d& tour_from_world, uint64_t seed) {
+  PointCloud cloud = tour_from_world.Apply(testing::MakeWalledCloud(
+      {{{-7, -7}, {7, -7}}, {{7, -7}, {7, 7}}, {{7, 7}, {-7, 7}}, {{-7, 7}, {-7, -7}}, {{-7, -5}, {-1, -5}}, {{5, -7}, {5, -2}}},
+      {-7, -7}, {7, 7}, [](double, double) { return true; }, 0.1));
+  cloud.Append(ObjectsCloud(centres, tour_from_world, seed));
   return cloud;
 }
 
@@ -164,23 +171,23 @@ class ServiceTest : public ::testing::Test {
     service.OnCommit(tour.commit);
   }
 
-  // Tour A: objects 1-5; tour B, in a frame turned 30 degrees and shifted: 1-3 in place, 4 moved 2 m,
+  // Tour A: objects 1-5 (0.5 m cubes on the floor); tour B, in a frame turned 30 degrees and shifted: 1-3 in place, 4 moved 2 m,
   // 5 removed, 6 added.
   static std::map<int, Eigen::Vector3d> CentresA() {
-    return {{1, {0, 0, 0.5}}, {2, {4, 0, 0.5}}, {3, {0, 5, 0.5}}, {4, {3, 3, 0.5}}, {5, {-3, 2, 0.5}}};
+    return {{1, {0, 0, 0.25}}, {2, {4, 0, 0.25}}, {3, {0, 5, 0.25}}, {4, {3, 3, 0.25}}, {5, {-3, 2, 0.25}}};
   }
   static std::map<int, Eigen::Vector3d> CentresB() {
     std::map<int, Eigen::Vector3d> centres = CentresA();
     centres[4] += Eigen::Vector3d(2, 0, 0);
     centres.erase(5);
-    centres[6] = {-2, -3, 0.5};
+    centres[6] = {-2, -3, 0.25};
     return centres;
   }
   static Yaw3d BFromWorld() { return Yaw3d(M_PI / 6, Eigen::Vector3d(1, 2, 0)); }
 
   void UploadBothTours(Service& service) {
-    Upload(service, Encode("lab", "a", ObjectsCloud(CentresA(), Yaw3d(), 1)));
-    Upload(service, Encode("lab", "b", ObjectsCloud(CentresB(), BFromWorld(), 2)));
+    Upload(service, Encode("lab", "a", RoomCloud(CentresA(), Yaw3d(), 1)));
+    Upload(service, Encode("lab", "b", RoomCloud(CentresB(), BFromWorld(), 2)));
     ASSERT_TRUE(service.WaitIdle(milliseconds(20000)));
   }
 
@@ -297,8 +304,8 @@ TEST_F(ServiceTest, RestartReloadsMapsIdentitiesAndReports) {
 
   // A third tour: object 6 stays, object 7 is new and gets the next uid.
   std::map<int, Eigen::Vector3d> centres = CentresB();
-  centres[7] = {5, 5, 0.5};
-  Upload(*service, Encode("lab", "c", ObjectsCloud(centres, BFromWorld(), 3)));
+  centres[7] = {5, 5, 0.25};
+  Upload(*service, Encode("lab", "c", RoomCloud(centres, BFromWorld(), 3)));
   ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
   const auto changes = ByUid(outbox_.reports().back());
   EXPECT_EQ(changes.at(6).state, ObjectState::kUnchanged);
@@ -473,8 +480,8 @@ TEST_F(ServiceTest, EnvironmentsAreProcessedConcurrentlyAndToursInOrder) {
   step_ms_ = 20;
   auto service = Start();
   for (const char* env : {"e1", "e2"}) {
-    Upload(*service, Encode(env, "a", ObjectsCloud(CentresA(), Yaw3d(), 1)));
-    Upload(*service, Encode(env, "b", ObjectsCloud(CentresB(), BFromWorld(), 2)));
+    Upload(*service, Encode(env, "a", RoomCloud(CentresA(), Yaw3d(), 1)));
+    Upload(*service, Encode(env, "b", RoomCloud(CentresB(), BFromWorld(), 2)));
   }
   ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
   // Both environments were detecting at once at some point, and each matched b against a.
@@ -497,7 +504,7 @@ TEST_F(ServiceTest, StopAbandonsDetectionAndTheNextStartFinishesIt) {
   step_ms_ = 10;
   {
     auto service = Start();
-    Upload(*service, Encode("lab", "a", ObjectsCloud(CentresA(), Yaw3d(), 1)));
+    Upload(*service, Encode("lab", "a", RoomCloud(CentresA(), Yaw3d(), 1)));
     while (outbox_.Latest("lab", "a").state != proto::TourState::kDetecting) std::this_thread::sleep_for(milliseconds(5));
     const auto start = std::chrono::steady_clock::now();
     service->Stop();
