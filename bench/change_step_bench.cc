@@ -1,6 +1,7 @@
 // The change step over two paper-size tours (about 2M points each: a 3 x 3 grid of synthetic rooms, 24 x 18
 // m, tour B turned by 37 degrees and shifted): each tour's geometry, the verified registration, and the
 // whole step (registration, evidence per object, re-identification) with 40 objects per tour and H-L2.
+// The grid repeats its room, so the registration rightly finds it ambiguous; the work is the same.
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -52,10 +53,11 @@ void BM_Registration(benchmark::State& state) {
   TourRegistrationResult result;
   for (auto _ : state) {
     result = TourRegistration(a, b, TourRegistrationOptions()).Align(std::nullopt);
-    benchmark::DoNotOptimize(result.inlier_fraction);
+    benchmark::DoNotOptimize(result.hypotheses);
   }
   state.counters["hypotheses"] = result.hypotheses;
   state.counters["support"] = result.inlier_fraction;
+  state.SetLabel(result.BriefReport());
   state.counters["structure_points"] = static_cast<double>(a.structure().size() + b.structure().size());
 }
 BENCHMARK(BM_Registration)->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -39,7 +39,8 @@ service:
   registration:                            # verified on the structure, any yaw (server/match/tour_registration.h)
     coarse_cell_m: 0.2
     yaw_peaks: 4
-    translation_peaks: 2
+    translation_peaks: 8
+    refine_hypotheses: 16
     direction_radius_m: 0.25
     inlier_distance_m: 0.1
     icp_iterations: 15
@@ -53,23 +54,25 @@ service:
     static_pair_iou: 0.25                  # detections at the same place after alignment are unchanged
     in_place_distance_m: 0.3
     reid_same_label: true
+    drop_single_static: true               # one tour's detection on structure both tours hold: a false detection
     evidence:                              # server/match/object_evidence.h
       box_margin_m: 0.05
+      support_clearance_m: 0.08
       present_ratio: 0.5
       max_color_distance: 60
       min_voxels: 8
       seen_cell_m: 0.1
       seen_margin_m: 0.2
       seen_below_m: 0.15
-      min_seen_fraction: 0.3
-    confidence:                            # right share of each basis on val (smnet-eval changes --split val)
-      in_place: 0.5
-      still_there: 0.5
-      not_seen: 0.5
-      reidentified: 0.5
-      gone: 0.5
-      appeared: 0.5
-      unaligned: 0.5
+      min_seen_fraction: 0.1
+    confidence:                            # right share of each basis on val: smnet-eval changes --split val
+      in_place: 0.879                      #   (data/fresh-val: smnet-sim generate --split val --episodes 8
+      still_there: 0.105                   #   --seed 9002 --preset medium; still_there with
+      not_seen: 0.297                      #   drop_single_static false; no val tour was unaligned, so
+      reidentified: 0.541                  #   unaligned keeps not_seen's value)
+      gone: 0.443
+      appeared: 0.514
+      unaligned: 0.297
 
 bus:
   domain_id: 0

@@ -65,6 +65,7 @@ void ReadOptions(const OptionsNode& node, ChangeOptions* options) {
   node.Get("static_pair_iou", &options->static_pair_iou);
   node.Get("in_place_distance_m", &options->in_place_distance_m);
   node.Get("reid_same_label", &options->reid_same_label);
+  node.Get("drop_single_static", &options->drop_single_static);
   if (node.Has("evidence")) LoadOptions(node.Child("evidence"), &options->evidence);
   if (node.Has("confidence")) LoadOptions(node.Child("confidence"), &options->confidence);
 }
@@ -180,8 +181,9 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
   for (int j = 0; j < num_b; ++j) all_b[static_cast<size_t>(j)] = j;
 
   // 1. Align: the objects propose, the structure verifies.
+  MatchResult first;
   if (num_a > 0 && num_b > 0) {
-    const MatchResult first = reidentify(a, b);
+    first = reidentify(a, b);
     out.objects_alignment = AlignMatchedObjects(a, b, first, options.alignment);
   }
   if (geometry_a != nullptr && geometry_b != nullptr) {
@@ -232,7 +234,13 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
   for (int i = 0; i < num_a; ++i) {
     if (done_a[static_cast<size_t>(i)]) continue;
     switch (out.evidence_a[static_cast<size_t>(i)].verdict) {
-      case PlaceVerdict::kStillThere: add(i, -1, ObjectState::kUnchanged, ChangeBasis::kStillThere); break;
+      case PlaceVerdict::kStillThere:
+        if (change.drop_single_static) {
+          out.dropped_a.push_back(i);
+        } else {
+          add(i, -1, ObjectState::kUnchanged, ChangeBasis::kStillThere);
+        }
+        break;
       case PlaceVerdict::kNotSeen: add(i, -1, ObjectState::kUnobserved, ChangeBasis::kNotSeen); break;
       case PlaceVerdict::kSeenEmpty: left.push_back(i); break;
     }
@@ -240,17 +248,43 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
   for (int j = 0; j < num_b; ++j) {
     if (done_b[static_cast<size_t>(j)]) continue;
     switch (out.evidence_b[static_cast<size_t>(j)].verdict) {
-      case PlaceVerdict::kStillThere: add(-1, j, ObjectState::kUnchanged, ChangeBasis::kStillThere); break;
+      case PlaceVerdict::kStillThere:
+        if (change.drop_single_static) {
+          out.dropped_b.push_back(j);
+        } else {
+          add(-1, j, ObjectState::kUnchanged, ChangeBasis::kStillThere);
+        }
+        break;
       case PlaceVerdict::kNotSeen: add(-1, j, ObjectState::kUnobserved, ChangeBasis::kNotSeen); break;
       case PlaceVerdict::kSeenEmpty: appeared.push_back(j); break;
     }
   }
 
-  // 5. Re-identify what left against what appeared.
+  // 5. Re-identify what left against what appeared: the pairs the matcher made among all objects (in
+  // their full context, as it was trained), then the matcher on what is still left.
   std::vector<char> reid_a(left.size(), 0), reid_b(appeared.size(), 0);
-  for (const auto& [x, y] : match_subsets(left, appeared)) {
-    reid_a[static_cast<size_t>(x)] = reid_b[static_cast<size_t>(y)] = 1;
-    const int i = left[static_cast<size_t>(x)], j = appeared[static_cast<size_t>(y)];
+  std::vector<std::pair<int, int>> reidentified;
+  for (const auto& [i, j] : first.pairs) {
+    const auto x = std::find(left.begin(), left.end(), i), y = std::find(appeared.begin(), appeared.end(), j);
+    if (x == left.end() || y == appeared.end()) continue;
+    if (change.reid_same_label && a[static_cast<size_t>(i)].label != b[static_cast<size_t>(j)].label) continue;
+    reid_a[static_cast<size_t>(x - left.begin())] = reid_b[static_cast<size_t>(y - appeared.begin())] = 1;
+    reidentified.emplace_back(i, j);
+  }
+  std::vector<int> still_left, still_appeared;
+  for (size_t x = 0; x < left.size(); ++x) {
+    if (!reid_a[x]) still_left.push_back(left[x]);
+  }
+  for (size_t y = 0; y < appeared.size(); ++y) {
+    if (!reid_b[y]) still_appeared.push_back(appeared[y]);
+  }
+  for (const auto& [x, y] : match_subsets(still_left, still_appeared)) {
+    const int i = still_left[static_cast<size_t>(x)], j = still_appeared[static_cast<size_t>(y)];
+    reid_a[static_cast<size_t>(std::find(left.begin(), left.end(), i) - left.begin())] = 1;
+    reid_b[static_cast<size_t>(std::find(appeared.begin(), appeared.end(), j) - appeared.begin())] = 1;
+    reidentified.emplace_back(i, j);
+  }
+  for (const auto& [i, j] : reidentified) {
     const double distance = (b[static_cast<size_t>(j)].box.center - out.b_from_a * a[static_cast<size_t>(i)].box.center).norm();
     add(i, j, distance > change.moved_threshold_m ? ObjectState::kMoved : ObjectState::kUnchanged,
         ChangeBasis::kReidentified);

@@ -6,8 +6,9 @@
 //   2. look: every object of A at its place in B, every object of B at its place in A (LookAtPlace);
 //   3. pair in place: detections of A and B that overlap after the alignment (PairInPlace) are unchanged;
 //   4. sort the rest: an object whose surface the other tour still holds is unchanged (the other tour's
-//      detector missed it); one whose place the other tour never saw is unobserved; the others left their
-//      place (A) or appeared (B);
+//      detector missed it), or dropped as a likely false detection on static structure
+//      (ChangeOptions::drop_single_static); one whose place the other tour never saw is unobserved; the
+//      others left their place (A) or appeared (B);
 //   5. re-identify only those that left against those that appeared (the learned matcher, same label):
 //      a pair is moved (or unchanged when it barely moved); the rest are removed (A) and added (B).
 // Every change carries the basis it was decided on and a calibrated confidence (ChangeConfidence).
@@ -79,6 +80,10 @@ struct ChangeOptions {
   double in_place_distance_m = 0.3;
   // Re-identified pairs must share a label (the detector's labels are right for 88% of the objects).
   bool reid_same_label = true;
+  // A detection of one tour only whose surface the other tour holds is dropped (neither reported nor kept in
+  // the map) rather than called unchanged: on val 73 of 95 such detections were false detections on static
+  // furniture and walls, 10 were objects the other tour's detector missed (models/matchers.md).
+  bool drop_single_static = true;
   EvidenceOptions evidence;
   ChangeConfidence confidence;
 
@@ -138,8 +143,11 @@ struct TourChanges {
   // Step 2 per object of A and of B; empty when !aligned.
   std::vector<PlaceEvidence> evidence_a;
   std::vector<PlaceEvidence> evidence_b;
-  // One per object: every index of A and of B appears exactly once.
+  // One per object: every index of A and of B appears exactly once here or in the dropped lists.
   std::vector<ObjectChange> changes;
+  // Detections dropped by ChangeOptions::drop_single_static, ascending.
+  std::vector<int> dropped_a;
+  std::vector<int> dropped_b;
 };
 
 // The change step of tour B against tour A: `a` and `b` are the detections (A's frame, B's frame), and

@@ -6,6 +6,7 @@ namespace smnet::match {
 
 void EvidenceOptions::Check() const {
   CheckOptionRange("EvidenceOptions", "box_margin_m", box_margin_m, 0.0, 1.0);
+  CheckOptionRange("EvidenceOptions", "support_clearance_m", support_clearance_m, 0.0, 1.0);
   CheckOptionPositive("EvidenceOptions", "present_ratio", present_ratio);
   CheckOptionPositive("EvidenceOptions", "max_color_distance", max_color_distance);
   CheckOptionRange("EvidenceOptions", "min_voxels", min_voxels, 1, 100000);
@@ -17,6 +18,7 @@ void EvidenceOptions::Check() const {
 
 void ReadOptions(const OptionsNode& node, EvidenceOptions* options) {
   node.Get("box_margin_m", &options->box_margin_m);
+  node.Get("support_clearance_m", &options->support_clearance_m);
   node.Get("present_ratio", &options->present_ratio);
   node.Get("max_color_distance", &options->max_color_distance);
   node.Get("min_voxels", &options->min_voxels);
@@ -39,8 +41,15 @@ PlaceEvidence LookAtPlace(const Box3& own_box, const TourGeometry& own, const Bo
                           const TourGeometry& other, const EvidenceOptions& options) {
   options.Check();
   PlaceEvidence evidence;
-  const BoxContents mine = own.Contents(own_box, options.box_margin_m);
-  const BoxContents theirs = other.Contents(other_box, options.box_margin_m);
+  // The box grown by the margin, its bottom raised above the support.
+  auto lifted = [&](Box3 box) {
+    const double lift = options.support_clearance_m + options.box_margin_m;
+    box.size.z() = std::max(0.01, box.size.z() - lift);
+    box.center.z() += 0.5 * lift;
+    return box;
+  };
+  const BoxContents mine = own.Contents(lifted(own_box), options.box_margin_m);
+  const BoxContents theirs = other.Contents(lifted(other_box), options.box_margin_m);
   evidence.own_voxels = mine.voxels;
   evidence.other_voxels = theirs.voxels;
   evidence.ratio = static_cast<double>(theirs.voxels) / static_cast<double>(std::max<int64_t>(mine.voxels, options.min_voxels));

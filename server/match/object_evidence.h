@@ -16,6 +16,9 @@ struct EvidenceOptions {
   // Boxes are grown by this on every face before their points are counted, metres: a detected box is off
   // by about 0.1 m at its centre.
   double box_margin_m = 0.05;
+  // ... except at the bottom, which is raised by this, metres: the surface the object rests on (floor,
+  // table) shows through where the object is gone and must not count as the object.
+  double support_clearance_m = 0.08;
   // The object is still there when the other tour's occupied voxels in its box reach this share of its own
   // tour's (both counted in 5 cm voxels, so that densities compare).
   double present_ratio = 0.5;
@@ -30,7 +33,7 @@ struct EvidenceOptions {
   double seen_cell_m = 0.1;
   double seen_margin_m = 0.2;
   double seen_below_m = 0.15;
-  double min_seen_fraction = 0.3;
+  double min_seen_fraction = 0.1;
 
   // Throws OptionsError naming the field that is out of range.
   void Check() const;

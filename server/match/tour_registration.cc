@@ -229,7 +229,8 @@ bool Same(const Yaw3d& x, const Yaw3d& y, double yaw, double shift) {
 void TourRegistrationOptions::Check() const {
   CheckOptionPositive("TourRegistrationOptions", "coarse_cell_m", coarse_cell_m);
   CheckOptionRange("TourRegistrationOptions", "yaw_peaks", yaw_peaks, 1, 45);
-  CheckOptionRange("TourRegistrationOptions", "translation_peaks", translation_peaks, 1, 16);
+  CheckOptionRange("TourRegistrationOptions", "translation_peaks", translation_peaks, 1, 64);
+  CheckOptionRange("TourRegistrationOptions", "refine_hypotheses", refine_hypotheses, 1, 1000);
   CheckOptionPositive("TourRegistrationOptions", "direction_radius_m", direction_radius_m);
   CheckOptionPositive("TourRegistrationOptions", "inlier_distance_m", inlier_distance_m);
   CheckOptionRange("TourRegistrationOptions", "icp_iterations", icp_iterations, 0, 1000);
@@ -244,6 +245,7 @@ void ReadOptions(const OptionsNode& node, TourRegistrationOptions* options) {
   node.Get("coarse_cell_m", &options->coarse_cell_m);
   node.Get("yaw_peaks", &options->yaw_peaks);
   node.Get("translation_peaks", &options->translation_peaks);
+  node.Get("refine_hypotheses", &options->refine_hypotheses);
   node.Get("direction_radius_m", &options->direction_radius_m);
   node.Get("inlier_distance_m", &options->inlier_distance_m);
   node.Get("icp_iterations", &options->icp_iterations);
@@ -379,6 +381,20 @@ struct TourRegistration::Impl {
       }
     }
     return best;
+  }
+
+  // The share of the sparser subset of the smaller structure within one coarse cell of the other's, at
+  // `b_from_a` as it is: a cheap rank of the raw hypotheses.
+  double CoarseSupport(const Yaw3d& b_from_a) const {
+    const Plan& from = a.points.size() <= b.points.size() ? a : b;
+    const Plan& to = &from == &a ? b : a;
+    const Yaw3d to_from = &from == &a ? b_from_a : b_from_a.Inverse();
+    const size_t stride = std::max<size_t>(1, from.subset.size() / kPolishPoints);
+    int64_t count = 0, total = 0;
+    for (size_t i = 0; i < from.subset.size(); i += stride, ++total) {
+      count += to.Nearest(Apply2d(to_from, from.subset[i]), options.coarse_cell_m) >= 0 ? 1 : 0;
+    }
+    return total > 0 ? static_cast<double>(count) / static_cast<double>(total) : 0.0;
   }
 
   // The better supported of `start` and its refinement (from the polished start).
@@ -555,7 +571,12 @@ TourRegistrationResult TourRegistration::Align(const std::optional<Yaw3d>& objec
   };
   std::optional<Scored> objects;
   if (objects_b_from_a) objects = add(*objects_b_from_a);
-  for (const Yaw3d& hypothesis : s.Hypotheses()) add(hypothesis);
+  // The raw hypotheses ranked by their support within a coarse cell; the best refine_hypotheses are refined.
+  std::vector<std::pair<double, Yaw3d>> ranked;
+  for (const Yaw3d& hypothesis : s.Hypotheses()) ranked.emplace_back(s.CoarseSupport(hypothesis), hypothesis);
+  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+  if (ranked.size() > static_cast<size_t>(options.refine_hypotheses)) ranked.resize(static_cast<size_t>(options.refine_hypotheses));
+  for (const auto& [support, hypothesis] : ranked) add(hypothesis);
   result.hypotheses = static_cast<int>(scored.size());
   auto eligible = [&](const Scored& x) { return x.overlap_fraction >= options.min_overlap_fraction; };
   const Scored* best = nullptr;

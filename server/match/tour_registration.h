@@ -10,7 +10,8 @@
 //      at psi and psi + pi;
 //   2. translation hypotheses per yaw: the peaks of the cross-correlation of the two structure images on a
 //      coarse grid, by FFT; z from the difference of the floor heights;
-//   3. each hypothesis, and the objects' proposal, refined by point-to-point ICP in plan view, coarse to fine;
+//   3. the best supported hypotheses (within a coarse cell), and the objects' proposal, polished by a grid
+//      search and refined by point-to-line ICP in plan view, coarse to fine;
 //   4. each scored by its support: of A's structure points that land where B saw anything, the fraction
 //      within inlier_distance_m of B's structure, and the same from B to A; the smaller of the two counts.
 // The best supported hypothesis is accepted when its support reaches min_inlier_fraction over enough shared
@@ -34,9 +35,13 @@ struct TourRegistrationOptions {
   // Cells of the translation search by FFT, metres: a hypothesis lands within about one of the truth.
   double coarse_cell_m = 0.2;
   // Yaw peaks kept from the direction histograms (each tried at psi and psi + pi), and translation peaks
-  // kept per yaw.
+  // kept per yaw: the correlation favours placements that overlap much structure, and a tour that saw
+  // part of the other's ranks its true placement low (6th of 8 on a test episode).
   int yaw_peaks = 4;
-  int translation_peaks = 2;
+  int translation_peaks = 8;
+  // Of those, the ones best supported within a coarse cell are refined (the objects' proposal always is);
+  // each costs a grid search and ICP, about 10 ms for a 2M-point tour.
+  int refine_hypotheses = 16;
   // Radius around a structure point of the principal-axis estimate of its wall direction, metres.
   double direction_radius_m = 0.25;
   // A structure point counts as supported within this distance of the other tour's structure, metres; ICP

@@ -134,6 +134,9 @@ MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b,
   report.b_from_a_yaw = out.b_from_a.yaw;
   report.b_from_a_translation = out.b_from_a.translation;
 
+  // Detections of B that the change step dropped leave B's map.
+  std::vector<char> dropped(out.map.objects.size(), 0);
+  for (const int j : detected.dropped_b) dropped[static_cast<size_t>(j)] = 1;
   for (const match::ObjectChange& c : detected.changes) {
     proto::ObjectChange o;
     o.state = c.state;
@@ -175,6 +178,11 @@ MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b,
     report.objects.push_back(std::move(o));
     out.bases.push_back(c.basis);
   }
+  std::vector<MapObject> kept;
+  for (size_t k = 0; k < out.map.objects.size(); ++k) {
+    if (k >= dropped.size() || !dropped[k]) kept.push_back(std::move(out.map.objects[k]));
+  }
+  out.map.objects = std::move(kept);
   return out;
 }
 

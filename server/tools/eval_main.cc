@@ -279,6 +279,8 @@ struct ChangesArgs {
   int max_episodes = 0;
   std::string episode, report;
   double min_agreement = 0.0;
+  // Detections below this score are left out of the maps (a sweep of the object map's threshold).
+  double min_score = 0.0;
 };
 
 // One report against its episode, or every episode of a split through the server's change step
@@ -314,10 +316,17 @@ int EvalChanges(const ChangesArgs& args) {
     }
     const sim::Episode episode = dataset.Load(entry.id);
     const EnvId env(entry.id);
-    ObjectMap map_a = service::MatchTour(nullptr, service::DetectionsToMap(env, TourId("a"), a->second->detections, maps.classes),
+    auto confident = [&](const std::vector<Detection>& all) {
+      std::vector<Detection> kept;
+      for (const Detection& d : all) {
+        if (d.score >= args.min_score) kept.push_back(d);
+      }
+      return kept;
+    };
+    ObjectMap map_a = service::MatchTour(nullptr, service::DetectionsToMap(env, TourId("a"), confident(a->second->detections), maps.classes),
                                          maps.classes, reidentify, options.change_step, nullptr, nullptr, 0, 0)
                           .map;
-    const ObjectMap map_b = service::DetectionsToMap(env, TourId("b"), b->second->detections, maps.classes);
+    const ObjectMap map_b = service::DetectionsToMap(env, TourId("b"), confident(b->second->detections), maps.classes);
     const auto start = std::chrono::steady_clock::now();
     const match::TourGeometry geometry_a(episode.a.cloud, options.change_step.geometry);
     const match::TourGeometry geometry_b(episode.b.cloud, options.change_step.geometry);
@@ -435,6 +444,8 @@ int main(int argc, char** argv) {
   ccmd->add_option("--out", changes.out, "write changes.md and changes.json here");
   ccmd->add_option("--episode", changes.episode, "one episode directory (smnet-sim generate), with --report")->check(CLI::ExistingDirectory);
   ccmd->add_option("--report", changes.report, "smnet.change_report JSON of the episode's tours a then b")->check(CLI::ExistingFile);
+  ccmd->add_option("--min-score", changes.min_score, "leave out detections below this score (sweeps the map's threshold)")
+      ->check(CLI::Range(0.0, 1.0));
   ccmd->add_option("--min-agreement", changes.min_agreement, "exit 1 when fewer objects than this fraction are right")
       ->check(CLI::Range(0.0, 1.0));
   CLI11_PARSE(app, argc, argv);
