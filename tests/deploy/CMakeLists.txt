@@ -9,4 +9,4 @@ set_tests_properties(smnet_deploy_entrypoint PROPERTIES LABELS "integration" TIM
 add_test(NAME smnet_demo COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh ${CMAKE_BINARY_DIR}/demo
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(smnet_demo PROPERTIES LABELS "integration" TIMEOUT 900
-                     ENVIRONMENT "SMNET_BIN=${CMAKE_BINARY_DIR}/bin;DEMO_MIN_AGREEMENT=0.3")
+                     ENVIRONMENT "SMNET_BIN=${CMAKE_BINARY_DIR}/bin;DEMO_MIN_AGREEMENT=0.45")

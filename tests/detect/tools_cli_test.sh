@@ -102,6 +102,21 @@ expect_error "not a matcher model" "$bin/smnet-eval" match --dataset "$data" --m
 expect_error "go together" "$bin/smnet-eval" detect --pred "$work/pred.json"
 expect_error "lack the tours of episode val-00000" "$bin/smnet-eval" match --dataset "$data" --split val --maps "$work/maps-test.json" --matcher h-l2
 expect_error "mahalanobis.json: missing" "$bin/smnet-eval" tables --dataset "$data" --maps "$work/maps-test.json" --models "$work"
-expect_error "no episode has a matched pair" "$bin/smnet-train" matcher --kind h1l --dataset "$data" --maps "$work/maps-train.json" --out "$work/x.pt"
+# Maps without a single detection (every score is below 1) give the matcher nothing to learn from. (The tiny
+# model's own maps may or may not hold a matched pair: its training is not bitwise repeatable across machines.)
+sed 's/score_threshold: 0.0,/score_threshold: 1.0,/' "$work/tiny.yaml" >"$work/silent.yaml"
+"$bin/smnet-detect" --dataset "$data" --split train --model "$model" --config "$work/silent.yaml" \
+  --out "$work/maps-silent.json" 2>/dev/null
+expect_error "hold no descriptors" "$bin/smnet-train" matcher --kind h1l --dataset "$data" --maps "$work/maps-silent.json" --out "$work/x.pt"
+# The server's change step over the split, scored object by object (H-L2: the tiny model's descriptors are
+# not the shipped matcher's).
+printf 'service:\n  matcher: h-l2\n' >"$work/server.yaml"
+"$bin/smnet-eval" changes --dataset "$data" --split test --maps "$work/maps-test.json" --out "$work/changes" \
+  --server-config "$work/server.yaml" \
+  >"$work/changes.txt" 2>/dev/null || fail "smnet-eval changes failed"
+grep -q "Object-level change accuracy" "$work/changes.txt" || fail "no accuracy in: $(cat "$work/changes.txt")"
+grep -q '"format": "smnet.change_score"' "$work/changes/changes.json" || fail "no changes.json"
+[ -s "$work/changes/reliability.png" ] || fail "no reliability.png"
+expect_error "give --episode and --report, or --dataset and --maps" "$bin/smnet-eval" changes --dataset "$data"
 expect_error "other model options" train --no-color
 echo "detector and matcher CLIs: all checks passed"

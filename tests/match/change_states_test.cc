@@ -137,7 +137,8 @@ Reidentifier L2() {
 
 TEST(DetectChangesTest, AlignsLooksThenReidentifiesWhatIsLeft) {
   const Revisit r = MakeRevisit();
-  const ChangeStepOptions options;
+  ChangeStepOptions options;
+  options.change.drop_single_static = false;  // object 1, which only A detected, is reported (see below)
   const TourGeometry geometry_a(r.cloud_a, options.geometry), geometry_b(r.cloud_b, options.geometry);
   std::vector<std::pair<size_t, size_t>> asked;
   const Reidentifier counting = [&](const std::vector<Detection>& a, const std::vector<Detection>& b) {
@@ -148,10 +149,11 @@ TEST(DetectChangesTest, AlignsLooksThenReidentifiesWhatIsLeft) {
   ASSERT_TRUE(changes.aligned) << changes.registration.BriefReport();
   EXPECT_LT(CompareTransforms(changes.b_from_a, r.b_from_a).yaw_rad, 0.01);
   EXPECT_LT(CompareTransforms(changes.b_from_a, r.b_from_a).translation_m, 0.05);
-  // The matcher saw every object once (the objects' proposal), then only what left (2, 3) and what appeared.
+  // The matcher saw every object once (the objects' proposal, whose pair of the moved object is kept),
+  // then only what was still left (3) and still appeared (the added object).
   ASSERT_EQ(asked.size(), 2u);
   EXPECT_EQ(asked[0], std::make_pair(size_t{5}, size_t{3}));
-  EXPECT_EQ(asked[1], std::make_pair(size_t{2}, size_t{2}));
+  EXPECT_EQ(asked[1], std::make_pair(size_t{1}, size_t{1}));
 
   std::map<int, ObjectChange> of_a, of_b;
   for (const ObjectChange& c : changes.changes) {
@@ -181,6 +183,13 @@ TEST(DetectChangesTest, AlignsLooksThenReidentifiesWhatIsLeft) {
   EXPECT_EQ(changes.evidence_a[3].verdict, PlaceVerdict::kSeenEmpty);
   EXPECT_EQ(changes.evidence_a[4].verdict, PlaceVerdict::kNotSeen);
   EXPECT_DOUBLE_EQ(of_a[1].confidence, options.change.confidence.by_basis[static_cast<size_t>(ChangeBasis::kStillThere)]);
+
+  // By default a detection only one tour has, on a surface both hold, is dropped as a false detection.
+  const TourChanges dropping = DetectChanges(r.a, r.b, L2(), &geometry_a, &geometry_b, ChangeStepOptions());
+  EXPECT_EQ(dropping.dropped_a, std::vector<int>{1});
+  EXPECT_TRUE(dropping.dropped_b.empty());
+  EXPECT_EQ(dropping.changes.size(), 5u);
+  for (const ObjectChange& c : dropping.changes) EXPECT_NE(c.index_a, 1);
 }
 
 TEST(DetectChangesTest, WithoutAVerifiedAlignmentEveryObjectIsUnobserved) {

@@ -9,5 +9,5 @@ smnet_add_test(smnet_server_process_test
   LINKS smnet_proto smnet_match_tools smnet_sim smnet_testing
   LABELS integration)
 target_compile_definitions(smnet_server_process_test PRIVATE SMNET_SERVER_BINARY="$<TARGET_FILE:smnet-server>"
-                           SERVER_MIN_STATE_AGREEMENT=0.4)
+                           SERVER_MIN_STATE_AGREEMENT=0.42)
 add_dependencies(smnet_server_process_test smnet-server)
