@@ -229,71 +229,63 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
     add(i, j, ObjectState::kUnchanged, ChangeBasis::kInPlace);
   }
 
-  // 4. Sort the rest by what the other tour shows at their place.
+  // 4. Sort the rest by what the other tour shows at their place; `index` is in A when `in_a`, else in B.
   std::vector<int> left, appeared;
-  for (int i = 0; i < num_a; ++i) {
-    if (done_a[static_cast<size_t>(i)]) continue;
-    switch (out.evidence_a[static_cast<size_t>(i)].verdict) {
+  auto sort = [&](bool in_a, int index, const PlaceEvidence& evidence) {
+    const int i = in_a ? index : -1, j = in_a ? -1 : index;
+    switch (evidence.verdict) {
       case PlaceVerdict::kStillThere:
         if (change.drop_single_static) {
-          out.dropped_a.push_back(i);
+          (in_a ? out.dropped_a : out.dropped_b).push_back(index);
         } else {
-          add(i, -1, ObjectState::kUnchanged, ChangeBasis::kStillThere);
+          add(i, j, ObjectState::kUnchanged, ChangeBasis::kStillThere);
         }
         break;
-      case PlaceVerdict::kNotSeen: add(i, -1, ObjectState::kUnobserved, ChangeBasis::kNotSeen); break;
-      case PlaceVerdict::kSeenEmpty: left.push_back(i); break;
+      case PlaceVerdict::kNotSeen: add(i, j, ObjectState::kUnobserved, ChangeBasis::kNotSeen); break;
+      case PlaceVerdict::kSeenEmpty: (in_a ? left : appeared).push_back(index); break;
     }
+  };
+  for (int i = 0; i < num_a; ++i) {
+    if (!done_a[static_cast<size_t>(i)]) sort(true, i, out.evidence_a[static_cast<size_t>(i)]);
   }
   for (int j = 0; j < num_b; ++j) {
-    if (done_b[static_cast<size_t>(j)]) continue;
-    switch (out.evidence_b[static_cast<size_t>(j)].verdict) {
-      case PlaceVerdict::kStillThere:
-        if (change.drop_single_static) {
-          out.dropped_b.push_back(j);
-        } else {
-          add(-1, j, ObjectState::kUnchanged, ChangeBasis::kStillThere);
-        }
-        break;
-      case PlaceVerdict::kNotSeen: add(-1, j, ObjectState::kUnobserved, ChangeBasis::kNotSeen); break;
-      case PlaceVerdict::kSeenEmpty: appeared.push_back(j); break;
-    }
+    if (!done_b[static_cast<size_t>(j)]) sort(false, j, out.evidence_b[static_cast<size_t>(j)]);
   }
 
   // 5. Re-identify what left against what appeared: the pairs the matcher made among all objects (in
   // their full context, as it was trained), then the matcher on what is still left.
-  std::vector<char> reid_a(left.size(), 0), reid_b(appeared.size(), 0);
+  std::vector<char> open_a(static_cast<size_t>(num_a), 0), open_b(static_cast<size_t>(num_b), 0);
+  for (const int i : left) open_a[static_cast<size_t>(i)] = 1;
+  for (const int j : appeared) open_b[static_cast<size_t>(j)] = 1;
   std::vector<std::pair<int, int>> reidentified;
-  for (const auto& [i, j] : first.pairs) {
-    const auto x = std::find(left.begin(), left.end(), i), y = std::find(appeared.begin(), appeared.end(), j);
-    if (x == left.end() || y == appeared.end()) continue;
-    if (change.reid_same_label && a[static_cast<size_t>(i)].label != b[static_cast<size_t>(j)].label) continue;
-    reid_a[static_cast<size_t>(x - left.begin())] = reid_b[static_cast<size_t>(y - appeared.begin())] = 1;
+  auto take = [&](int i, int j) {
+    open_a[static_cast<size_t>(i)] = open_b[static_cast<size_t>(j)] = 0;
     reidentified.emplace_back(i, j);
+  };
+  for (const auto& [i, j] : first.pairs) {
+    const bool labels_agree = !change.reid_same_label || a[static_cast<size_t>(i)].label == b[static_cast<size_t>(j)].label;
+    if (open_a[static_cast<size_t>(i)] && open_b[static_cast<size_t>(j)] && labels_agree) take(i, j);
   }
   std::vector<int> still_left, still_appeared;
-  for (size_t x = 0; x < left.size(); ++x) {
-    if (!reid_a[x]) still_left.push_back(left[x]);
+  for (const int i : left) {
+    if (open_a[static_cast<size_t>(i)]) still_left.push_back(i);
   }
-  for (size_t y = 0; y < appeared.size(); ++y) {
-    if (!reid_b[y]) still_appeared.push_back(appeared[y]);
+  for (const int j : appeared) {
+    if (open_b[static_cast<size_t>(j)]) still_appeared.push_back(j);
   }
   for (const auto& [x, y] : match_subsets(still_left, still_appeared)) {
-    const int i = still_left[static_cast<size_t>(x)], j = still_appeared[static_cast<size_t>(y)];
-    reid_a[static_cast<size_t>(std::find(left.begin(), left.end(), i) - left.begin())] = 1;
-    reid_b[static_cast<size_t>(std::find(appeared.begin(), appeared.end(), j) - appeared.begin())] = 1;
-    reidentified.emplace_back(i, j);
+    take(still_left[static_cast<size_t>(x)], still_appeared[static_cast<size_t>(y)]);
   }
   for (const auto& [i, j] : reidentified) {
     const double distance = (b[static_cast<size_t>(j)].box.center - out.b_from_a * a[static_cast<size_t>(i)].box.center).norm();
     add(i, j, distance > change.moved_threshold_m ? ObjectState::kMoved : ObjectState::kUnchanged,
         ChangeBasis::kReidentified);
   }
-  for (size_t x = 0; x < left.size(); ++x) {
-    if (!reid_a[x]) add(left[x], -1, ObjectState::kRemoved, ChangeBasis::kGone);
+  for (const int i : left) {
+    if (open_a[static_cast<size_t>(i)]) add(i, -1, ObjectState::kRemoved, ChangeBasis::kGone);
   }
-  for (size_t y = 0; y < appeared.size(); ++y) {
-    if (!reid_b[y]) add(-1, appeared[y], ObjectState::kAdded, ChangeBasis::kAppeared);
+  for (const int j : appeared) {
+    if (open_b[static_cast<size_t>(j)]) add(-1, j, ObjectState::kAdded, ChangeBasis::kAppeared);
   }
   return out;
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bitset>
 #include <cmath>
+#include <utility>
 
 #include "common/error.h"
 
@@ -24,6 +25,16 @@ float Quantile(std::vector<float>* values, double q) {
   const size_t k = std::min(values->size() - 1, static_cast<size_t>(q * static_cast<double>(values->size() - 1)));
   std::nth_element(values->begin(), values->begin() + static_cast<std::ptrdiff_t>(k), values->end());
   return (*values)[k];
+}
+
+// The axis-aligned plan-view bounds (lo, hi) of a box's footprint.
+std::pair<Eigen::Vector2d, Eigen::Vector2d> FootprintBounds(const Box3& box) {
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
+  for (const Eigen::Vector2d& corner : box.BevCorners()) {
+    lo = lo.cwiseMin(corner);
+    hi = hi.cwiseMax(corner);
+  }
+  return {lo, hi};
 }
 
 }  // namespace
@@ -192,11 +203,7 @@ bool TourGeometry::Covers(const Eigen::Vector2d& xy) const {
 
 BoxContents TourGeometry::Contents(const Box3& box, double margin_m) const {
   BoxContents out;
-  Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
-  for (const Eigen::Vector2d& corner : box.BevCorners()) {
-    lo = lo.cwiseMin(corner);
-    hi = hi.cwiseMax(corner);
-  }
+  auto [lo, hi] = FootprintBounds(box);
   lo.array() -= margin_m;
   hi.array() += margin_m;
   const double bottom = box.ZMin() - margin_m;
@@ -220,11 +227,7 @@ double TourGeometry::FootprintCoverage(const Box3& box, double margin_m, double 
                                        double cell_m) const {
   Box3 grown = box;
   grown.size.head<2>().array() += 2.0 * margin_m;
-  Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
-  for (const Eigen::Vector2d& corner : grown.BevCorners()) {
-    lo = lo.cwiseMin(corner);
-    hi = hi.cwiseMax(corner);
-  }
+  const auto [lo, hi] = FootprintBounds(grown);
   const double cell = std::max(cell_m, cell_m_);
   int64_t inside = 0, seen = 0;
   for (double y = std::floor(lo.y() / cell) * cell; y <= hi.y(); y += cell) {

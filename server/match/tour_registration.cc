@@ -48,6 +48,8 @@ struct Plan {
   const TourGeometry* geometry = nullptr;
   std::vector<Vec2> points;
   std::vector<Vec2> subset;
+  // subset holds every subset_stride-th point.
+  size_t subset_stride = 1;
   Vec2 lo = Vec2::Zero(), hi = Vec2::Zero();
   Vec2 origin = Vec2::Zero();
   double cell = 0.05;
@@ -60,8 +62,8 @@ struct Plan {
 
   Plan(const TourGeometry& g, const TourRegistrationOptions& options) : geometry(&g), points(g.structure()) {
     if (points.empty()) return;
-    const size_t stride = std::max<size_t>(1, (points.size() + options.max_points - 1) / options.max_points);
-    for (size_t i = 0; i < points.size(); i += stride) subset.push_back(points[i]);
+    subset_stride = std::max<size_t>(1, (points.size() + options.max_points - 1) / options.max_points);
+    for (size_t i = 0; i < points.size(); i += subset_stride) subset.push_back(points[i]);
     lo = hi = points.front();
     for (const Vec2& p : points) {
       lo = lo.cwiseMin(p);
@@ -167,12 +169,12 @@ struct Plan {
       return angle;
     };
     normals.assign(points.size(), Vec2::Zero());
-    for (size_t i = 0; i < points.size(); ++i) {
-      if (const std::optional<double> angle = direction(points[i])) normals[i] = Vec2(-std::sin(*angle), std::cos(*angle));
-    }
     std::array<double, kDirectionBins> votes{};
-    for (const Vec2& p : subset) {
-      if (const std::optional<double> angle = direction(p)) {
+    for (size_t i = 0; i < points.size(); ++i) {
+      const std::optional<double> angle = direction(points[i]);
+      if (!angle) continue;
+      normals[i] = Vec2(-std::sin(*angle), std::cos(*angle));
+      if (i % subset_stride == 0) {
         votes[static_cast<size_t>(std::min(kDirectionBins - 1, static_cast<int>(*angle / M_PI * kDirectionBins)))] += 1;
       }
     }
@@ -296,21 +298,42 @@ struct TourRegistration::Impl {
     *inliers = shared > 0 ? static_cast<double>(supported) / static_cast<double>(shared) : 0.0;
   }
 
-  // The support of the tour with less structure on the other's: a tour that saw more (walls the other saw
-  // only from afar, rooms it alone entered) is not held against the transform.
+  // The tour with less structure, the other, and the transform from the first's frame to the other's:
+  // supports are measured this way, so that a tour that saw more (walls the other saw only from afar,
+  // rooms it alone entered) is not held against a transform.
+  struct Direction {
+    const Plan* from;
+    const Plan* to;
+    Yaw3d to_from;
+  };
+  Direction SmallerToOther(const Yaw3d& b_from_a) const {
+    if (a.points.size() <= b.points.size()) return {&a, &b, b_from_a};
+    return {&b, &a, b_from_a.Inverse()};
+  }
+
   Scored Score(const Yaw3d& b_from_a) const {
+    const Direction d = SmallerToOther(b_from_a);
     double inliers, overlap;
-    if (a.points.size() <= b.points.size()) {
-      OneWay(a, b, b_from_a, &inliers, &overlap);
-    } else {
-      OneWay(b, a, b_from_a.Inverse(), &inliers, &overlap);
-    }
+    OneWay(*d.from, *d.to, d.to_from, &inliers, &overlap);
     return {b_from_a, inliers, overlap};
   }
 
+  // The share of a sparser subset of the smaller structure (at most kPolishPoints) within `distance` of the
+  // other's, at `b_from_a` as it is, wherever the other tour saw: a cheap support.
+  double SparseSupport(const Yaw3d& b_from_a, double distance) const {
+    const Direction d = SmallerToOther(b_from_a);
+    const size_t stride = std::max<size_t>(1, d.from->subset.size() / kPolishPoints);
+    int64_t count = 0, total = 0;
+    for (size_t i = 0; i < d.from->subset.size(); i += stride, ++total) {
+      count += d.to->Nearest(Apply2d(d.to_from, d.from->subset[i]), distance) >= 0 ? 1 : 0;
+    }
+    return total > 0 ? static_cast<double>(count) / static_cast<double>(total) : 0.0;
+  }
+
   // ICP in plan view, point to line where B's structure is a wall (point to point elsewhere),
-  // correspondences within 2, 1, then 0.5 times inlier_distance_m (Polish brought it within about one), each weighted by Tukey's biweight of its
-  // distance so that structure only one tour holds barely pulls. Each step solves the least squares
+  // correspondences within 2, 1, then 0.5 times inlier_distance_m (Polish brought it within about
+  // one), each weighted by Tukey's biweight of its distance so that structure only one tour holds barely
+  // pulls. Each step solves the least squares
   // linearised in (yaw, x, y).
   Yaw3d Refine(Yaw3d t) const {
     t.translation.z() = dz;
@@ -356,45 +379,24 @@ struct TourRegistration::Impl {
   }
 
   // The best supported of a grid around `start` (yaw within 1 degree by halves, plan-view shift within
-  // 0.2 m by 5 cm: about a cell of the FFT search), counting the points within half the inlier distance of
-  // a sparser subset, so that ICP starts in the right basin.
+  // 0.2 m by 5 cm: about a cell of the FFT search), by SparseSupport within half the inlier distance, so
+  // that ICP starts in the right basin.
   Yaw3d Polish(const Yaw3d& start) const {
-    const Plan& from = a.points.size() <= b.points.size() ? a : b;
-    const size_t stride = std::max<size_t>(1, from.subset.size() / kPolishPoints);
     Yaw3d best = start;
-    int64_t best_count = -1;
+    double best_support = -1.0;
     for (int dyaw = -2; dyaw <= 2; ++dyaw) {
       for (int dx = -4; dx <= 4; ++dx) {
         for (int dy = -4; dy <= 4; ++dy) {
           const Yaw3d t(start.yaw + 0.5 * dyaw * M_PI / 180.0, start.translation + Eigen::Vector3d(0.05 * dx, 0.05 * dy, 0.0));
-          const Yaw3d to_from = &from == &a ? t : t.Inverse();
-          const Plan& to = &from == &a ? b : a;
-          int64_t count = 0;
-          for (size_t i = 0; i < from.subset.size(); i += stride) {
-            count += to.Nearest(Apply2d(to_from, from.subset[i]), 0.5 * options.inlier_distance_m) >= 0 ? 1 : 0;
-          }
-          if (count > best_count) {
-            best_count = count;
+          const double support = SparseSupport(t, 0.5 * options.inlier_distance_m);
+          if (support > best_support) {
+            best_support = support;
             best = t;
           }
         }
       }
     }
     return best;
-  }
-
-  // The share of the sparser subset of the smaller structure within one coarse cell of the other's, at
-  // `b_from_a` as it is: a cheap rank of the raw hypotheses.
-  double CoarseSupport(const Yaw3d& b_from_a) const {
-    const Plan& from = a.points.size() <= b.points.size() ? a : b;
-    const Plan& to = &from == &a ? b : a;
-    const Yaw3d to_from = &from == &a ? b_from_a : b_from_a.Inverse();
-    const size_t stride = std::max<size_t>(1, from.subset.size() / kPolishPoints);
-    int64_t count = 0, total = 0;
-    for (size_t i = 0; i < from.subset.size(); i += stride, ++total) {
-      count += to.Nearest(Apply2d(to_from, from.subset[i]), options.coarse_cell_m) >= 0 ? 1 : 0;
-    }
-    return total > 0 ? static_cast<double>(count) / static_cast<double>(total) : 0.0;
   }
 
   // The better supported of `start` and its refinement (from the polished start).
@@ -573,7 +575,7 @@ TourRegistrationResult TourRegistration::Align(const std::optional<Yaw3d>& objec
   if (objects_b_from_a) objects = add(*objects_b_from_a);
   // The raw hypotheses ranked by their support within a coarse cell; the best refine_hypotheses are refined.
   std::vector<std::pair<double, Yaw3d>> ranked;
-  for (const Yaw3d& hypothesis : s.Hypotheses()) ranked.emplace_back(s.CoarseSupport(hypothesis), hypothesis);
+  for (const Yaw3d& hypothesis : s.Hypotheses()) ranked.emplace_back(s.SparseSupport(hypothesis, options.coarse_cell_m), hypothesis);
   std::stable_sort(ranked.begin(), ranked.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
   if (ranked.size() > static_cast<size_t>(options.refine_hypotheses)) ranked.resize(static_cast<size_t>(options.refine_hypotheses));
   for (const auto& [support, hypothesis] : ranked) add(hypothesis);

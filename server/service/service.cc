@@ -473,7 +473,7 @@ struct Service::Impl {
       if (previous) {
         const match::TourGeometryOptions& geometry = options.change_step.geometry;
         geometry_a.emplace(LoadCloud(env_id, previous->tour, previous_chunks), geometry);
-        geometry_b.emplace(cloud ? *cloud : LoadCloud(env_id, tour_id, chunk_count), geometry);
+        geometry_b.emplace(cloud ? std::move(*cloud) : LoadCloud(env_id, tour_id, chunk_count), geometry);
       }
       cloud.reset();
       const match::Reidentifier reidentify = [&](const std::vector<detect::Detection>& a,
