@@ -54,6 +54,19 @@ val_detector:
   fusion_iou: 0.25
   proposal_margin: 0.5
   mirror_views: 2
+  floor_classes: [chair, bed, toilet, couch, potted_plant, bag, puzzle_toy, vehicle_toy, cartridge, shoe]
+  max_rest_gap: 0.3
+
+# The ablation of the scan preparation: val_detector without levelling, cleaning, height limits, filling or
+# the resting rule (the floor is still the plane), as the detector ran before it.
+val_detector_unprepared:
+  score_threshold: 0.05
+  nms: {iou_threshold: 0.25, class_aware: true}
+  fusion_iou: 0.25
+  proposal_margin: 0.5
+  mirror_views: 2
+  scan: {fill_above_spacing: 0.0, min_level_degrees: 10.0, max_below_floor: 100.0, max_height: 1000.0,
+         min_neighbours: 0}
 
 # Detection in the product (the object map): 3D NMS at the paper's IoU 0.05, each kept box fused with the
 # proposals it overlaps at IoU 0.25 or more, proposals centred 0.5 m inside the window edges, two views of
@@ -73,7 +86,25 @@ detector:
   batch_size: 4
   score_threshold: 0.9
   nms: {iou_threshold: 0.05, class_aware: false}
-  floor_quantile: 0.005
+  # Clouds from any tool are first levelled on their floor plane, cleaned and brought to the 3 cm spacing
+  # of the training tours (server/detect/scan_preparation.h); these are the defaults, spelled out.
+  scan:
+    voxel_size: 0.03            # metres, the training tours' voxels
+    fill_above_spacing: 0.045   # metres: sparser clouds are spread over tangent patches first
+    ransac_points: 20000
+    ransac_iterations: 300
+    max_tilt_degrees: 10.0
+    plane_inlier_distance: 0.03 # metres
+    min_floor_support: 0.2
+    min_level_degrees: 0.5
+    max_below_floor: 0.15       # metres
+    max_height: 3.0             # metres: one row of 3 m windows, the only one the network was trained on
+    outlier_radius: 0.08        # metres
+    min_neighbours: 3
+  # Boxes rest where objects rest: these classes stand on the floor (the generator's floor_only list in
+  # configs/categories.yaml); any other box needs points under it within max_rest_gap of its bottom.
+  floor_classes: [chair, bed, toilet, couch, potted_plant, bag, puzzle_toy, vehicle_toy, cartridge, shoe]
+  max_rest_gap: 0.3             # metres
   descriptor: seeds         # seeds (paper 4.1), proposal (appendix) or none
   device: cpu
   threads: 0

@@ -14,6 +14,7 @@ smnet_add_library(smnet_detect
     detector_model.cc
     detector_trainer.cc
     pointnet_ops.cc
+    scan_preparation.cc
     training_crops.cc
     votenet_decode.cc
     votenet_loss.cc
@@ -24,7 +25,7 @@ smnet_add_library(smnet_detect
 
 # Dataset episodes as labelled scenes, for the tools only (the library itself does not read episodes).
 smnet_add_library(smnet_detect_tools
-  SOURCES tools/episode_scenes.cc
+  SOURCES tools/episode_scenes.cc tools/scan_variants.cc
   LINKS smnet_detect smnet_sim
   PRIVATE_LINKS spdlog::spdlog)
 

@@ -35,14 +35,6 @@ std::vector<double> AxisStarts(double lo, double hi, double size, double stride)
   return starts;
 }
 
-double FloorHeight(const PointCloud& cloud, double quantile) {
-  std::vector<float> z(cloud.size());
-  for (size_t i = 0; i < cloud.size(); ++i) z[i] = cloud.positions[i].z();
-  const size_t k = std::min(z.size() - 1, static_cast<size_t>(quantile * static_cast<double>(z.size())));
-  std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(k), z.end());
-  return z[k];
-}
-
 // The non-empty windows over `cloud`, with their point counts (row-major over z, y, x).
 std::vector<Window> PlanWindows(const PointCloud& cloud, double floor_z, const DetectorOptions& options,
                                 int* planned) {
@@ -137,7 +129,11 @@ void DetectorOptions::Check() const {
   CheckOptionRange("DetectorOptions", "score_threshold", score_threshold, 0.0, 1.0);
   nms.Check();
   CheckOptionRange("DetectorOptions", "fusion_iou", fusion_iou, 0.0, 1.0);
-  CheckOptionRange("DetectorOptions", "floor_quantile", floor_quantile, 0.0, 0.5);
+  scan.Check();
+  for (const std::string& name : floor_classes) {
+    if (name.empty()) throw OptionsError("DetectorOptions.floor_classes: an empty class name");
+  }
+  CheckOptionRange("DetectorOptions", "max_rest_gap", max_rest_gap, 0.0, 10.0);
   if (descriptor != "seeds" && descriptor != "proposal" && descriptor != "none") {
     throw OptionsError("DetectorOptions.descriptor must be seeds, proposal or none, got '" + descriptor + "'");
   }
@@ -161,7 +157,9 @@ void ReadOptions(const OptionsNode& node, DetectorOptions* options) {
   node.Get("score_threshold", &options->score_threshold);
   if (node.Has("nms")) ReadOptions(node.Child("nms"), &options->nms);
   node.Get("fusion_iou", &options->fusion_iou);
-  node.Get("floor_quantile", &options->floor_quantile);
+  if (node.Has("scan")) ReadOptions(node.Child("scan"), &options->scan);
+  node.Get("floor_classes", &options->floor_classes);
+  node.Get("max_rest_gap", &options->max_rest_gap);
   node.Get("descriptor", &options->descriptor);
   node.Get("device", &options->device);
   node.Get("threads", &options->threads);
@@ -175,9 +173,10 @@ void ReadOptions(const OptionsNode& node, DetectorOptions* options) {
 std::string DetectionSummary::BriefReport() const {
   std::ostringstream out;
   out.precision(3);
-  out << "detector: " << input_points << " points, floor z " << floor_z << " m, " << windows_run << " of "
-      << windows_planned << " windows run, " << proposals << " proposals, " << above_threshold
-      << " above threshold, " << detections << " detections after NMS, " << seconds << " s";
+  out << "detector: " << input_points << " points, " << windows_run << " of " << windows_planned
+      << " windows run, " << proposals << " proposals, " << above_threshold << " above threshold, "
+      << detections + dropped_floating << " after NMS, " << dropped_floating << " dropped as resting on nothing, "
+      << seconds << " s; " << scan.BriefReport();
   return out.str();
 }
 
@@ -185,6 +184,26 @@ struct Detector::Impl {
   DetectorModel model;
   DetectorOptions options;
   torch::Device device{torch::kCPU};
+  // Per model class: whether its objects stand on the floor (options.floor_classes).
+  std::vector<bool> on_floor;
+
+  // Resolves options.floor_classes against the model's classes; throws OptionsError naming an unknown one.
+  void ResolveFloorClasses() {
+    on_floor.assign(model.class_names.size(), false);
+    for (const std::string& name : options.floor_classes) {
+      const auto it = std::find(model.class_names.begin(), model.class_names.end(), name);
+      if (it == model.class_names.end()) {
+        std::string known;
+        for (const std::string& c : model.class_names) known += (known.empty() ? "" : ", ") + c;
+        throw OptionsError("DetectorOptions.floor_classes: '" + name + "' is not a class of the model (" + known + ")");
+      }
+      on_floor[static_cast<size_t>(it - model.class_names.begin())] = true;
+    }
+  }
+
+  bool OnFloor(int label) const {
+    return label >= 0 && static_cast<size_t>(label) < on_floor.size() && on_floor[static_cast<size_t>(label)];
+  }
 
   // Window crops of `cloud`: points in each window's frame (origin at its centre and bottom), sampled.
   std::vector<TrainingCrop> MakeCrops(const PointCloud& cloud, const std::vector<Window>& windows,
@@ -253,6 +272,7 @@ Detector::Detector(const std::string& model_path, const DetectorOptions& options
   if (options.threads > 0) torch::set_num_threads(options.threads);
   impl_->model = LoadDetectorModel(model_path, impl_->device);
   if (options.num_proposals > 0) impl_->model = WithNumProposals(impl_->model, options.num_proposals);
+  impl_->ResolveFloorClasses();
 }
 
 Detector::Detector(const DetectorModel& model, const DetectorOptions& options) : impl_(std::make_unique<Impl>()) {
@@ -262,6 +282,7 @@ Detector::Detector(const DetectorModel& model, const DetectorOptions& options) :
   impl_->options = options;
   impl_->model = options.num_proposals > 0 ? WithNumProposals(model, options.num_proposals) : model;
   impl_->device = model.net->parameters().front().device();
+  impl_->ResolveFloorClasses();
 }
 
 Detector::~Detector() = default;
@@ -289,15 +310,16 @@ std::vector<Detection> Detector::Detect(const PointCloud& cloud, DetectionSummar
   std::vector<Detection> kept;
   if (!cloud.empty()) {
     const DetectorOptions& options = impl_->options;
-    stats.floor_z = FloorHeight(cloud, options.floor_quantile);
-    const std::vector<Window> windows = PlanWindows(cloud, stats.floor_z, options, &stats.windows_planned);
+    stats.scan = PrepareScan(cloud, options.scan, options.seed);
+    const PreparedScan& scan = stats.scan;
+    const std::vector<Window> windows = PlanWindows(scan.cloud, scan.floor_z, options, &stats.windows_planned);
     stats.windows_run = static_cast<int>(windows.size());
     std::vector<size_t> all(windows.size());
     for (size_t i = 0; i < all.size(); ++i) all[i] = i;
     const DescriptorSource source = ParseDescriptorSource(options.descriptor);
     const torch::Tensor mean_sizes = impl_->model.net->mean_sizes();
     impl_->RunWindows(
-        cloud, windows, all, options.mirror_views,
+        scan.cloud, windows, all, options.mirror_views,
         [&](size_t i, int view, const VoteNetOutput& output, int64_t b) {
           const Window& w = windows[all[i]];
           for (Detection& d : DecodeProposals(output, mean_sizes, b, source)) {
@@ -331,7 +353,16 @@ std::vector<Detection> Detector::Detect(const PointCloud& cloud, DetectionSummar
           FusionGroups(boxes, survivors, options.fusion_iou, options.nms.class_aware ? &labels : nullptr);
       for (size_t r = 0; r < result.size(); ++r) result[r].box = FuseBoxes(boxes, scores, groups[r]);
     }
-    kept = std::move(result);
+    kept.clear();
+    for (Detection& d : result) {
+      if (!RestsOnSupport(scan.cloud, scan.floor_z, d.box, impl_->OnFloor(d.label), options.max_rest_gap)) {
+        ++stats.dropped_floating;
+        continue;
+      }
+      d.box = ToScanFrame(scan, d.box);
+      kept.push_back(std::move(d));
+    }
+    stats.scan.cloud = PointCloud();
   }
   stats.detections = static_cast<int>(kept.size());
   stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -348,17 +379,20 @@ std::vector<std::vector<float>> Detector::DescribeBoxes(const PointCloud& cloud,
   std::vector<std::vector<float>> descriptors(boxes.size(), std::vector<float>(static_cast<size_t>(dim), 0.0f));
   if (boxes.empty() || cloud.empty()) return descriptors;
   const DetectorOptions& options = impl_->options;
+  const PreparedScan scan = PrepareScan(cloud, options.scan, options.seed);
   int planned = 0;
-  const std::vector<Window> windows = PlanWindows(cloud, FloorHeight(cloud, options.floor_quantile), options, &planned);
+  const std::vector<Window> windows = PlanWindows(scan.cloud, scan.floor_z, options, &planned);
   if (windows.empty()) return descriptors;
+  std::vector<Box3> levelled(boxes.size());
+  for (size_t i = 0; i < boxes.size(); ++i) levelled[i] = ToLevelledFrame(scan, boxes[i]);
   // The window nearest each box's centre (bird's eye, then vertically).
   std::vector<size_t> nearest(boxes.size());
   std::vector<size_t> which;
   for (size_t i = 0; i < boxes.size(); ++i) {
     double best = std::numeric_limits<double>::infinity();
     for (size_t w = 0; w < windows.size(); ++w) {
-      const double dz = boxes[i].center.z() - (windows[w].bottom_z + 0.5 * options.window_size.z());
-      const double d = (boxes[i].center.head<2>() - windows[w].center).squaredNorm() + 1e-3 * dz * dz;
+      const double dz = levelled[i].center.z() - (windows[w].bottom_z + 0.5 * options.window_size.z());
+      const double d = (levelled[i].center.head<2>() - windows[w].center).squaredNorm() + 1e-3 * dz * dz;
       if (d < best) {
         best = d;
         nearest[i] = w;
@@ -369,7 +403,7 @@ std::vector<std::vector<float>> Detector::DescribeBoxes(const PointCloud& cloud,
   std::sort(which.begin(), which.end());
   which.erase(std::unique(which.begin(), which.end()), which.end());
   impl_->RunWindows(
-      cloud, windows, which, 1,
+      scan.cloud, windows, which, 1,
       [&](size_t i, int, const VoteNetOutput& output, int64_t b) {
         const Window& w = windows[which[i]];
         const torch::Tensor xyz = output.seed_xyz[b].to(torch::kCPU, torch::kDouble).contiguous();
@@ -384,8 +418,8 @@ std::vector<std::vector<float>> Detector::DescribeBoxes(const PointCloud& cloud,
           std::vector<int64_t> inside;
           for (int64_t s = 0; s < num_seeds; ++s) {
             const Eigen::Vector3d q = Eigen::Vector3d(p[3 * s], p[3 * s + 1], p[3 * s + 2]) + offset;
-            if (boxes[k].Contains(q)) inside.push_back(s);
-            by_distance.emplace_back((q - boxes[k].center).squaredNorm(), s);
+            if (levelled[k].Contains(q)) inside.push_back(s);
+            by_distance.emplace_back((q - levelled[k].center).squaredNorm(), s);
           }
           if (inside.empty()) {
             const size_t take = std::min<size_t>(8, by_distance.size());

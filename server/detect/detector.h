@@ -17,6 +17,7 @@
 #include "common/nms.h"
 #include "common/point_cloud.h"
 #include "server/detect/detection.h"
+#include "server/detect/scan_preparation.h"
 
 namespace smnet {
 class OptionsNode;
@@ -54,8 +55,14 @@ struct DetectorOptions {
   // above-threshold proposals whose 3D IoU with it is at least this (of its label when nms.class_aware),
   // averaging out the noise of single proposals; its score, label and descriptor stay. 0 keeps NMS's boxes.
   double fusion_iou = 0.0;
-  // The floor is the cloud's z at this quantile (robust to a few stray points below it).
-  double floor_quantile = 0.005;
+  // How a cloud from any tool is brought to the training data's form first: floor plane, levelling,
+  // isolated points, height limits and spacing (scan_preparation.h).
+  ScanPreparationOptions scan;
+  // Boxes rest where objects rest. A box of a class in `floor_classes` (names of the model's classes)
+  // whose bottom is more than max_rest_gap above or below the floor is dropped; any other box is dropped
+  // when no point of the cloud lies under its footprint within max_rest_gap below its bottom (metres).
+  std::vector<std::string> floor_classes;
+  double max_rest_gap = 0.3;
   // "seeds" (paper 4.1), "proposal" (paper appendix) or "none".
   std::string descriptor = "seeds";
   // LibTorch device ("cpu", "cuda", "cuda:0") and the intra-op threads on CPU (0: LibTorch's default).
@@ -68,7 +75,7 @@ struct DetectorOptions {
 };
 
 // Reads the `detector` section of configs/detector.yaml: the fields above, window_size and window_stride
-// as lists of three numbers, nms as a mapping of iou_threshold and class_aware.
+// as lists of three numbers, nms as a mapping of iou_threshold and class_aware, scan as a mapping.
 void ReadOptions(const OptionsNode& node, DetectorOptions* options);
 
 // What one Detect call did, for logs and benchmarks.
@@ -79,7 +86,8 @@ struct DetectionSummary {
   int proposals = 0;        // over all windows, before the threshold
   int above_threshold = 0;  // after the threshold, before NMS
   int detections = 0;
-  double floor_z = 0.0;     // metres
+  int dropped_floating = 0;  // kept by NMS, then dropped as resting on nothing
+  PreparedScan scan;        // what the preparation did (its cloud released)
   double seconds = 0.0;     // wall time of the call
 
   std::string BriefReport() const;

@@ -24,6 +24,7 @@
 #include "server/detect/detection_io.h"
 #include "server/detect/detector.h"
 #include "server/detect/tools/episode_scenes.h"
+#include "server/detect/tools/scan_variants.h"
 #include "proto/message_json.h"
 #include "server/match/hungarian_matchers.h"
 #include "server/match/tools/match_data.h"
@@ -45,6 +46,7 @@ struct DetectArgs {
   std::vector<double> score_thresholds;
   double threshold = -1.0;
   bool per_class_proposals = false;
+  std::string variant;
 };
 
 // The predictions with score at least `threshold`.
@@ -86,13 +88,16 @@ int EvalDetect(const DetectArgs& args) {
     const size_t count = args.max_episodes > 0 ? std::min(entries.size(), static_cast<size_t>(args.max_episodes))
                                                : entries.size();
     predictions.classes = detector.class_names();
+    const ScanVariant variant = ParseScanVariant(args.variant);
     std::vector<LabeledScene> all;
     double seconds = 0.0;
     int64_t points = 0;
     for (size_t i = 0; i < count; ++i) {
       for (LabeledScene& scene : EpisodeScenes(dataset.Load(entries[i].id))) {
+        ApplyScanVariant(variant, &scene);
         DetectionSummary summary;
         predictions.scenes.push_back({scene.id, detector.Detect(scene.cloud, &summary)});
+        spdlog::debug("{}: {}", scene.id, summary.BriefReport());
         seconds += summary.seconds;
         points += summary.input_points;
         scene.cloud = PointCloud();
@@ -101,7 +106,7 @@ int EvalDetect(const DetectArgs& args) {
       spdlog::info("{}/{} episodes, {:.1f} s per tour", i + 1, count, seconds / static_cast<double>(all.size()));
     }
     truth = ToTruthSet(all, detector.class_names());
-    spdlog::info("detected {} tours ({} points) in {:.1f} s", all.size(), points, seconds);
+    spdlog::info("detected {} tours ({} points, variant {}) in {:.1f} s", all.size(), points, variant.Name(), seconds);
   }
   if (!args.save_pred.empty()) WriteDetectionSet(args.save_pred, predictions);
   if (!args.save_gt.empty()) WriteTruthSet(args.save_gt, truth);
@@ -406,6 +411,9 @@ int main(int argc, char** argv) {
   cmd->add_option("--score-thresholds", args.score_thresholds,
                   "also score the predictions above each of these confidences (choosing the object map's threshold)")
       ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--variant", args.variant,
+                  "score on a variant of each tour: key=value,... of spacing, tilt, yaw, floor, noise, outliers, seed "
+                  "(metres, degrees; server/detect/tools/scan_variants.h)");
   cmd->add_flag("--per-class-proposals", args.per_class_proposals,
                 "rank each prediction in every class at score x class probability (VoteNet's evaluation)");
   MatchArgs match_args;

@@ -2,9 +2,10 @@ smnet_add_test(smnet_detect_test
   SOURCES
     detector_test.cc
     pointnet_ops_test.cc
+    scan_preparation_test.cc
     training_crops_test.cc
     votenet_model_test.cc
-  LINKS smnet_detect)
+  LINKS smnet_detect smnet_testing)
 
 smnet_add_test(smnet_detect_metrics_test
   SOURCES

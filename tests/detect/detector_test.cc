@@ -205,10 +205,10 @@ TEST(Detector, SlidingWindowsGiveSortedSuppressedRepeatableDetections) {
   EXPECT_EQ(summary.windows_planned, 6);
   EXPECT_EQ(summary.windows_run, 6);
   EXPECT_EQ(summary.proposals, 6 * 32);
-  EXPECT_NEAR(summary.floor_z, 0.0, 0.01);
+  EXPECT_NEAR(summary.scan.floor_z, 0.0, 0.01);
   ASSERT_FALSE(detections.empty());
   EXPECT_EQ(summary.detections, static_cast<int>(detections.size()));
-  EXPECT_LE(summary.detections, summary.above_threshold);
+  EXPECT_LE(summary.detections + summary.dropped_floating, summary.above_threshold);
   for (size_t i = 0; i < detections.size(); ++i) {
     EXPECT_TRUE(detections[i].box.IsValid());
     EXPECT_EQ(detections[i].descriptor.size(), 64u);
@@ -242,6 +242,28 @@ TEST(Detector, ThresholdEmptyCloudAndBadPoints) {
   }
   options.window_stride.x() = 5.0;  // larger than the window
   EXPECT_THROW(Detector(TinyModel(5), options), OptionsError);
+}
+
+TEST(Detector, FloorClassesRestOnTheFloorAndUnknownOnesAreNamed) {
+  const LabeledScene scene = MakeBoxScene(4, 20000, 7);
+  const DetectorModel model = TinyModel(4);
+  DetectorOptions options = TinyDetectorOptions();
+  DetectionSummary all;
+  const size_t unfiltered = Detector(model, options).Detect(scene.cloud, &all).size();
+  options.floor_classes = model.class_names;
+  DetectionSummary summary;
+  const std::vector<Detection> resting = Detector(model, options).Detect(scene.cloud, &summary);
+  // The untrained model's boxes float at random heights: some are dropped, and every one kept stands on the floor.
+  EXPECT_GT(summary.dropped_floating, 0);
+  EXPECT_EQ(resting.size() + static_cast<size_t>(summary.dropped_floating), unfiltered);
+  for (const Detection& d : resting) EXPECT_LE(std::abs(d.box.ZMin() - summary.scan.floor_z), options.max_rest_gap + 1e-9);
+  options.floor_classes = {"sofa"};
+  try {
+    Detector detector(model, options);
+    FAIL() << "an unknown floor class was accepted";
+  } catch (const OptionsError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("'sofa'"));
+  }
 }
 
 TEST(Detector, ProposalMarginKeepsOnlyProposalsCentredInsideTheirWindow) {
@@ -321,6 +343,12 @@ TEST(Detector, MirroredViewsAddTheDetectionsOfTheMirroredWindowMappedBack) {
   const LabeledScene scene = MakeBoxScene(4, 20000, 7);
   DetectorOptions options = TinyDetectorOptions();
   options.nms.iou_threshold = 1.0;  // keep every proposal, to compare the two sets one to one
+  // Mirrored, the cloud must stay the same points: no voxels (their grid is not symmetric about x = 2), no
+  // dropped corners, no resting rule.
+  options.scan.voxel_size = 0.0;
+  options.scan.fill_above_spacing = 0.0;
+  options.scan.min_neighbours = 0;
+  options.max_rest_gap = 10.0;
   const DetectorModel model = TinyModel(4);
   std::vector<Detection> expected = Detector(model, options).Detect(OneWindowCloud(scene.cloud, false));
   for (Detection d : Detector(model, options).Detect(OneWindowCloud(scene.cloud, true))) {
