@@ -85,6 +85,13 @@ std::vector<Rgb> MaterialVertexColors(const TriangleMesh& mesh) {
 
 }  // namespace
 
+Rgb Texture::Sample(const Eigen::Vector2f& uv) const {
+  const float fu = uv.x() - std::floor(uv.x()), fv = uv.y() - std::floor(uv.y());
+  const int x = std::clamp(static_cast<int>(fu * width), 0, width - 1);
+  const int y = std::clamp(static_cast<int>((1.0f - fv) * height), 0, height - 1);
+  return texels[static_cast<size_t>(y) * width + x];
+}
+
 Rgb Material::ColorAt(const Eigen::Vector3f& point) const {
   switch (pattern) {
     case Pattern::kSolid:
@@ -127,6 +134,8 @@ void TriangleMesh::Append(const TriangleMesh& other, const Rigid3d& this_from_ot
   // A mesh mixing coloured and uncoloured parts colours the uncoloured vertices with their material's base.
   const bool colored = !vertex_colors.empty() || !other.vertex_colors.empty();
   if (colored && vertex_colors.empty()) vertex_colors = MaterialVertexColors(*this);
+  const bool textured = !vertex_uvs.empty() || !other.vertex_uvs.empty();
+  if (textured && vertex_uvs.empty()) vertex_uvs.assign(vertices.size(), Eigen::Vector2f::Zero());
   const int vertex_offset = static_cast<int>(vertices.size());
   const uint16_t material_offset = static_cast<uint16_t>(materials.size());
   AppendVertices(&vertices, other.vertices, this_from_other);
@@ -137,6 +146,13 @@ void TriangleMesh::Append(const TriangleMesh& other, const Rigid3d& this_from_ot
     const std::vector<Rgb> other_colors =
         other.vertex_colors.empty() ? MaterialVertexColors(other) : other.vertex_colors;
     vertex_colors.insert(vertex_colors.end(), other_colors.begin(), other_colors.end());
+  }
+  if (textured) {
+    if (other.vertex_uvs.empty()) {
+      vertex_uvs.resize(vertices.size(), Eigen::Vector2f::Zero());
+    } else {
+      vertex_uvs.insert(vertex_uvs.end(), other.vertex_uvs.begin(), other.vertex_uvs.end());
+    }
   }
 }
 
@@ -161,9 +177,14 @@ void TriangleMesh::Check() const {
             << " triangles";
   } else if (!vertex_colors.empty() && vertex_colors.size() != vertices.size()) {
     message << "TriangleMesh: " << vertex_colors.size() << " vertex colours for " << vertices.size() << " vertices";
+  } else if (!vertex_uvs.empty() && vertex_uvs.size() != vertices.size()) {
+    message << "TriangleMesh: " << vertex_uvs.size() << " texture coordinates for " << vertices.size() << " vertices";
   } else {
     for (size_t i = 0; i < vertices.size() && message.tellp() == 0; ++i) {
       if (!vertices[i].allFinite()) message << "TriangleMesh: vertex " << i << " is not finite";
+    }
+    for (size_t i = 0; i < vertex_uvs.size() && message.tellp() == 0; ++i) {
+      if (!vertex_uvs[i].allFinite()) message << "TriangleMesh: texture coordinate " << i << " is not finite";
     }
     for (size_t t = 0; t < triangles.size() && message.tellp() == 0; ++t) {
       for (int k = 0; k < 3; ++k) {
@@ -182,6 +203,13 @@ void TriangleMesh::Check() const {
           !(materials[m].period > 0.0f && std::isfinite(materials[m].period))) {
         message << "TriangleMesh: material " << m << " has period " << materials[m].period << ", must be > 0";
       }
+      const Texture* texture = materials[m].texture.get();
+      if (message.tellp() == 0 && texture != nullptr &&
+          (texture->width <= 0 || texture->height <= 0 ||
+           texture->texels.size() != static_cast<size_t>(texture->width) * texture->height)) {
+        message << "TriangleMesh: material " << m << " has a " << texture->width << "x" << texture->height
+                << " texture of " << texture->texels.size() << " texels";
+      }
     }
   }
   if (message.tellp() != 0) throw InputError(message.str());
@@ -194,7 +222,12 @@ Rgb TriangleMesh::ColorAt(int triangle, float u, float v, const Eigen::Vector3f&
                               vertex_colors[t[1]].cast<float>() * u + vertex_colors[t[2]].cast<float>() * v;
     return (c.array() + 0.5f).min(255.0f).max(0.0f).matrix().cast<uint8_t>();
   }
-  return materials[triangle_materials[triangle]].ColorAt(point);
+  const Material& material = materials[triangle_materials[triangle]];
+  if (material.texture && !vertex_uvs.empty()) {
+    const Eigen::Vector3i& t = triangles[triangle];
+    return material.texture->Sample(vertex_uvs[t[0]] * (1.0f - u - v) + vertex_uvs[t[1]] * u + vertex_uvs[t[2]] * v);
+  }
+  return material.ColorAt(point);
 }
 
 void AddBox(TriangleMesh* mesh, const Eigen::Vector3f& size, uint16_t material, const Rigid3d& mesh_from_shape) {

@@ -16,12 +16,25 @@ namespace smnet::sim {
 // How a material varies its colour over a surface, evaluated in the mesh's own frame.
 enum class Pattern : uint8_t { kSolid, kStripes, kChecker, kNoise };
 
+// An RGB image sampled by texture coordinates, u to the right and v up from the bottom-left corner,
+// repeating outside [0, 1].
+struct Texture {
+  int width = 0;
+  int height = 0;
+  // Row-major texels, top row first (as images are stored).
+  std::vector<Rgb> texels;
+  // The nearest texel to (u, v).
+  Rgb Sample(const Eigen::Vector2f& uv) const;
+};
+
 struct Material {
   Rgb base = Rgb(160, 160, 160);
   Rgb accent = Rgb(80, 80, 80);
   Pattern pattern = Pattern::kSolid;
   // Period of the pattern, metres.
   float period = 0.1f;
+  // Optional image shared by meshes; where set (and the mesh has texture coordinates) it replaces the pattern.
+  std::shared_ptr<const Texture> texture = nullptr;
   // Colour at `point` (mesh frame, metres) on this material.
   Rgb ColorAt(const Eigen::Vector3f& point) const;
 };
@@ -36,19 +49,24 @@ struct TriangleMesh {
   std::vector<Material> materials;
   // Optional per-vertex colours (meshes loaded from files); when present they replace materials.
   std::vector<Rgb> vertex_colors;
+  // Optional per-vertex texture coordinates (same length as `vertices`), used by textured materials.
+  std::vector<Eigen::Vector2f> vertex_uvs;
 
   size_t num_triangles() const { return triangles.size(); }
   // Adds `material` and returns its index.
   uint16_t AddMaterial(const Material& material);
-  // Appends `other` moved by `this_from_other`, keeping its materials.
+  // Appends `other` moved by `this_from_other`, keeping its materials (and texture coordinates, (0, 0)
+  // for the vertices of a mesh without them).
   void Append(const TriangleMesh& other, const Rigid3d& this_from_other = Rigid3d());
   // Axis-aligned bounds (min, max) of the vertices.
   Eigen::Vector3f MinBound() const;
   Eigen::Vector3f MaxBound() const;
-  // Throws InputError naming the problem if an index is out of range, a vertex is not finite, or
-  // per-triangle / per-vertex arrays have the wrong length.
+  // Throws InputError naming the problem if an index is out of range, a vertex or texture coordinate is
+  // not finite, per-triangle / per-vertex arrays have the wrong length, or a texture's texels do not
+  // match its size.
   void Check() const;
-  // Colour of the surface at `point` (mesh frame) on `triangle` with barycentric (u, v).
+  // Colour of the surface at `point` (mesh frame) on `triangle` with barycentric (u, v): the vertex
+  // colours, else the texel of a textured material, else the material's pattern.
   Rgb ColorAt(int triangle, float u, float v, const Eigen::Vector3f& point) const;
 };
 

@@ -1,5 +1,6 @@
 #include "sim/mesh.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -256,6 +257,78 @@ TEST(Material, PatternsAlternateWithThePeriodAndNoiseIsSmoothAndBounded) {
     distinct_from_base += a != m.base;
   }
   EXPECT_GT(distinct_from_base, 150);
+}
+
+}  // namespace
+}  // namespace smnet::sim
+
+namespace smnet::sim {
+namespace {
+
+// A 2x2 texture: red, green on the top row, blue, white on the bottom.
+std::shared_ptr<const Texture> FourTexels() {
+  auto texture = std::make_shared<Texture>();
+  texture->width = 2;
+  texture->height = 2;
+  texture->texels = {Rgb(255, 0, 0), Rgb(0, 255, 0), Rgb(0, 0, 255), Rgb(255, 255, 255)};
+  return texture;
+}
+
+TEST(TriangleMesh, TexturedMaterialGivesTheTexelAtTheInterpolatedUv) {
+  TriangleMesh mesh;
+  Material material;
+  material.texture = FourTexels();
+  const uint16_t m = mesh.AddMaterial(material);
+  AddBox(&mesh, Eigen::Vector3f(1, 1, 1), m);
+  // Every vertex in the bottom-left quarter of the image, then one triangle's corners in the top-right.
+  mesh.vertex_uvs.assign(mesh.vertices.size(), Eigen::Vector2f(0.25f, 0.25f));
+  mesh.Check();
+  EXPECT_EQ(mesh.ColorAt(0, 0.2f, 0.3f, Eigen::Vector3f::Zero()), Rgb(0, 0, 255));
+  for (int k = 0; k < 3; ++k) mesh.vertex_uvs[mesh.triangles[0][k]] = Eigen::Vector2f(0.75f, 0.75f);
+  EXPECT_EQ(mesh.ColorAt(0, 0.2f, 0.3f, Eigen::Vector3f::Zero()), Rgb(0, 255, 0));
+  // Texture coordinates repeat outside [0, 1].
+  for (int k = 0; k < 3; ++k) mesh.vertex_uvs[mesh.triangles[0][k]] = Eigen::Vector2f(1.75f, -0.75f);
+  EXPECT_EQ(mesh.ColorAt(0, 0.2f, 0.3f, Eigen::Vector3f::Zero()), Rgb(255, 255, 255));
+}
+
+TEST(TriangleMesh, CheckRejectsBadTextureCoordinatesAndTexels) {
+  TriangleMesh mesh;
+  Material material;
+  material.texture = FourTexels();
+  AddBox(&mesh, Eigen::Vector3f(1, 1, 1), mesh.AddMaterial(material));
+  mesh.vertex_uvs.assign(mesh.vertices.size() - 1, Eigen::Vector2f::Zero());
+  EXPECT_THROW(mesh.Check(), InputError);
+  mesh.vertex_uvs.assign(mesh.vertices.size(), Eigen::Vector2f::Zero());
+  mesh.vertex_uvs[3].x() = NAN;
+  EXPECT_THROW(mesh.Check(), InputError);
+  mesh.vertex_uvs[3].x() = 0.0f;
+  auto broken = std::make_shared<Texture>(*FourTexels());
+  broken->texels.pop_back();
+  mesh.materials[0].texture = broken;
+  try {
+    mesh.Check();
+    FAIL() << "accepted 3 texels for a 2x2 texture";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("2x2 texture of 3 texels"));
+  }
+}
+
+TEST(TriangleMesh, AppendKeepsTextureCoordinatesAndPadsUntexturedParts) {
+  TriangleMesh plain, textured;
+  AddBox(&plain, Eigen::Vector3f(1, 1, 1), plain.AddMaterial(Material()));
+  Material material;
+  material.texture = FourTexels();
+  AddBox(&textured, Eigen::Vector3f(1, 1, 1), textured.AddMaterial(material));
+  textured.vertex_uvs.assign(textured.vertices.size(), Eigen::Vector2f(0.75f, 0.75f));
+  TriangleMesh joined = plain;
+  joined.Append(textured);
+  joined.Append(plain);
+  joined.Check();
+  ASSERT_EQ(joined.vertex_uvs.size(), joined.vertices.size());
+  EXPECT_EQ(joined.vertex_uvs.front(), Eigen::Vector2f::Zero());
+  EXPECT_EQ(joined.vertex_uvs[plain.vertices.size()], Eigen::Vector2f(0.75f, 0.75f));
+  EXPECT_EQ(joined.ColorAt(static_cast<int>(plain.num_triangles()), 0.2f, 0.2f, Eigen::Vector3f::Zero()), Rgb(0, 255, 0));
+  EXPECT_EQ(joined.ColorAt(0, 0.2f, 0.2f, Eigen::Vector3f::Zero()), Material().base);
 }
 
 }  // namespace
