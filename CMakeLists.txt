@@ -29,6 +29,9 @@ find_package(TBB REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(assimp REQUIRED)
+# Reads Sweet Home 3D furniture catalogues (.sh3f ZIP archives) in sim.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MINIZIP REQUIRED IMPORTED_TARGET minizip)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Torch REQUIRED)
 

@@ -11,7 +11,9 @@ packages=(
   # proto / server / client
   cyclonedds-dev cyclonedds-tools libpng-dev
   # sim
-  libembree-dev libopencv-dev libassimp-dev assimp-testmodels
+  libembree-dev libopencv-dev libassimp-dev assimp-testmodels libminizip-dev
+  # sim: real furniture models (Sweet Home 3D catalogues: CC0 and CC-BY 3.0)
+  sweethome3d-furniture
   # detect / match
   libtorch-dev libopenblas0-pthread
   # tests and benchmarks

@@ -5,6 +5,7 @@ smnet_add_library(smnet_sim
     environment.cc
     episode.cc
     episode_io.cc
+    furniture_catalog.cc
     layout.cc
     mesh.cc
     mesh_io.cc
@@ -14,7 +15,7 @@ smnet_add_library(smnet_sim
     topdown.cc
     tour.cc
   LINKS smnet_common
-  PRIVATE_LINKS embree assimp::assimp ${OpenCV_LIBS} TBB::tbb nlohmann_json::nlohmann_json yaml-cpp)
+  PRIVATE_LINKS embree assimp::assimp PkgConfig::MINIZIP ${OpenCV_LIBS} TBB::tbb nlohmann_json::nlohmann_json yaml-cpp)
 
 smnet_add_executable(smnet-sim
   SOURCES tools/sim_main.cc
