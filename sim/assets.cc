@@ -1,6 +1,7 @@
 #include "sim/assets.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -11,7 +12,9 @@
 #include <Eigen/Geometry>
 
 #include "common/error.h"
+#include "common/logging.h"
 #include "common/options.h"
+#include "sim/furniture_catalog.h"
 #include "sim/mesh_io.h"
 #include "sim/sampling.h"
 
@@ -1075,6 +1078,20 @@ void CategoryCatalogOptions::Check() const {
     throw OptionsError("CategoryCatalogOptions.inserted_max_size = " + std::to_string(inserted_max_size) +
                        ": must be >= inserted_min_size (" + std::to_string(inserted_min_size) + ") and <= 100");
   }
+  if (!furniture_catalogs.empty() && furniture_table.empty()) {
+    throw OptionsError("CategoryCatalogOptions.furniture_table: must name the mapping table when furniture_catalogs are given");
+  }
+  for (const auto& [name, fraction] : furniture_real_fraction) {
+    const bool known = std::any_of(categories.begin(), categories.end(), [&](const CategoryInfo& c) { return c.name == name; });
+    if (!known) throw OptionsError("CategoryCatalogOptions.furniture_real_fraction: '" + name + "' is not a class");
+    if (!(fraction >= 0.0 && fraction <= 1.0)) {
+      throw OptionsError("CategoryCatalogOptions.furniture_real_fraction." + name + " = " + std::to_string(fraction) +
+                         ": must be in [0, 1]");
+    }
+  }
+  CheckOptionRange("CategoryCatalogOptions", "furniture_val_fraction", furniture_val_fraction, 0.0, 0.5);
+  CheckOptionRange("CategoryCatalogOptions", "furniture_test_fraction", furniture_test_fraction, 0.0, 0.5);
+  FurnitureModelOptions{furniture_max_triangles, furniture_max_texture_size}.Check();
 }
 
 void ReadOptions(const OptionsNode& node, CategoryCatalogOptions* options) {
@@ -1115,6 +1132,17 @@ void ReadOptions(const OptionsNode& node, CategoryCatalogOptions* options) {
     throw OptionsError(node.Where("seed") + std::to_string(seed) + " must be in [0, 4294967295]");
   }
   options->seed = static_cast<uint32_t>(seed);
+  node.Get("furniture_catalogs", &options->furniture_catalogs);
+  node.Get("furniture_table", &options->furniture_table);
+  if (node.Has("furniture_real_fraction")) {
+    const OptionsNode fractions = node.Child("furniture_real_fraction");
+    options->furniture_real_fraction.clear();
+    for (const std::string& name : fractions.Keys()) fractions.Get(name, &options->furniture_real_fraction[name]);
+  }
+  node.Get("furniture_val_fraction", &options->furniture_val_fraction);
+  node.Get("furniture_test_fraction", &options->furniture_test_fraction);
+  node.Get("furniture_max_triangles", &options->furniture_max_triangles);
+  node.Get("furniture_max_texture_size", &options->furniture_max_texture_size);
 }
 
 CategoryCatalogOptions DefaultCatalogOptions() {
@@ -1179,9 +1207,69 @@ struct AssetLibrary::Cache {
   std::map<std::pair<int, int>, std::shared_ptr<const ObjectAsset>> assets;
 };
 
+// The catalogue models of each class and how many procedural instances each split keeps.
+struct AssetLibrary::Furniture {
+  struct Model {
+    std::shared_ptr<const FurnitureCatalog> catalog;
+    FurnitureEntry entry;
+    Split split = Split::kTrain;
+  };
+  std::vector<std::shared_ptr<const FurnitureCatalog>> catalogs;
+  // Per class, its models in ModelKey() order.
+  std::vector<std::vector<Model>> models;
+  // Per class and split, the number of procedural instances kept.
+  std::vector<std::array<int, 3>> procedural;
+};
+
 AssetLibrary::AssetLibrary(const CategoryCatalogOptions& options)
     : options_(options), cache_(std::make_shared<Cache>()) {
   options_.Check();
+  auto furniture = std::make_shared<Furniture>();
+  furniture->models.resize(options_.categories.size());
+  const int counts[3] = {options_.train_instances, options_.val_instances, options_.test_instances};
+  if (!options_.furniture_catalogs.empty()) {
+    const auto table = LoadOptionsFile<FurnitureTableOptions>(options_.furniture_table, "furniture");
+    std::vector<FurnitureEntry> entries;
+    std::map<std::string, std::pair<std::shared_ptr<const FurnitureCatalog>, FurnitureEntry>> by_key;
+    for (const std::string& path : options_.furniture_catalogs) {
+      auto catalog = std::make_shared<const FurnitureCatalog>(path);
+      for (const FurnitureEntry& entry : catalog->entries()) {
+        if (by_key.emplace(ModelKey(entry), std::pair{catalog, entry}).second) entries.push_back(entry);
+      }
+      furniture->catalogs.push_back(std::move(catalog));
+    }
+    const std::map<std::string, Split> splits = SplitFurnitureModels(
+        entries, table, options_.furniture_val_fraction, options_.furniture_test_fraction);
+    for (const auto& [key, split] : splits) {
+      const auto& [catalog, entry] = by_key.at(key);
+      const std::string target = table.Map(entry);
+      for (size_t c = 0; c < options_.categories.size(); ++c) {
+        if (table.IsClass(target) && options_.categories[c].name == target) {
+          furniture->models[c].push_back(Furniture::Model{catalog, entry, split});
+        }
+      }
+    }
+  }
+  for (size_t c = 0; c < options_.categories.size(); ++c) {
+    const auto it = options_.furniture_real_fraction.find(options_.categories[c].name);
+    const double real = it == options_.furniture_real_fraction.end() ? 1.0 : it->second;
+    std::array<int, 3> procedural{};
+    for (int s = 0; s < 3; ++s) {
+      int models = 0;
+      for (const Furniture::Model& m : furniture->models[c]) models += static_cast<int>(m.split) == s ? 1 : 0;
+      procedural[s] = models == 0 || real <= 0.0
+                          ? counts[s]
+                          : std::min(counts[s], static_cast<int>(std::lround(models * (1.0 - real) / real)));
+      if (models > 0) {
+        spdlog::debug("{} {}: {} catalogue models, {} procedural instances", options_.categories[c].name,
+                      SplitName(static_cast<Split>(s)), models, procedural[s]);
+      }
+    }
+    // A class with real fraction 0 keeps its models out of every split.
+    if (real <= 0.0) furniture->models[c].clear();
+    furniture->procedural.push_back(procedural);
+  }
+  furniture_ = std::move(furniture);
 }
 
 const std::string& AssetLibrary::CategoryName(int category) const {
@@ -1205,12 +1293,14 @@ std::vector<int> AssetLibrary::InstancesOf(int category, Split split) const {
     throw Error("AssetLibrary: class " + std::to_string(category) + " of " + std::to_string(num_categories()));
   }
   const int train = options_.train_instances, val = options_.val_instances;
+  const int total = train + val + options_.test_instances;
   const int begin = split == Split::kTrain ? 0 : split == Split::kVal ? train : train + val;
-  const int end = split == Split::kTrain ? train
-                  : split == Split::kVal ? train + val
-                                         : train + val + options_.test_instances;
   std::vector<int> instances;
-  for (int i = begin; i < end; ++i) instances.push_back(i);
+  for (int i = 0; i < furniture_->procedural[category][static_cast<int>(split)]; ++i) instances.push_back(begin + i);
+  const auto& models = furniture_->models[category];
+  for (size_t m = 0; m < models.size(); ++m) {
+    if (models[m].split == split) instances.push_back(total + static_cast<int>(m));
+  }
   return instances;
 }
 
@@ -1221,9 +1311,26 @@ std::shared_ptr<const ObjectAsset> AssetLibrary::Get(int category, int instance)
     auto it = cache_->assets.find(key);
     if (it != cache_->assets.end()) return it->second;
   }
-  // Generated outside the lock so threads build different assets in parallel; a race builds the
+  // Built outside the lock so threads build different assets in parallel; a race builds the
   // same deterministic asset twice and keeps the first.
-  auto asset = std::make_shared<const ObjectAsset>(MakeObjectAsset(options_, category, instance));
+  const int total = options_.train_instances + options_.val_instances + options_.test_instances;
+  std::shared_ptr<const ObjectAsset> asset;
+  if (category >= 0 && category < num_categories() && instance >= total &&
+      instance - total < static_cast<int>(furniture_->models[category].size())) {
+    const Furniture::Model& model = furniture_->models[category][instance - total];
+    auto mesh = std::make_shared<const TriangleMesh>(model.catalog->LoadModel(
+        model.entry, FurnitureModelOptions{options_.furniture_max_triangles, options_.furniture_max_texture_size}));
+    ObjectAsset loaded;
+    loaded.category = category;
+    loaded.instance = instance;
+    loaded.split = model.split;
+    loaded.size = (mesh->MaxBound() - mesh->MinBound()).cast<double>();
+    loaded.mesh = std::move(mesh);
+    loaded.source = ModelKey(model.entry);
+    asset = std::make_shared<const ObjectAsset>(std::move(loaded));
+  } else {
+    asset = std::make_shared<const ObjectAsset>(MakeObjectAsset(options_, category, instance));
+  }
   std::lock_guard<std::mutex> lock(cache_->mutex);
   return cache_->assets.emplace(key, std::move(asset)).first->second;
 }

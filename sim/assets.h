@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -32,7 +33,7 @@ struct CategoryInfo {
 
 struct CategoryCatalogOptions {
   std::vector<CategoryInfo> categories;
-  // Instances per class in each split; no instance is in two splits.
+  // Procedural instances per class in each split; no instance is in two splits.
   int train_instances = 80;
   int val_instances = 40;
   int test_instances = 40;
@@ -41,13 +42,29 @@ struct CategoryCatalogOptions {
   double inserted_max_size = 1.5;
   // Seed of instance generation: the same seed gives the same instances.
   uint32_t seed = 2024;
+  // Sweet Home 3D catalogues (.sh3f) whose models become instances of the classes `furniture_table` maps
+  // them to (see sim/furniture_catalog.h); empty keeps every instance procedural.
+  std::vector<std::string> furniture_catalogs;
+  // The mapping table, a YAML file with a `furniture` section (configs/furniture.yaml).
+  std::string furniture_table = "configs/furniture.yaml";
+  // Share of a split's instances of a class that are catalogue models, by class name; a class left out
+  // has 1 (catalogue models only) where it has models in the split, and procedural instances otherwise.
+  // Below 1, procedural instances are added until the models are this share of the split.
+  std::map<std::string, double> furniture_real_fraction;
+  // Share of each class's catalogue models in val and in test, split by model file.
+  double furniture_val_fraction = 0.2;
+  double furniture_test_fraction = 0.2;
+  // Catalogue models with more triangles are simplified to this many; textures are shrunk to this many pixels.
+  int furniture_max_triangles = 40000;
+  int furniture_max_texture_size = 256;
   void Check() const;
 };
 // Reads configs/categories.yaml's `catalog` section. The classes come from three lists of names:
 // `category_names` (in index order), `not_inserted` (classes kept at realistic sizes) and
 // `floor_only` (classes never placed on receptacles). Left out, `category_names` keeps the current
 // classes and the other two keep the flags of the classes still named. A name in `not_inserted` or
-// `floor_only` that is not in `category_names` is an OptionsError.
+// `floor_only` that is not in `category_names` is an OptionsError. `furniture_real_fraction` is a
+// mapping from class name to share.
 void ReadOptions(const OptionsNode& node, CategoryCatalogOptions* options);
 // The paper's 15 classes: chair, bed, toilet, couch, potted_plant and the ten inserted ones.
 CategoryCatalogOptions DefaultCatalogOptions();
@@ -61,12 +78,17 @@ struct ObjectAsset {
   std::shared_ptr<const TriangleMesh> mesh;
   // Full extents of the mesh's bounding box in its own frame, metres.
   Eigen::Vector3d size = Eigen::Vector3d::Ones();
+  // Where the mesh comes from: "procedural", or a catalogue model's ModelKey() ("Scopia.sh3f:scopia/bed1/bed1.obj").
+  std::string source = "procedural";
 };
 
-// Generates instances deterministically from (seed, category, instance), caching them.
+// Generates instances deterministically from (seed, category, instance), caching them. Procedural
+// instances have indices [0, train + val + test instances), train first; catalogue models of a class
+// follow, in the order of their ModelKey(), each in the split SplitFurnitureModels() gives it.
 class AssetLibrary {
  public:
-  // Throws OptionsError when `options` fails Check().
+  // Throws OptionsError when `options` fails Check(), InputError when a furniture catalogue or the table
+  // cannot be read. Catalogue models are loaded on first use.
   explicit AssetLibrary(const CategoryCatalogOptions& options);
 
   const CategoryCatalogOptions& options() const { return options_; }
@@ -74,15 +96,19 @@ class AssetLibrary {
   const std::string& CategoryName(int category) const;
   // Index of the class called `name`; throws InputError naming the known classes otherwise.
   int CategoryIndex(const std::string& name) const;
-  // Instance indices of `category` in `split`.
+  // Instance indices of `category` in `split`: the procedural ones the real fraction leaves, then the
+  // catalogue models.
   std::vector<int> InstancesOf(int category, Split split) const;
-  // The asset (generated on first use; thread-safe).
+  // The asset (generated or loaded on first use; thread-safe). Throws InputError naming the catalogue
+  // and entry when a catalogue model cannot be loaded.
   std::shared_ptr<const ObjectAsset> Get(int category, int instance) const;
 
  private:
   CategoryCatalogOptions options_;
   struct Cache;
   std::shared_ptr<Cache> cache_;
+  struct Furniture;
+  std::shared_ptr<const Furniture> furniture_;
 };
 
 // The procedural generator of one instance; exposed for tests. Two instances of one class differ

@@ -3,6 +3,7 @@ smnet_add_test(smnet_sim_test
     assets_test.cc
     environment_test.cc
     episode_test.cc
+    furniture_catalog_test.cc
     layout_test.cc
     mesh_io_test.cc
     mesh_test.cc
