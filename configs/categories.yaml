@@ -21,3 +21,17 @@ catalog:
   inserted_min_size: 1.0   # metres
   inserted_max_size: 1.5   # metres
   seed: 2024               # the same seed gives the same instances, bit for bit
+  # Real furniture (sim/furniture_catalog.h): Sweet Home 3D catalogues (.sh3f, Debian package
+  # sweethome3d-furniture) whose models become instances of the target classes furniture_table maps them
+  # to (chair, bed, toilet, couch, potted_plant); the ten inserted classes stay procedural. Empty here, as
+  # the shipped detector was trained on procedural instances; `smnet-sim generate --furniture-catalog
+  # /usr/share/sweethome3d/furniture/Scopia.sh3f ...` turns it on. docs/assets.md lists the models.
+  furniture_catalogs: []
+  furniture_table: configs/furniture.yaml
+  # Share of a split's instances of a class that are catalogue models (class: share); left out, a class
+  # has catalogue models only wherever it has models in the split. Toilets have 3 models in all (1 per split).
+  furniture_real_fraction: {}
+  furniture_val_fraction: 0.2     # of each class's models, by model file
+  furniture_test_fraction: 0.2
+  furniture_max_triangles: 40000  # larger models are simplified by vertex clustering
+  furniture_max_texture_size: 256 # pixels, longer side

@@ -364,9 +364,10 @@ TriangleMesh FurnitureCatalog::LoadModel(const FurnitureEntry& entry, const Furn
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const aiScene* scene = importer.ReadFile(entry.model, aiProcess_RemoveComponent | aiProcess_Triangulate |
                                                             aiProcess_SortByPType | aiProcess_JoinIdenticalVertices |
-                                                            aiProcess_PreTransformVertices |
-                                                            aiProcess_ValidateDataStructure);
+                                                            aiProcess_PreTransformVertices);
   if (scene == nullptr) throw InputError(where + ": " + importer.GetErrorString());
+  // No aiProcess_ValidateDataStructure: the OBJ reader leaves line faces in meshes flagged as triangles
+  // only, which it rejects; such faces are skipped below and Check() validates the result.
 
   // One Material per file material, with its diffuse colour and, where the archive has it, its texture.
   const std::string folder = entry.model.substr(0, entry.model.rfind('/') + 1);
