@@ -100,7 +100,8 @@ struct FurnitureTableOptions {
   std::vector<std::string> roles;
   // Catalogue categories never used indoors (compared ignoring case); doors and windows are never used either.
   std::vector<std::string> excluded_categories;
-  // Entry name (compared ignoring case) -> one of `classes` or `roles`; unnamed entries are not used.
+  // Entry name, lower-cased (names are compared ignoring case) -> one of `classes` or `roles`; entries
+  // whose name is not here are not used.
   std::map<std::string, std::string> names;
   void Check() const;
   // The class or role of `entry`, or "" when it is excluded or not in the table.

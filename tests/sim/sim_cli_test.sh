@@ -21,6 +21,20 @@ grep -qE '^test +2 ' "$work/stats" || fail "stats has no test row: $(cat "$work/
 "$sim" topdown "$work/two/test-00001" --out "$work/changes.png" 2>/dev/null
 [ "$(head -c 4 "$work/changes.png" | od -An -c | tr -d ' ')" = "211PNG" ] || fail "topdown did not write a PNG"
 
+# Real furniture: docs/assets.md is what the assets command writes, and an episode uses catalogue models
+# (instances past the 160 procedural ones); skipped without the Debian package sweethome3d-furniture.
+furniture=/usr/share/sweethome3d/furniture
+if [ -f "$furniture/Scopia.sh3f" ]; then
+  "$sim" assets --out "$work/assets.md" 2>"$work/log"
+  cmp -s "$work/assets.md" docs/assets.md || fail "docs/assets.md is stale: run smnet-sim assets --out docs/assets.md"
+  "$sim" generate --split train --episodes 1 --seed 5 --preset small --out "$work/furniture" --threads 1 \
+    --furniture-catalog "$furniture/Scopia.sh3f" 2>"$work/log"
+  grep -qE '"instance": *(1[6-9][0-9]|[2-9][0-9][0-9])' "$work/furniture/train-00000/episode.json" ||
+    fail "the episode has no catalogue furniture"
+else
+  echo "smnet-sim CLI: skipping the furniture checks (package sweethome3d-furniture is not installed)" >&2
+fi
+
 # Bad input: a clear message and a non-zero exit, never a crash.
 expect_error() {
   local pattern=$1; shift
@@ -32,4 +46,5 @@ expect_error "environment_huge" "$sim" generate --split test --episodes 1 --seed
 expect_error "preset 'small' seed 5" "$sim" generate --split test --episodes 1 --seed 6 --preset small --out "$work/two"
 expect_error "episode.json" "$sim" topdown "$work/missing" --out "$work/x.png"
 expect_error "manifest.json" "$sim" stats "$work/missing"
+expect_error "cannot be opened as a ZIP archive" "$sim" assets --out "$work/x.md" --furniture-catalog configs/furniture.yaml
 echo "smnet-sim CLI: all checks passed"
