@@ -332,7 +332,7 @@ struct FurnitureCatalog::Archive {
 };
 
 FurnitureCatalog::FurnitureCatalog(const std::string& path)
-    : path_(path), file_name_(std::filesystem::path(path).filename().string()), archive_(std::make_shared<Archive>()) {
+    : file_name_(std::filesystem::path(path).filename().string()), archive_(std::make_shared<Archive>()) {
   archive_->path = path;
   archive_->zip = unzOpen64(path.c_str());
   if (archive_->zip == nullptr) throw InputError(path + ": cannot be opened as a ZIP archive (.sh3f)");

@@ -65,7 +65,6 @@ class FurnitureCatalog {
   // valid PluginFurnitureCatalog.properties.
   explicit FurnitureCatalog(const std::string& path);
 
-  const std::string& path() const { return path_; }
   // The catalogue's file name, which names it in entries, splits and messages.
   const std::string& file_name() const { return file_name_; }
   const std::vector<FurnitureEntry>& entries() const { return entries_; }
@@ -77,7 +76,6 @@ class FurnitureCatalog {
 
  private:
   struct Archive;
-  std::string path_;
   std::string file_name_;
   std::vector<FurnitureEntry> entries_;
   std::shared_ptr<Archive> archive_;
