@@ -33,6 +33,7 @@ find_package(assimp REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MINIZIP REQUIRED IMPORTED_TARGET minizip)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(Open3D REQUIRED)
 find_package(Torch REQUIRED)
 
 if(SMNET_BUILD_TESTS)

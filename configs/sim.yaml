@@ -90,6 +90,57 @@ episode:
   voxel_size: 0.03              # metres
   min_observed_voxels: 20       # an object with fewer seen voxels is not observed
   min_seen_place_samples: 3     # of 10 sample points of a place; fewer seen by the other tour: place not seen
-  depth_noise: false            # range-dependent noise and grazing dropouts, for robustness runs
-  depth_noise_sigma_at_1m: 0.0025
-  depth_noise_dropout_grazing_degrees: 78
+
+# Captures (smnet-sim generate --capture NAME; sim/sensor.h, sim/reconstruction.h): what the sensor, its
+# tracking and the delivery do to a tour. "ideal" (no section) renders exact depth and colour at exact
+# poses, in 3 cm voxels.
+# Range-dependent depth noise and grazing dropouts only.
+capture_noisy:
+  sensor: {enabled: true, sigma_at_1m: 0.0025, dropout_grazing_degrees: 78}
+
+# A handheld structured-light sensor (Kinect v1 / Structure class): depth noise of 2.5 mm at 1 m growing
+# with range squared, disparity steps of 3 mm at 1 m, 0.4-4.5 m range, dropouts on grazing (beyond 75 deg),
+# dark (luminance < 35, 60 %) and random (2 %) pixels, flying pixels at 10 cm depth jumps (half of them),
+# auto exposure (+-0.35 stops) and white balance (+-6 %) drifting over about 2 s of frames, colour noise
+# of 3 levels; tracking errors of 3 cm and 0.5 deg that wander over 10 m of path (after loop closure).
+capture_realistic:
+  sensor:
+    enabled: true
+    sigma_at_1m: 0.0025
+    quantization_at_1m: 0.003
+    min_range: 0.4
+    max_range: 4.5
+    dropout_grazing_degrees: 75
+    dark_luminance: 35
+    dark_dropout: 0.6
+    random_dropout: 0.02
+    flying_edge_jump: 0.1
+    flying_probability: 0.5
+    exposure_stops: 0.35
+    white_balance: 0.06
+    color_period_frames: 60
+    pixel_noise: 3
+  pose_drift: {translation_sigma: 0.03, yaw_sigma_degrees: 0.5, correlation_length: 10.0}
+
+# As realistic, delivered as a reconstruction: every second frame fused in a TSDF of 3 cm voxels, the
+# tour cloud being the vertices of its mesh (as a real scan's mesh PLY), not voxels of raw points.
+capture_reconstructed:
+  sensor:
+    enabled: true
+    sigma_at_1m: 0.0025
+    quantization_at_1m: 0.003
+    min_range: 0.4
+    max_range: 4.5
+    dropout_grazing_degrees: 75
+    dark_luminance: 35
+    dark_dropout: 0.6
+    random_dropout: 0.02
+    flying_edge_jump: 0.1
+    flying_probability: 0.5
+    exposure_stops: 0.35
+    white_balance: 0.06
+    color_period_frames: 60
+    pixel_noise: 3
+  pose_drift: {translation_sigma: 0.03, yaw_sigma_degrees: 0.5, correlation_length: 10.0}
+  delivery: fused
+  fusion: {voxel_length: 0.03, sdf_truncation: 0.09, max_depth: 4.0, every_nth_frame: 2}

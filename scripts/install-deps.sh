@@ -11,7 +11,7 @@ packages=(
   # proto / server / client
   cyclonedds-dev cyclonedds-tools libpng-dev
   # sim
-  libembree-dev libopencv-dev libassimp-dev assimp-testmodels libminizip-dev
+  libembree-dev libopencv-dev libassimp-dev assimp-testmodels libminizip-dev libopen3d-dev
   # sim: real furniture models (Sweet Home 3D catalogues: CC0 and CC-BY 3.0)
   sweethome3d-furniture
   # detect / match

@@ -11,11 +11,13 @@ smnet_add_library(smnet_sim
     mesh_io.cc
     navigation.cc
     place_visibility.cc
+    reconstruction.cc
     renderer.cc
+    sensor.cc
     topdown.cc
     tour.cc
   LINKS smnet_common
-  PRIVATE_LINKS embree assimp::assimp PkgConfig::MINIZIP ${OpenCV_LIBS} TBB::tbb nlohmann_json::nlohmann_json yaml-cpp)
+  PRIVATE_LINKS embree Open3D::Open3D assimp::assimp PkgConfig::MINIZIP ${OpenCV_LIBS} TBB::tbb nlohmann_json::nlohmann_json yaml-cpp)
 
 smnet_add_executable(smnet-sim
   SOURCES tools/sim_main.cc

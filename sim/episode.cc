@@ -36,9 +36,25 @@ void ReadEpisodeSection(const OptionsNode& node, EpisodeOptions* options) {
   node.Get("min_observed_voxels", &options->min_observed_voxels);
   node.Get("min_seen_place_samples", &options->min_seen_place_samples);
   node.Get("keep_frames", &options->keep_frames);
-  node.Get("depth_noise", &options->depth_noise.enabled);
-  node.Get("depth_noise_sigma_at_1m", &options->depth_noise.sigma_at_1m);
-  node.Get("depth_noise_dropout_grazing_degrees", &options->depth_noise.dropout_grazing_degrees);
+}
+
+void ReadCaptureSection(const OptionsNode& node, EpisodeOptions* options) {
+  if (node.Has("sensor")) {
+    const OptionsNode sensor = node.Child("sensor");
+    ReadOptions(sensor, &options->sensor);
+    sensor.CheckNoUnknownKeys();
+  }
+  if (node.Has("pose_drift")) {
+    const OptionsNode drift = node.Child("pose_drift");
+    ReadOptions(drift, &options->pose_drift);
+    drift.CheckNoUnknownKeys();
+  }
+  node.Get("delivery", &options->delivery);
+  if (node.Has("fusion")) {
+    const OptionsNode fusion = node.Child("fusion");
+    ReadOptions(fusion, &options->fusion);
+    fusion.CheckNoUnknownKeys();
+  }
 }
 
 // Reads one section with `read`, rejects unknown keys and names the section in errors from Check().
@@ -67,6 +83,17 @@ TourRecord RenderTour(const Scene& scene, const EmbreeRenderer& renderer, const 
     record.world_from_camera.push_back(AgentCameraPose(pose.xy.x(), pose.xy.y(), pose.heading, floor_z,
                                                        options.camera_height, options.tilt_down_degrees));
   }
+  // The sensor's noise and the tracking drift of this tour; the ideal capture draws nothing, so its
+  // episodes stay as they were.
+  SensorOptions sensor = options.sensor;
+  PoseDriftOptions drift = options.pose_drift;
+  if (sensor.enabled) sensor.seed = static_cast<uint32_t>((*rng)());
+  drift.seed = sensor.enabled ? static_cast<uint32_t>((*rng)()) : 0u;
+  // The device fuses its frames with the poses it estimated.
+  const std::vector<Rigid3d> estimated = DriftPoses(record.world_from_camera, drift, 0);
+  const bool fused = options.delivery == "fused";
+  std::unique_ptr<TsdfFusion> fusion;
+  if (fused) fusion = std::make_unique<TsdfFusion>(options.camera, options.fusion);
   VoxelGridAccumulator cloud(options.voxel_grid);
   std::map<int64_t, VoxelGridAccumulator> object_voxels;
   const size_t n = record.world_from_camera.size();
@@ -76,12 +103,16 @@ TourRecord RenderTour(const Scene& scene, const EmbreeRenderer& renderer, const 
     std::vector<PointCloud> points(end - begin);
     std::vector<std::vector<int32_t>> instances(end - begin);
     tbb::parallel_for(begin, end, [&](size_t i) {
-      frames[i - begin] = renderer.Render(options.camera, record.world_from_camera[i], options.depth_noise, i);
-      points[i - begin] = UnprojectFrame(frames[i - begin], options.camera, record.world_from_camera[i],
+      frames[i - begin] = renderer.Render(options.camera, record.world_from_camera[i], sensor, i);
+      points[i - begin] = UnprojectFrame(frames[i - begin], options.camera, estimated[i],
                                          options.max_height_above_camera, &instances[i - begin]);
     });
     for (size_t k = 0; k < frames.size(); ++k) {
-      cloud.Add(points[k]);
+      if (fused) {
+        fusion->Integrate(frames[k], estimated[begin + k], begin + k);
+      } else {
+        cloud.Add(points[k]);
+      }
       std::map<int64_t, PointCloud> per_object;
       for (size_t p = 0; p < points[k].size(); ++p) {
         const int32_t instance = instances[k][p];
@@ -98,7 +129,7 @@ TourRecord RenderTour(const Scene& scene, const EmbreeRenderer& renderer, const 
     }
     if (progress) progress(progress_offset + 0.5 * static_cast<double>(end) / static_cast<double>(n));
   }
-  record.cloud = cloud.Result();
+  record.cloud = fused ? fusion->ExtractVertices() : cloud.Result();
   record.num_points = static_cast<int64_t>(record.cloud.size());
   for (const auto& [uid, voxels] : object_voxels) (*observed_voxels)[uid] = static_cast<int>(voxels.num_voxels());
   return record;
@@ -129,7 +160,12 @@ void EpisodeOptions::Check() const {
   CheckOptionRange("EpisodeOptions", "tilt_down_degrees", tilt_down_degrees, -89.0, 89.0);
   CheckOptionRange("EpisodeOptions", "max_height_above_camera", max_height_above_camera, -1.0, 10.0);
   voxel_grid.Check();
-  depth_noise.Check();
+  sensor.Check();
+  pose_drift.Check();
+  if (delivery != "voxels" && delivery != "fused") {
+    throw OptionsError("EpisodeOptions.delivery = " + delivery + ": must be voxels or fused");
+  }
+  fusion.Check();
   CheckOptionRange("EpisodeOptions", "min_observed_voxels", min_observed_voxels, 1, 1000000);
   CheckOptionRange("EpisodeOptions", "min_seen_place_samples", min_seen_place_samples, 1, kNumPlaceSamples);
   if (environment_up_axis != "y" && environment_up_axis != "z") {
@@ -138,7 +174,7 @@ void EpisodeOptions::Check() const {
   CheckOptionPositive("EpisodeOptions", "environment_scale", environment_scale);
 }
 
-EpisodeOptions LoadEpisodeOptions(const std::string& path, const std::string& preset) {
+EpisodeOptions LoadEpisodeOptions(const std::string& path, const std::string& preset, const std::string& capture) {
   EpisodeOptions options;
   const OptionsNode root = OptionsNode::LoadFile(path);
   const std::string environment_section = "environment_" + preset;
@@ -155,9 +191,15 @@ EpisodeOptions LoadEpisodeOptions(const std::string& path, const std::string& pr
               [&] { options.Check(); });
   LoadSection(root, "episode", [&](const OptionsNode& n) { ReadEpisodeSection(n, &options); },
               [&] { options.Check(); });
-  // Sections of other presets are known keys this preset does not read.
+  const std::string capture_section = "capture_" + capture;
+  if (capture != "ideal" && !root.Has(capture_section)) {
+    throw OptionsError(path + ": no section '" + capture_section + "' for capture '" + capture + "'");
+  }
+  LoadSection(root, capture_section, [&](const OptionsNode& n) { ReadCaptureSection(n, &options); },
+              [&] { options.Check(); });
+  // Sections of other presets and captures are known keys this one does not read.
   for (const std::string& key : root.Keys()) {
-    if (key.rfind("environment_", 0) == 0 || key.rfind("tour_", 0) == 0) root.Has(key);
+    if (key.rfind("environment_", 0) == 0 || key.rfind("tour_", 0) == 0 || key.rfind("capture_", 0) == 0) root.Has(key);
   }
   root.CheckNoUnknownKeys();
   options.Check();

@@ -15,6 +15,7 @@
 #include "sim/environment.h"
 #include "sim/layout.h"
 #include "sim/navigation.h"
+#include "sim/reconstruction.h"
 #include "sim/renderer.h"
 #include "sim/tour.h"
 
@@ -36,7 +37,14 @@ struct EpisodeOptions {
   // Points higher than this above the camera are dropped (paper: 0.5 m).
   double max_height_above_camera = 0.5;
   VoxelGridOptions voxel_grid;
-  DepthNoiseOptions depth_noise;
+  // The capture (configs/sim.yaml's capture_<name> sections): the sensor's imperfections and the tracking
+  // drift (off: ideal frames and exact poses), and how a tour's cloud is delivered: "voxels" (every
+  // frame's points in voxel_grid voxels) or "fused" (the vertices of a TSDF mesh of the frames, as
+  // reconstruction tools write them).
+  SensorOptions sensor;
+  PoseDriftOptions pose_drift;
+  std::string delivery = "voxels";
+  FusionOptions fusion;
   // An object counts as observed when at least this many 3 cm voxels of it were seen.
   int min_observed_voxels = 20;
   // The other tour saw an object's place when it saw at least this many of the place's 10 sample
@@ -51,8 +59,10 @@ struct EpisodeOptions {
   bool keep_frames = false;
   void Check() const;
 };
-// Reads the sections environment_<preset>, navigation, layout, tour, camera and episode of configs/sim.yaml.
-EpisodeOptions LoadEpisodeOptions(const std::string& path, const std::string& preset);
+// Reads the sections environment_<preset>, navigation, layout, tour, camera, episode and capture_<capture>
+// of configs/sim.yaml; "ideal" needs no section (ideal frames, exact poses, voxels).
+EpisodeOptions LoadEpisodeOptions(const std::string& path, const std::string& preset,
+                                  const std::string& capture = "ideal");
 
 // What one layout's tour saw.
 struct TourRecord {

@@ -22,22 +22,6 @@ constexpr int kTile = 4;
 constexpr float kAmbient = 0.35f;
 constexpr float kDiffuse = 0.65f;
 
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
-// A standard normal sample (Box-Muller, single precision for speed) that depends only on (seed, frame, pixel),
-// so the noise does not depend on thread scheduling.
-float PixelGaussian(uint32_t seed, uint64_t frame_index, uint64_t pixel) {
-  const uint64_t h = SplitMix64(SplitMix64(SplitMix64(seed) + frame_index) + pixel);
-  const float u1 = (static_cast<float>(h >> 40) + 1.0f) * 0x1.0p-24f;       // (0, 1]
-  const float u2 = static_cast<float>((h >> 16) & 0xFFFFFFu) * 0x1.0p-24f;  // [0, 1)
-  return std::sqrt(-2.0f * std::log(u1)) * std::cos(2.0f * static_cast<float>(kPi) * u2);
-}
-
 std::string EmbreeErrorName(RTCError error) {
   switch (error) {
     case RTC_ERROR_NONE:
@@ -93,11 +77,6 @@ void PinholeCamera::Check() const {
   CheckOptionPositive("PinholeCamera", "fy", fy);
   CheckOptionRange("PinholeCamera", "cx", cx, -1e6, 1e6);
   CheckOptionRange("PinholeCamera", "cy", cy, -1e6, 1e6);
-}
-
-void DepthNoiseOptions::Check() const {
-  CheckOptionRange("DepthNoiseOptions", "sigma_at_1m", sigma_at_1m, 0.0, 1.0);
-  CheckOptionRange("DepthNoiseOptions", "dropout_grazing_degrees", dropout_grazing_degrees, 0.0, 90.0);
 }
 
 struct EmbreeRenderer::Impl {
@@ -179,9 +158,9 @@ EmbreeRenderer::EmbreeRenderer(const Scene& scene, bool include_ceiling) : impl_
 EmbreeRenderer::~EmbreeRenderer() = default;
 
 RgbdFrame EmbreeRenderer::Render(const PinholeCamera& camera, const Rigid3d& world_from_camera,
-                                 const DepthNoiseOptions& noise, uint64_t frame_index) const {
+                                 const SensorOptions& sensor, uint64_t frame_index) const {
   camera.Check();
-  noise.Check();
+  sensor.Check();
   const int width = camera.width, height = camera.height;
   RgbdFrame frame;
   frame.width = width;
@@ -192,8 +171,7 @@ RgbdFrame EmbreeRenderer::Render(const PinholeCamera& camera, const Rigid3d& wor
 
   const Eigen::Matrix3f rotation = world_from_camera.rotation.toRotationMatrix().cast<float>();
   const Eigen::Vector3f origin = world_from_camera.translation.cast<float>();
-  const float sigma_at_1m = static_cast<float>(noise.sigma_at_1m);
-  const float cos_dropout = static_cast<float>(std::cos(noise.dropout_grazing_degrees * kPi / 180.0));
+  std::vector<float> cos_incidence(sensor.enabled ? frame.depth.size() : 0, 0.0f);
   const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
   // Camera-frame ray slopes of pixel centres, so rays have unit camera z and the hit distance is the depth.
   std::vector<float> slope_x(width), slope_y(height);
@@ -242,21 +220,13 @@ RgbdFrame EmbreeRenderer::Render(const PinholeCamera& camera, const Rigid3d& wor
                                             packet.hit.v[k], origin + t * dir, ng, dir);
           frame.color[index] = hit.color;
           frame.instance[index] = hit.instance;
-          float depth = t;
-          if (noise.enabled) {
-            // Dropped-out pixels keep colour and instance (the RGB camera still sees them) but lose depth.
-            if (hit.cos_incidence < cos_dropout) {
-              depth = 0.0f;
-            } else {
-              depth += sigma_at_1m * t * t * PixelGaussian(noise.seed, frame_index, index);
-              depth = std::max(depth, 0.0f);
-            }
-          }
-          frame.depth[index] = depth;
+          frame.depth[index] = t;
+          if (sensor.enabled) cos_incidence[index] = hit.cos_incidence;
         }
       }
     }
   });
+  ApplySensor(sensor, frame_index, cos_incidence, &frame);
   return frame;
 }
 

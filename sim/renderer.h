@@ -9,6 +9,7 @@
 #include "common/point_cloud.h"
 #include "common/rigid_transform.h"
 #include "sim/mesh.h"
+#include "sim/sensor.h"
 
 namespace smnet::sim {
 
@@ -23,18 +24,6 @@ struct PinholeCamera {
   // A camera of `width` x `height` pixels with horizontal field of view `hfov_degrees`, square pixels.
   static PinholeCamera FromFov(int width, int height, double hfov_degrees);
   // Throws OptionsError naming the bad field (sizes > 0 and <= 8192, focal lengths > 0).
-  void Check() const;
-};
-
-// Range-dependent depth noise and dropouts for robustness experiments (off by default).
-struct DepthNoiseOptions {
-  bool enabled = false;
-  // Standard deviation of depth noise at 1 m, metres; it grows with the square of the range.
-  double sigma_at_1m = 0.0025;
-  // Pixels whose surface is seen at more than this angle from its normal drop out, degrees.
-  double dropout_grazing_degrees = 78.0;
-  // Seed of the noise; a frame's noise also depends on its index.
-  uint32_t seed = 0;
   void Check() const;
 };
 
@@ -58,8 +47,10 @@ class EmbreeRenderer {
   EmbreeRenderer(const EmbreeRenderer&) = delete;
   EmbreeRenderer& operator=(const EmbreeRenderer&) = delete;
 
+  // The frame seen from `world_from_camera`, through `sensor`'s imperfections (none by default);
+  // `frame_index` seeds them.
   RgbdFrame Render(const PinholeCamera& camera, const Rigid3d& world_from_camera,
-                   const DepthNoiseOptions& noise = {}, uint64_t frame_index = 0) const;
+                   const SensorOptions& sensor = {}, uint64_t frame_index = 0) const;
 
   // First hit of the ray origin + t * direction (world, direction need not be unit) for t in
   // (0, max_t]; returns false when nothing is hit. `t`, `instance` and the unit `normal` may be null.

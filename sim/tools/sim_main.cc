@@ -123,7 +123,7 @@ struct GenerateArgs {
   std::string categories = "configs/categories.yaml";
   std::vector<std::string> furniture_catalogs;
   int threads = 0;
-  bool depth_noise = false;
+  std::string capture = "ideal";
   std::string environment_mesh;
   std::string up_axis = "z";
   double scale = 1.0;
@@ -131,9 +131,8 @@ struct GenerateArgs {
 
 int Generate(const GenerateArgs& args) {
   const Split split = ParseSplit(args.split);
-  EpisodeOptions options = LoadEpisodeOptions(args.config, args.preset);
+  EpisodeOptions options = LoadEpisodeOptions(args.config, args.preset, args.capture);
   options.keep_frames = args.frames;
-  options.depth_noise.enabled = options.depth_noise.enabled || args.depth_noise;
   options.environment_mesh = args.environment_mesh;
   options.environment_up_axis = args.up_axis;
   options.environment_scale = args.scale;
@@ -417,7 +416,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   generate->add_option("--config", gen.config, "generator options")->capture_default_str();
   generate->add_option("--categories", gen.categories, "object classes")->capture_default_str();
-  generate->add_flag("--depth-noise", gen.depth_noise, "range-dependent depth noise and grazing dropouts");
+  generate->add_option("--capture", gen.capture,
+                       "ideal, or a capture_<name> section of the config: noisy, realistic (sensor and tracking "
+                       "imperfections), reconstructed (realistic, then fused into a TSDF mesh's vertices)");
   generate->add_option("--environment-mesh", gen.environment_mesh,
                        "use this mesh (OBJ, PLY, glTF) as the environment instead of a procedural one")
       ->check(CLI::ExistingFile);

@@ -10,6 +10,7 @@ smnet_add_test(smnet_sim_test
     navigation_test.cc
     place_visibility_test.cc
     renderer_test.cc
+    sensor_test.cc
     tour_test.cc
   LINKS smnet_sim)
 

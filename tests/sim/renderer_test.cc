@@ -241,7 +241,7 @@ TEST(EmbreeRenderer, DepthNoiseIsDeterministicPerSeedAndFrameWithQuadraticSigma)
   const EmbreeRenderer renderer(scene);
   const PinholeCamera camera = PinholeCamera::FromFov(64, 48, 60.0);
   const Rigid3d pose = AgentCameraPose(0.0, 0.0, 0.0, -1.5, 1.5, 0.0);
-  DepthNoiseOptions noise;
+  SensorOptions noise;
   noise.enabled = true;
   noise.sigma_at_1m = 0.01;
   noise.seed = 5;
@@ -249,7 +249,7 @@ TEST(EmbreeRenderer, DepthNoiseIsDeterministicPerSeedAndFrameWithQuadraticSigma)
   const RgbdFrame b = renderer.Render(camera, pose, noise, 3);
   EXPECT_EQ(a.depth, b.depth);
   EXPECT_NE(renderer.Render(camera, pose, noise, 4).depth, a.depth);
-  DepthNoiseOptions other = noise;
+  SensorOptions other = noise;
   other.seed = 6;
   EXPECT_NE(renderer.Render(camera, pose, other, 3).depth, a.depth);
   EXPECT_EQ(renderer.Render(camera, pose).depth, std::vector<float>(a.depth.size(), 2.0f));
@@ -274,7 +274,7 @@ TEST(EmbreeRenderer, DepthDropsOutExactlyWhereTheFloorIsSeenBeyondTheGrazingAngl
   const EmbreeRenderer renderer(scene);
   const PinholeCamera camera = PinholeCamera::FromFov(64, 48, 90.0);
   const Rigid3d pose = AgentCameraPose(0.0, 0.0, 0.3, 0.0, 1.5, 10.0);
-  DepthNoiseOptions noise;
+  SensorOptions noise;
   noise.enabled = true;
   noise.sigma_at_1m = 0.0;
   noise.dropout_grazing_degrees = 75.0;
@@ -306,7 +306,7 @@ TEST(EmbreeRenderer, ConcurrentRendersGiveIdenticalFrames) {
   const PinholeCamera camera = PinholeCamera::FromFov(96, 72, 90.0);
   const Rigid3d pose_a = AgentCameraPose(0.5, 0.5, 0.2, 0.0, 1.5, 22.5);
   const Rigid3d pose_b = AgentCameraPose(-1.0, 0.0, -2.0, 0.0, 1.2, 30.0);
-  DepthNoiseOptions noise;
+  SensorOptions noise;
   noise.enabled = true;
   const RgbdFrame ref_a = renderer.Render(camera, pose_a, noise, 1);
   const RgbdFrame ref_b = renderer.Render(camera, pose_b, noise, 2);
@@ -392,11 +392,11 @@ TEST(PinholeCamera, FromFovGivesTheFieldOfViewAndCheckNamesBadFields) {
     EXPECT_NE(std::string(e.what()).find("fy"), std::string::npos);
   }
   EXPECT_THROW(PinholeCamera::FromFov(320, 240, 180.0), OptionsError);
-  DepthNoiseOptions noise;
+  SensorOptions noise;
   noise.Check();
   noise.dropout_grazing_degrees = 95.0;
   EXPECT_THROW(noise.Check(), OptionsError);
-  noise = DepthNoiseOptions();
+  noise = SensorOptions();
   noise.sigma_at_1m = -0.1;
   EXPECT_THROW(noise.Check(), OptionsError);
 }
