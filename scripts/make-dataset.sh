@@ -1,12 +1,47 @@
 #!/usr/bin/env bash
-# The default dataset recipe: train 300, val 40, test 80 episodes of the medium preset, seed 2024.
-# Resumable: re-running skips the episodes already on disk. Usage: scripts/make-dataset.sh [OUT_DIR]
+# The dataset recipes, resumable (re-running skips the episodes already on disk):
+#   procedural  data/smnet-medium-2024: train 300, val 40, test 80 medium episodes, seed 2024, procedural
+#               objects, ideal capture; the shipped models were trained on it.
+#   homes       data/smnet-homes-2026: the same counts and seed with the Sweet Home 3D furniture catalogues
+#               (configs/furniture.yaml, models split by file), the realistic capture for three quarters of
+#               each split and the reconstructed capture (TSDF mesh vertices) for the last quarter.
+# Usage: scripts/make-dataset.sh [RECIPE] [OUT_DIR] [TRAIN VAL TEST]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out=${1:-data/smnet-medium-2024}
+recipe=${1:-procedural}
 sim=build/bin/smnet-sim
 [ -x "$sim" ] || bash scripts/build.sh
-"$sim" generate --split test --episodes 80 --seed 2024 --preset medium --out "$out"
-"$sim" generate --split val --episodes 40 --seed 2024 --preset medium --out "$out"
-"$sim" generate --split train --episodes 300 --seed 2024 --preset medium --out "$out"
+case "$recipe" in
+  procedural)
+    out=${2:-data/smnet-medium-2024}
+    counts=("${3:-300}" "${4:-40}" "${5:-80}")
+    extra=()
+    ;;
+  homes)
+    out=${2:-data/smnet-homes-2026}
+    counts=("${3:-300}" "${4:-40}" "${5:-80}")
+    extra=()
+    for catalog in /usr/share/sweethome3d/furniture/*.sh3f; do extra+=(--furniture-catalog "$catalog"); done
+    ;;
+  *)
+    echo "make-dataset: unknown recipe '$recipe' (procedural or homes)" >&2
+    exit 2
+    ;;
+esac
+splits=(train val test)
+# Test first, so a stopped run can already be scored.
+for k in 2 1 0; do
+  split=${splits[$k]} n=${counts[$k]}
+  if [ "$recipe" = procedural ]; then
+    "$sim" generate --split "$split" --episodes "$n" --seed 2024 --preset medium --out "$out"
+  else
+    realistic=$(( (3 * n + 3) / 4 ))
+    "$sim" generate --split "$split" --episodes "$realistic" --seed 2024 --preset medium --capture realistic \
+      "${extra[@]}" --out "$out"
+    if [ "$n" -gt "$realistic" ]; then
+      "$sim" generate --split "$split" --first "$realistic" --episodes $(( n - realistic )) --seed 2024 \
+        --preset medium --capture reconstructed "${extra[@]}" --out "$out"
+    fi
+  fi
+done
 "$sim" stats "$out"
