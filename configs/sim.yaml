@@ -16,6 +16,18 @@ environment_small:
   ceiling: true
   furniture_per_10m2: 1.2   # static pieces (tables, counters, shelves, cabinets, desks, wardrobes)
   clutter_per_room: 4       # small boxes and cylinders on the floor and on furniture tops
+  # With furniture catalogues (configs/categories.yaml furniture_catalogs, or smnet-sim generate
+  # --furniture-catalog), the share of pieces and of clutter items that are catalogue models of the
+  # episode's split, of the roles of the room's kind (the largest room is the living room, the next the
+  # kitchen, the smallest the bathroom, the others bedrooms and studies): living tv/shelf/table/lamp/cabinet/
+  # piano/fireplace/radiator/stool, kitchen cabinet/appliance/sink/table/stool, bedroom wardrobe/cabinet/
+  # lamp/desk/shelf/radiator, bathroom sink/bath/cabinet/radiator, study desk/shelf/cabinet/lamp/sports/stool;
+  # clutter is decor on tops and clutter models on the floor. 0 keeps everything procedural.
+  catalog_furniture_fraction: 1.0
+  catalog_clutter_fraction: 0.5
+  door_frames: true         # casings 7 cm wide around each doorway on both wall faces
+  skirting: true            # skirting boards 9 cm high along the foot of the walls
+  home_materials: true      # floors, walls and ceilings by room kind (tiles, planks, carpet, wallpaper, plaster)
 
 # Houses.
 environment_medium:
@@ -29,6 +41,11 @@ environment_medium:
   ceiling: true
   furniture_per_10m2: 1.2
   clutter_per_room: 4
+  catalog_furniture_fraction: 1.0
+  catalog_clutter_fraction: 0.5
+  door_frames: true
+  skirting: true
+  home_materials: true
 
 # Building-scale, as the paper's Matterport3D scenes (517 m^2 of floor on average).
 environment_paper:
@@ -42,6 +59,11 @@ environment_paper:
   ceiling: true
   furniture_per_10m2: 1.2
   clutter_per_room: 4
+  catalog_furniture_fraction: 1.0
+  catalog_clutter_fraction: 0.5
+  door_frames: true
+  skirting: true
+  home_materials: true
 
 # Navigation grid (sim/navigation.h): a downward ray per cell gives floor, supports and clearance.
 navigation:

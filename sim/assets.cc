@@ -1205,6 +1205,7 @@ ObjectAsset LoadObjectAsset(const std::string& path, int category, double larges
 struct AssetLibrary::Cache {
   std::mutex mutex;
   std::map<std::pair<int, int>, std::shared_ptr<const ObjectAsset>> assets;
+  std::map<int, std::shared_ptr<const FurnitureAsset>> furniture;
 };
 
 // The catalogue models of each class and how many procedural instances each split keeps.
@@ -1217,6 +1218,9 @@ struct AssetLibrary::Furniture {
   std::vector<std::shared_ptr<const FurnitureCatalog>> catalogs;
   // Per class, its models in ModelKey() order.
   std::vector<std::vector<Model>> models;
+  // The static-furniture models in ModelKey() order, and their roles.
+  std::vector<Model> role_models;
+  std::vector<std::string> roles;
   // Per class and split, the number of procedural instances kept.
   std::vector<std::array<int, 3>> procedural;
 };
@@ -1243,6 +1247,10 @@ AssetLibrary::AssetLibrary(const CategoryCatalogOptions& options)
     for (const auto& [key, split] : splits) {
       const auto& [catalog, entry] = by_key.at(key);
       const std::string target = table.Map(entry);
+      if (!table.IsClass(target)) {
+        furniture->role_models.push_back(Furniture::Model{catalog, entry, split});
+        furniture->roles.push_back(target);
+      }
       for (size_t c = 0; c < options_.categories.size(); ++c) {
         if (table.IsClass(target) && options_.categories[c].name == target) {
           furniture->models[c].push_back(Furniture::Model{catalog, entry, split});
@@ -1333,6 +1341,40 @@ std::shared_ptr<const ObjectAsset> AssetLibrary::Get(int category, int instance)
   }
   std::lock_guard<std::mutex> lock(cache_->mutex);
   return cache_->assets.emplace(key, std::move(asset)).first->second;
+}
+
+std::vector<int> AssetLibrary::FurnitureModelsOf(const std::string& role, Split split) const {
+  std::vector<int> indices;
+  for (size_t i = 0; i < furniture_->role_models.size(); ++i) {
+    if (furniture_->roles[i] == role && furniture_->role_models[i].split == split) indices.push_back(static_cast<int>(i));
+  }
+  return indices;
+}
+
+std::shared_ptr<const FurnitureAsset> AssetLibrary::GetFurniture(int index) const {
+  if (index < 0 || index >= static_cast<int>(furniture_->role_models.size())) {
+    throw Error("AssetLibrary: furniture model " + std::to_string(index) + " of " +
+                std::to_string(furniture_->role_models.size()));
+  }
+  {
+    std::lock_guard<std::mutex> lock(cache_->mutex);
+    auto it = cache_->furniture.find(index);
+    if (it != cache_->furniture.end()) return it->second;
+  }
+  // Loaded outside the lock, as Get() builds assets.
+  const Furniture::Model& model = furniture_->role_models[index];
+  auto loaded = std::make_shared<FurnitureAsset>();
+  loaded->role = furniture_->roles[index];
+  loaded->split = model.split;
+  loaded->mesh = std::make_shared<const TriangleMesh>(model.catalog->LoadModel(
+      model.entry, FurnitureModelOptions{options_.furniture_max_triangles, options_.furniture_max_texture_size}));
+  loaded->size = (loaded->mesh->MaxBound() - loaded->mesh->MinBound()).cast<double>();
+  loaded->source = ModelKey(model.entry);
+  if (model.entry.drop_on_top_cm >= 0.0) {
+    loaded->has_top = FindFlatTop(*loaded->mesh, 0.01 * model.entry.drop_on_top_cm, &loaded->top);
+  }
+  std::lock_guard<std::mutex> lock(cache_->mutex);
+  return cache_->furniture.emplace(index, std::move(loaded)).first->second;
 }
 
 }  // namespace smnet::sim

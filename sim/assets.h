@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "common/box3.h"
 #include "sim/mesh.h"
 
 namespace smnet {
@@ -82,6 +83,23 @@ struct ObjectAsset {
   std::string source = "procedural";
 };
 
+// A static-furniture model of the catalogues: one of the furniture table's roles (table, cabinet, ...).
+struct FurnitureAsset {
+  std::string role;
+  Split split = Split::kTrain;
+  // As FurnitureCatalog::LoadModel gives it: metres, base at z = 0, centred in x and y, width along x,
+  // front towards -y (its back at +y, as the environment's pieces).
+  std::shared_ptr<const TriangleMesh> mesh;
+  // Full extents of the mesh's bounding box, metres.
+  Eigen::Vector3d size = Eigen::Vector3d::Ones();
+  // Where things may be put on it (FindFlatTop at the catalogue's dropOnTopElevation), in the mesh frame;
+  // has_top is false for models without such a flat top.
+  bool has_top = false;
+  Box3 top;
+  // The catalogue model's ModelKey().
+  std::string source;
+};
+
 // Generates instances deterministically from (seed, category, instance), caching them. Procedural
 // instances have indices [0, train + val + test instances), train first; catalogue models of a class
 // follow, in the order of their ModelKey(), each in the split SplitFurnitureModels() gives it.
@@ -102,6 +120,13 @@ class AssetLibrary {
   // The asset (generated or loaded on first use; thread-safe). Throws InputError naming the catalogue
   // and entry when a catalogue model cannot be loaded.
   std::shared_ptr<const ObjectAsset> Get(int category, int instance) const;
+
+  // Indices of the catalogue models of static-furniture `role` in `split` (split by model file as the
+  // classes' models), in ModelKey() order; empty without furniture catalogues or for an unknown role.
+  std::vector<int> FurnitureModelsOf(const std::string& role, Split split) const;
+  // A static-furniture model by index (loaded on first use; thread-safe). Throws InputError naming the
+  // catalogue and entry when it cannot be loaded, Error for an index out of range.
+  std::shared_ptr<const FurnitureAsset> GetFurniture(int index) const;
 
  private:
   CategoryCatalogOptions options_;

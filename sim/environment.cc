@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <memory>
 #include <numeric>
 #include <random>
@@ -35,6 +36,13 @@ constexpr double kFurnitureGap = 0.05;
 constexpr double kWallGap = 0.02;
 constexpr double kTableClearance = 0.8;
 constexpr double kEps = 1e-6;
+// Skirting boards and door casings (the frames on both wall faces around a doorway), metres.
+constexpr double kSkirtingHeight = 0.09;
+constexpr double kSkirtingDepth = 0.012;
+constexpr double kCasingWidth = 0.07;
+constexpr double kCasingDepth = 0.015;
+// Catalogue tops narrower than this hold no clutter, metres.
+constexpr double kMinTopSide = 0.2;
 
 using V = Eigen::Vector3d;
 
@@ -116,6 +124,94 @@ Material WallMaterial(Rng& rng) {
   const Pattern pattern = kind < 4 ? Pattern::kSolid : kind == 4 ? Pattern::kNoise : Pattern::kStripes;
   return MakeMaterial(Hsv(h, s, v), Hsv(h + Uniform(rng, -30, 30), s + 0.1, v * Uniform(rng, 0.8, 0.92)), pattern,
                       Uniform(rng, 0.1, 0.3));
+}
+
+// Kinds of rooms, by interior area: the largest is the living room, the next the kitchen, the smallest
+// the bathroom (the two smallest from 6 rooms on), the others bedrooms with every third a study.
+std::vector<std::string> RoomKinds(const std::vector<double>& areas) {
+  const int n = static_cast<int>(areas.size());
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return areas[a] > areas[b]; });
+  const int bathrooms = n >= 6 ? 2 : n >= 3 ? 1 : 0;
+  std::vector<std::string> kinds(n);
+  for (int rank = 0; rank < n; ++rank) {
+    const int other = rank - 2;
+    kinds[order[rank]] = rank == 0                ? "living"
+                         : rank == 1              ? "kitchen"
+                         : rank >= n - bathrooms  ? "bathroom"
+                         : other % 3 == 2         ? "study"
+                                                  : "bedroom";
+  }
+  return kinds;
+}
+
+// The catalogue roles a room of `kind` is furnished with, and their weights.
+const std::vector<std::pair<std::string, double>>& RolesOf(const std::string& kind) {
+  static const std::map<std::string, std::vector<std::pair<std::string, double>>> roles = {
+      {"living", {{"tv", 1}, {"shelf", 2}, {"table", 2}, {"lamp", 1.5}, {"cabinet", 1.5}, {"piano", 0.5},
+                  {"fireplace", 0.5}, {"radiator", 0.5}, {"stool", 0.5}}},
+      {"kitchen", {{"cabinet", 3}, {"appliance", 3}, {"sink", 1.5}, {"table", 1.5}, {"stool", 0.5}}},
+      {"bedroom", {{"wardrobe", 2}, {"cabinet", 2}, {"lamp", 1}, {"desk", 1}, {"shelf", 1}, {"radiator", 0.5}}},
+      {"bathroom", {{"sink", 2}, {"bath", 1.5}, {"cabinet", 1}, {"radiator", 0.5}}},
+      {"study", {{"desk", 2}, {"shelf", 2}, {"cabinet", 1}, {"lamp", 1}, {"sports", 1}, {"stool", 0.5}}}};
+  return roles.at(kind);
+}
+
+// A home floor: tiles in kitchens and bathrooms; wood planks, carpet or large tiles elsewhere.
+Material HomeFloorMaterial(Rng& rng, const std::string& kind) {
+  const bool wet = kind == "kitchen" || kind == "bathroom";
+  const double pick = Uniform(rng, 0.0, 1.0);
+  if (wet || pick < 0.15) {
+    const double h = Uniform(rng, 0, 360), s = Uniform(rng, 0.0, 0.3), v = Uniform(rng, 0.45, 0.95);
+    const Rgb accent = Chance(rng, 0.7) ? Hsv(h, s, v * Uniform(rng, 0.75, 0.92))
+                                        : Hsv(Uniform(rng, 0, 360), Uniform(rng, 0.0, 0.4), Uniform(rng, 0.2, 0.8));
+    return MakeMaterial(Hsv(h, s, v), accent, Pattern::kChecker, Uniform(rng, wet ? 0.15 : 0.4, wet ? 0.45 : 0.8));
+  }
+  if (pick < 0.75) {
+    // Oak, walnut, cherry or grey-washed planks.
+    const double h = Uniform(rng, 15, 45), s = Uniform(rng, Chance(rng, 0.2) ? 0.05 : 0.3, 0.7),
+                 v = Uniform(rng, 0.25, 0.85);
+    return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * Uniform(rng, 0.6, 0.88)), Pattern::kStripes, Uniform(rng, 0.1, 0.25));
+  }
+  const double h = Uniform(rng, 0, 360), s = Uniform(rng, 0.05, 0.45), v = Uniform(rng, 0.25, 0.75);
+  return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * Uniform(rng, 0.7, 0.9)), Pattern::kNoise, Uniform(rng, 0.02, 0.06));
+}
+
+// Home walls: tiles in some kitchens and bathrooms; paint (mostly light, sometimes a deep accent hue),
+// plaster or wallpaper stripes elsewhere.
+Material HomeWallMaterial(Rng& rng, const std::string& kind) {
+  const bool wet = kind == "kitchen" || kind == "bathroom";
+  const double h = Uniform(rng, 0, 360), pick = Uniform(rng, 0.0, 1.0);
+  if (wet && pick < 0.5) {
+    const double s = Uniform(rng, 0.0, 0.25), v = Uniform(rng, 0.7, 0.97);
+    return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * Uniform(rng, 0.82, 0.94)), Pattern::kChecker, Uniform(rng, 0.1, 0.3));
+  }
+  const bool deep = Chance(rng, 0.15);
+  const double s = deep ? Uniform(rng, 0.25, 0.55) : Uniform(rng, 0.0, 0.2);
+  const double v = deep ? Uniform(rng, 0.5, 0.8) : Uniform(rng, 0.75, 0.97);
+  if (pick < 0.65) return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v), Pattern::kSolid, 0.1);
+  if (pick < 0.85) return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * 0.9), Pattern::kNoise, Uniform(rng, 0.03, 0.1));
+  return MakeMaterial(Hsv(h, s, v), Hsv(h + Uniform(rng, -40, 40), s + 0.15, v * Uniform(rng, 0.75, 0.9)),
+                      Pattern::kStripes, Uniform(rng, 0.04, 0.2));
+}
+
+// A home ceiling: white or faintly tinted plaster.
+Material HomeCeilingMaterial(Rng& rng) {
+  const double h = Uniform(rng, 20, 60), s = Uniform(rng, 0.0, 0.08), v = Uniform(rng, 0.82, 0.98);
+  return MakeMaterial(Hsv(h, s, v), Hsv(h, s, v * 0.95), Pattern::kNoise, Uniform(rng, 0.03, 0.08));
+}
+
+// Skirting and door casings: white paint mostly, else wood or grey.
+Material TrimMaterial(Rng& rng) {
+  const double pick = Uniform(rng, 0.0, 1.0);
+  if (pick < 0.6) {
+    const double v = Uniform(rng, 0.85, 0.98);
+    return MakeMaterial(Hsv(40, 0.03, v), Hsv(40, 0.03, v), Pattern::kSolid, 0.1);
+  }
+  if (pick < 0.85) return Wood(rng);
+  const double v = Uniform(rng, 0.2, 0.6);
+  return MakeMaterial(Hsv(0, 0, v), Hsv(0, 0, v), Pattern::kSolid, 0.1);
 }
 
 // Adds an axis-aligned box spanning [lo, hi] (metres) in the mesh frame.
@@ -569,9 +665,9 @@ bool WallPlacement(Rng& rng, const Rect& interior, int side, double w, double d,
   return true;
 }
 
-// Clutter: a small box or cylinder, base at z = 0, centred; `radius` bounds its footprint.
+// Clutter: a small box or cylinder, or a catalogue model, base at z = 0, centred; `radius` bounds its footprint.
 struct ClutterItem {
-  std::shared_ptr<TriangleMesh> mesh;
+  std::shared_ptr<const TriangleMesh> mesh;
   V size;
   double radius = 0.0;
   bool round = false;
@@ -579,24 +675,25 @@ struct ClutterItem {
 
 ClutterItem MakeClutter(Rng& rng) {
   ClutterItem item;
-  item.mesh = std::make_shared<TriangleMesh>();
+  auto mesh = std::make_shared<TriangleMesh>();
   const double v = Uniform(rng, 0.25, 0.95);
   const uint16_t material =
-      item.mesh->AddMaterial(MakeMaterial(Hsv(Uniform(rng, 0, 360), Uniform(rng, 0.1, 0.9), v), Hsv(Uniform(rng, 0, 360), 0.5, v * 0.7),
+      mesh->AddMaterial(MakeMaterial(Hsv(Uniform(rng, 0, 360), Uniform(rng, 0.1, 0.9), v), Hsv(Uniform(rng, 0, 360), 0.5, v * 0.7),
                                           Chance(rng, 0.6) ? Pattern::kSolid : Pattern::kStripes, Uniform(rng, 0.02, 0.08)));
   const double h = Uniform(rng, 0.1, 0.4);
   item.round = Chance(rng, 0.4);
   if (item.round) {
     const double r = Uniform(rng, 0.05, 0.2);
-    AddCylinder(item.mesh.get(), static_cast<float>(r), static_cast<float>(r * Uniform(rng, 0.7, 1.0)), static_cast<float>(h),
+    AddCylinder(mesh.get(), static_cast<float>(r), static_cast<float>(r * Uniform(rng, 0.7, 1.0)), static_cast<float>(h),
                 16, material);
     item.size = V(2 * r, 2 * r, h);
     item.radius = r;
   } else {
     item.size = V(Uniform(rng, 0.1, 0.4), Uniform(rng, 0.1, 0.4), h);
-    AddBoxAt(item.mesh.get(), item.size, material, V(0, 0, h / 2));
+    AddBoxAt(mesh.get(), item.size, material, V(0, 0, h / 2));
     item.radius = 0.5 * std::hypot(item.size.x(), item.size.y());
   }
+  item.mesh = std::move(mesh);
   return item;
 }
 
@@ -617,48 +714,126 @@ Box3 MakeBox3(const V& center, const V& size, double yaw) {
   return box;
 }
 
-}  // namespace
+// Catalogue models of one split for the rooms' roles and for clutter.
+struct CatalogFurniture {
+  const AssetLibrary* assets = nullptr;
+  Split split = Split::kTrain;
+  // Model indices by role (roles without models in the split are left out).
+  std::map<std::string, std::vector<int>> models;
 
-void EnvironmentOptions::Check() const {
-  CheckOptionRange("EnvironmentOptions", "min_area_m2", min_area_m2, 10.0, 100000.0);
-  if (!(max_area_m2 >= min_area_m2 && max_area_m2 <= 100000.0)) {
-    throw OptionsError("EnvironmentOptions.max_area_m2 = " + std::to_string(max_area_m2) +
-                       ": must be >= min_area_m2 (" + std::to_string(min_area_m2) + ") and <= 100000");
+  CatalogFurniture(const AssetLibrary& library, Split s) : assets(&library), split(s) {
+    for (const char* kind : {"living", "kitchen", "bedroom", "bathroom", "study"}) {
+      for (const auto& role : RolesOf(kind)) {
+        if (models.count(role.first)) continue;
+        std::vector<int> indices = library.FurnitureModelsOf(role.first, split);
+        if (!indices.empty()) models[role.first] = std::move(indices);
+      }
+    }
+    for (const char* role : {"clutter", "decor"}) {
+      std::vector<int> indices = library.FurnitureModelsOf(role, split);
+      if (!indices.empty()) models[role] = std::move(indices);
+    }
   }
-  CheckOptionRange("EnvironmentOptions", "min_rooms", min_rooms, 1, 1000);
-  if (!(max_rooms >= min_rooms && max_rooms <= 1000)) {
-    throw OptionsError("EnvironmentOptions.max_rooms = " + std::to_string(max_rooms) + ": must be >= min_rooms (" +
-                       std::to_string(min_rooms) + ") and <= 1000");
+  // A uniform model of `role`, or null when the split has none.
+  std::shared_ptr<const FurnitureAsset> Pick(const std::string& role, Rng& rng) const {
+    const auto it = models.find(role);
+    if (it == models.end()) return nullptr;
+    return assets->GetFurniture(it->second[UniformInt(rng, 0, static_cast<int>(it->second.size()) - 1)]);
   }
-  CheckOptionRange("EnvironmentOptions", "wall_thickness", wall_thickness, 0.02, 0.5);
-  CheckOptionRange("EnvironmentOptions", "wall_height", wall_height, kDoorHeight + 0.1, 6.0);
-  CheckOptionRange("EnvironmentOptions", "door_width", door_width, 0.6, kMinRoomSide - 2 * DoorMargin(*this));
-  CheckOptionRange("EnvironmentOptions", "furniture_per_10m2", furniture_per_10m2, 0.0, 10.0);
-  CheckOptionRange("EnvironmentOptions", "clutter_per_room", clutter_per_room, 0, 100);
-  const int fit = MaxRoomsFitting(min_area_m2, MinCell(*this), nullptr);
-  if (fit < min_rooms) {
-    throw OptionsError("EnvironmentOptions.min_rooms = " + std::to_string(min_rooms) +
-                       ": min_area_m2 = " + std::to_string(min_area_m2) + " holds at most " + std::to_string(fit) +
-                       " rooms with sides >= " + std::to_string(kMinRoomSide) + " m");
+  // A model of the roles a room of `kind` holds, drawn by their weights; null when the split has none of them.
+  std::shared_ptr<const FurnitureAsset> PickFor(const std::string& kind, Rng& rng) const {
+    std::vector<std::string> roles;
+    std::vector<double> weights;
+    for (const auto& [role, weight] : RolesOf(kind)) {
+      if (!models.count(role)) continue;
+      roles.push_back(role);
+      weights.push_back(weight);
+    }
+    if (roles.empty()) return nullptr;
+    return Pick(roles[std::discrete_distribution<int>(weights.begin(), weights.end())(rng)], rng);
+  }
+};
+
+// A piece to place: its mesh (base at z = 0, centred, back at +y), extents and, where it has one, its
+// support surface in its own frame.
+struct PlacedPiece {
+  std::string kind;
+  std::string source = "procedural";
+  std::shared_ptr<const TriangleMesh> mesh;
+  V size = V::Ones();
+  bool has_top = false;
+  Box3 top;
+};
+
+PlacedPiece FromProcedural(Piece piece) {
+  PlacedPiece out;
+  out.kind = piece.kind;
+  out.size = piece.size;
+  const double h = piece.size.z();
+  out.has_top = piece.top_thickness > 0.0 && h >= kMinReceptacleHeight && h <= kMaxReceptacleHeight;
+  out.top = MakeBox3(V(0, 0, h - piece.top_thickness / 2), V(piece.size.x(), piece.size.y(), piece.top_thickness), 0.0);
+  out.mesh = std::make_shared<TriangleMesh>(std::move(piece.mesh));
+  return out;
+}
+
+PlacedPiece FromCatalog(const FurnitureAsset& asset) {
+  PlacedPiece out;
+  out.kind = asset.role;
+  out.source = asset.source;
+  out.mesh = asset.mesh;
+  out.size = asset.size;
+  out.has_top = asset.has_top && asset.top.ZMax() >= kMinReceptacleHeight && asset.top.ZMax() <= kMaxReceptacleHeight &&
+                std::min(asset.top.size.x(), asset.top.size.y()) >= kMinTopSide;
+  out.top = asset.top;
+  return out;
+}
+
+// Strips of skirting along one side of a room, from s0 to s1 along it, skipping the gaps [g0, g1].
+// `along_y` strips stand at constant x in [t0, t1].
+void AddSkirtingSide(TriangleMesh* mesh, uint16_t material, bool along_y, double t0, double t1, double s0, double s1,
+                     std::vector<std::pair<double, double>> gaps) {
+  std::sort(gaps.begin(), gaps.end());
+  auto strip = [&](double a0, double a1) {
+    if (a1 - a0 < kEps) return;
+    if (along_y) {
+      AddSpan(mesh, V(t0, a0, 0.0), V(t1, a1, kSkirtingHeight), material);
+    } else {
+      AddSpan(mesh, V(a0, t0, 0.0), V(a1, t1, kSkirtingHeight), material);
+    }
+  };
+  double start = s0;
+  for (const auto& [g0, g1] : gaps) {
+    strip(start, std::min(g0, s1));
+    start = std::max(start, g1);
+  }
+  strip(start, s1);
+}
+
+// Casings around a doorway on both faces of its wall (thickness t): two jambs and a head on each face.
+void AddCasings(TriangleMesh* mesh, uint16_t material, const Door& door, double t, double door_width) {
+  const double g0 = door.center - door_width / 2, g1 = door.center + door_width / 2, top = kDoorHeight + kCasingWidth;
+  for (const double side : {-1.0, 1.0}) {
+    const double face = door.line + side * t / 2, f0 = std::min(face, face + side * kCasingDepth),
+                 f1 = std::max(face, face + side * kCasingDepth);
+    auto span = [&](double a0, double a1, double z0, double z1) {
+      if (door.along_y) {
+        AddSpan(mesh, V(f0, a0, z0), V(f1, a1, z1), material);
+      } else {
+        AddSpan(mesh, V(a0, f0, z0), V(a1, f1, z1), material);
+      }
+    };
+    span(g0 - kCasingWidth, g0, 0.0, top);
+    span(g1, g1 + kCasingWidth, 0.0, top);
+    span(g0, g1, kDoorHeight, top);
   }
 }
 
-void ReadOptions(const OptionsNode& node, EnvironmentOptions* options) {
-  node.Get("min_area_m2", &options->min_area_m2);
-  node.Get("max_area_m2", &options->max_area_m2);
-  node.Get("min_rooms", &options->min_rooms);
-  node.Get("max_rooms", &options->max_rooms);
-  node.Get("wall_thickness", &options->wall_thickness);
-  node.Get("wall_height", &options->wall_height);
-  node.Get("door_width", &options->door_width);
-  node.Get("ceiling", &options->ceiling);
-  node.Get("furniture_per_10m2", &options->furniture_per_10m2);
-  node.Get("clutter_per_room", &options->clutter_per_room);
-}
-
-Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed) {
+Environment Generate(const EnvironmentOptions& options, uint32_t seed, const CatalogFurniture* catalog) {
   options.Check();
   Rng rng(static_cast<uint64_t>(seed) * 0x9E3779B97F4A7C15ull + 0x5EED);
+  // Materials and trim of the homes look draw from their own stream, so turning it on or off keeps the
+  // layout and the furniture of a seed.
+  Rng home_rng(static_cast<uint64_t>(seed) * 0xD1B54A32D192ED03ull + 0x40E5);
   const double t = options.wall_thickness, m = MinCell(options);
   const double area = Uniform(rng, options.min_area_m2, options.max_area_m2);
   int rooms = UniformInt(rng, options.min_rooms, options.max_rooms);
@@ -697,24 +872,33 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
     door.center += door.along_y ? shift.y() : shift.x();
   }
   const Rect outer{shift.x(), shift.y(), shift.x() + layout.width, shift.y() + layout.height};
+  std::vector<double> areas(n);
+  for (int i = 0; i < n; ++i) areas[i] = Interior(layout.cells[i], outer, t).Area();
+  env.room_kinds = RoomKinds(areas);
 
-  // Doorways and the zones kept free in front of them.
+  // Doorways and the zones kept free in front of them; with door frames the doorway's box takes in the
+  // casings' depth, so the passage under their heads stays free.
   std::vector<Rect> keep_free;
+  const double door_depth = t + (options.door_frames ? 2 * kCasingDepth : 0.0);
   for (const Door& door : layout.doors) {
     const double half_gap = options.door_width / 2, half_zone = half_gap + kDoorSideMargin,
                  depth = t / 2 + kDoorKeepFree;
     if (door.along_y) {
       env.doors.push_back(
-          MakeBox3(V(door.line, door.center, kDoorHeight / 2), V(t, options.door_width, kDoorHeight), 0.0));
+          MakeBox3(V(door.line, door.center, kDoorHeight / 2), V(door_depth, options.door_width, kDoorHeight), 0.0));
       keep_free.push_back(RectAround(door.line, door.center, depth, half_zone));
     } else {
       env.doors.push_back(
-          MakeBox3(V(door.center, door.line, kDoorHeight / 2), V(options.door_width, t, kDoorHeight), 0.0));
+          MakeBox3(V(door.center, door.line, kDoorHeight / 2), V(options.door_width, door_depth, kDoorHeight), 0.0));
       keep_free.push_back(RectAround(door.center, door.line, half_zone, depth));
     }
   }
 
-  // Structure: per room one mesh with its floor and its side of every wall, in the room's colours.
+  // Structure: per room one mesh with its floor and its side of every wall, in the room's colours; skirting
+  // and door casings in one trim mesh.
+  auto trim = std::make_shared<TriangleMesh>();
+  const uint16_t trim_material = trim->AddMaterial(TrimMaterial(home_rng));
+  const double door_gap_half = options.door_width / 2 + (options.door_frames ? kCasingWidth : 0.0);
   for (int i = 0; i < n; ++i) {
     const Rect& cell = layout.cells[i];
     const Rect in = interiors[i] = Interior(cell, outer, t);
@@ -725,8 +909,14 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
     env.floor_area_m2 += in.Area();
 
     auto mesh = std::make_shared<TriangleMesh>();
-    const uint16_t floor = mesh->AddMaterial(FloorMaterial(rng));
-    const uint16_t wall = mesh->AddMaterial(WallMaterial(rng));
+    // The plain materials are drawn either way, so the main stream does not depend on home_materials.
+    Material floor_material = FloorMaterial(rng), wall_material = WallMaterial(rng);
+    if (options.home_materials) {
+      floor_material = HomeFloorMaterial(home_rng, env.room_kinds[i]);
+      wall_material = HomeWallMaterial(home_rng, env.room_kinds[i]);
+    }
+    const uint16_t floor = mesh->AddMaterial(floor_material);
+    const uint16_t wall = mesh->AddMaterial(wall_material);
     // The floor covers the cell and, at the outer boundary, the outer wall's footprint.
     const double fx0 = cell.x0 - (out_x0 ? t : 0), fx1 = cell.x1 + (out_x1 ? t : 0);
     const double fy0 = cell.y0 - (out_y0 ? t : 0), fy1 = cell.y1 + (out_y1 ? t : 0);
@@ -750,24 +940,47 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
     AddWallSide(mesh.get(), wall, true, in.x1, out_x1 ? cell.x1 + t : cell.x1, fy0, fy1, doors_on(true, cell.x1),
                 options);
     env.scene.instances.push_back(Instance(mesh, Yaw3d()));
+    if (options.skirting) {
+      auto gaps = [&](bool along_y, double line) {
+        std::vector<std::pair<double, double>> out;
+        for (double c : doors_on(along_y, line)) out.emplace_back(c - door_gap_half, c + door_gap_half);
+        return out;
+      };
+      const double d = kSkirtingDepth;
+      AddSkirtingSide(trim.get(), trim_material, false, in.y0, in.y0 + d, in.x0, in.x1, gaps(false, cell.y0));
+      AddSkirtingSide(trim.get(), trim_material, false, in.y1 - d, in.y1, in.x0, in.x1, gaps(false, cell.y1));
+      AddSkirtingSide(trim.get(), trim_material, true, in.x0, in.x0 + d, in.y0 + d, in.y1 - d, gaps(true, cell.x0));
+      AddSkirtingSide(trim.get(), trim_material, true, in.x1 - d, in.x1, in.y0 + d, in.y1 - d, gaps(true, cell.x1));
+    }
   }
+  if (options.door_frames) {
+    for (const Door& door : layout.doors) AddCasings(trim.get(), trim_material, door, t, options.door_width);
+  }
+  if (!trim->triangles.empty()) env.scene.instances.push_back(Instance(trim, Yaw3d()));
   if (options.ceiling) {
     auto mesh = std::make_shared<TriangleMesh>();
     const double v = Uniform(rng, 0.8, 0.97);
-    const uint16_t material = mesh->AddMaterial(MakeMaterial(Hsv(0, 0, v), Hsv(0, 0, v), Pattern::kSolid, 0.1));
+    const uint16_t material = mesh->AddMaterial(options.home_materials ? HomeCeilingMaterial(home_rng)
+                                                                       : MakeMaterial(Hsv(0, 0, v), Hsv(0, 0, v), Pattern::kSolid, 0.1));
     AddSpan(mesh.get(), V(outer.x0 - t, outer.y0 - t, options.wall_height),
             V(outer.x1 + t, outer.y1 + t, options.wall_height + kCeilingThickness), material);
     env.scene.instances.push_back(Instance(mesh, Yaw3d(), true));
   }
 
-  // Furniture, mostly against walls, clear of doorways and of each other.
+  // Furniture, mostly against walls, clear of doorways and of each other: catalogue models of the room's
+  // kind (the catalogue_furniture_fraction share, where the split has such models) or procedural pieces.
   std::vector<std::vector<int>> room_receptacles(n);
   std::vector<std::vector<Taken>> taken(n);
   for (int i = 0; i < n; ++i) {
     const Rect& in = interiors[i];
     const int count = static_cast<int>(std::floor(options.furniture_per_10m2 * in.Area() / 10.0 + Uniform(rng, 0.0, 1.0)));
     for (int k = 0; k < count; ++k) {
-      Piece piece = MakePiece(rng, options.wall_height);
+      std::shared_ptr<const FurnitureAsset> model;
+      if (catalog != nullptr && Chance(rng, options.catalog_furniture_fraction)) {
+        model = catalog->PickFor(env.room_kinds[i], rng);
+      }
+      if (model != nullptr && model->size.z() > options.wall_height - 0.1) continue;
+      const PlacedPiece piece = model != nullptr ? FromCatalog(*model) : FromProcedural(MakePiece(rng, options.wall_height));
       const double w = piece.size.x(), d = piece.size.y();
       for (int attempt = 0; attempt < 30; ++attempt) {
         double cx = 0, cy = 0, yaw = 0, clearance = kFurnitureGap;
@@ -787,34 +1000,55 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
         if (!in.Contains(rect) || Collides(rect, clearance, taken[i], keep_free)) continue;
         taken[i].push_back(Taken{rect, clearance});
         env.furniture.push_back(MakeBox3(V(cx, cy, piece.size.z() / 2), piece.size, yaw));
-        const double top = piece.size.z();
-        if (piece.top_thickness > 0.0 && top >= kMinReceptacleHeight && top <= kMaxReceptacleHeight) {
+        env.furniture_kinds.push_back(piece.kind);
+        env.furniture_sources.push_back(piece.source);
+        if (piece.has_top) {
+          const Yaw3d world_from_piece(yaw, V(cx, cy, 0.0));
           Receptacle receptacle;
           receptacle.kind = piece.kind;
-          receptacle.surface = MakeBox3(V(cx, cy, top - piece.top_thickness / 2), V(w, d, piece.top_thickness), yaw);
+          receptacle.surface = world_from_piece.Apply(piece.top);
           room_receptacles[i].push_back(static_cast<int>(env.receptacles.size()));
           env.receptacles.push_back(receptacle);
         }
-        env.scene.instances.push_back(
-            Instance(std::make_shared<TriangleMesh>(std::move(piece.mesh)), Yaw3d(yaw, V(cx, cy, 0.0))));
+        env.scene.instances.push_back(Instance(piece.mesh, Yaw3d(yaw, V(cx, cy, 0.0))));
         break;
       }
     }
   }
 
-  // Clutter on furniture tops and on the floor along the walls, partly hiding what is behind it.
+  // Clutter on furniture tops and on the floor along the walls, partly hiding what is behind it: the
+  // catalog_clutter_fraction share catalogue models (decor on tops, clutter on the floor), the rest
+  // procedural boxes and cylinders.
   std::vector<std::vector<std::pair<Eigen::Vector2d, double>>> on_top(env.receptacles.size());
   for (int i = 0; i < n; ++i) {
     const Rect& in = interiors[i];
     for (int k = 0; k < options.clutter_per_room; ++k) {
-      ClutterItem item = MakeClutter(rng);
+      ClutterItem item;
+      std::string source = "procedural";
+      int forced_top = -1;
+      if (catalog != nullptr && Chance(rng, options.catalog_clutter_fraction)) {
+        const bool top = !room_receptacles[i].empty() && Chance(rng, 0.5);
+        const std::shared_ptr<const FurnitureAsset> model = catalog->Pick(top ? "decor" : "clutter", rng);
+        if (model != nullptr) {
+          item.mesh = model->mesh;
+          item.size = model->size;
+          item.radius = 0.5 * std::hypot(model->size.x(), model->size.y());
+          source = model->source;
+          forced_top = top ? 1 : 0;
+        }
+      }
+      if (item.mesh == nullptr) item = MakeClutter(rng);
       const double yaw = item.round ? 0.0 : Uniform(rng, -kPi, kPi), r = item.radius;
-      const bool try_top = !room_receptacles[i].empty() && Chance(rng, 0.5);
+      const bool try_top = forced_top >= 0 ? forced_top == 1 : !room_receptacles[i].empty() && Chance(rng, 0.5);
+      if (item.size.z() > options.wall_height - 0.1) continue;
       for (int attempt = 0; attempt < 20; ++attempt) {
         if (try_top) {
           const int ri = room_receptacles[i][UniformInt(rng, 0, static_cast<int>(room_receptacles[i].size()) - 1)];
           const Box3& s = env.receptacles[ri].surface;
-          if (s.size.x() < 2 * r + 0.02 || s.size.y() < 2 * r + 0.02) continue;
+          if (s.size.x() < 2 * r + 0.02 || s.size.y() < 2 * r + 0.02 ||
+              s.ZMax() + item.size.z() > options.wall_height - 0.05) {
+            continue;
+          }
           const double u = Uniform(rng, -s.size.x() / 2 + r + 0.01, s.size.x() / 2 - r - 0.01);
           const double v = Uniform(rng, -s.size.y() / 2 + r + 0.01, s.size.y() / 2 - r - 0.01);
           const Eigen::Vector2d c = s.center.head<2>() + Eigen::Rotation2Dd(s.yaw) * Eigen::Vector2d(u, v);
@@ -823,6 +1057,7 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
           if (!free) continue;
           on_top[ri].emplace_back(c, r);
           env.clutter.push_back(MakeBox3(V(c.x(), c.y(), s.ZMax() + item.size.z() / 2), item.size, yaw));
+          env.clutter_sources.push_back(source);
           env.scene.instances.push_back(Instance(item.mesh, Yaw3d(yaw, V(c.x(), c.y(), s.ZMax()))));
           break;
         }
@@ -835,12 +1070,69 @@ Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed
         if (!in.Contains(rect) || Collides(rect, kFurnitureGap, taken[i], keep_free)) continue;
         taken[i].push_back(Taken{rect, kFurnitureGap});
         env.clutter.push_back(MakeBox3(V(cx, cy, item.size.z() / 2), item.size, yaw));
+        env.clutter_sources.push_back(source);
         env.scene.instances.push_back(Instance(item.mesh, Yaw3d(yaw, V(cx, cy, 0.0))));
         break;
       }
     }
   }
   return env;
+}
+
+}  // namespace
+
+void EnvironmentOptions::Check() const {
+  CheckOptionRange("EnvironmentOptions", "min_area_m2", min_area_m2, 10.0, 100000.0);
+  if (!(max_area_m2 >= min_area_m2 && max_area_m2 <= 100000.0)) {
+    throw OptionsError("EnvironmentOptions.max_area_m2 = " + std::to_string(max_area_m2) +
+                       ": must be >= min_area_m2 (" + std::to_string(min_area_m2) + ") and <= 100000");
+  }
+  CheckOptionRange("EnvironmentOptions", "min_rooms", min_rooms, 1, 1000);
+  if (!(max_rooms >= min_rooms && max_rooms <= 1000)) {
+    throw OptionsError("EnvironmentOptions.max_rooms = " + std::to_string(max_rooms) + ": must be >= min_rooms (" +
+                       std::to_string(min_rooms) + ") and <= 1000");
+  }
+  CheckOptionRange("EnvironmentOptions", "wall_thickness", wall_thickness, 0.02, 0.5);
+  CheckOptionRange("EnvironmentOptions", "wall_height", wall_height, kDoorHeight + 0.1, 6.0);
+  CheckOptionRange("EnvironmentOptions", "door_width", door_width, 0.6, kMinRoomSide - 2 * DoorMargin(*this));
+  CheckOptionRange("EnvironmentOptions", "furniture_per_10m2", furniture_per_10m2, 0.0, 10.0);
+  CheckOptionRange("EnvironmentOptions", "clutter_per_room", clutter_per_room, 0, 100);
+  CheckOptionRange("EnvironmentOptions", "catalog_furniture_fraction", catalog_furniture_fraction, 0.0, 1.0);
+  CheckOptionRange("EnvironmentOptions", "catalog_clutter_fraction", catalog_clutter_fraction, 0.0, 1.0);
+  const int fit = MaxRoomsFitting(min_area_m2, MinCell(*this), nullptr);
+  if (fit < min_rooms) {
+    throw OptionsError("EnvironmentOptions.min_rooms = " + std::to_string(min_rooms) +
+                       ": min_area_m2 = " + std::to_string(min_area_m2) + " holds at most " + std::to_string(fit) +
+                       " rooms with sides >= " + std::to_string(kMinRoomSide) + " m");
+  }
+}
+
+void ReadOptions(const OptionsNode& node, EnvironmentOptions* options) {
+  node.Get("min_area_m2", &options->min_area_m2);
+  node.Get("max_area_m2", &options->max_area_m2);
+  node.Get("min_rooms", &options->min_rooms);
+  node.Get("max_rooms", &options->max_rooms);
+  node.Get("wall_thickness", &options->wall_thickness);
+  node.Get("wall_height", &options->wall_height);
+  node.Get("door_width", &options->door_width);
+  node.Get("ceiling", &options->ceiling);
+  node.Get("furniture_per_10m2", &options->furniture_per_10m2);
+  node.Get("clutter_per_room", &options->clutter_per_room);
+  node.Get("catalog_furniture_fraction", &options->catalog_furniture_fraction);
+  node.Get("catalog_clutter_fraction", &options->catalog_clutter_fraction);
+  node.Get("door_frames", &options->door_frames);
+  node.Get("skirting", &options->skirting);
+  node.Get("home_materials", &options->home_materials);
+}
+
+Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed) {
+  return Generate(options, seed, nullptr);
+}
+
+Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed, const AssetLibrary& assets,
+                                Split split) {
+  const CatalogFurniture catalog(assets, split);
+  return Generate(options, seed, catalog.models.empty() ? nullptr : &catalog);
 }
 
 Environment LoadEnvironment(const std::string& path, const std::string& up_axis, double scale) {

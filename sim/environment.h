@@ -1,5 +1,6 @@
 // Procedural indoor environments: rooms joined by doorways, walls, floor, optional ceiling, static
-// furniture (some with support surfaces) and clutter. Environments may also come from a mesh file.
+// furniture (some with support surfaces) and clutter, procedural or catalogue models by room kind,
+// with door frames and skirting. Environments may also come from a mesh file.
 #pragma once
 
 #include <cstdint>
@@ -7,6 +8,7 @@
 #include <vector>
 
 #include "common/box3.h"
+#include "sim/assets.h"
 #include "sim/mesh.h"
 
 namespace smnet {
@@ -28,6 +30,19 @@ struct EnvironmentOptions {
   // Static furniture pieces per 10 m^2 of floor, and clutter items per room.
   double furniture_per_10m2 = 1.2;
   int clutter_per_room = 4;
+  // With furniture catalogues (GenerateEnvironment given an AssetLibrary with furniture_catalogs), the share
+  // of static pieces, and of clutter items, that are catalogue models of the episode's split, of the roles
+  // the room's kind holds (living room, kitchen, bedroom, bathroom, study); the rest stay procedural, as
+  // everything does with 0 or without catalogues.
+  double catalog_furniture_fraction = 1.0;
+  double catalog_clutter_fraction = 0.5;
+  // Door frames: casings 7 cm wide and 1.5 cm deep around each doorway on both wall faces.
+  bool door_frames = true;
+  // Skirting boards 9 cm high and 1.2 cm deep along the foot of every wall, their own colour.
+  bool skirting = true;
+  // Floors, walls and ceilings by room kind: tiles in kitchens and bathrooms, wood, carpet or tiles
+  // elsewhere, paint, plaster or wallpaper on walls, tinted plaster ceilings. False keeps the plain mix.
+  bool home_materials = true;
   void Check() const;
 };
 void ReadOptions(const OptionsNode& node, EnvironmentOptions* options);
@@ -50,6 +65,13 @@ struct Environment {
   // stands on its surface), world frame; empty for a loaded mesh.
   std::vector<Box3> furniture;
   std::vector<Box3> clutter;
+  // Per furniture box its kind (a procedural piece's kind, or a catalogue role) and source ("procedural" or the
+  // catalogue model's ModelKey()); per clutter box its source.
+  std::vector<std::string> furniture_kinds;
+  std::vector<std::string> furniture_sources;
+  std::vector<std::string> clutter_sources;
+  // Per room its kind: "living", "kitchen", "bedroom", "bathroom" or "study"; empty for a loaded mesh.
+  std::vector<std::string> room_kinds;
   // The doorways: the gap through the wall, from the floor to the lintel; empty for a loaded mesh.
   std::vector<Box3> doors;
   // Height of the floor the agent walks on, metres.
@@ -60,8 +82,14 @@ struct Environment {
   uint32_t seed = 0;
 };
 
-// A new environment; deterministic in (options, seed). Every room is reachable from every other.
+// A new environment with procedural furniture and clutter; deterministic in (options, seed). Every room
+// is reachable from every other.
 Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed);
+// The same, furnished also with the static-furniture models of `assets` in `split` where it has furniture
+// catalogues (see EnvironmentOptions::catalog_furniture_fraction); deterministic in (options, seed, the
+// catalogues, split). Throws InputError when a catalogue model cannot be loaded.
+Environment GenerateEnvironment(const EnvironmentOptions& options, uint32_t seed, const AssetLibrary& assets,
+                                Split split);
 
 // An environment from a mesh file (OBJ, PLY, glTF via Assimp), `up_axis` "y" or "z", scaled by
 // `scale`; its floor is the lowest large horizontal surface. Receptacles are not annotated: the

@@ -175,7 +175,7 @@ EpisodeWorld BuildEpisodeWorld(const EpisodeOptions& options, const AssetLibrary
   world.tour_seed_a = seeder();
   world.tour_seed_b = seeder();
   world.environment = options.environment_mesh.empty()
-                          ? GenerateEnvironment(options.environment, environment_seed)
+                          ? GenerateEnvironment(options.environment, environment_seed, assets, split)
                           : LoadEnvironment(options.environment_mesh, options.environment_up_axis,
                                             options.environment_scale);
   const NavigationMap empty_nav(world.environment.scene, world.environment, options.navigation);

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -263,6 +264,15 @@ std::vector<FurnitureEntry> ParseFurnitureEntries(const std::string& properties_
       }
     }
     entry.door_or_window = field("doorOrWindow") == "true";
+    const std::string drop = field("dropOnTopElevation");
+    entry.drop_on_top_cm = entry.size_cm.z();
+    if (!drop.empty()) {
+      char* end = nullptr;
+      entry.drop_on_top_cm = std::strtod(drop.c_str(), &end);
+      if (end == drop.c_str() || Trim(end) != "" || !std::isfinite(entry.drop_on_top_cm)) {
+        throw InputError(where + ": dropOnTopElevation" + suffix + " = '" + drop + "' is not a number");
+      }
+    }
     entries.push_back(std::move(entry));
   }
   return entries;
@@ -473,6 +483,45 @@ TriangleMesh FurnitureCatalog::LoadModel(const FurnitureEntry& entry, const Furn
     throw InputError(where + ": " + e.what());
   }
   return mesh;
+}
+
+bool FindFlatTop(const TriangleMesh& mesh, double z, Box3* top) {
+  constexpr int kGrid = 5;
+  constexpr double kNear = 0.03, kFlat = 0.01;
+  const Eigen::Vector3d lo = mesh.MinBound().cast<double>(), hi = mesh.MaxBound().cast<double>();
+  const Eigen::Vector2d centre = 0.5 * (lo + hi).head<2>(), extent = (hi - lo).head<2>();
+  // Height of the topmost surface over (x, y), or -infinity where nothing is under it.
+  auto top_z = [&](const Eigen::Vector2d& p) {
+    double best = -std::numeric_limits<double>::infinity();
+    for (const Eigen::Vector3i& t : mesh.triangles) {
+      const Eigen::Vector3d a = mesh.vertices[t[0]].cast<double>(), b = mesh.vertices[t[1]].cast<double>(),
+                            c = mesh.vertices[t[2]].cast<double>();
+      const double area = (b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y());
+      if (std::abs(area) < 1e-12) continue;
+      const double u = ((b.x() - p.x()) * (c.y() - p.y()) - (c.x() - p.x()) * (b.y() - p.y())) / area;
+      const double v = ((c.x() - p.x()) * (a.y() - p.y()) - (a.x() - p.x()) * (c.y() - p.y())) / area;
+      if (u < 0.0 || v < 0.0 || u + v > 1.0) continue;
+      best = std::max(best, u * a.z() + v * b.z() + (1.0 - u - v) * c.z());
+    }
+    return best;
+  };
+  for (const double fraction : {0.8, 0.6, 0.4}) {
+    double low = std::numeric_limits<double>::infinity(), high = -low;
+    for (int i = 0; i < kGrid; ++i) {
+      for (int j = 0; j < kGrid; ++j) {
+        const Eigen::Vector2d offset((i + 0.5) / kGrid - 0.5, (j + 0.5) / kGrid - 0.5);
+        const double h = top_z(centre + fraction * extent.cwiseProduct(offset));
+        low = std::min(low, h);
+        high = std::max(high, h);
+      }
+    }
+    if (std::abs(low - z) > kNear || std::abs(high - z) > kNear || high - low > kFlat) continue;
+    top->center = Eigen::Vector3d(centre.x(), centre.y(), high - 0.01);
+    top->size = Eigen::Vector3d(fraction * extent.x(), fraction * extent.y(), 0.02);
+    top->yaw = 0.0;
+    return true;
+  }
+  return false;
 }
 
 std::vector<FurnitureModel> LoadAllModels(const FurnitureCatalog& catalog, const FurnitureModelOptions& options) {

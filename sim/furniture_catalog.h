@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "common/box3.h"
 #include "sim/assets.h"
 #include "sim/mesh.h"
 
@@ -41,6 +42,9 @@ struct FurnitureEntry {
   // Rotation of the model's own y-up axes applied before it is scaled to size_cm (`modelRotation`, rows).
   Eigen::Matrix3d model_rotation = Eigen::Matrix3d::Identity();
   bool door_or_window = false;
+  // Height above the base where things dropped on the piece rest (`dropOnTopElevation`), centimetres: the
+  // height where the catalogue leaves it out, negative where nothing may be dropped on the piece.
+  double drop_on_top_cm = 0.0;
   // "Scopia.sh3f: entry 3 (Bed)" for messages.
   std::string Label() const;
 };
@@ -88,6 +92,12 @@ struct FurnitureModel {
 };
 // Every model of `catalog`, skipping the ones that fail to load with a logged warning.
 std::vector<FurnitureModel> LoadAllModels(const FurnitureCatalog& catalog, const FurnitureModelOptions& options = {});
+
+// The flat top of `mesh` (LoadModel's frame, metres) near height `z`: the largest of the centred rectangles of
+// 80 %, 60 % and 40 % of the footprint where the topmost surface, sampled on a 5 x 5 grid, lies within 3 cm of
+// `z` and within 1 cm of itself. The box is 2 cm thick with its top face (ZMax) at the highest sample; false
+// when no rectangle is flat.
+bool FindFlatTop(const TriangleMesh& mesh, double z, Box3* top);
 
 // What catalogue entries become in episodes: a target class, a static-furniture role, or nothing.
 // Read from configs/furniture.yaml; see that file for the table and its review notes.

@@ -1,6 +1,7 @@
 smnet_add_test(smnet_sim_test
   SOURCES
     assets_test.cc
+    environment_furniture_test.cc
     environment_test.cc
     episode_test.cc
     furniture_catalog_test.cc

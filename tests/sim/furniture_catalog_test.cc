@@ -70,7 +70,8 @@ const char kTwoEntries[] =
     "name#1=Bed\ncategory#1=Bedroom\ncreator#1=Someone\nmodel#1=/cat/bed/bed.obj\n"
     "width#1=160\ndepth#1=200.5\nheight#1=50\n"
     "modelRotation#1=1 0 0 0 0 1 0 -1 0\n"
-    "name#2=Door\nmodel#2=/cat/door.obj\nwidth#2=90\ndepth#2=10\nheight#2=210\ndoorOrWindow#2=true\n";
+    "name#2=Door\nmodel#2=/cat/door.obj\nwidth#2=90\ndepth#2=10\nheight#2=210\ndoorOrWindow#2=true\n"
+    "dropOnTopElevation#2=-1\n";
 
 TEST(FurnitureEntries, ParsesFieldsLicenceAndRotation) {
   const auto entries = ParseFurnitureEntries(kTwoEntries, "test.sh3f");
@@ -85,6 +86,9 @@ TEST(FurnitureEntries, ParsesFieldsLicenceAndRotation) {
   EXPECT_EQ(entries[0].model_rotation(2, 1), -1.0);
   EXPECT_FALSE(entries[0].door_or_window);
   EXPECT_TRUE(entries[1].door_or_window);
+  // dropOnTopElevation: the height where left out, negative where nothing may be dropped on the piece.
+  EXPECT_EQ(entries[0].drop_on_top_cm, 50.0);
+  EXPECT_EQ(entries[1].drop_on_top_cm, -1.0);
   EXPECT_EQ(ModelKey(entries[0]), "test.sh3f:cat/bed/bed.obj");
 }
 
@@ -95,6 +99,8 @@ TEST(FurnitureEntries, BadEntriesNameTheCatalogueEntryAndField) {
   EXPECT_THAT(InputErrorOf("name#4=Sofa\nmodel#4=/s.obj\nwidth#4=wide\ndepth#4=1\nheight#4=1\n"),
               HasSubstr("test.sh3f: entry 4 (Sofa): width#4 = 'wide' is not a number > 0"));
   EXPECT_THAT(InputErrorOf("name#2=Sofa\nwidth#2=1\ndepth#2=1\nheight#2=1\n"), HasSubstr("entry 2 (Sofa): model#2 is missing"));
+  EXPECT_THAT(InputErrorOf("name#3=Desk\nmodel#3=/d.obj\nwidth#3=1\ndepth#3=1\nheight#3=1\ndropOnTopElevation#3=top\n"),
+              HasSubstr("entry 3 (Desk): dropOnTopElevation#3 = 'top' is not a number"));
   EXPECT_THAT(InputErrorOf("license=x\n"), HasSubstr("test.sh3f: PluginFurnitureCatalog.properties has no entries"));
 }
 
