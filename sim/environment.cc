@@ -968,7 +968,7 @@ Environment Generate(const EnvironmentOptions& options, uint32_t seed, const Cat
   }
 
   // Furniture, mostly against walls, clear of doorways and of each other: catalogue models of the room's
-  // kind (the catalogue_furniture_fraction share, where the split has such models) or procedural pieces.
+  // kind (the catalog_furniture_fraction share, where the split has such models) or procedural pieces.
   std::vector<std::vector<int>> room_receptacles(n);
   std::vector<std::vector<Taken>> taken(n);
   for (int i = 0; i < n; ++i) {
@@ -979,6 +979,7 @@ Environment Generate(const EnvironmentOptions& options, uint32_t seed, const Cat
       if (catalog != nullptr && Chance(rng, options.catalog_furniture_fraction)) {
         model = catalog->PickFor(env.room_kinds[i], rng);
       }
+      // Models too tall for the rooms are left out, as pieces that find no place are.
       if (model != nullptr && model->size.z() > options.wall_height - 0.1) continue;
       const PlacedPiece piece = model != nullptr ? FromCatalog(*model) : FromProcedural(MakePiece(rng, options.wall_height));
       const double w = piece.size.x(), d = piece.size.y();
@@ -1040,6 +1041,7 @@ Environment Generate(const EnvironmentOptions& options, uint32_t seed, const Cat
       if (item.mesh == nullptr) item = MakeClutter(rng);
       const double yaw = item.round ? 0.0 : Uniform(rng, -kPi, kPi), r = item.radius;
       const bool try_top = forced_top >= 0 ? forced_top == 1 : !room_receptacles[i].empty() && Chance(rng, 0.5);
+      // Catalogue clutter too tall for the rooms is left out.
       if (item.size.z() > options.wall_height - 0.1) continue;
       for (int attempt = 0; attempt < 20; ++attempt) {
         if (try_top) {

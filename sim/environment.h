@@ -72,7 +72,8 @@ struct Environment {
   std::vector<std::string> clutter_sources;
   // Per room its kind: "living", "kitchen", "bedroom", "bathroom" or "study"; empty for a loaded mesh.
   std::vector<std::string> room_kinds;
-  // The doorways: the gap through the wall, from the floor to the lintel; empty for a loaded mesh.
+  // The doorways: the gap through the wall (and through the door casings' depth with door frames), from
+  // the floor to the lintel; empty for a loaded mesh.
   std::vector<Box3> doors;
   // Height of the floor the agent walks on, metres.
   double floor_z = 0.0;

@@ -168,7 +168,21 @@ TEST(EnvironmentFurniture, RoomsGetCatalogueModelsOfTheirKindFromTheEpisodesSpli
       EXPECT_EQ(splits.at(source), split) << source;
     }
     EXPECT_GT(real_clutter, 0);
-    // The mesh of every catalogue piece is the model, not a procedural box: it has the model's triangles.
+    // Every catalogue piece is drawn with its model's mesh.
+    for (size_t i = 0; i < env.furniture.size(); ++i) {
+      if (env.furniture_sources[i] == "procedural") continue;
+      std::shared_ptr<const TriangleMesh> model;
+      for (int index : Library().FurnitureModelsOf(env.furniture_kinds[i], split)) {
+        if (Library().GetFurniture(index)->source == env.furniture_sources[i]) model = Library().GetFurniture(index)->mesh;
+      }
+      ASSERT_NE(model, nullptr) << env.furniture_sources[i];
+      bool drawn = false;
+      for (const SceneInstance& instance : env.scene.instances) {
+        drawn = drawn || (instance.mesh == model &&
+                          instance.world_from_mesh.translation.head<2>().isApprox(env.furniture[i].center.head<2>()));
+      }
+      EXPECT_TRUE(drawn) << env.furniture_sources[i];
+    }
     std::set<std::string> kinds(env.room_kinds.begin(), env.room_kinds.end());
     EXPECT_TRUE(kinds.count("living") && kinds.count("kitchen") && kinds.count("bathroom") && kinds.count("bedroom"));
   }
