@@ -122,7 +122,8 @@ capture_noisy:
 
 # A handheld structured-light sensor (Kinect v1 / Structure class): depth noise of 2.5 mm at 1 m growing
 # with range squared, disparity steps of 3 mm at 1 m, 0.4-4.5 m range, dropouts on grazing (beyond 75 deg),
-# dark (luminance < 35, 60 %) and random (2 %) pixels, flying pixels at 10 cm depth jumps (half of them),
+# dark (luminance < 35, 60 %) and random (2 %) pixels, flying pixels at 10 cm depth jumps (a fifth of
+# them: with every frame's points kept, more streak the free space of a whole tour),
 # auto exposure (+-0.35 stops) and white balance (+-6 %) drifting over about 2 s of frames, colour noise
 # of 3 levels; tracking errors of 3 cm and 0.5 deg that wander over 10 m of path (after loop closure).
 capture_realistic:
@@ -137,7 +138,7 @@ capture_realistic:
     dark_dropout: 0.6
     random_dropout: 0.02
     flying_edge_jump: 0.1
-    flying_probability: 0.5
+    flying_probability: 0.2
     exposure_stops: 0.35
     white_balance: 0.06
     color_period_frames: 60
@@ -145,7 +146,8 @@ capture_realistic:
   pose_drift: {translation_sigma: 0.03, yaw_sigma_degrees: 0.5, correlation_length: 10.0}
 
 # As realistic, delivered as a reconstruction: every second frame fused in a TSDF of 3 cm voxels, the
-# tour cloud being the vertices of its mesh (as a real scan's mesh PLY), not voxels of raw points.
+# tour cloud being the vertices of its mesh (as a real scan's mesh PLY), not voxels of raw points. The
+# fusion carves flying pixels away, so half of the edge pixels fly here.
 capture_reconstructed:
   sensor:
     enabled: true

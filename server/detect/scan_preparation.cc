@@ -262,10 +262,11 @@ void ReadOptions(const OptionsNode& node, ScanPreparationOptions* options) {
 
 std::string PreparedScan::BriefReport() const {
   std::ostringstream out;
+  out.precision(3);
   out << "scan: " << input_points << " points, spacing " << input_spacing * 100.0 << " cm"
       << (filled ? " (filled)" : "") << ", floor z " << floor_z << " m, tilt " << tilt_degrees << " deg"
       << (levelled ? " (levelled)" : "") << ", dropped " << dropped_isolated << " isolated, " << dropped_below_floor
-      << " below the floor, " << dropped_above_ceiling << " above; " << cloud.size() << " points kept";
+      << " below the floor, " << dropped_above_ceiling << " above; " << prepared_points << " points prepared";
   return out.str();
 }
 
@@ -343,6 +344,7 @@ PreparedScan PrepareScan(const PointCloud& cloud, const ScanPreparationOptions& 
     kept = VoxelDownsample(FillSparse(kept, scan.input_spacing, options.voxel_size), grid);
     scan.filled = true;
   }
+  scan.prepared_points = static_cast<int64_t>(kept.size());
   scan.cloud = std::move(kept);
   return scan;
 }

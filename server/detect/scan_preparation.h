@@ -75,6 +75,8 @@ struct PreparedScan {
   int64_t dropped_isolated = 0;
   int64_t dropped_below_floor = 0;
   int64_t dropped_above_ceiling = 0;
+  // Points of `cloud` when it was made (the cloud itself may be released after use).
+  int64_t prepared_points = 0;
 
   std::string BriefReport() const;
 };

@@ -3,9 +3,10 @@ smnet_add_test(smnet_detect_test
     detector_test.cc
     pointnet_ops_test.cc
     scan_preparation_test.cc
+    scan_variants_test.cc
     training_crops_test.cc
     votenet_model_test.cc
-  LINKS smnet_detect smnet_testing)
+  LINKS smnet_detect smnet_detect_tools smnet_testing)
 
 smnet_add_test(smnet_detect_metrics_test
   SOURCES

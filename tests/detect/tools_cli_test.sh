@@ -45,6 +45,20 @@ grep -q "its backbone fixed" "$work/tuned.log" || fail "the fine-tuning did not 
 
 "$bin/smnet-detect" "$data/test-00000/a.drc" --model "$model" --config "$work/tiny.yaml" --out "$work/dets.json" 2>/dev/null
 grep -q '"schema": "smnet.detections"' "$work/dets.json" || fail "smnet-detect wrote no detections file"
+# A mesh PLY as reconstruction tools write it (vertices with colours, then faces), 2 cm over a 4 x 4 m
+# floor tilted by 3 degrees, 5 cm below z = 0: read as its vertices, levelled and its floor found.
+{
+  n=200
+  printf 'ply\nformat ascii 1.0\nelement vertex %d\nproperty float x\nproperty float y\nproperty float z\n' $((n * n))
+  printf 'property uchar red\nproperty uchar green\nproperty uchar blue\nelement face %d\n' $(((n - 1) * (n - 1)))
+  printf 'property list uchar int vertex_indices\nend_header\n'
+  awk -v n=$n 'BEGIN { for (j = 0; j < n; j++) for (i = 0; i < n; i++) printf "%.3f %.3f %.4f 120 100 80\n", i * 0.02, j * 0.02, i * 0.02 * 0.0524 - 0.05;
+                       for (j = 0; j + 1 < n; j++) for (i = 0; i + 1 < n; i++) printf "4 %d %d %d %d\n", j * n + i, j * n + i + 1, (j + 1) * n + i + 1, (j + 1) * n + i }'
+} >"$work/mesh.ply"
+"$bin/smnet-detect" "$work/mesh.ply" --model "$model" --config "$work/tiny.yaml" --out "$work/mesh.json" \
+  --log-level info 2>"$work/mesh.log" || fail "smnet-detect on a mesh PLY failed: $(tail -2 "$work/mesh.log")"
+grep -q "scan: 40000 points" "$work/mesh.log" || fail "the mesh's vertices were not read: $(tail -2 "$work/mesh.log")"
+grep -Eq "tilt 3(\.[0-9]+)? deg \(levelled\)" "$work/mesh.log" || fail "the tilted mesh was not levelled: $(tail -2 "$work/mesh.log")"
 "$bin/smnet-eval" detect --dataset "$data" --split test --model "$model" --config "$work/tiny.yaml" \
   --save-pred "$work/pred.json" --save-gt "$work/gt.json" >"$work/eval1" 2>/dev/null
 grep -q "mAP@25" "$work/eval1" || fail "no mAP in: $(cat "$work/eval1")"

@@ -46,6 +46,9 @@ std::string ScanVariant::Name() const {
 ScanVariant ParseScanVariant(const std::string& text) {
   ScanVariant variant;
   if (text.empty() || text == "none") return variant;
+  if (text.back() == ',' || text.front() == ',' || text.find(",,") != std::string::npos) {
+    throw InputError("scan variant: '" + text + "' has an empty item");
+  }
   std::stringstream items(text);
   std::string item;
   while (std::getline(items, item, ',')) {
