@@ -57,16 +57,15 @@ val_detector:
   floor_classes: [chair, bed, toilet, couch, potted_plant, bag, puzzle_toy, vehicle_toy, cartridge, shoe]
   max_rest_gap: 0.3
 
-# The ablation of the scan preparation: val_detector without levelling, cleaning, height limits, filling or
-# the resting rule (the floor is still the plane), as the detector ran before it.
+# The ablation of the scan preparation: val_detector without levelling, cleaning, height limits or the
+# resting rule (the floor is still the plane, the voxels the same), as the detector ran before it.
 val_detector_unprepared:
   score_threshold: 0.05
   nms: {iou_threshold: 0.25, class_aware: true}
   fusion_iou: 0.25
   proposal_margin: 0.5
   mirror_views: 2
-  scan: {fill_above_spacing: 0.0, min_level_degrees: 10.0, max_below_floor: 100.0, max_height: 1000.0,
-         min_neighbours: 0}
+  scan: {min_level_degrees: 10.0, max_below_floor: 100.0, max_height: 1000.0, min_neighbours: 0}
 
 # Detection in the product (the object map): 3D NMS at the paper's IoU 0.05, each kept box fused with the
 # proposals it overlaps at IoU 0.25 or more, proposals centred 0.5 m inside the window edges, two views of
@@ -86,11 +85,10 @@ detector:
   batch_size: 4
   score_threshold: 0.9
   nms: {iou_threshold: 0.05, class_aware: false}
-  # Clouds from any tool are first levelled on their floor plane, cleaned and brought to the 3 cm spacing
-  # of the training tours (server/detect/scan_preparation.h); these are the defaults, spelled out.
+  # Clouds from any tool are first levelled on their floor plane, cleaned and, when denser, averaged in
+  # the training tours' 3 cm voxels (server/detect/scan_preparation.h); these are the defaults, spelled out.
   scan:
     voxel_size: 0.03            # metres, the training tours' voxels
-    fill_above_spacing: 0.045   # metres: sparser clouds are spread over tangent patches first
     ransac_points: 20000
     ransac_iterations: 300
     max_tilt_degrees: 10.0

@@ -9,8 +9,6 @@
 #include <utility>
 #include <vector>
 
-#include <Eigen/Eigenvalues>
-
 #include "common/angles.h"
 #include "common/error.h"
 #include "common/options.h"
@@ -171,66 +169,10 @@ PointCloud DropIsolated(const PointCloud& cloud, double radius, int min_neighbou
   return keep.size() == cloud.size() ? cloud : cloud.Select(keep);
 }
 
-// Spreads each point over a square patch of side `spacing` in its local tangent plane (from the PCA of its
-// neighbours within 2.5 x spacing), one point per `voxel` metres, so a sparse surface reads as a dense one.
-// A point with fewer than 3 neighbours, or whose neighbours are not flat (an edge or a corner, where a
-// patch would stick out), stays single.
-PointCloud FillSparse(const PointCloud& cloud, double spacing, double voxel) {
-  const double radius = 2.5 * spacing;
-  const CellIndex index(cloud.positions, radius);
-  const float r2 = static_cast<float>(radius * radius);
-  const int m = std::max(1, static_cast<int>(std::ceil(spacing / voxel)));
-  PointCloud filled;
-  filled.Reserve(cloud.size() * static_cast<size_t>(m * m), cloud.HasColors());
-  for (size_t i = 0; i < cloud.size(); ++i) {
-    const Eigen::Vector3f& p = cloud.positions[i];
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d second = Eigen::Matrix3d::Zero();
-    int count = 0;
-    index.ForNeighbourCells(p, [&](uint32_t j) {
-      if ((cloud.positions[j] - p).squaredNorm() <= r2) {
-        const Eigen::Vector3d q = cloud.positions[j].cast<double>();
-        mean += q;
-        second += q * q.transpose();
-        ++count;
-      }
-      return true;
-    });
-    const Rgb color = cloud.HasColors() ? cloud.colors[i] : Rgb(0, 0, 0);
-    if (count < 4) {
-      filled.Add(p, color);
-      continue;
-    }
-    mean /= count;
-    const Eigen::Matrix3d covariance = second / count - mean * mean.transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(covariance);
-    if (eig.eigenvalues()(0) > 0.01 * eig.eigenvalues()(1)) {
-      filled.Add(p, color);
-      continue;
-    }
-    const Eigen::Vector3f u = eig.eigenvectors().col(2).cast<float>();
-    const Eigen::Vector3f v = eig.eigenvectors().col(1).cast<float>();
-    for (int a = 0; a < m; ++a) {
-      for (int b = 0; b < m; ++b) {
-        const float su = static_cast<float>(((a + 0.5) / m - 0.5) * spacing);
-        const float sv = static_cast<float>(((b + 0.5) / m - 0.5) * spacing);
-        filled.Add(p + su * u + sv * v, color);
-      }
-    }
-  }
-  if (!cloud.HasColors()) filled.colors.clear();
-  return filled;
-}
-
 }  // namespace
 
 void ScanPreparationOptions::Check() const {
   if (voxel_size != 0.0) CheckOptionRange("ScanPreparationOptions", "voxel_size", voxel_size, 0.005, 0.2);
-  CheckOptionRange("ScanPreparationOptions", "fill_above_spacing", fill_above_spacing, 0.0, 1.0);
-  if (fill_above_spacing > 0.0 && (voxel_size == 0.0 || fill_above_spacing < voxel_size)) {
-    throw OptionsError("ScanPreparationOptions.fill_above_spacing = " + std::to_string(fill_above_spacing) +
-                       ": must be 0 or at least voxel_size (" + std::to_string(voxel_size) + ", not 0)");
-  }
   CheckOptionRange("ScanPreparationOptions", "ransac_points", ransac_points, 100, 10000000);
   CheckOptionRange("ScanPreparationOptions", "ransac_iterations", ransac_iterations, 1, 100000);
   CheckOptionRange("ScanPreparationOptions", "max_tilt_degrees", max_tilt_degrees, 0.0, 45.0);
@@ -245,7 +187,6 @@ void ScanPreparationOptions::Check() const {
 
 void ReadOptions(const OptionsNode& node, ScanPreparationOptions* options) {
   node.Get("voxel_size", &options->voxel_size);
-  node.Get("fill_above_spacing", &options->fill_above_spacing);
   node.Get("ransac_points", &options->ransac_points);
   node.Get("ransac_iterations", &options->ransac_iterations);
   node.Get("max_tilt_degrees", &options->max_tilt_degrees);
@@ -263,9 +204,8 @@ void ReadOptions(const OptionsNode& node, ScanPreparationOptions* options) {
 std::string PreparedScan::BriefReport() const {
   std::ostringstream out;
   out.precision(3);
-  out << "scan: " << input_points << " points, spacing " << input_spacing * 100.0 << " cm"
-      << (filled ? " (filled)" : "") << ", floor z " << floor_z << " m, tilt " << tilt_degrees << " deg"
-      << (levelled ? " (levelled)" : "") << ", dropped " << dropped_isolated << " isolated, " << dropped_below_floor
+  out << "scan: " << input_points << " points, spacing " << input_spacing * 100.0 << " cm, floor z " << floor_z
+      << " m, tilt " << tilt_degrees << " deg" << (levelled ? " (levelled)" : "") << ", dropped " << dropped_isolated << " isolated, " << dropped_below_floor
       << " below the floor, " << dropped_above_ceiling << " above; " << prepared_points << " points prepared";
   return out.str();
 }
@@ -339,10 +279,6 @@ PreparedScan PrepareScan(const PointCloud& cloud, const ScanPreparationOptions& 
   if (options.outlier_radius > 0.0 && options.min_neighbours > 0 && !kept.empty()) {
     const double radius = std::max(options.outlier_radius, 2.0 * std::max(scan.input_spacing, options.voxel_size));
     kept = DropIsolated(kept, radius, options.min_neighbours, &scan.dropped_isolated);
-  }
-  if (options.fill_above_spacing > 0.0 && scan.input_spacing > options.fill_above_spacing && !kept.empty()) {
-    kept = VoxelDownsample(FillSparse(kept, scan.input_spacing, options.voxel_size), grid);
-    scan.filled = true;
   }
   scan.prepared_points = static_cast<int64_t>(kept.size());
   scan.cloud = std::move(kept);

@@ -1,8 +1,9 @@
 // Makes a cloud from any reconstruction tool look like the tours the detector was trained on: 3 cm voxels
 // of a gravity-aligned scan whose floor is known. It finds the floor as a plane (not a height quantile),
 // levels a scan tilted by a few degrees, drops isolated points and points far below the floor or above the
-// ceiling, and brings any spacing from 1 to 10 cm to the training spacing: denser clouds are averaged in
-// 3 cm voxels, sparser ones filled by spreading each point over a small disk in its local tangent plane.
+// ceiling, and averages denser clouds in the training tours' 3 cm voxels. Sparser clouds (up to 10 cm)
+// keep their points: each window resamples to a fixed count, and filling them in tangent patches scored
+// lower (models/detector-cpu-2024.md, "Clouds from other tools").
 //
 // Frames and units: the input is in the scan's frame (metres, z roughly up). The prepared cloud is in the
 // levelled frame `levelled_from_scan` (a rotation about the floor point below the scan's centre, so an
@@ -26,11 +27,8 @@ namespace smnet::detect {
 struct ScanPreparationOptions {
   // Spacing of the clouds the network was trained on (tours are 3 cm voxels of raw points), metres. Every
   // cloud is averaged in voxels of this edge, anchored at the frame origin, which leaves a tour exactly as
-  // it is; 0 keeps the points as they are (and then fill_above_spacing must be 0). Cost: one pass.
+  // it is; 0 keeps the points as they are. Cost: one pass.
   double voxel_size = 0.03;
-  // Clouds whose median nearest-neighbour spacing is above this are filled to voxel_size before the
-  // voxels, metres; 0 never fills. Cost: the points times (spacing / voxel_size)^2.
-  double fill_above_spacing = 0.045;
   // Floor plane: RANSAC over a sample of `ransac_points` points for planes whose normal is within
   // max_tilt_degrees of +z; a point within plane_inlier_distance of a plane supports it (metres).
   int ransac_points = 20000;
@@ -68,9 +66,8 @@ struct PreparedScan {
   // Angle between the scan's z axis and the floor's normal, degrees (0 when it was not levelled).
   double tilt_degrees = 0.0;
   bool levelled = false;
-  // Median nearest-neighbour distance of the input, metres; whether it was filled.
+  // Median nearest-neighbour distance of the input, metres.
   double input_spacing = 0.0;
-  bool filled = false;
   int64_t input_points = 0;
   int64_t dropped_isolated = 0;
   int64_t dropped_below_floor = 0;

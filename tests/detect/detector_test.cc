@@ -346,7 +346,6 @@ TEST(Detector, MirroredViewsAddTheDetectionsOfTheMirroredWindowMappedBack) {
   // Mirrored, the cloud must stay the same points: no voxels (their grid is not symmetric about x = 2), no
   // dropped corners, no resting rule.
   options.scan.voxel_size = 0.0;
-  options.scan.fill_above_spacing = 0.0;
   options.scan.min_neighbours = 0;
   options.max_rest_gap = 10.0;
   const DetectorModel model = TinyModel(4);

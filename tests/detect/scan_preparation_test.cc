@@ -56,7 +56,6 @@ TEST(ScanPreparation, FindsTheFloorAndKeepsATourAsItIs) {
   const PointCloud tour = VoxelDownsample(MakeRoom(0.02), grid);
   const PreparedScan scan = PrepareScan(tour, {}, 1);
   EXPECT_FALSE(scan.levelled);
-  EXPECT_FALSE(scan.filled);
   EXPECT_NEAR(scan.floor_z, 0.0, 0.015);
   EXPECT_EQ(scan.dropped_isolated, 0);
   ASSERT_EQ(scan.cloud.size(), tour.size());
@@ -120,7 +119,7 @@ TEST(ScanPreparation, DropsIsolatedPointsAndPointsBelowTheFloorOrAboveTheCeiling
   EXPECT_EQ(scan.cloud.size(), room);
 }
 
-TEST(ScanPreparation, BringsSparseAndDenseScansToTheTrainingSpacing) {
+TEST(ScanPreparation, AveragesDenseScansInTheTrainingVoxelsAndKeepsSparseOnes) {
   VoxelGridOptions grid;
   const size_t reference = VoxelDownsample(MakeRoom(0.01), grid).size();
   for (double spacing : {0.01, 0.05, 0.1}) {
@@ -128,21 +127,15 @@ TEST(ScanPreparation, BringsSparseAndDenseScansToTheTrainingSpacing) {
     const PointCloud cloud = MakeRoom(spacing);
     const PreparedScan scan = PrepareScan(cloud, {}, 1);
     EXPECT_NEAR(scan.input_spacing, spacing, 0.25 * spacing);
-    EXPECT_EQ(scan.filled, spacing > 0.045);
-    // Within a quarter of the dense scan's 3 cm voxels, and as dense as a tour.
-    EXPECT_NEAR(static_cast<double>(scan.cloud.size()), static_cast<double>(reference), 0.25 * reference);
-    EXPECT_LT(MedianSpacing(scan.cloud, 2000, 0.25), 0.04);
-    // Filling stays on the surfaces: nearly every point within 2 cm of the floor, a wall or the table, and
-    // none farther than the spacing (a patch next to an edge or corner reaches past it).
-    size_t on_surface = 0;
-    for (const Eigen::Vector3f& p : scan.cloud.positions) {
-      const double d = std::min({std::abs(p.z()), std::abs(p.x()), std::abs(p.x() - 6.0f), std::abs(p.y()), std::abs(p.y() - 5.0f),
-                                 std::abs(p.z() - 0.75f), std::abs(p.x() - 2.0f), std::abs(p.x() - 4.0f), std::abs(p.y() - 2.0f),
-                                 std::abs(p.y() - 3.0f)});
-      on_surface += d < 0.02 ? 1 : 0;
-      ASSERT_LT(d, std::max(0.02, spacing)) << p.transpose();
+    EXPECT_EQ(scan.prepared_points, static_cast<int64_t>(scan.cloud.size()));
+    if (spacing < 0.03) {
+      EXPECT_EQ(scan.cloud.size(), reference);
+    } else {
+      // About one point per voxel already (only the walls' bottom rows share voxels with the floor's edge):
+      // nearly nothing merges, nothing is isolated.
+      EXPECT_NEAR(static_cast<double>(scan.cloud.size()), static_cast<double>(cloud.size()), 0.03 * cloud.size());
+      EXPECT_EQ(scan.dropped_isolated, 0);
     }
-    EXPECT_GT(static_cast<double>(on_surface), 0.85 * static_cast<double>(scan.cloud.size()));
   }
 }
 
@@ -168,12 +161,12 @@ TEST(ScanPreparation, BoxesRestOnTheFloorOrOnASurface) {
 
 TEST(ScanPreparation, OptionsNameTheBadField) {
   ScanPreparationOptions options;
-  options.fill_above_spacing = 0.01;
+  options.voxel_size = 0.001;
   try {
     options.Check();
     FAIL() << "expected OptionsError";
   } catch (const OptionsError& e) {
-    EXPECT_NE(std::string(e.what()).find("fill_above_spacing"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("voxel_size"), std::string::npos) << e.what();
   }
   options = {};
   options.max_height = -1.0;
