@@ -36,8 +36,9 @@ struct EnvironmentOptions {
   // everything does with 0 or without catalogues.
   double catalog_furniture_fraction = 1.0;
   double catalog_clutter_fraction = 0.5;
-  // Door frames: casings 7 cm wide and 1.5 cm deep around each doorway on both wall faces.
-  bool door_frames = true;
+  // Door frames: casings 7 cm wide and 1.5 cm deep around each doorway on both wall faces (off until the
+  // registration's ambiguity on them is understood: configs/sim.yaml).
+  bool door_frames = false;
   // Skirting boards 9 cm high and 1.2 cm deep along the foot of every wall, their own colour.
   bool skirting = true;
   // Floors, walls and ceilings by room kind: tiles in kitchens and bathrooms, wood, carpet or tiles

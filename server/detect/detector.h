@@ -56,11 +56,12 @@ struct DetectorOptions {
   // averaging out the noise of single proposals; its score, label and descriptor stay. 0 keeps NMS's boxes.
   double fusion_iou = 0.0;
   // How a cloud from any tool is brought to the training data's form first: floor plane, levelling,
-  // isolated points, height limits and spacing (scan_preparation.h).
+  // isolated points, height limits and voxels (scan_preparation.h).
   ScanPreparationOptions scan;
   // Boxes rest where objects rest. A box of a class in `floor_classes` (names of the model's classes)
   // whose bottom is more than max_rest_gap above or below the floor is dropped; any other box is dropped
-  // when no point of the cloud lies under its footprint within max_rest_gap below its bottom (metres).
+  // when no point of the cloud lies under its footprint from max_rest_gap below its bottom to half of
+  // that above it (metres; RestsOnSupport in scan_preparation.h).
   std::vector<std::string> floor_classes;
   double max_rest_gap = 0.3;
   // "seeds" (paper 4.1), "proposal" (paper appendix) or "none".

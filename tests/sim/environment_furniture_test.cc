@@ -79,6 +79,7 @@ int CountNear(const std::vector<double>& values, double target) {
 
 TEST(EnvironmentHome, DoorFramesAndSkirtingOnlyWhenEnabledAndTheLayoutStays) {
   EnvironmentOptions on = Preset("environment_small");
+  on.door_frames = on.skirting = on.home_materials = true;
   EnvironmentOptions off = on;
   off.door_frames = off.skirting = off.home_materials = false;
   for (uint32_t seed : {2u, 9u}) {
