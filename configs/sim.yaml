@@ -25,11 +25,12 @@ environment_small:
   # clutter is decor on tops and clutter models on the floor. 0 keeps everything procedural.
   catalog_furniture_fraction: 1.0
   catalog_clutter_fraction: 0.5
-  # Casings 7 cm wide around each doorway on both wall faces; off: with them the small test episode of
-  # tests/match/tour_registration_test.cc aligns ambiguously at 0 degrees (support 0.64 twice), not yet understood.
-  door_frames: false
-  skirting: true            # skirting boards 9 cm high along the foot of the walls
-  home_materials: true      # floors, walls and ceilings by room kind (tiles, planks, carpet, wallpaper, plaster)
+  # The homes look, off until the shipped models are trained on it: every test episode and the shipped
+  # floors were measured on the plain rooms. With door frames the small test episode of
+  # tests/match/tour_registration_test.cc aligns ambiguously at 0 degrees (support 0.64 twice).
+  door_frames: false        # casings 7 cm wide around each doorway on both wall faces
+  skirting: false            # skirting boards 9 cm high along the foot of the walls
+  home_materials: false      # floors, walls and ceilings by room kind (tiles, planks, carpet, wallpaper, plaster)
 
 # Houses.
 environment_medium:
@@ -46,8 +47,8 @@ environment_medium:
   catalog_furniture_fraction: 1.0
   catalog_clutter_fraction: 0.5
   door_frames: false
-  skirting: true
-  home_materials: true
+  skirting: false
+  home_materials: false
 
 # Building-scale, as the paper's Matterport3D scenes (517 m^2 of floor on average).
 environment_paper:
@@ -64,8 +65,8 @@ environment_paper:
   catalog_furniture_fraction: 1.0
   catalog_clutter_fraction: 0.5
   door_frames: false
-  skirting: true
-  home_materials: true
+  skirting: false
+  home_materials: false
 
 # Navigation grid (sim/navigation.h): a downward ray per cell gives floor, supports and clearance.
 navigation:

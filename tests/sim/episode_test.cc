@@ -255,9 +255,7 @@ TEST(EpisodeIo, FramesRoundTripAsPngs) {
   EpisodeOptions options = TestOptions();
   options.keep_frames = true;
   options.tour.max_steps = 20;
-  // Seed 31's small flat, as furnished since the skirting and room kinds came, cannot hold its 30 objects
-  // (SampleLayouts throws); any seed whose episode generates tests the round trip.
-  const Episode episode = GenerateEpisode(options, Assets(), Split::kTest, 32, "test-00001");
+  const Episode episode = GenerateEpisode(options, Assets(), Split::kTest, 31, "test-00001");
   ASSERT_EQ(episode.a.frames.size(), episode.a.agent.size());
   const std::string dir = TempDir("frames");
   WriteEpisode(episode, dir);
