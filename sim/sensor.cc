@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 
 #include "common/options.h"
+#include "common/random.h"
 #include "sim/renderer.h"
 
 namespace smnet::sim {
@@ -13,20 +14,13 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
 uint64_t PixelHash(uint32_t seed, uint64_t frame_index, uint64_t pixel) {
-  return SplitMix64(SplitMix64(SplitMix64(seed) + frame_index) + pixel);
+  return Mix64(Mix64(Mix64(seed) + frame_index) + pixel);
 }
 
 // A uniform sample in [0, 1) of stream `salt` that depends only on (seed, frame, pixel).
 float PixelUniform(uint32_t seed, uint64_t frame_index, uint64_t pixel, uint64_t salt) {
-  return static_cast<float>(SplitMix64(PixelHash(seed, frame_index, pixel) ^ salt) >> 40) * 0x1.0p-24f;
+  return static_cast<float>(Mix64(PixelHash(seed, frame_index, pixel) ^ salt) >> 40) * 0x1.0p-24f;
 }
 
 // A standard normal value at knot `k` of stream `salt`.
