@@ -64,11 +64,11 @@ void BM_WindowForward(benchmark::State& state) {
 BENCHMARK(BM_WindowForward)->Args({0, 1})->Args({0, 4})->Args({1, 1})->Args({1, 4})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // A 24 x 18 m tour of about 2M points (nine copies of the 8 x 6 m synthetic room side by side) through
-// models/detector-cpu-2024.pt with the `detector` section of configs/detector.yaml, as the server runs it.
+// models/detector-homes-2026.pt with the `detector` section of configs/detector.yaml, as the server runs it.
 void BM_WholeTour(benchmark::State& state) {
   static const PointCloud tour = testing::MakeGridTourCloud(222222, 5);
   const DetectorOptions options = LoadOptionsFile<DetectorOptions>("configs/detector.yaml", "detector");
-  const Detector detector("models/detector-cpu-2024.pt", options);
+  const Detector detector("models/detector-homes-2026.pt", options);
   DetectionSummary summary;
   const double resident_before = bench::ResidentBytes();
   bench::ResetPeakResident();

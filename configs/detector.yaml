@@ -74,6 +74,8 @@ val_detector_unprepared:
 # Quality, 0.489 (precision@25 0.73, recall@25 0.71), against 0.466 at 0.8 and 0.458 at 0.95:
 #   smnet-eval detect --dataset data/smnet-medium-2024 --split val --max-episodes 16 \
 #     --model models/detector-cpu-2024.pt --section detector --threshold 0.7 --score-thresholds 0.7 0.8 0.85 0.9 0.95 0.98
+# For models/detector-homes-2026.pt on the homes val split (8 episodes) OMQ is 0.369 at 0.85, 0.367 at 0.9 and
+# 0.353 at 0.8, so 0.9 stays (its card, "The object map").
 detector:
   window_size: [4.0, 4.0, 3.0]
   window_stride: [2.0, 2.0, 1.5]

@@ -2,7 +2,7 @@
 service:
   data_dir: var/smnet                      # persistent state; mount a volume here in a container
   server_id: smnet-server
-  detector_model: models/detector-cpu-2024.pt
+  detector_model: models/detector-homes-2026.pt
   detector_config: configs/detector.yaml
   detector_section: detector               # the product options: threshold, window margin, 3D NMS at IoU 0.05
   matcher: models/matcher-smnet.pt         # or h-l2

@@ -50,6 +50,24 @@ environment_medium:
   skirting: false
   home_materials: false
 
+# Houses as medium, with the homes look (scripts/make-dataset.sh homes, the shipped models' data).
+environment_homes:
+  min_area_m2: 200
+  max_area_m2: 350
+  min_rooms: 5
+  max_rooms: 8
+  wall_thickness: 0.12
+  wall_height: 2.6
+  door_width: 1.1
+  ceiling: true
+  furniture_per_10m2: 1.2
+  clutter_per_room: 4
+  catalog_furniture_fraction: 1.0
+  catalog_clutter_fraction: 0.5
+  door_frames: true
+  skirting: true
+  home_materials: true
+
 # Building-scale, as the paper's Matterport3D scenes (517 m^2 of floor on average).
 environment_paper:
   min_area_m2: 400

@@ -1,27 +1,32 @@
 #!/usr/bin/env bash
-# The end-to-end demo, with the shipped models: generates one paired episode (small preset), starts
+# The end-to-end demo, with the shipped models: generates one paired episode of the world they were trained
+# for (homes preset: Sweet Home 3D furniture, the realistic capture), starts
 # smnet-server on loopback, uploads tour A then tour B with the smnet client, prints the change report
 # next to the episode's ground truth, draws the change picture, asks where a moved object went, and stops
-# the server. Usage: scripts/demo.sh [OUT_DIR]   (env: DEMO_SEED, DEMO_MIN_AGREEMENT to fail below it,
-# SMNET_BIN for another build folder than build/bin)
+# the server. Usage: scripts/demo.sh [OUT_DIR]   (env: DEMO_SEED, DEMO_PRESET, DEMO_CAPTURE, DEMO_MIN_AGREEMENT
+# to fail below it, SMNET_BIN for another build folder than build/bin)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=${SMNET_BIN:-build/bin}
 out=${1:-runs/demo}
 seed=${DEMO_SEED:-7}
-preset=${DEMO_PRESET:-medium}
+preset=${DEMO_PRESET:-homes}
+capture=${DEMO_CAPTURE:-realistic}
+catalogs=()
+for catalog in /usr/share/sweethome3d/furniture/*.sh3f; do catalogs+=(--furniture-catalog "$catalog"); done
 . scripts/dds-domain.sh
 claim_dds_domain
 domain=$dds_domain
-for f in models/detector-cpu-2024.pt models/matcher-smnet.pt; do
+for f in models/detector-homes-2026.pt models/matcher-smnet.pt; do
   [ -f "$f" ] || { echo "demo: $f is missing (the shipped models; see models/*.md)" >&2; exit 1; }
 done
 start=$(date +%s)
 rm -rf "$out"
 mkdir -p "$out"
 
-echo "== generating a paired episode ($preset preset, seed $seed)"
-"$bin/smnet-sim" generate --split test --episodes 1 --seed "$seed" --preset "$preset" --out "$out/data" 2> "$out/sim.log"
+echo "== generating a paired episode ($preset preset, $capture capture, seed $seed)"
+"$bin/smnet-sim" generate --split test --episodes 1 --seed "$seed" --preset "$preset" --capture "$capture" \
+  "${catalogs[@]}" --out "$out/data" 2> "$out/sim.log"
 episode=$out/data/test-00000
 
 echo "== starting smnet-server on loopback, DDS domain $domain"

@@ -1,25 +1,30 @@
 #!/usr/bin/env bash
 # The dataset recipes, resumable (re-running skips the episodes already on disk):
-#   procedural  data/smnet-medium-2024: train 300, val 40, test 80 medium episodes, seed 2024, procedural
-#               objects, ideal capture; the shipped models were trained on it.
-#   homes       data/smnet-homes-2026: the same counts and seed with the Sweet Home 3D furniture catalogues
+#   homes       (the default) data/smnet-homes-2026: train 64, val 8, test 16 episodes, seed 2024, preset
+#               homes (medium houses with door frames, skirting and room-kind materials), the Sweet Home 3D
+#               furniture catalogues
 #               (configs/furniture.yaml, models split by file), the realistic capture for three quarters of
-#               each split and the reconstructed capture (TSDF mesh vertices) for the last quarter.
+#               each split and the reconstructed capture (TSDF mesh vertices) for the last quarter; the
+#               shipped models were fine-tuned and trained on it (models/detector-homes-2026.md).
+#   procedural  data/smnet-medium-2024: train 300, val 40, test 80 medium episodes, seed 2024, procedural
+#               objects, ideal capture; the base detector models/detector-cpu-2024.pt was trained on it.
 # Usage: scripts/make-dataset.sh [RECIPE] [OUT_DIR] [TRAIN VAL TEST]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-recipe=${1:-procedural}
+recipe=${1:-homes}
 sim=build/bin/smnet-sim
 [ -x "$sim" ] || bash scripts/build.sh
 case "$recipe" in
   procedural)
     out=${2:-data/smnet-medium-2024}
     counts=("${3:-300}" "${4:-40}" "${5:-80}")
+    preset=medium
     extra=()
     ;;
   homes)
     out=${2:-data/smnet-homes-2026}
-    counts=("${3:-300}" "${4:-40}" "${5:-80}")
+    counts=("${3:-64}" "${4:-8}" "${5:-16}")
+    preset=homes
     extra=()
     for catalog in /usr/share/sweethome3d/furniture/*.sh3f; do extra+=(--furniture-catalog "$catalog"); done
     ;;
@@ -33,14 +38,14 @@ splits=(train val test)
 for k in 2 1 0; do
   split=${splits[$k]} n=${counts[$k]}
   if [ "$recipe" = procedural ]; then
-    "$sim" generate --split "$split" --episodes "$n" --seed 2024 --preset medium --out "$out"
+    "$sim" generate --split "$split" --episodes "$n" --seed 2024 --preset "$preset" --out "$out"
   else
     realistic=$(( (3 * n + 3) / 4 ))
-    "$sim" generate --split "$split" --episodes "$realistic" --seed 2024 --preset medium --capture realistic \
+    "$sim" generate --split "$split" --episodes "$realistic" --seed 2024 --preset "$preset" --capture realistic \
       "${extra[@]}" --out "$out"
     if [ "$n" -gt "$realistic" ]; then
       "$sim" generate --split "$split" --first "$realistic" --episodes $(( n - realistic )) --seed 2024 \
-        --preset medium --capture reconstructed "${extra[@]}" --out "$out"
+        --preset "$preset" --capture reconstructed "${extra[@]}" --out "$out"
     fi
   fi
 done

@@ -1,20 +1,23 @@
 #!/usr/bin/env bash
 # Trains the models smnet ships, step by step, each step resumable or skipped when its output exists:
-# the detector (models/detector-cpu-2024.pt), the object maps of the train and test splits and the ground-truth-box maps
-# of the test split, H-M's metric and the learned matchers (models/matcher-*.pt), then the detector's and
-# the matchers' evaluation on the test split into runs/eval/. Run it again after an interruption.
-# Usage: scripts/train-models.sh [DATASET]   (the default dataset: scripts/make-dataset.sh)
+# the detector (models/detector-homes-2026.pt: models/detector-cpu-2024.pt, trained on the procedural dataset
+# as its card says, fine-tuned on the homes dataset with configs/detector-homes.yaml), the object maps of the
+# train and test splits and the ground-truth-box maps of the test split, H-M's metric and the learned
+# matchers (models/matcher-*.pt), then the detector's and the matchers' evaluation on the test split into
+# runs/eval/. Run it again after an interruption.
+# Usage: scripts/train-models.sh [DATASET]   (the default dataset: scripts/make-dataset.sh homes 64 8 16)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-dataset=${1:-data/smnet-medium-2024}
+dataset=${1:-data/smnet-homes-2026}
 bin=build/bin
 runs=runs
-detector=models/detector-cpu-2024.pt
+detector=models/detector-homes-2026.pt
 mkdir -p models "$runs/eval"
 
 if [[ ! -f $detector ]]; then
-  "$bin/smnet-train" detector --dataset "$dataset" --out "$runs/detector-cpu" --max-train-episodes 128
-  cp "$runs/detector-cpu/model.pt" "$detector"
+  "$bin/smnet-train" detector --dataset "$dataset" --out "$runs/detector-homes" --config configs/detector.yaml \
+    --config configs/detector-homes.yaml --init models/detector-cpu-2024.pt
+  cp "$runs/detector-homes/model.pt" "$detector"
 fi
 
 for split in train test; do  # the matchers train on train maps and are scored on test maps

@@ -45,10 +45,24 @@ struct Sample {
 
 std::vector<Sample> MakeSamples(const std::vector<LabeledScene>& scenes, const DetectorTrainerOptions& options) {
   std::vector<Sample> samples;
+  int64_t empty_boxes = 0;
   for (size_t s = 0; s < scenes.size(); ++s) {
     const LabeledScene& scene = scenes[s];
     if (options.crops == "object_centred") {
-      for (size_t b = 0; b < scene.boxes.size(); ++b) samples.push_back({s, b, scene.boxes[b].box.center.head<2>()});
+      // A box without a point of its own (a sensor dropped its every pixel, or a fused mesh lost it) is no
+      // crop centre: a jittered, rotated crop around it may hold no point at all.
+      for (size_t b = 0; b < scene.boxes.size(); ++b) {
+        const Box3& box = scene.boxes[b].box;
+        const bool has_points = std::any_of(scene.cloud.positions.begin(), scene.cloud.positions.end(),
+                                            [&](const Eigen::Vector3f& p) {
+                                              return box.Contains(p.cast<double>(), options.crop.instance_margin);
+                                            });
+        if (has_points) {
+          samples.push_back({s, b, box.center.head<2>()});
+        } else {
+          ++empty_boxes;
+        }
+      }
       continue;
     }
     // Sliding crops: window centres on a grid of half the crop size, kept when they hold enough points
@@ -73,6 +87,7 @@ std::vector<Sample> MakeSamples(const std::vector<LabeledScene>& scenes, const D
       }
     }
   }
+  if (empty_boxes > 0) spdlog::warn("detector training: {} labelled boxes hold no point; they centre no crop", empty_boxes);
   return samples;
 }
 

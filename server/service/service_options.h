@@ -36,7 +36,7 @@ struct ServiceOptions {
   // Names this server in its health samples.
   std::string server_id = "smnet-server";
   // Detector model file, and the options file and section of its inference options.
-  std::string detector_model = "models/detector-cpu-2024.pt";
+  std::string detector_model = "models/detector-homes-2026.pt";
   std::string detector_config = "configs/detector.yaml";
   std::string detector_section = "detector";
   // "h-l2" or a learned matcher model file (models/matcher-*.pt).

@@ -414,7 +414,7 @@ int main(int argc, char** argv) {
   generate->add_option("--seed", gen.seed, "dataset seed; each episode's seed derives from it")->required();
   generate->add_option("--out", gen.out, "dataset directory")->required();
   generate->add_flag("--frames", gen.frames, "also store the RGB-D frames (16-bit depth PNG, colour PNG)");
-  generate->add_option("--preset", gen.preset, "environment preset in the config: small, medium or paper")
+  generate->add_option("--preset", gen.preset, "environment preset in the config: small, medium, homes or paper")
       ->capture_default_str();
   generate->add_option("--config", gen.config, "generator options")->capture_default_str();
   generate->add_option("--categories", gen.categories, "object classes")->capture_default_str();

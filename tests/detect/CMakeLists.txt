@@ -19,10 +19,10 @@ add_test(NAME smnet_tools_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools_cli
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(smnet_tools_cli PROPERTIES LABELS "cli" TIMEOUT 600)
 
-# The shipped detector (models/detector-cpu-2024.pt) on a freshly generated episode; the floors come from
-# its measured recall and precision on that episode (models/detector-cpu-2024.md).
+# The shipped detector (models/detector-homes-2026.pt) on a freshly generated homes episode; the floors come
+# from its measured recall and precision on that episode (models/detector-homes-2026.md).
 smnet_add_test(smnet_detect_shipped_test
   SOURCES shipped_model_test.cc
-  LINKS smnet_detect_tools
+  LINKS smnet_detect_tools smnet_testing_homes
   LABELS integration)
-target_compile_definitions(smnet_detect_shipped_test PRIVATE SHIPPED_MIN_RECALL=0.52 SHIPPED_MIN_PRECISION=0.6)
+target_compile_definitions(smnet_detect_shipped_test PRIVATE SHIPPED_MIN_RECALL=0.48 SHIPPED_MIN_PRECISION=0.5)

@@ -488,6 +488,24 @@ TEST(DetectorTrainer, SlidingCropsTrainWhateverTheRotation) {
   fs::remove_all(dir);
 }
 
+// A labelled box with no point of its own (the sensor dropped it) centres no object-centred crop, so its
+// empty crop cannot stop the run; the other boxes each still centre one crop per epoch.
+TEST(DetectorTrainer, BoxesWithoutPointsCentreNoCrop) {
+  LabeledScene scene = MakeBoxScene(3, 6000, 41);
+  Box3 lost;
+  lost.center = Eigen::Vector3d(40.0, 40.0, 0.4);
+  lost.size = Eigen::Vector3d(0.5, 0.5, 0.8);
+  scene.boxes.push_back({lost, 0});
+  DetectorTrainerOptions options = TinyTrainerOptions();
+  options.batch_size = 1;
+  options.epochs = 2;
+  const fs::path dir = TempDir("pointless-box");
+  const DetectorTrainingSummary summary = TrainDetector({scene}, {}, {"chair", "bag", "shoe"}, options, dir.string());
+  EXPECT_TRUE(summary.finished);
+  EXPECT_EQ(summary.total_steps, 3 * 2);
+  fs::remove_all(dir);
+}
+
 // Fine-tuning with a fixed backbone starts from the given model and changes only the voting and proposal
 // modules, so every seed feature (the descriptors the matchers learned) is the initial model's.
 TEST(DetectorTrainer, FineTuningAFixedBackboneKeepsTheInitialSeedFeatures) {

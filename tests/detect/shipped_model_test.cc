@@ -1,7 +1,8 @@
-// The shipped detector on a freshly generated small-preset test episode, end to end: the episode
+// The shipped detector on a freshly generated small test episode of the world it was trained for, end to
+// end: Sweet Home 3D furniture (its test models), the homes look and the realistic capture; the episode
 // generator renders both tours, the detector runs its sliding windows with the product's options
 // (configs/detector.yaml), and the objects found with their class (3D IoU >= 0.25) stay above the floors
-// set from the measurement in models/detector-cpu-2024.md (recall 0.61, precision 0.74 on this episode).
+// set from the measurement in models/detector-homes-2026.md.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -12,15 +13,18 @@
 #include "server/detect/tools/episode_scenes.h"
 #include "sim/assets.h"
 #include "sim/episode.h"
+#include "tests/testing/furniture_catalogs.h"
+#include "tests/testing/homes_episodes.h"
 
 namespace smnet::detect {
 namespace {
 
-constexpr const char* kModel = "models/detector-cpu-2024.pt";
+constexpr const char* kModel = "models/detector-homes-2026.pt";
 
 TEST(ShippedDetector, FindsTheObjectsOfAGeneratedTestEpisode) {
-  const sim::AssetLibrary assets(LoadOptionsFile<sim::CategoryCatalogOptions>("configs/categories.yaml", "catalog"));
-  const sim::EpisodeOptions episode_options = sim::LoadEpisodeOptions("configs/sim.yaml", "small");
+  SMNET_SKIP_WITHOUT_FURNITURE_CATALOGS();
+  const sim::AssetLibrary assets(smnet::testing::HomesCatalogOptions());
+  const sim::EpisodeOptions episode_options = smnet::testing::SmallHomesEpisodeOptions();
   const sim::Episode episode = sim::GenerateEpisode(episode_options, assets, sim::Split::kTest, 777, "test-shipped");
   const DetectorOptions options = LoadOptionsFile<DetectorOptions>("configs/detector.yaml", "detector");
   const Detector detector(kModel, options);

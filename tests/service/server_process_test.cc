@@ -161,7 +161,7 @@ class ServerProcessTest : public ::testing::Test {
     fs::create_directories(dir_);
     config_ = (dir_ / "server.yaml").string();
     std::ofstream(config_) << "service:\n"
-                              "  detector_model: models/detector-cpu-2024.pt\n"
+                              "  detector_model: models/detector-homes-2026.pt\n"
                               "  matcher: models/matcher-smnet.pt\n"
                               "  health_period_s: 0.5\n"
                               "  limits: {commit_timeout_s: 5}\n"

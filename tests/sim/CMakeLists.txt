@@ -13,7 +13,7 @@ smnet_add_test(smnet_sim_test
     renderer_test.cc
     sensor_test.cc
     tour_test.cc
-  LINKS smnet_sim)
+  LINKS smnet_sim smnet_testing)
 
 # The smnet-sim command line, end to end.
 add_test(NAME smnet_sim_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sim_cli_test.sh $<TARGET_FILE:smnet-sim>

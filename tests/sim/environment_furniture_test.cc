@@ -12,26 +12,10 @@
 #include "sim/furniture_catalog.h"
 #include "sim/layout.h"
 #include "sim/navigation.h"
+#include "tests/testing/furniture_catalogs.h"
 
 namespace smnet::sim {
 namespace {
-
-const std::string kFurnitureDir = "/usr/share/sweethome3d/furniture";
-
-std::vector<std::string> InstalledCatalogs() {
-  std::vector<std::string> paths;
-  for (const char* name : {"BlendSwap-CC-0", "BlendSwap-CC-BY", "KatorLegaz", "Reallusion", "Scopia"}) {
-    const std::string path = kFurnitureDir + "/" + name + ".sh3f";
-    if (std::filesystem::exists(path)) paths.push_back(path);
-  }
-  return paths;
-}
-
-#define SKIP_WITHOUT_CATALOGS()                                                                \
-  if (InstalledCatalogs().size() != 5) {                                                       \
-    GTEST_SKIP() << "Debian package sweethome3d-furniture is not installed (" << kFurnitureDir \
-                 << "/*.sh3f); scripts/install-deps.sh installs it";                           \
-  }
 
 EnvironmentOptions Preset(const std::string& name) {
   return LoadOptionsFile<EnvironmentOptions>("configs/sim.yaml", name);
@@ -41,7 +25,7 @@ EnvironmentOptions Preset(const std::string& name) {
 const AssetLibrary& Library() {
   static const AssetLibrary* library = [] {
     CategoryCatalogOptions options = DefaultCatalogOptions();
-    options.furniture_catalogs = InstalledCatalogs();
+    options.furniture_catalogs = smnet::testing::InstalledFurnitureCatalogs();
     return new AssetLibrary(options);
   }();
   return *library;
@@ -50,7 +34,7 @@ const AssetLibrary& Library() {
 // The split of every catalogue model by ModelKey(), as the library splits them.
 std::map<std::string, Split> ModelSplits() {
   std::vector<FurnitureEntry> entries;
-  for (const std::string& path : InstalledCatalogs()) {
+  for (const std::string& path : smnet::testing::InstalledFurnitureCatalogs()) {
     const FurnitureCatalog catalog(path);
     entries.insert(entries.end(), catalog.entries().begin(), catalog.entries().end());
   }
@@ -131,7 +115,7 @@ TEST(EnvironmentFurniture, WithoutCataloguesEverythingIsProcedural) {
 }
 
 TEST(EnvironmentFurniture, RoomsGetCatalogueModelsOfTheirKindFromTheEpisodesSplitOnly) {
-  SKIP_WITHOUT_CATALOGS();
+  SMNET_SKIP_WITHOUT_FURNITURE_CATALOGS();
   const std::map<std::string, Split> splits = ModelSplits();
   const EnvironmentOptions options = Preset("environment_medium");
   const std::map<std::string, std::set<std::string>> allowed = {
@@ -190,7 +174,7 @@ TEST(EnvironmentFurniture, RoomsGetCatalogueModelsOfTheirKindFromTheEpisodesSpli
 }
 
 TEST(EnvironmentFurniture, SameSeedSameFurnitureAndQuick) {
-  SKIP_WITHOUT_CATALOGS();
+  SMNET_SKIP_WITHOUT_FURNITURE_CATALOGS();
   const EnvironmentOptions options = Preset("environment_medium");
   GenerateEnvironment(options, 8, Library(), Split::kTrain);
   const auto start = std::chrono::steady_clock::now();
@@ -214,7 +198,7 @@ TEST(EnvironmentFurniture, SameSeedSameFurnitureAndQuick) {
 }
 
 TEST(EnvironmentFurniture, CatalogueTopsAreReceptaclesTheMapFindsAndObjectsArePlacedOn) {
-  SKIP_WITHOUT_CATALOGS();
+  SMNET_SKIP_WITHOUT_FURNITURE_CATALOGS();
   // No clutter, so the tops are bare where the map is read.
   EnvironmentOptions options = Preset("environment_medium");
   options.clutter_per_room = 0;

@@ -8,29 +8,14 @@
 
 #include "common/error.h"
 #include "common/options.h"
+#include "tests/testing/furniture_catalogs.h"
 
 namespace smnet::sim {
 namespace {
 
 using ::testing::HasSubstr;
 
-const std::string kFurnitureDir = "/usr/share/sweethome3d/furniture";
-const std::string kScopia = kFurnitureDir + "/Scopia.sh3f";
-
-std::vector<std::string> InstalledCatalogs() {
-  std::vector<std::string> paths;
-  for (const char* name : {"BlendSwap-CC-0", "BlendSwap-CC-BY", "KatorLegaz", "Reallusion", "Scopia"}) {
-    const std::string path = kFurnitureDir + "/" + name + ".sh3f";
-    if (std::filesystem::exists(path)) paths.push_back(path);
-  }
-  return paths;
-}
-
-#define SKIP_WITHOUT_CATALOGS()                                                                    \
-  if (InstalledCatalogs().size() != 5) {                                                           \
-    GTEST_SKIP() << "Debian package sweethome3d-furniture is not installed (" << kFurnitureDir     \
-                 << "/*.sh3f); scripts/install-deps.sh installs it";                               \
-  }
+const std::string kScopia = std::string(smnet::testing::kFurnitureDir) + "/Scopia.sh3f";
 
 FurnitureTableOptions Table() { return LoadOptionsFile<FurnitureTableOptions>("configs/furniture.yaml", "furniture"); }
 
@@ -158,7 +143,7 @@ TEST(FurnitureTable, RejectsTargetsOutsideClassesAndRoles) {
 }
 
 TEST(FurnitureCatalog, LoadsAScopiaBedAtItsCatalogueSizeWithTextureColours) {
-  SKIP_WITHOUT_CATALOGS();
+  SMNET_SKIP_WITHOUT_FURNITURE_CATALOGS();
   const FurnitureCatalog catalog(kScopia);
   const auto it = std::find_if(catalog.entries().begin(), catalog.entries().end(),
                                [](const FurnitureEntry& e) { return e.model == "scopia/bed1/bed1.obj"; });
@@ -190,7 +175,7 @@ TEST(FurnitureCatalog, LoadsAScopiaBedAtItsCatalogueSizeWithTextureColours) {
 }
 
 TEST(FurnitureCatalog, CapsTrianglesAndKeepsTheSize) {
-  SKIP_WITHOUT_CATALOGS();
+  SMNET_SKIP_WITHOUT_FURNITURE_CATALOGS();
   const FurnitureCatalog catalog(kScopia);
   const FurnitureEntry& bed = *std::find_if(catalog.entries().begin(), catalog.entries().end(),
                                             [](const FurnitureEntry& e) { return e.model == "scopia/bed1/bed1.obj"; });
@@ -204,10 +189,10 @@ TEST(FurnitureCatalog, CapsTrianglesAndKeepsTheSize) {
 }
 
 TEST(FurnitureSplit, NoModelInTwoSplitsAndEveryClassInValAndTest) {
-  SKIP_WITHOUT_CATALOGS();
+  SMNET_SKIP_WITHOUT_FURNITURE_CATALOGS();
   const FurnitureTableOptions table = Table();
   std::vector<FurnitureEntry> entries;
-  for (const std::string& path : InstalledCatalogs()) {
+  for (const std::string& path : smnet::testing::InstalledFurnitureCatalogs()) {
     const FurnitureCatalog catalog(path);
     entries.insert(entries.end(), catalog.entries().begin(), catalog.entries().end());
   }
@@ -240,12 +225,12 @@ TEST(FurnitureSplit, NoModelInTwoSplitsAndEveryClassInValAndTest) {
 
 CategoryCatalogOptions WithCatalogs() {
   CategoryCatalogOptions options = DefaultCatalogOptions();
-  options.furniture_catalogs = InstalledCatalogs();
+  options.furniture_catalogs = smnet::testing::InstalledFurnitureCatalogs();
   return options;
 }
 
 TEST(AssetLibraryFurniture, GivesCatalogueMeshesForChairAndBedDeterministically) {
-  SKIP_WITHOUT_CATALOGS();
+  SMNET_SKIP_WITHOUT_FURNITURE_CATALOGS();
   const AssetLibrary a(WithCatalogs()), b(WithCatalogs());
   for (const char* name : {"chair", "bed"}) {
     const int category = a.CategoryIndex(name);
@@ -268,7 +253,7 @@ TEST(AssetLibraryFurniture, GivesCatalogueMeshesForChairAndBedDeterministically)
 }
 
 TEST(AssetLibraryFurniture, NoModelInTwoSplitsAndRealFractionMixesProcedural) {
-  SKIP_WITHOUT_CATALOGS();
+  SMNET_SKIP_WITHOUT_FURNITURE_CATALOGS();
   CategoryCatalogOptions options = WithCatalogs();
   options.furniture_real_fraction["bed"] = 0.5;
   options.furniture_real_fraction["couch"] = 0.0;
