@@ -12,8 +12,7 @@ out=${1:-runs/demo}
 seed=${DEMO_SEED:-7}
 preset=${DEMO_PRESET:-homes}
 capture=${DEMO_CAPTURE:-realistic}
-catalogs=()
-for catalog in /usr/share/sweethome3d/furniture/*.sh3f; do catalogs+=(--furniture-catalog "$catalog"); done
+. scripts/furniture-catalogs.sh
 . scripts/dds-domain.sh
 claim_dds_domain
 domain=$dds_domain
@@ -26,7 +25,7 @@ mkdir -p "$out"
 
 echo "== generating a paired episode ($preset preset, $capture capture, seed $seed)"
 "$bin/smnet-sim" generate --split test --episodes 1 --seed "$seed" --preset "$preset" --capture "$capture" \
-  "${catalogs[@]}" --out "$out/data" 2> "$out/sim.log"
+  "${furniture_catalogs[@]}" --out "$out/data" 2> "$out/sim.log"
 episode=$out/data/test-00000
 
 echo "== starting smnet-server on loopback, DDS domain $domain"

@@ -17,11 +17,10 @@ bin=${SMNET_BIN:-build/bin}
 homes=data/smnet-homes-2026
 reconstructed=data/smnet-homes-2026-reconstructed
 procedural=data/smnet-medium-2024
-catalogs=()
-for catalog in /usr/share/sweethome3d/furniture/*.sh3f; do catalogs+=(--furniture-catalog "$catalog"); done
+. scripts/furniture-catalogs.sh
 [[ -d $homes ]] || { echo "domain-gap: $homes is missing: bash scripts/make-dataset.sh homes" >&2; exit 2; }
 "$bin/smnet-sim" generate --split test --episodes "$episodes" --seed 2024 --preset homes --capture reconstructed \
-  "${catalogs[@]}" --out "$reconstructed"
+  "${furniture_catalogs[@]}" --out "$reconstructed"
 "$bin/smnet-sim" generate --split test --episodes "$episodes" --seed 2024 --preset medium --out "$procedural"
 mkdir -p "$out"
 {

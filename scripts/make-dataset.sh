@@ -25,8 +25,8 @@ case "$recipe" in
     out=${2:-data/smnet-homes-2026}
     counts=("${3:-64}" "${4:-8}" "${5:-16}")
     preset=homes
-    extra=()
-    for catalog in /usr/share/sweethome3d/furniture/*.sh3f; do extra+=(--furniture-catalog "$catalog"); done
+    . scripts/furniture-catalogs.sh
+    extra=("${furniture_catalogs[@]}")
     ;;
   *)
     echo "make-dataset: unknown recipe '$recipe' (procedural or homes)" >&2
