@@ -4,24 +4,25 @@
 
 namespace smnet::service {
 
-void ObjectHistory::Apply(const proto::ChangeReport& report, const Yaw3d& env_from_b) {
+void ObjectHistory::Apply(const proto::ChangeReport& report, const std::optional<Yaw3d>& env_from_b) {
   ++applied_;
   for (const proto::ObjectChange& change : report.objects) {
     max_uid_ = std::max(max_uid_, change.uid);
+    if (!env_from_b && !records_.count(change.uid)) continue;
     Record& record = records_[change.uid];
     const bool first_sighting = record.label.empty();
     record.label = change.label;
-    if (change.has_after) {
+    if (change.has_after && env_from_b) {
       if (change.state == ObjectState::kMoved && !first_sighting) {
         record.has_was = true;
         record.was = record.now;
         record.was_tour = record.now_tour;
       }
-      record.now = env_from_b.Apply(change.after);
+      record.now = env_from_b->Apply(change.after);
       record.now_tour = report.tour_b;
       record.present = true;
-    } else if (first_sighting && change.has_before) {
-      record.now = env_from_b.Apply(change.before);
+    } else if (first_sighting && change.has_before && env_from_b) {
+      record.now = env_from_b->Apply(change.before);
       record.now_tour = report.tour_a;
     }
     if (change.state == ObjectState::kRemoved) record.present = false;

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,8 +23,10 @@ class ObjectHistory {
   // Applies the change report of the environment's next done tour. `env_from_b` maps that tour's frame to
   // the environment frame (the frame of its first tour); boxes are kept in the environment frame. An object
   // changes when it is first seen, moved, added or removed, and when it becomes or stops being unobserved;
-  // unchanged, or unobserved again, keeps its last change.
-  void Apply(const proto::ChangeReport& report, const Yaw3d& env_from_b);
+  // unchanged, or unobserved again, keeps its last change. Without `env_from_b` (a tour that did not align
+  // with the environment, so its boxes have no place in it) known objects keep their boxes and take the
+  // report's state, and objects seen only by that tour reserve their uids but get no record.
+  void Apply(const proto::ChangeReport& report, const std::optional<Yaw3d>& env_from_b);
 
   // Largest uid seen so far (0 when none).
   uint64_t max_uid() const { return max_uid_; }

@@ -58,8 +58,9 @@ struct Environment {
   std::deque<std::string> queue;
   bool running = false;
   int64_t last_order = 0;
-  // The latest done tour: its map with uids and the transform from its frame to the environment frame
-  // (the first done tour's).
+  // The reference: the latest done tour that aligned with the one before it (Complete says when an
+  // unaligned tour takes its place), its map with uids and the transform from its frame to the environment
+  // frame (the first done tour's). The next tour is matched against it and queries answer in its frame.
   std::optional<ObjectMap> latest_map;
   Yaw3d env_from_latest;
   std::optional<proto::ChangeReport> latest_report;
@@ -358,13 +359,24 @@ struct Service::Impl {
     }
   }
 
-  // Makes `name` the environment's latest done tour.
+  // Makes `name` the environment's latest done tour. A tour that did not align with the reference (it saw
+  // nothing, or nothing the reference saw) reports every known object unobserved but does not become the
+  // reference, so that those objects keep their uids and places for the next tour; it does when the
+  // reference holds no object, since then nothing is lost, and its frame is taken as the reference's.
   void Complete(Environment& env, const std::string& name, ObjectMap map, proto::ChangeReport report,
                 const Yaw3d& b_from_a) {
-    const Yaw3d env_from_b = env.latest_map ? env.env_from_latest * b_from_a.Inverse() : Yaw3d();
-    env.history.Apply(report, env_from_b);
-    env.env_from_latest = env_from_b;
-    env.latest_map = std::move(map);
+    const bool first = !env.latest_map;
+    if (first || report.aligned || env.latest_map->objects.empty()) {
+      const Yaw3d env_from_b = first ? Yaw3d() : report.aligned ? env.env_from_latest * b_from_a.Inverse()
+                                                                 : env.env_from_latest;
+      env.history.Apply(report, env_from_b);
+      env.env_from_latest = env_from_b;
+      env.latest_map = std::move(map);
+    } else {
+      env.history.Apply(report, std::nullopt);
+      spdlog::warn("{}/{}: not aligned with tour {}, which stays the environment's reference", map.env.str(), name,
+                   env.latest_map->tour.str());
+    }
     env.latest_report = std::move(report);
     env.done_tours.push_back(name);
     Tour& tour = env.tours[name];

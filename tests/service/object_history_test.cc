@@ -65,6 +65,23 @@ TEST(ObjectHistoryTest, AnUnobservedObjectStaysPresentAtItsLastBox) {
   EXPECT_TRUE(history.ChangedSince(2, Yaw3d()).empty());
 }
 
+TEST(ObjectHistoryTest, AnUnalignedTourMovesNothingAndOnlyReservesItsNewUids) {
+  ObjectHistory history;
+  const Box3 seen = BoxAt(2, 3), elsewhere = BoxAt(-4, 1);
+  history.Apply(Report("", "a", {Change(1, ObjectState::kAdded, nullptr, &seen)}), Yaw3d());
+  // Tour b did not align: its box of object 1 and its own object 2 have no place in the environment.
+  history.Apply(Report("a", "b", {Change(1, ObjectState::kUnobserved, nullptr, &elsewhere),
+                                  Change(2, ObjectState::kUnobserved, nullptr, &elsewhere)}),
+                std::nullopt);
+  const proto::ObjectLocation where = history.Locate(1, Yaw3d());
+  EXPECT_EQ(where.state, ObjectState::kUnobserved);
+  EXPECT_TRUE(where.present);
+  EXPECT_EQ(where.now.center, seen.center);
+  EXPECT_EQ(where.now_tour, "a");
+  EXPECT_FALSE(history.Has(2));
+  EXPECT_EQ(history.max_uid(), 2u);
+}
+
 TEST(ObjectHistoryTest, ATourThatSeesItAgainContinuesItsIdentity) {
   ObjectHistory history;
   const Box3 first = BoxAt(2, 3), again = BoxAt(2.1, 3), later = BoxAt(6, 1);

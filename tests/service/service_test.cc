@@ -269,6 +269,64 @@ TEST_F(ServiceTest, TwoToursGiveTheChangesIdentitiesAndAnswers) {
   EXPECT_THAT(uids, ::testing::ElementsAre(4, 5, 6));
 }
 
+// The clean a -> b report: 1-3 in place, 4 moved 2 m, 5 removed, 6 added, every object under A's uids.
+void ExpectCleanChangesFromA(const proto::ChangeReport& report) {
+  EXPECT_EQ(report.tour_a, "a");
+  EXPECT_EQ(report.tour_b, "b");
+  EXPECT_TRUE(report.aligned);
+  const auto changes = ByUid(report);
+  ASSERT_EQ(changes.size(), 6u);
+  for (uint64_t uid : {1, 2, 3}) EXPECT_EQ(changes.at(uid).state, ObjectState::kUnchanged) << uid;
+  EXPECT_EQ(changes.at(4).state, ObjectState::kMoved);
+  EXPECT_EQ(changes.at(5).state, ObjectState::kRemoved);
+  EXPECT_EQ(changes.at(6).state, ObjectState::kAdded);
+}
+
+TEST_F(ServiceTest, ATourThatSawNothingKeepsEveryIdentityAndPlace) {
+  {
+    auto service = Start();
+    Upload(*service, Encode("lab", "a", RoomCloud(CentresA(), Yaw3d(), 1)));
+    Upload(*service, Encode("lab", "empty", PointCloud()));
+    ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+    ASSERT_EQ(outbox_.Latest("lab", "empty").state, proto::TourState::kDone) << outbox_.Latest("lab", "empty").reason;
+    const proto::ChangeReport nothing = outbox_.reports().back();
+    EXPECT_EQ(nothing.tour_a, "a");
+    EXPECT_FALSE(nothing.aligned);
+    const auto unseen = ByUid(nothing);
+    ASSERT_EQ(unseen.size(), 5u);
+    for (const auto& [uid, change] : unseen) EXPECT_EQ(change.state, ObjectState::kUnobserved) << uid;
+
+    // The toilets are not gone: object 1 is still where tour a saw it.
+    proto::ObjectQuery query;
+    query.environment = "lab";
+    query.kind = proto::QueryKind::kUid;
+    query.uid = 1;
+    const proto::ObjectQueryReply reply = service->OnQuery(query);
+    ASSERT_TRUE(reply.ok) << reply.error;
+    EXPECT_TRUE(reply.objects[0].present);
+    EXPECT_EQ(reply.objects[0].state, ObjectState::kUnobserved);
+    EXPECT_NEAR((reply.objects[0].now.center - CentresA()[1]).norm(), 0.0, 0.05);
+  }
+  // After a restart too, b is compared with a, the last tour that saw the place.
+  auto service = Start();
+  Upload(*service, Encode("lab", "b", RoomCloud(CentresB(), BFromWorld(), 2)));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  ASSERT_EQ(outbox_.Latest("lab", "b").state, proto::TourState::kDone) << outbox_.Latest("lab", "b").reason;
+  ExpectCleanChangesFromA(outbox_.reports().back());
+}
+
+TEST_F(ServiceTest, AnEmptyFirstTourGivesWayToTheFirstTourThatSawSomething) {
+  auto service = Start();
+  Upload(*service, Encode("lab", "empty", PointCloud()));
+  Upload(*service, Encode("lab", "a", RoomCloud(CentresA(), Yaw3d(), 1)));
+  Upload(*service, Encode("lab", "b", RoomCloud(CentresB(), BFromWorld(), 2)));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  ASSERT_EQ(outbox_.reports().size(), 3u);
+  EXPECT_EQ(outbox_.reports()[1].tour_a, "empty");
+  EXPECT_EQ(ByUid(outbox_.reports()[1]).size(), 5u);
+  ExpectCleanChangesFromA(outbox_.reports()[2]);
+}
+
 TEST_F(ServiceTest, BadQueriesGetErrorReplies) {
   auto service = Start();
   UploadBothTours(*service);
