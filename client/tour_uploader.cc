@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <random>
 #include <set>
 #include <sstream>
 #include <vector>
@@ -40,6 +41,25 @@ std::string JoinIndices(const std::vector<uint32_t>& indices, size_t limit) {
   for (size_t i = 0; i < indices.size() && i < limit; ++i) text << (i ? ", " : "") << indices[i];
   if (indices.size() > limit) text << " and " << indices.size() - limit << " more";
   return text.str();
+}
+
+// A random nonzero upload id: two uploads, even of one name from one host, never share one.
+uint64_t DrawUploadId() {
+  std::random_device device;
+  uint64_t id = 0;
+  while (id == 0) id = (uint64_t{device()} << 32) ^ device();
+  return id;
+}
+
+bool IsCommitted(TourState state) {
+  return state == TourState::kQueued || state == TourState::kDetecting || state == TourState::kMatching ||
+         state == TourState::kDone;
+}
+
+std::string HexChecksum(uint32_t value) {
+  char text[16];
+  std::snprintf(text, sizeof(text), "0x%08x", value);
+  return text;
 }
 
 }  // namespace
@@ -95,6 +115,30 @@ struct TourUploader::Impl {
     return status.environment == options.environment && status.tour == options.tour;
   }
 
+  // Why a status of this tour's name means the server will not process this upload, or empty: it refuses
+  // this upload by its id, or (once committed) the tour holds other content, whichever upload sent it.
+  std::string Refused(const proto::TourStatus& status) const {
+    const std::string prefix = proto::RefusalPrefix(upload);
+    if (status.reason.compare(0, prefix.size(), prefix) == 0) return status.reason.substr(prefix.size());
+    if (committed && IsCommitted(status.state) &&
+        (status.committed_checksum != commit.checksum || status.committed_points != commit.point_count)) {
+      return Name() + " already exists with other content (it holds " + std::to_string(status.committed_points) +
+             " points, checksum " + HexChecksum(status.committed_checksum) + "; this upload has " +
+             std::to_string(commit.point_count) + ", checksum " + HexChecksum(commit.checksum) +
+             "); use a new tour name";
+    }
+    return {};
+  }
+
+  // Whether a status of this tour's name is about this upload: its own, or (once committed) the same
+  // content committed by an earlier upload, which makes this one a repeat.
+  bool IsAboutUs(const proto::TourStatus& status) const {
+    if (!IsOurs(status)) return false;
+    if (status.upload == upload) return true;
+    return committed && IsCommitted(status.state) && status.committed_checksum == commit.checksum &&
+           status.committed_points == commit.point_count;
+  }
+
   void WaitForServer() {
     const Clock::time_point deadline = Clock::now() + Seconds(options.server_timeout_s);
     if (!chunk_writer.WaitForReaders(1, Until(deadline)) || !commit_writer.WaitForReaders(1, Until(deadline)) ||
@@ -110,6 +154,7 @@ struct TourUploader::Impl {
   void Publish(const PointCloud& points) {
     proto::TourChunk chunk = proto::EncodeChunk(options.environment, options.tour,
                                                 static_cast<uint32_t>(chunks.size()), points, options.chunking.encode);
+    chunk.upload = upload;
     chunk_writer.Write(chunk);
     progress.phase = UploadProgress::Phase::kUploading;
     progress.chunks_sent = static_cast<uint32_t>(chunks.size() + 1);
@@ -151,7 +196,7 @@ struct TourUploader::Impl {
     Clock::time_point quiet_end = Clock::now() + Seconds(options.chunk_settle_s);
     while (Clock::now() < std::min(quiet_end, give_up)) {
       for (const proto::TourStatus& status : status_reader.Take(Until(std::min(quiet_end, give_up)), 16)) {
-        if (!IsOurs(status)) continue;
+        if (!IsAboutUs(status)) continue;
         if (status.chunks_received >= chunks.size()) return;
         quiet_end = Clock::now() + Seconds(options.chunk_settle_s);
       }
@@ -226,6 +271,8 @@ struct TourUploader::Impl {
     commit.chunk_count = static_cast<uint32_t>(chunks.size());
     commit.point_count = progress.points_sent;
     commit.checksum = proto::ChunksChecksum(chunks);
+    commit.upload = upload;
+    committed = true;
 
     UploadResult result;
     result.chunk_count = commit.chunk_count;
@@ -264,6 +311,13 @@ struct TourUploader::Impl {
       TakeReports(std::chrono::milliseconds(0));
       for (const proto::TourStatus& status : status_reader.Take(std::chrono::milliseconds(100), 16)) {
         if (!IsOurs(status)) continue;
+        if (const std::string refusal = Refused(status); !refusal.empty()) {
+          result.state = TourState::kFailed;
+          result.reason = refusal;
+          result.chunks_resent = progress.chunks_resent;
+          return result;
+        }
+        if (!IsAboutUs(status)) continue;  // another upload's, or a status from before this one
         latest = status;
         progress.phase = UploadProgress::Phase::kProcessing;
         progress.status = status;
@@ -338,6 +392,9 @@ struct TourUploader::Impl {
   std::vector<proto::TourChunk> chunks;
   UploadProgress progress;
   bool finished = false;
+  // This upload's id (every chunk and the commit carry it), and whether `commit` is filled in.
+  const uint64_t upload = DrawUploadId();
+  bool committed = false;
   proto::TourCommit commit;
 
   std::set<uint32_t> resent_this_round;

@@ -18,6 +18,7 @@ service:
     max_environments: 1024                 # uploads that would start more environments, or more tours
     max_tours_per_environment: 100000      # of one environment, fail naming the limit
     commit_timeout_s: 60                   # a commit whose chunks have not all arrived then fails
+    upload_idle_s: 300                     # a receiving tour's upload silent this long gives its name up
   decode:
     max_points: 2000000                    # per chunk
     max_payload_bytes: 8388608

@@ -115,7 +115,10 @@ std::string TourStatusToJson(const TourStatus& status, int indent) {
                  {"chunks_received", status.chunks_received},
                  {"missing_chunks", status.missing_chunks},
                  {"reason", status.reason},
-                 {"stamp_ns", status.stamp_ns}};
+                 {"stamp_ns", status.stamp_ns},
+                 {"upload", status.upload},
+                 {"committed_points", status.committed_points},
+                 {"committed_checksum", status.committed_checksum}};
   return doc.dump(indent);
 }
 

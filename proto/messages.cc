@@ -1,12 +1,19 @@
 #include "proto/messages.h"
 
 #include <chrono>
+#include <cstdio>
 
 namespace smnet::proto {
 
 uint64_t NowNs() {
   const auto since_epoch = std::chrono::system_clock::now().time_since_epoch();
   return static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(since_epoch).count());
+}
+
+std::string RefusalPrefix(uint64_t upload) {
+  char text[48];
+  std::snprintf(text, sizeof(text), "refused upload %016llx: ", static_cast<unsigned long long>(upload));
+  return text;
 }
 
 const char* TourStateName(TourState state) {

@@ -24,6 +24,8 @@ struct TourChunk {
   uint32_t index = 0;
   // CRC-32 (common Crc32) of payload.
   uint32_t crc32 = 0;
+  // Id of the upload this chunk is part of (docs/protocol.md, "One name, one content").
+  uint64_t upload = 0;
   std::vector<uint8_t> payload;
 };
 
@@ -35,6 +37,8 @@ struct TourCommit {
   uint64_t point_count = 0;
   // CRC-32 over the chunk payloads concatenated in index order (ChunksChecksum).
   uint32_t checksum = 0;
+  // Id of the upload, as its chunks'.
+  uint64_t upload = 0;
 };
 
 enum class TourState : uint8_t { kReceiving, kQueued, kDetecting, kMatching, kDone, kFailed, kBusy };
@@ -56,8 +60,17 @@ struct TourStatus {
   std::vector<uint32_t> missing_chunks;
   std::string reason;
   uint64_t stamp_ns = 0;
+  // The upload the tour belongs to (its first chunk's, then its commit's) and, once committed, the point
+  // count and checksum the server holds for it (0 before): an upload whose own differ was refused.
+  uint64_t upload = 0;
+  uint64_t committed_points = 0;
+  uint32_t committed_checksum = 0;
 };
 constexpr size_t kMaxListedMissing = 1024;
+
+// "refused upload 00000000deadbeef: ", how the reason of a status that refuses a chunk or commit of
+// `upload` starts (16 hex digits): its client, and only it, takes such a status as its answer.
+std::string RefusalPrefix(uint64_t upload);
 
 // One object of a change report; boxes in the frame of the report's tour_b. An unobserved object has the
 // box of the tour that saw it: `before` when only tour_a did, `after` when only tour_b did.

@@ -162,6 +162,7 @@ void ToC(const TourChunk& in, smnet_proto_TourChunk* out, WriteScratch*) {
   CopyBounded(in.tour, "TourChunk.tour", out->tour);
   out->index = in.index;
   out->crc32 = in.crc32;
+  out->upload = in.upload;
   PointSequence(const_cast<uint8_t*>(in.payload.data()), in.payload.size(), "TourChunk.payload", &out->payload);
 }
 
@@ -171,6 +172,7 @@ TourChunk FromC(const smnet_proto_TourChunk& in) {
   out.tour = FromBounded(in.tour);
   out.index = in.index;
   out.crc32 = in.crc32;
+  out.upload = in.upload;
   out.payload = FromSequence<uint8_t>(in.payload);
   return out;
 }
@@ -181,6 +183,7 @@ void ToC(const TourCommit& in, smnet_proto_TourCommit* out, WriteScratch*) {
   out->chunk_count = in.chunk_count;
   out->point_count = in.point_count;
   out->checksum = in.checksum;
+  out->upload = in.upload;
 }
 
 TourCommit FromC(const smnet_proto_TourCommit& in) {
@@ -190,6 +193,7 @@ TourCommit FromC(const smnet_proto_TourCommit& in) {
   out.chunk_count = in.chunk_count;
   out.point_count = in.point_count;
   out.checksum = in.checksum;
+  out.upload = in.upload;
   return out;
 }
 
@@ -203,6 +207,9 @@ void ToC(const TourStatus& in, smnet_proto_TourStatus* out, WriteScratch*) {
                 "TourStatus.missing_chunks", &out->missing_chunks);
   out->reason = PointAt(in.reason);
   out->stamp_ns = in.stamp_ns;
+  out->upload = in.upload;
+  out->committed_points = in.committed_points;
+  out->committed_checksum = in.committed_checksum;
 }
 
 TourStatus FromC(const smnet_proto_TourStatus& in) {
@@ -215,6 +222,9 @@ TourStatus FromC(const smnet_proto_TourStatus& in) {
   out.missing_chunks = FromSequence<uint32_t>(in.missing_chunks);
   out.reason = FromUnbounded(in.reason);
   out.stamp_ns = in.stamp_ns;
+  out.upload = in.upload;
+  out.committed_points = in.committed_points;
+  out.committed_checksum = in.committed_checksum;
   return out;
 }
 

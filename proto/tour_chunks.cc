@@ -58,7 +58,13 @@ EncodedTour EncodeTour(const std::string& environment, const std::string& tour, 
   encoded.commit.chunk_count = static_cast<uint32_t>(num_chunks);
   encoded.commit.point_count = cloud.size();
   encoded.commit.checksum = ChunksChecksum(encoded.chunks);
+  encoded.commit.upload = ContentUploadId(encoded.commit);
+  for (TourChunk& chunk : encoded.chunks) chunk.upload = encoded.commit.upload;
   return encoded;
+}
+
+uint64_t ContentUploadId(const TourCommit& commit) {
+  return uint64_t{commit.checksum} << 32 | commit.chunk_count;
 }
 
 uint32_t ChunksChecksum(const std::vector<TourChunk>& chunks_in_index_order) {

@@ -37,12 +37,17 @@ struct EncodedTour {
 
 // Splits `cloud` into consecutive runs of at most max_points_per_chunk points, one chunk each (an empty
 // cloud gives one empty chunk, so chunk_count >= 1), and the commit with chunk_count, point_count and
-// checksum = ChunksChecksum(chunks). Errors as EncodeChunk.
+// checksum = ChunksChecksum(chunks). The upload id of all of them is ContentUploadId(commit), so that the
+// same cloud uploaded twice is one upload. Errors as EncodeChunk.
 EncodedTour EncodeTour(const std::string& environment, const std::string& tour, const PointCloud& cloud,
                        const ChunkingOptions& options);
 
 // CRC-32 (common Crc32) of the payloads of `chunks_in_index_order` concatenated, chained through Crc32's
 // seed so nothing is copied: the TourCommit checksum.
 uint32_t ChunksChecksum(const std::vector<TourChunk>& chunks_in_index_order);
+
+// An upload id that only the same content gives: checksum in the high 32 bits, chunk count in the low
+// (never 0, since a tour has at least one chunk).
+uint64_t ContentUploadId(const TourCommit& commit);
 
 }  // namespace smnet::proto

@@ -46,6 +46,10 @@ struct Tour {
   std::optional<proto::TourCommit> pending_commit;
   Clock::time_point deadline;
   std::optional<StoredCommit> commit;
+  // The upload the tour belongs to: its first stored chunk's (or its commit's, when that came first), and
+  // when that upload last sent a chunk or a commit.
+  std::optional<uint64_t> upload;
+  Clock::time_point last_heard;
   bool has_detections = false;
   // Status throttling: when the last one went out, and whether a newer one is held back.
   Clock::time_point last_status;
@@ -81,6 +85,17 @@ std::string Hex(uint32_t value) {
   std::snprintf(text, sizeof(text), "0x%08x", value);
   return text;
 }
+
+std::string UploadHex(uint64_t upload) {
+  char text[24];
+  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(upload));
+  return text;
+}
+
+// The reason of a status that refuses a message of `upload` (docs/protocol.md, "One name, one content").
+std::string Refusal(uint64_t upload, const std::string& why) { return proto::RefusalPrefix(upload) + why; }
+
+double SecondsSince(Clock::time_point then) { return std::chrono::duration<double>(Clock::now() - then).count(); }
 
 }  // namespace
 
@@ -128,6 +143,13 @@ struct Service::Impl {
     status.progress = tour.progress;
     status.chunks_received = tour.commit ? tour.commit->commit.chunk_count : static_cast<uint32_t>(tour.chunks.size());
     status.reason = tour.reason;
+    if (tour.commit) {
+      status.upload = tour.commit->commit.upload;
+      status.committed_points = tour.commit->commit.point_count;
+      status.committed_checksum = tour.commit->commit.checksum;
+    } else {
+      status.upload = tour.upload.value_or(0);
+    }
     if (tour.pending_commit) {
       for (uint32_t i = 0; i < tour.pending_commit->chunk_count && status.missing_chunks.size() < proto::kMaxListedMissing; ++i) {
         if (!tour.chunks.count(i)) status.missing_chunks.push_back(i);
@@ -151,6 +173,55 @@ struct Service::Impl {
       return;
     }
     pending.statuses.push_back(MakeStatus(env, name, tour));
+  }
+
+  // Queues the tour's status with `reason` in place of its own, leaving the tour as it is.
+  void Refuse(const std::string& env, const std::string& name, Tour& tour, const std::string& reason, Pending& pending) {
+    spdlog::warn("{}/{}: {}", env, name, reason);
+    proto::TourStatus status = MakeStatus(env, name, tour);
+    status.reason = reason;
+    pending.statuses.push_back(std::move(status));
+  }
+
+  // Whether a chunk or commit of `upload` may go on with a tour that is not committed. The tour belongs to
+  // one upload; one silent for limits.upload_idle_s gives the name up, and its chunks are deleted. Any other
+  // upload is refused with a status that names both.
+  bool MayUpload(const std::string& env, const std::string& name, Tour& tour, uint64_t upload, Pending& pending) {
+    if (!tour.upload || *tour.upload == upload) return true;
+    const double silent = SecondsSince(tour.last_heard);
+    if (silent < options.limits.upload_idle_s) {
+      std::ostringstream why;
+      why << env << "/" << name << " is being uploaded by another client (upload " << UploadHex(*tour.upload)
+          << ", last heard " << static_cast<int64_t>(silent) << " s ago); use another tour name, or upload again once "
+          << "that upload has been silent for " << options.limits.upload_idle_s << " s (limits.upload_idle_s)";
+      Refuse(env, name, tour, Refusal(upload, why.str()), pending);
+      return false;
+    }
+    spdlog::warn("{}/{}: upload {} silent for {:.0f} s gives the name to upload {}; its {} chunks are deleted", env,
+                 name, UploadHex(*tour.upload), silent, UploadHex(upload), tour.chunks.size());
+    try {
+      store.RemoveTour(EnvId(env), TourId(name));
+    } catch (const Error& e) {
+      Refuse(env, name, tour, Refusal(upload, e.what()), pending);
+      return false;
+    }
+    tour = Tour{};
+    return true;
+  }
+
+  // Makes `upload` the owner of a tour that has none yet, on disk first, and notes that it was heard; the
+  // failure when upload.json cannot be written, else empty.
+  std::string Bind(const std::string& env, const std::string& name, Tour& tour, uint64_t upload) {
+    if (!tour.upload) {
+      try {
+        store.WriteUpload(EnvId(env), TourId(name), upload);
+      } catch (const Error& e) {
+        return std::string("cannot store the upload id: ") + e.what();
+      }
+      tour.upload = upload;
+    }
+    tour.last_heard = Clock::now();
+    return {};
   }
 
   void Fail(const std::string& env, const std::string& name, Tour& tour, const std::string& reason, Pending& pending) {
@@ -197,7 +268,23 @@ struct Service::Impl {
   void Commit(const std::string& env_name, const std::string& name, Environment& env, Tour& tour,
               const proto::TourCommit& commit, Pending& pending) {
     if (tour.state != TourState::kReceiving && tour.state != TourState::kBusy) {
-      Announce(env_name, name, tour, pending, false);  // a repeated commit: say where the tour stands
+      const proto::TourCommit* held = tour.commit ? &tour.commit->commit : nullptr;
+      if (held != nullptr && (held->point_count != commit.point_count || held->checksum != commit.checksum ||
+                              held->chunk_count != commit.chunk_count)) {
+        Refuse(env_name, name, tour, Refusal(commit.upload, env_name + "/" + name + " already exists with other content (it holds " +
+                                                 std::to_string(held->point_count) + " points in " +
+                                                 std::to_string(held->chunk_count) + " chunks, checksum " + Hex(held->checksum) +
+                                                 "; this commit declares " + std::to_string(commit.point_count) + " in " +
+                                                 std::to_string(commit.chunk_count) + ", checksum " + Hex(commit.checksum) +
+                                                 "); use a new tour name"),
+               pending);
+      } else {
+        Announce(env_name, name, tour, pending, false);  // a repeated commit: say where the tour stands
+      }
+    } else if (!MayUpload(env_name, name, tour, commit.upload, pending)) {
+      return;
+    } else if (const std::string failure = Bind(env_name, name, tour, commit.upload); !failure.empty()) {
+      Fail(env_name, name, tour, failure, pending);
     } else if (commit.chunk_count == 0 ||
                commit.chunk_count > static_cast<uint32_t>(options.limits.max_chunks_per_tour)) {
       Fail(env_name, name, tour, "the commit declares " + std::to_string(commit.chunk_count) +
@@ -228,9 +315,31 @@ struct Service::Impl {
     }
   }
 
-  // Whether chunk `index` of a tour that exists is taken: not the rest of an upload that failed, nor a
-  // duplicate of a committed tour (idempotent). Chunk 0 of a failed tour restarts it clean.
-  bool TakesChunk(const std::string& env_name, const std::string& name, uint32_t index, Tour& tour) {
+  // Whether `chunk` of a tour that exists is taken: not the rest of an upload that failed, nor one of
+  // another upload while the tour is receiving (MayUpload), nor a chunk of a committed tour (a duplicate is
+  // idempotent; a chunk 0 of other content is refused at once, so that its client learns it early). Chunk 0
+  // of a failed tour restarts it clean.
+  bool TakesChunk(const std::string& env_name, const std::string& name, const proto::TourChunk& chunk, Tour& tour,
+                  Pending& pending) {
+    const uint32_t index = chunk.index;
+    if (tour.commit && tour.state != TourState::kFailed) {
+      if (index == 0 && chunk.upload != tour.commit->commit.upload) {
+        uint32_t held = 0;
+        try {
+          const std::vector<uint8_t> payload = store.ReadChunk(EnvId(env_name), TourId(name), 0);
+          held = Crc32(payload.data(), payload.size());
+        } catch (const Error& e) {
+          spdlog::error("{}", e.what());
+        }
+        if (held != chunk.crc32) {
+          Refuse(env_name, name, tour, Refusal(chunk.upload, env_name + "/" + name +
+                                                   " already exists with other content (its chunk 0 differs from this "
+                                                   "upload's); use a new tour name"),
+                 pending);
+        }
+      }
+      return false;
+    }
     if (tour.state == TourState::kFailed && index != 0) return false;  // its status says why
     if (tour.state == TourState::kFailed) {
       try {
@@ -242,7 +351,7 @@ struct Service::Impl {
       tour = Tour{};
       return true;
     }
-    return tour.state == TourState::kReceiving || tour.state == TourState::kBusy;
+    return MayUpload(env_name, name, tour, chunk.upload, pending);
   }
 
   // Accepts a commit whose chunks are all here: checks it against them, persists it and queues the tour.
@@ -315,6 +424,8 @@ struct Service::Impl {
         continue;
       }
       tour.commit = stored.commit;
+      tour.upload = stored.commit ? std::optional<uint64_t>(stored.commit->commit.upload) : stored.upload;
+      tour.last_heard = Clock::now();  // the owner of an upload in progress gets upload_idle_s to come back
       tour.has_detections = stored.has_detections;
       if (stored.done) continue;  // applied below, in order
       // Chunk records of tours not done: their checksums and sizes, re-checked from the files.
@@ -562,12 +673,13 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
   const std::string& env_name = chunk.environment;
   const std::string& name = chunk.tour;
   const std::string what = env_name + "/" + name + " chunk " + std::to_string(chunk.index);
+  bool taken = false;
   {
     std::lock_guard<std::mutex> guard(s.mutex);
     Tour* tour = s.FindOrAdmit(env_name, name, pending);
-    if (tour != nullptr && !s.TakesChunk(env_name, name, chunk.index, *tour)) return;
+    taken = tour != nullptr && s.TakesChunk(env_name, name, chunk, *tour, pending);
   }
-  if (!pending.statuses.empty()) {  // refused by a limit: FindOrAdmit's failed status
+  if (!taken) {  // refused (a limit, another upload, other content) or not needed; the statuses say why
     s.Send(pending);
     return;
   }
@@ -612,6 +724,7 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
                     " points (limits.max_tour_points)";
         }
       }
+      if (failure.empty()) failure = s.Bind(env_name, name, tour, chunk.upload);
       if (failure.empty()) {
         try {
           s.store.WriteChunk(EnvId(env_name), TourId(name), chunk.index, chunk.payload);

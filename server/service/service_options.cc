@@ -11,6 +11,7 @@ void UploadLimits::Check() const {
   CheckOptionRange("UploadLimits", "max_tours_per_environment", max_tours_per_environment, 1, 1 << 30);
   CheckOptionPositive("UploadLimits", "max_tour_points", max_tour_points);
   CheckOptionPositive("UploadLimits", "commit_timeout_s", commit_timeout_s);
+  CheckOptionPositive("UploadLimits", "upload_idle_s", upload_idle_s);
 }
 
 void ReadOptions(const OptionsNode& node, UploadLimits* options) {
@@ -20,6 +21,7 @@ void ReadOptions(const OptionsNode& node, UploadLimits* options) {
   node.Get("max_tours_per_environment", &options->max_tours_per_environment);
   node.Get("max_tour_points", &options->max_tour_points);
   node.Get("commit_timeout_s", &options->commit_timeout_s);
+  node.Get("upload_idle_s", &options->upload_idle_s);
 }
 
 void ServiceOptions::Check() const {

@@ -25,6 +25,10 @@ struct UploadLimits {
   int max_tours_per_environment = 100'000;
   // A commit whose chunks have not all arrived after this fails, seconds.
   double commit_timeout_s = 60.0;
+  // A tour that is still receiving belongs to the upload of its first chunk; another upload of that name is
+  // refused until the owner has sent nothing for this long, seconds (then the owner's chunks are deleted and
+  // the name is the newcomer's). Long enough for a device that uploads while it walks.
+  double upload_idle_s = 300.0;
 
   void Check() const;
 };

@@ -55,6 +55,8 @@ StoredCommit CommitFromJson(const std::string& text, const std::string& source) 
   stored.commit.chunk_count = static_cast<uint32_t>(reader.Unsigned(reader.Field(doc, "$", "chunk_count"), "$.chunk_count"));
   stored.commit.point_count = reader.Unsigned(reader.Field(doc, "$", "point_count"), "$.point_count");
   stored.commit.checksum = static_cast<uint32_t>(reader.Unsigned(reader.Field(doc, "$", "checksum"), "$.checksum"));
+  // Commits stored before uploads had ids read as upload 0.
+  if (doc.contains("upload")) stored.commit.upload = reader.Unsigned(doc["upload"], "$.upload");
   stored.order = reader.Integer(reader.Field(doc, "$", "order"), "$.order");
   stored.committed_ns = reader.Unsigned(reader.Field(doc, "$", "committed_ns"), "$.committed_ns");
   return stored;
@@ -68,6 +70,11 @@ TourStore::TourStore(std::string data_dir) : data_dir_(std::move(data_dir)) {
 
 std::string TourStore::TourDir(const EnvId& env, const TourId& tour) const {
   return (fs::path(data_dir_) / "envs" / env.str() / "tours" / tour.str()).string();
+}
+
+void TourStore::WriteUpload(const EnvId& env, const TourId& tour, uint64_t upload) {
+  MakeDirectories(TourDir(env, tour));
+  WriteFileAtomically((fs::path(TourDir(env, tour)) / "upload.json").string(), json{{"upload", upload}}.dump());
 }
 
 void TourStore::WriteChunk(const EnvId& env, const TourId& tour, uint32_t index, const std::vector<uint8_t>& payload) {
@@ -89,6 +96,7 @@ void TourStore::WriteCommit(const EnvId& env, const TourId& tour, const StoredCo
                  {"chunk_count", stored.commit.chunk_count},
                  {"point_count", stored.commit.point_count},
                  {"checksum", stored.commit.checksum},
+                 {"upload", stored.commit.upload},
                  {"order", stored.order},
                  {"committed_ns", stored.committed_ns}};
   MakeDirectories(TourDir(env, tour));
@@ -180,6 +188,11 @@ std::vector<StoredTour> TourStore::Scan() const {
           const std::string path = (dir / "failed.json").string();
           const JsonReader reader(path);
           stored.failure = reader.String(reader.Field(reader.Parse(ReadFileToString(path)), "$", "reason"), "$.reason");
+        }
+        if (fs::exists(dir / "upload.json")) {
+          const std::string path = (dir / "upload.json").string();
+          const JsonReader reader(path);
+          stored.upload = reader.Unsigned(reader.Field(reader.Parse(ReadFileToString(path)), "$", "upload"), "$.upload");
         }
         if (fs::exists(dir / "commit.json")) {
           const std::string path = (dir / "commit.json").string();

@@ -1,6 +1,7 @@
 // The server's persistent state under its data directory, one folder per tour, every file written
 // atomically (temporary file, fsync, rename), so that after a kill -9 each file is either absent or whole:
 //
+//   envs/<env>/tours/<tour>/upload.json            the upload the tour belongs to (its first stored chunk's)
 //   envs/<env>/tours/<tour>/chunks/<index>.chunk   an accepted chunk payload (framed Draco, as received)
 //   envs/<env>/tours/<tour>/commit.json            the accepted commit and the tour's place in its environment
 //   envs/<env>/tours/<tour>/detections.json        the detector's object map (checkpoint of the slow stage)
@@ -34,6 +35,8 @@ struct StoredCommit {
 struct StoredTour {
   EnvId env;
   TourId tour;
+  // The upload id of upload.json, when the tour has one.
+  std::optional<uint64_t> upload;
   // Indices of the chunks on disk, ascending.
   std::vector<uint32_t> chunks;
   std::optional<StoredCommit> commit;
@@ -51,6 +54,7 @@ class TourStore {
   const std::string& data_dir() const { return data_dir_; }
   std::string TourDir(const EnvId& env, const TourId& tour) const;
 
+  void WriteUpload(const EnvId& env, const TourId& tour, uint64_t upload);
   void WriteChunk(const EnvId& env, const TourId& tour, uint32_t index, const std::vector<uint8_t>& payload);
   std::vector<uint8_t> ReadChunk(const EnvId& env, const TourId& tour, uint32_t index) const;
   void WriteCommit(const EnvId& env, const TourId& tour, const StoredCommit& commit);

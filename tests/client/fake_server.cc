@@ -69,6 +69,11 @@ proto::TourStatus FakeServer::MakeStatus(proto::TourState state) const {
   status.state = state;
   status.chunks_received = static_cast<uint32_t>(kept_.size());
   status.stamp_ns = proto::NowNs();
+  status.upload = upload_;
+  if (accepted_) {
+    status.committed_points = pending_.point_count;
+    status.committed_checksum = pending_.checksum;
+  }
   return status;
 }
 
@@ -76,6 +81,7 @@ void FakeServer::OnChunk(const proto::TourChunk& chunk) {
   std::unique_lock<std::mutex> lock(mutex_);
   environment_ = chunk.environment;
   tour_ = chunk.tour;
+  upload_ = chunk.upload;
   arrivals_.push_back(chunk.index);
   if (finished_) return;
   if (behaviour_.lose[chunk.index] > 0) {
@@ -110,6 +116,7 @@ void FakeServer::OnCommit(const proto::TourCommit& commit) {
   std::lock_guard<std::mutex> guard(mutex_);
   environment_ = commit.environment;
   tour_ = commit.tour;
+  upload_ = commit.upload;
   commits_received_.push_back(commit);
   if (!behaviour_.answer_commits) return;
   commit_pending_ = true;
@@ -150,6 +157,7 @@ void FakeServer::Answer() {
     Status(status);
     return;
   }
+  accepted_ = true;
   Status(MakeStatus(proto::TourState::kQueued));
   proto::TourStatus detecting = MakeStatus(proto::TourState::kDetecting);
   detecting.progress = 0.5f;

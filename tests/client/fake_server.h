@@ -81,6 +81,9 @@ class FakeServer {
   mutable std::mutex mutex_;
   std::string environment_;
   std::string tour_;
+  // The upload of the latest chunk or commit, and whether its commit was accepted (statuses carry both).
+  uint64_t upload_ = 0;
+  bool accepted_ = false;
   std::vector<uint32_t> arrivals_;
   std::map<uint32_t, proto::TourChunk> kept_;
   std::vector<proto::TourCommit> commits_received_;

@@ -7,7 +7,7 @@ smnet_add_test(smnet_service_test
 # its matchers, 19 (0.475) with the procedural detector's; the floor is two objects below.
 smnet_add_test(smnet_server_process_test
   SOURCES server_process_test.cc
-  LINKS smnet_proto smnet_match_tools smnet_sim smnet_testing
+  LINKS smnet_proto smnet_client smnet_match_tools smnet_sim smnet_testing
   LABELS integration)
 target_compile_definitions(smnet_server_process_test PRIVATE SMNET_SERVER_BINARY="$<TARGET_FILE:smnet-server>"
                            SERVER_MIN_STATE_AGREEMENT=0.32)

@@ -1,7 +1,7 @@
 // smnet-server as its own process on loopback DDS, with the shipped detector and matcher, driven by this
 // test as the client: two tours of a generated episode give a change report that agrees with the
 // episode's ground truth, "where did X go" finds a moved object, a kill -9 loses nothing, bad input is
-// answered without harm, and four environments upload at once.
+// answered without harm, four environments upload at once, and a tour name keeps one content.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -17,6 +17,7 @@
 #include <optional>
 #include <thread>
 
+#include "client/tour_uploader.h"
 #include "common/options.h"
 #include "proto/bus.h"
 #include "proto/tour_chunks.h"
@@ -301,6 +302,49 @@ TEST_F(ServerProcessTest, BadInputIsAnsweredAndFourEnvironmentsUploadAtOnce) {
     EXPECT_EQ(done->state, proto::TourState::kDone) << done->reason;
   }
   EXPECT_EQ(client.ServersAlive(), 1);
+  EXPECT_EQ(server.Kill(SIGTERM), 0);
+}
+
+// One upload of `cloud` as the smnet client makes it (client::TourUploader), on its own bus.
+client::UploadResult UploadAs(const std::string& env, const std::string& tour, const PointCloud& cloud) {
+  proto::Bus bus(Client::Options());
+  client::TourUploaderOptions options;
+  options.environment = env;
+  options.tour = tour;
+  options.voxelize_points = false;
+  options.server_timeout_s = 60;
+  options.commit_answer_timeout_s = 60;
+  client::TourUploader uploader(bus, options);
+  uploader.AddPoints(cloud);
+  return uploader.Finish();
+}
+
+TEST_F(ServerProcessTest, ATourNameKeepsOneContentWhateverOtherClientsUpload) {
+  ServerProcess server(config_, (dir_ / "data").string());
+  Client client;
+  ASSERT_TRUE(client.WaitForServer(seconds(60)));
+
+  // Two clients upload different clouds as home/a at once: one tour is processed, the other client is told.
+  client::UploadResult results[2];
+  std::thread other([&] { results[1] = UploadAs("home", "a", episode_->b.cloud); });
+  results[0] = UploadAs("home", "a", episode_->a.cloud);
+  other.join();
+  const int done = (results[0].state == proto::TourState::kDone) + (results[1].state == proto::TourState::kDone);
+  ASSERT_EQ(done, 1) << results[0].reason << " | " << results[1].reason;
+  const client::UploadResult& refused = results[0].state == proto::TourState::kDone ? results[1] : results[0];
+  EXPECT_THAT(refused.reason, ::testing::AnyOf(::testing::HasSubstr("already exists with other content"),
+                                               ::testing::HasSubstr("is being uploaded by another client")));
+  const PointCloud& kept = results[0].state == proto::TourState::kDone ? episode_->a.cloud : episode_->b.cloud;
+  const PointCloud& lost = results[0].state == proto::TourState::kDone ? episode_->b.cloud : episode_->a.cloud;
+
+  // Later: other content under the name is refused, the same content again is the same done tour.
+  const client::UploadResult again_other = UploadAs("home", "a", lost);
+  EXPECT_EQ(again_other.state, proto::TourState::kFailed);
+  EXPECT_THAT(again_other.reason, ::testing::HasSubstr("already exists with other content"));
+  const client::UploadResult again_same = UploadAs("home", "a", kept);
+  EXPECT_EQ(again_same.state, proto::TourState::kDone) << again_same.reason;
+  ASSERT_TRUE(again_same.report.has_value());
+  EXPECT_EQ(again_same.report->tour_b, "a");
   EXPECT_EQ(server.Kill(SIGTERM), 0);
 }
 

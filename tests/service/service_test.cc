@@ -392,6 +392,94 @@ TEST_F(ServiceTest, OutOfOrderAndDuplicateChunksAreIdempotent) {
   EXPECT_EQ(last_stages_->calls, 1);
 }
 
+// Sets every chunk's and the commit's upload id to `upload`, as a streaming client's own id.
+proto::EncodedTour AsUpload(proto::EncodedTour tour, uint64_t upload) {
+  for (proto::TourChunk& chunk : tour.chunks) chunk.upload = upload;
+  tour.commit.upload = upload;
+  return tour;
+}
+
+TEST_F(ServiceTest, ATourNameHoldsOneContentAndOtherContentIsRefused) {
+  auto service = Start();
+  const proto::EncodedTour first = Encode("lab", "a", ObjectsCloud(CentresA(), Yaw3d(), 1));
+  const proto::EncodedTour other = Encode("lab", "a", ObjectsCloud(CentresB(), Yaw3d(), 2));
+  ASSERT_NE(first.commit.upload, other.commit.upload);
+  Upload(*service, first);
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  ASSERT_EQ(outbox_.Latest("lab", "a").state, proto::TourState::kDone);
+
+  // Other content under the done tour's name: chunk 0 is refused at once, then the commit, each naming the
+  // refused upload; the tour keeps its content, its state and its one report.
+  service->OnChunk(other.chunks[0]);
+  proto::TourStatus status = outbox_.Latest("lab", "a");
+  EXPECT_THAT(status.reason, HasSubstr("refused upload"));
+  EXPECT_THAT(status.reason, HasSubstr("chunk 0 differs"));
+  for (size_t i = 1; i < other.chunks.size(); ++i) service->OnChunk(other.chunks[i]);
+  service->OnCommit(other.commit);
+  status = outbox_.Latest("lab", "a");
+  EXPECT_EQ(status.state, proto::TourState::kDone);
+  EXPECT_THAT(status.reason, HasSubstr("lab/a already exists with other content"));
+  EXPECT_THAT(status.reason, HasSubstr("use a new tour name"));
+  EXPECT_EQ(status.upload, first.commit.upload);
+  EXPECT_EQ(status.committed_checksum, first.commit.checksum);
+  EXPECT_EQ(status.committed_points, first.commit.point_count);
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  EXPECT_EQ(outbox_.reports().size(), 1u);
+  EXPECT_EQ(last_stages_->calls, 1);
+
+  // The same content from another upload is idempotent: the tour's status, no refusal.
+  Upload(*service, AsUpload(first, 77));
+  status = outbox_.Latest("lab", "a");
+  EXPECT_EQ(status.state, proto::TourState::kDone);
+  EXPECT_EQ(status.reason, "");
+  EXPECT_EQ(last_stages_->calls, 1);
+}
+
+TEST_F(ServiceTest, TwoUploadsOfOneNameAtOnceKeepTheFirstWhole) {
+  auto service = Start();
+  const proto::EncodedTour first = AsUpload(Encode("lab", "a", ObjectsCloud(CentresA(), Yaw3d(), 1)), 1);
+  const proto::EncodedTour second = AsUpload(Encode("lab", "a", ObjectsCloud(CentresB(), Yaw3d(), 2)), 2);
+  ASSERT_GE(second.chunks.size(), first.chunks.size());
+  // Interleaved chunks: the second upload's are refused while the first is receiving.
+  for (size_t i = 0; i < second.chunks.size(); ++i) {
+    if (i < first.chunks.size()) service->OnChunk(first.chunks[i]);
+    service->OnChunk(second.chunks[i]);
+    EXPECT_THAT(outbox_.Latest("lab", "a").reason, HasSubstr("refused upload 0000000000000002"));
+    EXPECT_THAT(outbox_.Latest("lab", "a").reason, HasSubstr("is being uploaded by another client (upload 0000000000000001"));
+  }
+  service->OnCommit(second.commit);
+  EXPECT_THAT(outbox_.Latest("lab", "a").reason, HasSubstr("refused upload 0000000000000002"));
+  service->OnCommit(first.commit);
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  const proto::TourStatus status = outbox_.Latest("lab", "a");
+  ASSERT_EQ(status.state, proto::TourState::kDone) << status.reason;
+  EXPECT_EQ(status.committed_checksum, first.commit.checksum);
+  EXPECT_EQ(ByUid(outbox_.reports().back()).size(), CentresA().size());
+}
+
+TEST_F(ServiceTest, ASilentUploadGivesItsNameUpAfterTheIdleLimitAndAcrossARestart) {
+  options_.limits.upload_idle_s = 0.3;
+  const proto::EncodedTour abandoned = AsUpload(Encode("lab", "a", ObjectsCloud(CentresB(), Yaw3d(), 2)), 1);
+  const proto::EncodedTour fresh = AsUpload(Encode("lab", "a", ObjectsCloud(CentresA(), Yaw3d(), 1)), 2);
+  {
+    auto service = Start();
+    service->OnChunk(abandoned.chunks[0]);
+    service->OnChunk(fresh.chunks[0]);
+    EXPECT_THAT(outbox_.Latest("lab", "a").reason, HasSubstr("refused upload 0000000000000002"));
+  }
+  // The owner survives a restart, and is given its idle time again from the start.
+  auto service = Start();
+  service->OnChunk(fresh.chunks[0]);
+  EXPECT_THAT(outbox_.Latest("lab", "a").reason, HasSubstr("refused upload 0000000000000002"));
+  std::this_thread::sleep_for(milliseconds(400));
+  Upload(*service, fresh);
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  const proto::TourStatus status = outbox_.Latest("lab", "a");
+  ASSERT_EQ(status.state, proto::TourState::kDone) << status.reason;
+  EXPECT_EQ(status.upload, 2u);
+  EXPECT_EQ(ByUid(outbox_.reports().back()).size(), CentresA().size());
+}
+
 TEST_F(ServiceTest, MissingChunksAreListedThenTheCommitTimesOut) {
   options_.limits.commit_timeout_s = 0.2;
   auto service = Start();
