@@ -19,6 +19,7 @@ service:
     max_tours_per_environment: 100000      # of one environment, fail naming the limit
     commit_timeout_s: 60                   # a commit whose chunks have not all arrived then fails
     upload_idle_s: 300                     # a receiving tour's upload silent this long gives its name up
+    max_detection_s: 60                    # a tour still detecting after this fails (a 2M-point tour: 12-14 s)
   decode:
     max_points: 2000000                    # per chunk
     max_payload_bytes: 8388608

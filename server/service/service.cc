@@ -111,6 +111,8 @@ struct Service::Impl {
   mutable std::mutex mutex;
   mutable std::condition_variable work_changed;
   std::map<std::string, Environment> environments;
+  // The environment whose tour a worker took last: the next job goes to the environments after it in turn.
+  std::string last_served;
   bool stopping = false;
   std::vector<std::thread> workers;
 
@@ -497,11 +499,17 @@ struct Service::Impl {
     tour.chunks.clear();
   }
 
-  // The next tour a worker may take: the head of the queue of an environment no worker is busy with.
+  // The next tour a worker may take: the head of the queue of an environment no worker is busy with, the
+  // environments taken in turn after the one served last, so that one environment's tours cannot starve
+  // another's.
   std::optional<std::pair<std::string, std::string>> NextJob() {
-    for (auto& [env_name, env] : environments) {
+    auto it = environments.upper_bound(last_served);
+    for (size_t k = 0; k < environments.size(); ++k, ++it) {
+      if (it == environments.end()) it = environments.begin();
+      auto& [env_name, env] = *it;
       if (!env.running && !env.queue.empty()) {
         env.running = true;
+        last_served = env_name;
         return std::make_pair(env_name, env.queue.front());
       }
     }
@@ -571,6 +579,14 @@ struct Service::Impl {
           {
             std::lock_guard<std::mutex> guard(mutex);
             if (stopping) throw Cancelled{};
+          }
+          const double spent = SecondsSince(start);
+          if (spent > options.limits.max_detection_s) {
+            std::ostringstream why;
+            why << "detection ran past limits.max_detection_s (" << options.limits.max_detection_s << " s) with "
+                << static_cast<int>(100.0 * fraction) << "% of the windows of " << cloud->size()
+                << " points done; split the tour into smaller ones";
+            throw InputError(why.str());
           }
           SetState(env_name, name, TourState::kDetecting, static_cast<float>(fraction), true);
         });

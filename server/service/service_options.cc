@@ -12,6 +12,7 @@ void UploadLimits::Check() const {
   CheckOptionPositive("UploadLimits", "max_tour_points", max_tour_points);
   CheckOptionPositive("UploadLimits", "commit_timeout_s", commit_timeout_s);
   CheckOptionPositive("UploadLimits", "upload_idle_s", upload_idle_s);
+  CheckOptionPositive("UploadLimits", "max_detection_s", max_detection_s);
 }
 
 void ReadOptions(const OptionsNode& node, UploadLimits* options) {
@@ -22,6 +23,7 @@ void ReadOptions(const OptionsNode& node, UploadLimits* options) {
   node.Get("max_tour_points", &options->max_tour_points);
   node.Get("commit_timeout_s", &options->commit_timeout_s);
   node.Get("upload_idle_s", &options->upload_idle_s);
+  node.Get("max_detection_s", &options->max_detection_s);
 }
 
 void ServiceOptions::Check() const {

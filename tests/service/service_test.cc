@@ -645,6 +645,38 @@ TEST_F(ServiceTest, EnvironmentsAreProcessedConcurrentlyAndToursInOrder) {
   }
 }
 
+TEST_F(ServiceTest, EnvironmentsTakeTurnsSoThatOneCannotStarveAnother) {
+  detect_steps_ = 5;
+  step_ms_ = 20;
+  auto service = Start();
+  for (const char* tour : {"t1", "t2", "t3"}) Upload(*service, Encode("busy", tour, ObjectsCloud(CentresA(), Yaw3d(), 1)));
+  Upload(*service, Encode("calm", "t1", ObjectsCloud(CentresA(), Yaw3d(), 1)));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  std::vector<std::string> done;
+  for (const proto::TourStatus& s : outbox_.statuses()) {
+    if (s.state == proto::TourState::kDone) done.push_back(s.environment + "/" + s.tour);
+  }
+  EXPECT_THAT(done, ::testing::ElementsAre("busy/t1", "calm/t1", "busy/t2", "busy/t3"));
+}
+
+TEST_F(ServiceTest, ADetectionPastItsTimeLimitFailsTheTourAndFreesTheWorker) {
+  options_.limits.max_detection_s = 0.1;
+  detect_steps_ = 50;
+  step_ms_ = 10;
+  auto service = Start();
+  Upload(*service, Encode("slow", "t", ObjectsCloud(CentresA(), Yaw3d(), 1)));
+  const auto start = std::chrono::steady_clock::now();
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  EXPECT_LT(std::chrono::steady_clock::now() - start, milliseconds(400));
+  const proto::TourStatus status = outbox_.Latest("slow", "t");
+  EXPECT_EQ(status.state, proto::TourState::kFailed);
+  EXPECT_THAT(status.reason, HasSubstr("limits.max_detection_s (0.1 s)"));
+  last_stages_->detect_steps = 1;
+  Upload(*service, Encode("fast", "t", ObjectsCloud(CentresA(), Yaw3d(), 1)));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  EXPECT_EQ(outbox_.Latest("fast", "t").state, proto::TourState::kDone);
+}
+
 TEST_F(ServiceTest, StopAbandonsDetectionAndTheNextStartFinishesIt) {
   detect_steps_ = 1000;
   step_ms_ = 10;
