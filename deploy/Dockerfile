@@ -8,14 +8,16 @@ COPY scripts/install-deps.sh scripts/install-deps.sh
 RUN bash scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DSMNET_BUILD_TESTS=OFF -DSMNET_BUILD_BENCH=OFF \
- && cmake --build /build --target smnet-server smnet
+ && cmake --build /build --target smnet-server smnet \
+ && deploy/runtime_packages.sh /build/bin/smnet-server /build/bin/smnet > /build/runtime-packages.txt
 
+# The runtime packages are derived from the binaries' linked libraries (deploy/runtime_packages.sh); the
+# container test (tests/deploy/container_test.sh) builds this stage's root file system the same way.
 FROM debian:12-slim AS runtime
+COPY --from=build /build/runtime-packages.txt /tmp/runtime-packages.txt
 RUN apt-get update \
- && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
-      libtorch1.13 libopenblas0-pthread libddsc0debian libdraco7 libyaml-cpp0.7 libspdlog1.10 libfmt9 \
-      libtbb12 libpng16-16 \
- && rm -rf /var/lib/apt/lists/* \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends $(cat /tmp/runtime-packages.txt) \
+ && rm -rf /var/lib/apt/lists/* /tmp/runtime-packages.txt \
  && useradd --system --uid 10001 --home-dir /var/lib/smnet --shell /usr/sbin/nologin smnet \
  && mkdir -p /var/lib/smnet && chown smnet:smnet /var/lib/smnet
 COPY --from=build /build/bin/smnet-server /build/bin/smnet /usr/local/bin/

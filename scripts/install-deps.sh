@@ -16,8 +16,8 @@ packages=(
   sweethome3d-furniture
   # detect / match
   libtorch-dev libopenblas0-pthread
-  # tests and benchmarks
-  libgtest-dev libgmock-dev libbenchmark-dev
+  # tests and benchmarks (mmdebstrap: the container test's root file system)
+  libgtest-dev libgmock-dev libbenchmark-dev mmdebstrap
 )
 
 missing=()

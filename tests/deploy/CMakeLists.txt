@@ -4,6 +4,12 @@ add_test(NAME smnet_deploy_entrypoint COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(smnet_deploy_entrypoint PROPERTIES LABELS "integration" TIMEOUT 300)
 
+# The Dockerfile's runtime stage as a root file system from the Debian archive (mmdebstrap), with the
+# runtime packages derived from the binaries: a library missing from it fails here (label container).
+add_test(NAME smnet_deploy_container COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/container_test.sh ${CMAKE_BINARY_DIR}/bin
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(smnet_deploy_container PROPERTIES LABELS "container" TIMEOUT 900 SKIP_RETURN_CODE 77)
+
 # The README's demo end to end (scripts/demo.sh): it fails when fewer of its report's object states agree
 # with the episode's ground truth than the floor below it (measured: 20 of 39, 0.51, for seed 7 of the homes preset; README.md).
 add_test(NAME smnet_demo COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh ${CMAKE_BINARY_DIR}/demo
