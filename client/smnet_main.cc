@@ -103,6 +103,11 @@ int Upload(const BusFlags& flags, const std::string& environment, const std::str
   options.voxelize_points = !keep_points && source.kind != TourSource::Kind::kEpisodeCloud;
   ProgressDisplay display(isatty(STDERR_FILENO) == 1);
   const auto on_progress = [&](const UploadProgress& progress) {
+    if (!progress.event.empty()) {
+      display.End();
+      spdlog::warn("{}", progress.event);
+      return;
+    }
     if (progress.phase != UploadProgress::Phase::kProcessing) return;
     const proto::TourStatus& status = progress.status;
     std::string detail;

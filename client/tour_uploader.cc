@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <map>
 #include <random>
 #include <set>
 #include <sstream>
@@ -145,10 +146,33 @@ struct TourUploader::Impl {
         !status_reader.WaitForWriters(1, Until(deadline))) {
       throw NoServerError(bus.options(), options.server_timeout_s);
     }
+    // The server's start time, to tell a restart later (its health sample is delivered on matching).
+    TakeHealth(std::chrono::milliseconds(500));
+  }
+
+  // Reads the servers' health samples; true when one of them started again since its last sample (a
+  // restarted server holds the chunks it stored but not a commit it had not accepted yet).
+  bool TakeHealth(std::chrono::milliseconds timeout) {
+    bool restarted = false;
+    for (const proto::ServerHealth& health : health_reader.Take(timeout, 16)) {
+      auto [it, first] = server_started_ns.try_emplace(health.server_id, health.started_ns);
+      if (!first && it->second != health.started_ns) {
+        it->second = health.started_ns;
+        restarted = true;
+      }
+    }
+    return restarted;
   }
 
   void Notify() {
     if (progress_callback) progress_callback(progress);
+  }
+
+  // Tells the progress callback what the uploader does on its own.
+  void NotifyEvent(const std::string& event) {
+    progress.event = event;
+    Notify();
+    progress.event.clear();
   }
 
   void Publish(const PointCloud& points) {
@@ -308,6 +332,25 @@ struct TourUploader::Impl {
         Resend(missing);
       }
       CheckServerAlive(now, latest);
+      // A server that restarted, or one that counts fewer chunks than were sent and lists none missing,
+      // does not hold this commit: commit again, and it lists the chunks it lacks.
+      const bool restarted = TakeHealth(std::chrono::milliseconds(0));
+      const bool commit_lost = IsAboutUs(latest) && latest.state == TourState::kReceiving &&
+                               latest.missing_chunks.empty() && latest.chunks_received < commit.chunk_count &&
+                               now - commit_time >= Seconds(options.resend_interval_s);
+      if (restarted || commit_lost) {
+        NotifyEvent(restarted ? "the server restarted; committing " + Name() + " again"
+                              : "the server holds " + std::to_string(latest.chunks_received) + " of " +
+                                    std::to_string(commit.chunk_count) + " chunks and no commit of " + Name() +
+                                    "; committing again");
+        WriteCommit();
+        answered = false;
+        commit_time = now;
+        resent_this_round.clear();
+        resend_rounds = 0;  // chunks lost while the server was away are not lost resends
+        missing.clear();
+        latest = proto::TourStatus();
+      }
       TakeReports(std::chrono::milliseconds(0));
       for (const proto::TourStatus& status : status_reader.Take(std::chrono::milliseconds(100), 16)) {
         if (!IsOurs(status)) continue;
@@ -402,6 +445,8 @@ struct TourUploader::Impl {
   Clock::time_point last_resend;
   bool health_seen = false;
   Clock::time_point health_alive_at;
+  // Each server's start time (ServerHealth.started_ns), by server id.
+  std::map<std::string, uint64_t> server_started_ns;
   std::optional<proto::ChangeReport> tour_report;
   std::string latest_other_tour;
 };

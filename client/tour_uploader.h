@@ -78,6 +78,8 @@ struct UploadProgress {
   // Chunks sent again because the server listed them as missing.
   uint32_t chunks_resent = 0;
   proto::TourStatus status;
+  // Set for one call when the uploader acts on its own (commits again after a server restart), saying so.
+  std::string event;
 };
 
 // How an upload ended.
@@ -123,8 +125,10 @@ class TourUploader {
   // Publishes the last partial chunk (an empty tour is one empty chunk), commits, and follows the server's
   // status of the tour until it is final: re-sends the chunks it lists as missing (again after
   // resend_interval_s, and at once when a chunk was dropped for a CRC mismatch, up to max_resend_rounds
-  // rounds), commits again busy_retry_s after `busy`, and on `done` waits for the change report. Returns
-  // done or failed; throws Error naming the bus and the wait when the server does not answer the commit,
+  // rounds), commits again busy_retry_s after `busy`, commits again when the server restarted (its health
+  // sample's start time changed) or holds fewer chunks than sent without a commit, and on `done` waits for
+  // the change report. Returns done, or failed with the server's reason (a refusal of this upload included:
+  // docs/protocol.md, "One name, one content"); throws Error naming the bus and the wait when the server does not answer the commit,
   // the tour is not final within processing_timeout_s, chunks stay missing after max_resend_rounds rounds
   // or the server goes away.
   UploadResult Finish();

@@ -348,5 +348,39 @@ TEST_F(ServerProcessTest, ATourNameKeepsOneContentWhateverOtherClientsUpload) {
   EXPECT_EQ(server.Kill(SIGTERM), 0);
 }
 
+TEST_F(ServerProcessTest, AnUploadGoesOnAfterTheServerIsKilledAndRestartedMidUpload) {
+  const std::string data = (dir_ / "data").string();
+  auto server = std::make_unique<ServerProcess>(config_, data);
+  Client client;
+  ASSERT_TRUE(client.WaitForServer(seconds(60)));
+  proto::Bus bus(Client::Options());
+  client::TourUploaderOptions options;
+  options.environment = "home";
+  options.tour = "a";
+  options.voxelize_points = false;
+  options.chunking.max_points_per_chunk = static_cast<int>(episode_->a.cloud.size() / 10 + 1);
+  options.server_timeout_s = 60;
+  options.commit_answer_timeout_s = 60;
+  std::vector<std::string> events;
+  bool restarted = false;
+  client::TourUploader uploader(bus, options, [&](const client::UploadProgress& progress) {
+    if (!progress.event.empty()) events.push_back(progress.event);
+    // kill -9 after the third chunk and start again at once: the chunks sent meanwhile reach no server.
+    if (!restarted && progress.phase == client::UploadProgress::Phase::kUploading && progress.chunks_sent == 3) {
+      server->Kill(SIGKILL);
+      server = std::make_unique<ServerProcess>(config_, data);
+      restarted = true;
+    }
+  });
+  uploader.AddPoints(episode_->a.cloud);
+  const client::UploadResult result = uploader.Finish();
+  ASSERT_TRUE(restarted);
+  EXPECT_EQ(result.state, proto::TourState::kDone) << result.reason;
+  EXPECT_TRUE(result.report.has_value());
+  EXPECT_GT(result.chunks_resent, 0u);
+  EXPECT_THAT(events, ::testing::Contains(::testing::HasSubstr("committing home/a again")));
+  EXPECT_EQ(server->Kill(SIGTERM), 0);
+}
+
 }  // namespace
 }  // namespace smnet::service
