@@ -18,6 +18,8 @@ packages=(
   libtorch-dev libopenblas0-pthread
   # tests and benchmarks (mmdebstrap: the container test's root file system)
   libgtest-dev libgmock-dev libbenchmark-dev mmdebstrap
+  # fuzzing (scripts/fuzz.sh): clang with libFuzzer
+  clang libfuzzer-14-dev
 )
 
 missing=()

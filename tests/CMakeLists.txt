@@ -8,3 +8,9 @@ add_subdirectory(match)
 add_subdirectory(service)
 add_subdirectory(client)
 add_subdirectory(deploy)
+
+# The libFuzzer targets of fuzz/ for a short fixed count each from their committed seed corpus
+# (scripts/fuzz.sh builds them with clang, ASan and UBSan in build-fuzz/); its default is 10^6 runs.
+add_test(NAME smnet_fuzz_short COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh 20000
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(smnet_fuzz_short PROPERTIES LABELS "fuzz" TIMEOUT 900)

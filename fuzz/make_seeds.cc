@@ -1,0 +1,117 @@
+// Writes the committed seed corpus of the fuzz targets (fuzz/corpus/<target>/): small valid inputs made by
+// the project's own writers, so that the fuzzers start from the formats' real structure.
+// Usage: make_seeds CORPUS_DIR
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "common/draco_codec.h"
+#include "common/json_io.h"
+#include "common/ply_io.h"
+#include "proto/message_json.h"
+#include "server/detect/detection_io.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+void Write(const fs::path& path, const std::string& bytes) {
+  fs::create_directories(path.parent_path());
+  std::ofstream(path, std::ios::binary) << bytes;
+}
+
+smnet::PointCloud SmallCloud(bool colors) {
+  smnet::PointCloud cloud;
+  for (int i = 0; i < 40; ++i) {
+    const Eigen::Vector3f p(0.1f * static_cast<float>(i % 7), 0.05f * static_cast<float>(i % 5), 0.02f * i);
+    if (colors) {
+      cloud.Add(p, smnet::Rgb(static_cast<uint8_t>(i * 5), 100, 200));
+    } else {
+      cloud.positions.push_back(p);
+    }
+  }
+  return cloud;
+}
+
+smnet::Box3 SomeBox() {
+  smnet::Box3 box;
+  box.center = Eigen::Vector3d(1.0, 2.0, 0.4);
+  box.size = Eigen::Vector3d(0.5, 0.6, 0.8);
+  box.yaw = 0.3;
+  return box;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::cerr << "usage: make_seeds CORPUS_DIR\n";
+    return 2;
+  }
+  const fs::path dir = argv[1];
+  // The draco target's two modes (its first byte): a whole frame, or flags, point count and payload.
+  const auto frame_seeds = [&](const std::string& name, const std::vector<uint8_t>& frame) {
+    Write(dir / "draco_frame_fuzzer" / (name + "_frame"), std::string(1, '\0') + std::string(frame.begin(), frame.end()));
+    std::string wrapped = std::string(1, '\1') + static_cast<char>(frame[6]);
+    wrapped.append(frame.begin() + 8, frame.begin() + 12);
+    wrapped.append(frame.begin() + smnet::kFrameHeaderBytes, frame.end());
+    Write(dir / "draco_frame_fuzzer" / (name + "_payload"), wrapped);
+  };
+  for (const bool colors : {false, true}) {
+    const std::vector<uint8_t> frame = smnet::EncodePointCloud(SmallCloud(colors), smnet::DracoEncodeOptions());
+    frame_seeds(colors ? "colored" : "plain", frame);
+    const fs::path ply = dir / "ply_fuzzer" / (colors ? "binary_colored.ply" : "binary.ply");
+    fs::create_directories(ply.parent_path());
+    smnet::WritePly(ply.string(), SmallCloud(colors));
+  }
+  frame_seeds("empty", smnet::EncodePointCloud(smnet::PointCloud(), smnet::DracoEncodeOptions()));
+  Write(dir / "ply_fuzzer" / "ascii_mesh.ply",
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+        "property uchar red\nproperty uchar green\nproperty uchar blue\nelement face 1\n"
+        "property list uchar int vertex_indices\nend_header\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n3 0 1 2\n");
+
+  smnet::ObjectMap map;
+  map.env = smnet::EnvId("flat");
+  map.tour = smnet::TourId("a");
+  map.descriptor_dim = 2;
+  map.objects.push_back({smnet::ObjectUid(3), SomeBox(), "chair", 0.9, {0.5f, -1.0f}});
+  Write(dir / "json_fuzzer" / "object_map", std::string(1, '\0') + smnet::ObjectMapToJson(map));
+
+  smnet::proto::ChangeReport report;
+  report.environment = "flat";
+  report.tour_a = "a";
+  report.tour_b = "b";
+  report.aligned = true;
+  smnet::proto::ObjectChange change;
+  change.uid = 3;
+  change.label = "chair";
+  change.state = smnet::ObjectState::kMoved;
+  change.has_before = change.has_after = true;
+  change.before = change.after = SomeBox();
+  report.objects.push_back(change);
+  Write(dir / "json_fuzzer" / "report", std::string(1, '\1') + smnet::proto::ChangeReportToJson(report));
+
+  smnet::detect::DetectionSet detections;
+  detections.classes = {"chair", "bed"};
+  smnet::detect::Detection detection;
+  detection.box = SomeBox();
+  detection.label = 1;
+  detection.score = 0.7;
+  detections.scenes.push_back({"test-00000/a", {detection}});
+  Write(dir / "json_fuzzer" / "detections", std::string(1, '\2') + smnet::detect::DetectionSetToJson(detections));
+  smnet::detect::TruthSet truth;
+  truth.classes = detections.classes;
+  smnet::detect::GroundTruthBox box;
+  box.box = SomeBox();
+  box.label = 0;
+  truth.scenes.push_back({"test-00000/a", {box}});
+  Write(dir / "json_fuzzer" / "truth", std::string(1, '\3') + smnet::detect::TruthSetToJson(truth));
+
+  Write(dir / "yaml_options_fuzzer" / "all.yaml",
+        "decode: {max_points: 1000, max_payload_bytes: 100000}\n"
+        "encode: {position_bits: 11, speed: 10}\n"
+        "chunking:\n  max_points_per_chunk: 500\n  encode: {position_bits: 12}\n"
+        "voxel_grid: {voxel_size: 0.03}\n");
+  std::cout << "seeds written under " << dir.string() << "\n";
+  return 0;
+}
