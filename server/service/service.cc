@@ -211,16 +211,17 @@ struct Service::Impl {
     return true;
   }
 
-  // Makes `upload` the owner of a tour that has none yet, on disk first, and notes that it was heard; the
-  // failure when upload.json cannot be written, else empty.
+  // Makes `upload` the owner of a tour that has none yet and notes that it was heard; the failure when
+  // upload.json cannot be written, else empty. The tour is the upload's even then, so that the failed status
+  // that follows reaches its client.
   std::string Bind(const std::string& env, const std::string& name, Tour& tour, uint64_t upload) {
     if (!tour.upload) {
+      tour.upload = upload;
       try {
         store.WriteUpload(EnvId(env), TourId(name), upload);
       } catch (const Error& e) {
         return std::string("cannot store the upload id: ") + e.what();
       }
-      tour.upload = upload;
     }
     tour.last_heard = Clock::now();
     return {};
@@ -242,8 +243,8 @@ struct Service::Impl {
   }
 
   // Tour `name` of environment `env`, created when new unless that would pass limits.max_environments or
-  // limits.max_tours_per_environment: then null, with a failed status that names the limit.
-  Tour* FindOrAdmit(const std::string& env, const std::string& name, Pending& pending) {
+  // limits.max_tours_per_environment: then null, with a failed status of `upload` that names the limit.
+  Tour* FindOrAdmit(const std::string& env, const std::string& name, uint64_t upload, Pending& pending) {
     const auto found = environments.find(env);
     std::string refusal;
     if (found == environments.end()) {
@@ -259,6 +260,7 @@ struct Service::Impl {
     if (refusal.empty()) return &environments[env].tours[name];
     spdlog::warn("{}/{}: refused: {}", env, name, refusal);
     Tour refused;
+    refused.upload = upload;
     refused.state = TourState::kFailed;
     refused.reason = refusal;
     pending.statuses.push_back(MakeStatus(env, name, refused));
@@ -692,7 +694,7 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
   bool taken = false;
   {
     std::lock_guard<std::mutex> guard(s.mutex);
-    Tour* tour = s.FindOrAdmit(env_name, name, pending);
+    Tour* tour = s.FindOrAdmit(env_name, name, chunk.upload, pending);
     taken = tour != nullptr && s.TakesChunk(env_name, name, chunk, *tour, pending);
   }
   if (!taken) {  // refused (a limit, another upload, other content) or not needed; the statuses say why
@@ -722,6 +724,7 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
     std::lock_guard<std::mutex> guard(s.mutex);
     Environment& env = s.environments[env_name];
     Tour& tour = env.tours[name];
+    if (!failure.empty() && !tour.upload) tour.upload = chunk.upload;  // its failed status is this upload's
     if (failure.empty() && crc != chunk.crc32) {
       // Corrupted on the way: the client can send it again, so the tour goes on without it.
       tour.reason = what + " dropped: CRC mismatch (sent " + Hex(chunk.crc32) + ", computed " + Hex(crc) +
@@ -780,7 +783,7 @@ void Service::OnCommit(const proto::TourCommit& commit) {
   const std::string& name = commit.tour;
   {
     std::lock_guard<std::mutex> guard(s.mutex);
-    if (Tour* tour = s.FindOrAdmit(env_name, name, pending)) {
+    if (Tour* tour = s.FindOrAdmit(env_name, name, commit.upload, pending)) {
       s.Commit(env_name, name, s.environments.at(env_name), *tour, commit, pending);
     }
   }

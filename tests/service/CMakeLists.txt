@@ -12,3 +12,8 @@ smnet_add_test(smnet_server_process_test
 target_compile_definitions(smnet_server_process_test PRIVATE SMNET_SERVER_BINARY="$<TARGET_FILE:smnet-server>"
                            SERVER_MIN_STATE_AGREEMENT=0.32)
 add_dependencies(smnet_server_process_test smnet-server)
+
+# smnet-server on a data directory that fills up (ENOSPC) and turns read-only under it (a tmpfs; as root).
+add_test(NAME smnet_storage_faults COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/storage_faults_test.sh ${CMAKE_BINARY_DIR}/bin
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(smnet_storage_faults PROPERTIES LABELS "integration" TIMEOUT 300 SKIP_RETURN_CODE 77)

@@ -528,9 +528,11 @@ TEST_F(ServiceTest, BadUploadsFailWithTheReasonAndLeaveOtherEnvironmentsAlone) {
   proto::TourChunk garbage = Encode("e1", "t", cloud).chunks[0];
   garbage.payload.assign(1000, 0x42);
   garbage.crc32 = Crc32(garbage.payload.data(), garbage.payload.size());
+  garbage.upload = 41;
   service->OnChunk(garbage);
   EXPECT_EQ(outbox_.Latest("e1", "t").state, proto::TourState::kFailed);
   EXPECT_THAT(outbox_.Latest("e1", "t").reason, HasSubstr("e1/t chunk 0"));
+  EXPECT_EQ(outbox_.Latest("e1", "t").upload, 41u);  // so that the failure reaches that upload's client
   // The rest of that upload is ignored: the status keeps the reason.
   service->OnChunk(Encode("e1", "t", cloud).chunks[1]);
   EXPECT_EQ(outbox_.Latest("e1", "t").state, proto::TourState::kFailed);
@@ -593,6 +595,7 @@ TEST_F(ServiceTest, UploadsPastTheEnvironmentAndTourLimitsAreRefused) {
   Upload(*service, tour("e3", "t1"));
   EXPECT_EQ(outbox_.Latest("e3", "t1").state, proto::TourState::kFailed);
   EXPECT_THAT(outbox_.Latest("e3", "t1").reason, HasSubstr("limits.max_environments"));
+  EXPECT_EQ(outbox_.Latest("e3", "t1").upload, tour("e3", "t1").commit.upload);
   Upload(*service, tour("e1", "t2"));
   Upload(*service, tour("e1", "t3"));
   EXPECT_THAT(outbox_.Latest("e1", "t3").reason, HasSubstr("limits.max_tours_per_environment"));
