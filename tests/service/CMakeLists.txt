@@ -17,3 +17,9 @@ add_dependencies(smnet_server_process_test smnet-server)
 add_test(NAME smnet_storage_faults COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/storage_faults_test.sh ${CMAKE_BINARY_DIR}/bin
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(smnet_storage_faults PROPERTIES LABELS "integration" TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# The kill -9 soak, short: 10 kills of smnet-server while two environments upload (scripts/kill_soak.sh,
+# 100 kills by default), every report equal to a run without kills.
+add_test(NAME smnet_kill_soak_short COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/kill_soak.sh 10 2 ${CMAKE_BINARY_DIR}/bin
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(smnet_kill_soak_short PROPERTIES LABELS "integration" TIMEOUT 900)
