@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Trains the models smnet ships, step by step, each step resumable or skipped when its output exists:
 # the detector (models/detector-homes-2026.pt: models/detector-cpu-2024.pt, trained on the procedural dataset
-# as its card says, fine-tuned on the homes dataset with configs/detector-homes.yaml), the object maps of the
+# as its card says, fine-tuned on the homes dataset with configs/detector-homes.yaml and then
+# configs/detector-homes-continue.yaml), the object maps of the
 # train and test splits and the ground-truth-box maps of the test split, H-M's metric and the learned
 # matchers (models/matcher-*.pt), then the detector's and the matchers' evaluation on the test split into
 # runs/eval/. Run it again after an interruption.
@@ -14,10 +15,12 @@ runs=runs
 detector=models/detector-homes-2026.pt
 mkdir -p models "$runs/eval"
 
-if [[ ! -f $detector ]]; then
+if [[ ! -f $detector ]]; then  # two stages: 4 epochs at 1e-3, then 6 more on a lower cosine cycle
   "$bin/smnet-train" detector --dataset "$dataset" --out "$runs/detector-homes" --config configs/detector.yaml \
     --config configs/detector-homes.yaml --init models/detector-cpu-2024.pt
-  cp "$runs/detector-homes/model.pt" "$detector"
+  "$bin/smnet-train" detector --dataset "$dataset" --out "$runs/detector-homes-continue" --config configs/detector.yaml \
+    --config configs/detector-homes-continue.yaml --init "$runs/detector-homes/model.pt"
+  cp "$runs/detector-homes-continue/model.pt" "$detector"
 fi
 
 for split in train test; do  # the matchers train on train maps and are scored on test maps
