@@ -18,6 +18,7 @@
 #include <spdlog/spdlog.h>
 
 #include "client/bus_errors.h"
+#include "common/draco_codec.h"
 #include "client/change_picture.h"
 #include "client/cli_output.h"
 #include "client/query_client.h"
@@ -101,6 +102,18 @@ int Upload(const BusFlags& flags, const std::string& environment, const std::str
   options.processing_timeout_s = processing_timeout_s;
   // An episode's tour is already on the generator's 3 cm grid.
   options.voxelize_points = !keep_points && source.kind != TourSource::Kind::kEpisodeCloud;
+  // The same cloud sent the same way is the same upload, so that running it again after the client died
+  // continues it; frames get a random id per upload.
+  if (!source.HasFrames()) {
+    const auto bytes = [](const auto& values) {
+      return std::make_pair(reinterpret_cast<const uint8_t*>(values.data()), values.size() * sizeof(values[0]));
+    };
+    const auto [positions, positions_size] = bytes(cloud.positions);
+    const auto [colors, colors_size] = bytes(cloud.colors);
+    const uint32_t how = Crc32(reinterpret_cast<const uint8_t*>(tour.data()), tour.size(), options.voxelize_points);
+    options.upload_id = uint64_t{Crc32(positions, positions_size)} << 32 | Crc32(colors, colors_size, how);
+    if (options.upload_id == 0) options.upload_id = 1;
+  }
   ProgressDisplay display(isatty(STDERR_FILENO) == 1);
   const auto on_progress = [&](const UploadProgress& progress) {
     if (!progress.event.empty()) {

@@ -96,6 +96,9 @@ void ReadOptions(const OptionsNode& node, TourUploaderOptions* options) {
   node.Get("resend_interval_s", &options->resend_interval_s);
   node.Get("max_resend_rounds", &options->max_resend_rounds);
   node.Get("server_lost_timeout_s", &options->server_lost_timeout_s);
+  int64_t upload_id = 0;
+  node.Get("upload_id", &upload_id);
+  if (upload_id != 0) options->upload_id = static_cast<uint64_t>(upload_id);
 }
 
 struct TourUploader::Impl {
@@ -436,7 +439,7 @@ struct TourUploader::Impl {
   UploadProgress progress;
   bool finished = false;
   // This upload's id (every chunk and the commit carry it), and whether `commit` is filled in.
-  const uint64_t upload = DrawUploadId();
+  const uint64_t upload = options.upload_id != 0 ? options.upload_id : DrawUploadId();
   bool committed = false;
   proto::TourCommit commit;
 

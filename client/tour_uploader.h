@@ -55,6 +55,10 @@ struct TourUploaderOptions {
   int max_resend_rounds = 3;
   // Finish() gives up when the server's health samples stop (ServerHealth lease) for this long, seconds.
   double server_lost_timeout_s = 30.0;
+  // The upload's id, carried by its chunks and commit (docs/protocol.md, "One name, one content"); 0 draws
+  // a random one. Give the same id to the same content (smnet upload hashes its cloud) so that running an
+  // interrupted upload again continues it, where a new id would be refused while the first one is fresh.
+  uint64_t upload_id = 0;
 
   // Throws OptionsError naming the field that is out of range or not a valid name.
   void Check() const;

@@ -305,16 +305,21 @@ TEST_F(ServerProcessTest, BadInputIsAnsweredAndFourEnvironmentsUploadAtOnce) {
   EXPECT_EQ(server.Kill(SIGTERM), 0);
 }
 
-// One upload of `cloud` as the smnet client makes it (client::TourUploader), on its own bus.
-client::UploadResult UploadAs(const std::string& env, const std::string& tour, const PointCloud& cloud) {
-  proto::Bus bus(Client::Options());
+client::TourUploaderOptions UploaderOptions(const std::string& env, const std::string& tour, uint64_t upload_id) {
   client::TourUploaderOptions options;
   options.environment = env;
   options.tour = tour;
   options.voxelize_points = false;
   options.server_timeout_s = 60;
   options.commit_answer_timeout_s = 60;
-  client::TourUploader uploader(bus, options);
+  options.upload_id = upload_id;
+  return options;
+}
+
+// One upload of `cloud` as the smnet client makes it (client::TourUploader), on its own bus.
+client::UploadResult UploadAs(const std::string& env, const std::string& tour, const PointCloud& cloud) {
+  proto::Bus bus(Client::Options());
+  client::TourUploader uploader(bus, UploaderOptions(env, tour, 0));
   uploader.AddPoints(cloud);
   return uploader.Finish();
 }
@@ -345,6 +350,33 @@ TEST_F(ServerProcessTest, ATourNameKeepsOneContentWhateverOtherClientsUpload) {
   EXPECT_EQ(again_same.state, proto::TourState::kDone) << again_same.reason;
   ASSERT_TRUE(again_same.report.has_value());
   EXPECT_EQ(again_same.report->tour_b, "a");
+  EXPECT_EQ(server.Kill(SIGTERM), 0);
+}
+
+TEST_F(ServerProcessTest, AnUploadRunAgainWithItsIdContinuesWhereAnotherIdIsRefused) {
+  ServerProcess server(config_, (dir_ / "data").string());
+  Client client;
+  ASSERT_TRUE(client.WaitForServer(seconds(60)));
+  client::TourUploaderOptions options = UploaderOptions("home", "a", 1234);
+  options.chunking.max_points_per_chunk = static_cast<int>(episode_->a.cloud.size() / 4 + 1);
+  proto::Bus bus(Client::Options());
+  {  // a client that dies after its chunks, before its commit
+    client::TourUploader uploader(bus, options);
+    uploader.AddPoints(episode_->a.cloud);
+    ASSERT_TRUE(client.WaitStatus("home", "a", [](const proto::TourStatus& s) { return s.chunks_received >= 3; },
+                                  seconds(20)));
+  }
+  client::TourUploaderOptions other_id = options;
+  other_id.upload_id = 99;
+  client::TourUploader other(bus, other_id);
+  other.AddPoints(episode_->a.cloud);
+  const client::UploadResult refused = other.Finish();
+  EXPECT_EQ(refused.state, proto::TourState::kFailed);
+  EXPECT_THAT(refused.reason, ::testing::HasSubstr("is being uploaded by another client"));
+  client::TourUploader again(bus, options);
+  again.AddPoints(episode_->a.cloud);
+  const client::UploadResult result = again.Finish();
+  EXPECT_EQ(result.state, proto::TourState::kDone) << result.reason;
   EXPECT_EQ(server.Kill(SIGTERM), 0);
 }
 
