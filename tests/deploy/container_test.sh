@@ -44,24 +44,30 @@ done
 claim_dds_domain
 work=$(mktemp -d)
 ns_pid=
+# unshare --fork ignores SIGTERM while its child runs: stop the child (the server, PID 1 of the namespace).
+stop_inside() {
+  pkill "-$1" -P "$ns_pid" 2> /dev/null || true
+  wait "$ns_pid" 2> /dev/null || true
+  ns_pid=
+}
 cleanup() {
-  if [[ -n $ns_pid ]]; then kill -TERM "$ns_pid" 2> /dev/null; wait "$ns_pid" 2> /dev/null || true; fi
+  [[ -z $ns_pid ]] || stop_inside KILL
   rm -rf "$work"
 }
 trap cleanup EXIT
 # As the image runs: its environment, its user and working directory, entrypoint.sh; the namespace ends
 # with the server in it.
 inside() {
-  unshare --mount --pid --fork --kill-child=SIGTERM --mount-proc="$root/proc" \
+  exec unshare --mount --pid --fork --kill-child=SIGTERM --mount-proc="$root/proc" \
     chroot --userspec=10001:10001 "$root" env -i PATH=/usr/local/bin:/usr/bin:/bin HOME=/var/lib/smnet \
     SMNET_CONFIG=/opt/smnet/configs/server.yaml SMNET_DATA_DIR=/var/lib/smnet SMNET_DOMAIN="$dds_domain" \
     SMNET_DDS_INTERFACE=lo SMNET_DDS_PEERS= sh -c "cd /opt/smnet && $*"
 }
-inside exec /usr/local/bin/entrypoint.sh > "$work/server.log" 2>&1 &
+(inside exec /usr/local/bin/entrypoint.sh) > "$work/server.log" 2>&1 &
 ns_pid=$!
 healthy=0
 for _ in $(seq 1 20); do
-  if inside /usr/local/bin/healthcheck.sh 2> /dev/null; then healthy=1; break; fi
+  if (inside /usr/local/bin/healthcheck.sh) 2> /dev/null; then healthy=1; break; fi
   kill -0 "$ns_pid" 2> /dev/null || fail "the server exited in the container: $(tail -5 "$work/server.log")"
 done
 [[ $healthy == 1 ]] || fail "the container's health check never passed: $(tail -5 "$work/server.log")"
@@ -75,4 +81,6 @@ episode=$(dirname "$(find "$work/episode" -name episode.json | head -n 1)")
   fail "the upload to the container failed: $(tail -3 "$work/upload.log")"
 grep -q "home/a: done" "$work/upload.log" || fail "no done in: $(tail -3 "$work/upload.log")"
 [[ -f $root/var/lib/smnet/envs/home/tours/a/report.json ]] || fail "no report in the container's data directory"
+stop_inside TERM
+pgrep -f "data-dir /var/lib/smnet --domain $dds_domain " > /dev/null && fail "the server outlived its namespace"
 echo "container: $(wc -l <<< "${packages//,/$'\n'}") runtime packages, server healthy as user smnet, tour done"
