@@ -11,7 +11,7 @@ add_test(NAME smnet_deploy_container COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/co
 set_tests_properties(smnet_deploy_container PROPERTIES LABELS "container" TIMEOUT 900 SKIP_RETURN_CODE 77)
 
 # The README's demo end to end (scripts/demo.sh): it fails when fewer of its report's object states agree
-# with the episode's ground truth than the floor below it (measured: 20 of 39, 0.51, for seed 7 of the homes preset; README.md).
+# with the episode's ground truth than the floor below it (measured: 22 of 39, 0.56, for seed 7 of the homes preset; README.md).
 add_test(NAME smnet_demo COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh ${CMAKE_BINARY_DIR}/demo
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(smnet_demo PROPERTIES LABELS "integration" TIMEOUT 900

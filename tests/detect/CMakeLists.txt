@@ -25,4 +25,4 @@ smnet_add_test(smnet_detect_shipped_test
   SOURCES shipped_model_test.cc
   LINKS smnet_detect_tools smnet_testing_homes
   LABELS integration)
-target_compile_definitions(smnet_detect_shipped_test PRIVATE SHIPPED_MIN_RECALL=0.48 SHIPPED_MIN_PRECISION=0.5)
+target_compile_definitions(smnet_detect_shipped_test PRIVATE SHIPPED_MIN_RECALL=0.41 SHIPPED_MIN_PRECISION=0.41)

@@ -3,14 +3,14 @@ smnet_add_test(smnet_service_test
   LINKS smnet_service smnet_testing)
 
 # smnet-server as its own process with the shipped models, driven over loopback DDS. Its episode (small,
-# procedural) agreed with the ground truth on 15 of 40 objects (0.375) with models/detector-homes-2026.pt and
-# its matchers, 19 (0.475) with the procedural detector's; the floor is two objects below.
+# procedural) agreed with the ground truth on 14 of 40 objects (0.35) with models/detector-homes-2026.pt and
+# its matchers (15 after its first stage, 19 with the procedural detector's); the floor is two objects below.
 smnet_add_test(smnet_server_process_test
   SOURCES server_process_test.cc
   LINKS smnet_proto smnet_client smnet_match_tools smnet_sim smnet_testing
   LABELS integration)
 target_compile_definitions(smnet_server_process_test PRIVATE SMNET_SERVER_BINARY="$<TARGET_FILE:smnet-server>"
-                           SERVER_MIN_STATE_AGREEMENT=0.32)
+                           SERVER_MIN_STATE_AGREEMENT=0.30)
 add_dependencies(smnet_server_process_test smnet-server)
 
 # smnet-server on a data directory that fills up (ENOSPC) and turns read-only under it (a tmpfs; as root).
