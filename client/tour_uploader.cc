@@ -57,12 +57,6 @@ bool IsCommitted(TourState state) {
          state == TourState::kDone;
 }
 
-std::string HexChecksum(uint32_t value) {
-  char text[16];
-  std::snprintf(text, sizeof(text), "0x%08x", value);
-  return text;
-}
-
 }  // namespace
 
 void TourUploaderOptions::Check() const {
@@ -127,8 +121,8 @@ struct TourUploader::Impl {
     if (committed && IsCommitted(status.state) &&
         (status.committed_checksum != commit.checksum || status.committed_points != commit.point_count)) {
       return Name() + " already exists with other content (it holds " + std::to_string(status.committed_points) +
-             " points, checksum " + HexChecksum(status.committed_checksum) + "; this upload has " +
-             std::to_string(commit.point_count) + ", checksum " + HexChecksum(commit.checksum) +
+             " points, checksum " + Crc32Text(status.committed_checksum) + "; this upload has " +
+             std::to_string(commit.point_count) + ", checksum " + Crc32Text(commit.checksum) +
              "); use a new tour name";
     }
     return {};

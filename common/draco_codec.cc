@@ -43,12 +43,6 @@ uint32_t GetU32(const uint8_t* in) {
   return uint32_t{in[0]} | (uint32_t{in[1]} << 8) | (uint32_t{in[2]} << 16) | (uint32_t{in[3]} << 24);
 }
 
-std::string Hex(uint32_t value) {
-  char text[11];
-  std::snprintf(text, sizeof(text), "0x%08x", value);
-  return text;
-}
-
 std::string PointText(const Eigen::Vector3f& p) {
   return "(" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ", " + std::to_string(p.z()) + ")";
 }
@@ -189,6 +183,12 @@ uint32_t Crc32(const uint8_t* data, size_t size, uint32_t seed) {
   return static_cast<uint32_t>(crc32_z(seed, data, size));
 }
 
+std::string Crc32Text(uint32_t value) {
+  char text[11];
+  std::snprintf(text, sizeof(text), "0x%08x", value);
+  return text;
+}
+
 void DracoEncodeOptions::Check() const {
   CheckOptionRange("DracoEncodeOptions", "position_bits", position_bits, 1, 30);
   CheckOptionRange("DracoEncodeOptions", "speed", speed, 0, 10);
@@ -249,7 +249,7 @@ FrameInfo PeekFrame(const uint8_t* data, size_t size, const DecodeLimits& limits
                      std::to_string(kFrameHeaderBytes));
   }
   if (std::memcmp(data, kMagic, sizeof(kMagic)) != 0) {
-    throw InputError(name + ": bad magic " + Hex(GetU32(data)) + ", expected \"SMPC\" (not an smnet frame)");
+    throw InputError(name + ": bad magic " + Crc32Text(GetU32(data)) + ", expected \"SMPC\" (not an smnet frame)");
   }
   FrameInfo info;
   info.version = GetU16(data + 4);
@@ -260,12 +260,12 @@ FrameInfo PeekFrame(const uint8_t* data, size_t size, const DecodeLimits& limits
   const uint32_t header_crc = GetU32(data + kHeaderCrcOffset);
   const uint32_t actual_header_crc = Crc32(data, kHeaderCrcOffset);
   if (header_crc != actual_header_crc) {
-    throw InputError(name + ": header CRC mismatch: expected " + Hex(header_crc) + ", actual " +
-                     Hex(actual_header_crc));
+    throw InputError(name + ": header CRC mismatch: expected " + Crc32Text(header_crc) + ", actual " +
+                     Crc32Text(actual_header_crc));
   }
   const uint16_t flags = GetU16(data + 6);
   if ((flags & ~kFlagHasColors) != 0) {
-    throw InputError(name + ": unknown frame flags " + Hex(flags));
+    throw InputError(name + ": unknown frame flags " + Crc32Text(flags));
   }
   info.has_colors = (flags & kFlagHasColors) != 0;
   info.num_points = GetU32(data + 8);
@@ -291,8 +291,8 @@ FrameInfo PeekFrame(const uint8_t* data, size_t size, const DecodeLimits& limits
   }
   const uint32_t actual_payload_crc = Crc32(data + kFrameHeaderBytes, info.payload_bytes);
   if (info.payload_crc != actual_payload_crc) {
-    throw InputError(name + ": payload CRC mismatch: expected " + Hex(info.payload_crc) + ", actual " +
-                     Hex(actual_payload_crc));
+    throw InputError(name + ": payload CRC mismatch: expected " + Crc32Text(info.payload_crc) + ", actual " +
+                     Crc32Text(actual_payload_crc));
   }
   return info;
 }

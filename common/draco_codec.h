@@ -35,6 +35,8 @@ constexpr uint16_t kFrameVersion = 1;
 // The CRC-32 of zlib (ISO-HDLC, "123456789" -> 0xCBF43926); `seed` is the CRC of the bytes before
 // `data`, so a long buffer can be checksummed in pieces.
 uint32_t Crc32(const uint8_t* data, size_t size, uint32_t seed = 0);
+// "0x1234abcd": a CRC (or any 32-bit value) as messages print it.
+std::string Crc32Text(uint32_t value);
 
 struct DracoEncodeOptions {
   // Quantization of positions: the error per coordinate is at most half of

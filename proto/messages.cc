@@ -10,11 +10,13 @@ uint64_t NowNs() {
   return static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(since_epoch).count());
 }
 
-std::string RefusalPrefix(uint64_t upload) {
-  char text[48];
-  std::snprintf(text, sizeof(text), "refused upload %016llx: ", static_cast<unsigned long long>(upload));
+std::string UploadIdText(uint64_t upload) {
+  char text[24];
+  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(upload));
   return text;
 }
+
+std::string RefusalPrefix(uint64_t upload) { return "refused upload " + UploadIdText(upload) + ": "; }
 
 const char* TourStateName(TourState state) {
   switch (state) {

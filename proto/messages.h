@@ -68,6 +68,8 @@ struct TourStatus {
 };
 constexpr size_t kMaxListedMissing = 1024;
 
+// "00000000deadbeef": an upload id as messages print it (16 hex digits).
+std::string UploadIdText(uint64_t upload);
 // "refused upload 00000000deadbeef: ", how the reason of a status that refuses a chunk or commit of
 // `upload` starts (16 hex digits): its client, and only it, takes such a status as its answer.
 std::string RefusalPrefix(uint64_t upload);

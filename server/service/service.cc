@@ -80,18 +80,6 @@ std::string JoinIndices(const std::vector<uint32_t>& indices, size_t max_listed)
   return out.str();
 }
 
-std::string Hex(uint32_t value) {
-  char text[16];
-  std::snprintf(text, sizeof(text), "0x%08x", value);
-  return text;
-}
-
-std::string UploadHex(uint64_t upload) {
-  char text[24];
-  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(upload));
-  return text;
-}
-
 // The reason of a status that refuses a message of `upload` (docs/protocol.md, "One name, one content").
 std::string Refusal(uint64_t upload, const std::string& why) { return proto::RefusalPrefix(upload) + why; }
 
@@ -193,14 +181,14 @@ struct Service::Impl {
     const double silent = SecondsSince(tour.last_heard);
     if (silent < options.limits.upload_idle_s) {
       std::ostringstream why;
-      why << env << "/" << name << " is being uploaded by another client (upload " << UploadHex(*tour.upload)
+      why << env << "/" << name << " is being uploaded by another client (upload " << proto::UploadIdText(*tour.upload)
           << ", last heard " << static_cast<int64_t>(silent) << " s ago); use another tour name, or upload again once "
           << "that upload has been silent for " << options.limits.upload_idle_s << " s (limits.upload_idle_s)";
       Refuse(env, name, tour, Refusal(upload, why.str()), pending);
       return false;
     }
     spdlog::warn("{}/{}: upload {} silent for {:.0f} s gives the name to upload {}; its {} chunks are deleted", env,
-                 name, UploadHex(*tour.upload), silent, UploadHex(upload), tour.chunks.size());
+                 name, proto::UploadIdText(*tour.upload), silent, proto::UploadIdText(upload), tour.chunks.size());
     try {
       store.RemoveTour(EnvId(env), TourId(name));
     } catch (const Error& e) {
@@ -277,9 +265,9 @@ struct Service::Impl {
                               held->chunk_count != commit.chunk_count)) {
         Refuse(env_name, name, tour, Refusal(commit.upload, env_name + "/" + name + " already exists with other content (it holds " +
                                                  std::to_string(held->point_count) + " points in " +
-                                                 std::to_string(held->chunk_count) + " chunks, checksum " + Hex(held->checksum) +
+                                                 std::to_string(held->chunk_count) + " chunks, checksum " + Crc32Text(held->checksum) +
                                                  "; this commit declares " + std::to_string(commit.point_count) + " in " +
-                                                 std::to_string(commit.chunk_count) + ", checksum " + Hex(commit.checksum) +
+                                                 std::to_string(commit.chunk_count) + ", checksum " + Crc32Text(commit.checksum) +
                                                  "); use a new tour name"),
                pending);
       } else {
@@ -381,8 +369,8 @@ struct Service::Impl {
       return;
     }
     if (static_cast<uint32_t>(checksum) != commit.checksum) {
-      Fail(env_name, name, tour, "checksum mismatch: the commit declares " + Hex(commit.checksum) +
-                                     ", the chunks give " + Hex(static_cast<uint32_t>(checksum)), pending);
+      Fail(env_name, name, tour, "checksum mismatch: the commit declares " + Crc32Text(commit.checksum) +
+                                     ", the chunks give " + Crc32Text(static_cast<uint32_t>(checksum)), pending);
       return;
     }
     if (stopping) {
@@ -727,7 +715,7 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
     if (!failure.empty() && !tour.upload) tour.upload = chunk.upload;  // its failed status is this upload's
     if (failure.empty() && crc != chunk.crc32) {
       // Corrupted on the way: the client can send it again, so the tour goes on without it.
-      tour.reason = what + " dropped: CRC mismatch (sent " + Hex(chunk.crc32) + ", computed " + Hex(crc) +
+      tour.reason = what + " dropped: CRC mismatch (sent " + Crc32Text(chunk.crc32) + ", computed " + Crc32Text(crc) +
                     "); send it again";
       tour.dropped.insert(chunk.index);
       spdlog::warn("{}", tour.reason);
