@@ -14,16 +14,29 @@ set(SMNET_WARNING_FLAGS -Wall -Wextra)
 
 option(SMNET_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SMNET_BUILD_BENCH "Build the Google Benchmark programs in bench/" ON)
-option(SMNET_ASAN_TESTS "Also build the codec corruption test under AddressSanitizer (CTest label asan)" ON)
-option(SMNET_FUZZ "Build the libFuzzer targets of fuzz/ (clang), every library under ASan and UBSan" OFF)
-
+# Sanitized builds (scripts/sanitize.sh): "address,undefined" runs the unit suite and, with SMNET_FUZZ,
+# the libFuzzer targets under ASan + UBSan; "thread" runs the service and client suites under TSan. -O1 -g1
+# keeps stacks readable at a third of a debug build's run time.
+set(SMNET_SANITIZE "" CACHE STRING "Build everything under these sanitizers: address,undefined or thread")
+option(SMNET_FUZZ "Also build the libFuzzer targets of fuzz/ (clang; needs SMNET_SANITIZE=address,undefined)" OFF)
+if(SMNET_SANITIZE)
+  if(NOT SMNET_SANITIZE MATCHES "^(address,undefined|thread)$")
+    message(FATAL_ERROR "SMNET_SANITIZE='${SMNET_SANITIZE}': use address,undefined or thread")
+  endif()
+  add_compile_options(-fsanitize=${SMNET_SANITIZE} -fno-omit-frame-pointer -O1 -g1)
+  if(SMNET_SANITIZE MATCHES "undefined")
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+  add_link_options(-fsanitize=${SMNET_SANITIZE})
+endif()
 if(SMNET_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "SMNET_FUZZ needs clang (CXX=clang++): libFuzzer is part of clang")
   endif()
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
-                      -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  if(NOT SMNET_SANITIZE STREQUAL "address,undefined")
+    message(FATAL_ERROR "SMNET_FUZZ needs SMNET_SANITIZE=address,undefined: a fuzzer without ASan misses what it finds")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)

@@ -87,7 +87,7 @@ std::string Millions(uint64_t points) {
 }
 
 int Upload(const BusFlags& flags, const std::string& environment, const std::string& tour, const std::string& source_arg,
-           double processing_timeout_s, bool keep_points) {
+           double processing_timeout_s, bool keep_points, bool replace) {
   CheckName(environment, EnvIdTag::kWhat);
   CheckName(tour, TourIdTag::kWhat);
   // Bad input fails before anything waits for the server.
@@ -100,6 +100,7 @@ int Upload(const BusFlags& flags, const std::string& environment, const std::str
   options.tour = tour;
   options.server_timeout_s = flags.timeout_s;
   options.processing_timeout_s = processing_timeout_s;
+  options.replace = replace;
   // An episode's tour is already on the generator's 3 cm grid.
   options.voxelize_points = !keep_points && source.kind != TourSource::Kind::kEpisodeCloud;
   // The same cloud sent the same way is the same upload, so that running it again after the client died
@@ -277,7 +278,7 @@ int main(int argc, char** argv) {
   CLI::App* upload = app.add_subcommand("upload", "upload a tour and wait for its change report");
   std::string environment, tour, source;
   double processing_timeout_s = 3600.0;
-  bool keep_points = false;
+  bool keep_points = false, replace = false;
   upload->add_option("ENV", environment, "environment name")->required();
   upload->add_option("TOUR", tour, "tour name, unique in the environment")->required();
   upload->add_option("SOURCE", source,
@@ -288,6 +289,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1.0, 7.0 * 86400.0));
   upload->add_flag("--keep-points", keep_points,
                    "send a .ply or .drc cloud as it is, without the 3 cm voxel grid (a cloud already on a grid)");
+  upload->add_flag("--replace", replace,
+                   "replace the tour of this name, which must be the environment's latest, with this content");
   AddBusFlags(upload, &flags);
 
   CLI::App* watch = app.add_subcommand("watch", "print each change report of an environment as it comes");
@@ -324,7 +327,7 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   return RunTool("smnet", flags.log_level, [&] {
-    if (upload->parsed()) return Upload(flags, environment, tour, source, processing_timeout_s, keep_points);
+    if (upload->parsed()) return Upload(flags, environment, tour, source, processing_timeout_s, keep_points, replace);
     if (watch->parsed()) return Watch(flags, environment, as_json, count);
     if (query->parsed()) {
       const std::optional<uint64_t> wanted = uid_option->count() > 0 ? std::optional<uint64_t>(uid) : std::nullopt;

@@ -93,6 +93,7 @@ void ReadOptions(const OptionsNode& node, TourUploaderOptions* options) {
   int64_t upload_id = 0;
   node.Get("upload_id", &upload_id);
   if (upload_id != 0) options->upload_id = static_cast<uint64_t>(upload_id);
+  node.Get("replace", &options->replace);
 }
 
 struct TourUploader::Impl {
@@ -114,11 +115,12 @@ struct TourUploader::Impl {
   }
 
   // Why a status of this tour's name means the server will not process this upload, or empty: it refuses
-  // this upload by its id, or (once committed) the tour holds other content, whichever upload sent it.
+  // this upload by its id, or (once committed) the tour holds other content, whichever upload sent it; a
+  // replacing upload waits for the server to supersede that content instead.
   std::string Refused(const proto::TourStatus& status) const {
     const std::string prefix = proto::RefusalPrefix(upload);
     if (status.reason.compare(0, prefix.size(), prefix) == 0) return status.reason.substr(prefix.size());
-    if (committed && IsCommitted(status.state) &&
+    if (committed && !options.replace && IsCommitted(status.state) &&
         (status.committed_checksum != commit.checksum || status.committed_points != commit.point_count)) {
       return Name() + " already exists with other content (it holds " + std::to_string(status.committed_points) +
              " points, checksum " + Crc32Text(status.committed_checksum) + "; this upload has " +
@@ -176,6 +178,7 @@ struct TourUploader::Impl {
     proto::TourChunk chunk = proto::EncodeChunk(options.environment, options.tour,
                                                 static_cast<uint32_t>(chunks.size()), points, options.chunking.encode);
     chunk.upload = upload;
+    chunk.replace = options.replace;
     chunk_writer.Write(chunk);
     progress.phase = UploadProgress::Phase::kUploading;
     progress.chunks_sent = static_cast<uint32_t>(chunks.size() + 1);
@@ -271,10 +274,11 @@ struct TourUploader::Impl {
   void TakeReports(std::chrono::milliseconds timeout) {
     for (proto::ChangeReport& report : report_reader.Take(timeout, 16)) {
       if (report.environment != options.environment) continue;
-      if (report.tour_b == options.tour) {
-        tour_report = std::move(report);
-      } else {
+      // A replaced tour's earlier report names other content (checksum 0: a report from before replacing).
+      if (report.tour_b != options.tour) {
         latest_other_tour = report.tour_b;
+      } else if (report.checksum_b == commit.checksum || report.checksum_b == 0) {
+        tour_report = std::move(report);
       }
     }
   }
@@ -293,6 +297,7 @@ struct TourUploader::Impl {
     commit.point_count = progress.points_sent;
     commit.checksum = proto::ChunksChecksum(chunks);
     commit.upload = upload;
+    commit.replace = options.replace;
     committed = true;
 
     UploadResult result;

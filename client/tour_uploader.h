@@ -59,6 +59,9 @@ struct TourUploaderOptions {
   // a random one. Give the same id to the same content (smnet upload hashes its cloud) so that running an
   // interrupted upload again continues it, where a new id would be refused while the first one is fresh.
   uint64_t upload_id = 0;
+  // Replace the done tour of this name, which must be its environment's latest (docs/protocol.md,
+  // "Replacing a tour"); without it, a name that holds other content is refused.
+  bool replace = false;
 
   // Throws OptionsError naming the field that is out of range or not a valid name.
   void Check() const;

@@ -27,14 +27,3 @@ smnet_add_library(smnet_common
   SOURCES ${SMNET_COMMON_SOURCES}
   LINKS ${SMNET_COMMON_LINKS}
   PRIVATE_LINKS ${SMNET_COMMON_PRIVATE_LINKS})
-
-# The same sources under AddressSanitizer, for the corruption tests (tests/common, label asan).
-if(SMNET_BUILD_TESTS AND SMNET_ASAN_TESTS)
-  list(TRANSFORM SMNET_COMMON_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
-  smnet_add_library(smnet_common_asan
-    SOURCES ${SMNET_COMMON_SOURCES}
-    LINKS ${SMNET_COMMON_LINKS}
-    PRIVATE_LINKS ${SMNET_COMMON_PRIVATE_LINKS})
-  target_compile_options(smnet_common_asan PUBLIC -fsanitize=address -fno-omit-frame-pointer)
-  target_link_options(smnet_common_asan PUBLIC -fsanitize=address)
-endif()

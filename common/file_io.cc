@@ -63,14 +63,25 @@ void AtomicFileWriter::Commit() {
   fd_ = -1;
   if (closed != 0) Fail("close", errno);
   if (std::rename(tmp_path_.c_str(), path_.c_str()) != 0) Fail("rename into place", errno);
-  // The rename is durable only once the directory entry is on disk.
-  std::string dir = std::filesystem::path(path_).parent_path().string();
+  SyncParentDirectory(path_);
+}
+
+void SyncParentDirectory(const std::string& path) {
+  std::string dir = std::filesystem::path(path).parent_path().string();
   if (dir.empty()) dir = ".";
   const int dir_fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dir_fd >= 0) {
     ::fsync(dir_fd);
     ::close(dir_fd);
   }
+}
+
+void RenameDurably(const std::string& from, const std::string& to) {
+  if (std::rename(from.c_str(), to.c_str()) != 0) {
+    throw InputError(from + ": cannot rename to " + to + ": " + std::strerror(errno));
+  }
+  SyncParentDirectory(to);
+  SyncParentDirectory(from);
 }
 
 void WriteFileAtomically(const std::string& path, const void* data, size_t size) {

@@ -31,6 +31,13 @@ class AtomicFileWriter {
   int fd_ = -1;
 };
 
+// Fsyncs the directory holding `path`, which makes a rename or creation of `path` durable.
+void SyncParentDirectory(const std::string& path);
+
+// Renames a file or directory (atomic within one file system) and makes the rename durable; throws
+// InputError naming both paths and the OS error.
+void RenameDurably(const std::string& from, const std::string& to);
+
 // Writes `size` bytes at `data` to `path` with an AtomicFileWriter.
 void WriteFileAtomically(const std::string& path, const void* data, size_t size);
 void WriteFileAtomically(const std::string& path, const std::string& bytes);

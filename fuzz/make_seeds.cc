@@ -112,6 +112,20 @@ int main(int argc, char** argv) {
         "encode: {position_bits: 11, speed: 10}\n"
         "chunking:\n  max_points_per_chunk: 500\n  encode: {position_bits: 12}\n"
         "voxel_grid: {voxel_size: 0.03}\n");
+  // Operation scripts of service_handlers_fuzzer: a chunk is {0, env, tour, upload, chunk, how}, a commit
+  // {2, env, tour, upload, how}, a tick {4, 0, 0, 0} and a restart {5, 0, 0, 0, 0}; env 0 is "home", tour 2
+  // "a" and 3 "b"; the service's three uploads have 2, 3 and 4 chunks.
+  const std::string tick = {4, 0, 0, 0}, restart = {5, 0, 0, 0, 0};
+  auto upload = [](char tour, char which, int chunks) {
+    std::string ops;
+    for (int i = 0; i < chunks; ++i) ops += std::string{0, 0, tour, which, static_cast<char>(i), 0};
+    return ops + std::string{2, 0, tour, which, 0};
+  };
+  Write(dir / "service_handlers_fuzzer" / "one_tour", upload(2, 0, 2) + tick);
+  Write(dir / "service_handlers_fuzzer" / "two_tours", upload(2, 1, 3) + tick + upload(3, 2, 4) + tick);
+  Write(dir / "service_handlers_fuzzer" / "other_content", upload(2, 0, 2) + upload(2, 1, 3) + tick);
+  Write(dir / "service_handlers_fuzzer" / "restart_mid_upload",
+        std::string{0, 0, 2, 2, 0, 0} + restart + upload(2, 2, 4) + tick + std::string{3, 0, 2, 0, 0, 0});
   std::cout << "seeds written under " << dir.string() << "\n";
   return 0;
 }

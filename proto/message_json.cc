@@ -48,6 +48,7 @@ std::string ChangeReportToJson(const ChangeReport& report, int indent) {
                  {"environment", report.environment},
                  {"tour_a", report.tour_a},
                  {"tour_b", report.tour_b},
+                 {"checksum_b", report.checksum_b},
                  {"aligned", report.aligned},
                  {"b_from_a", {{"yaw", report.b_from_a_yaw}, {"translation", Vector3ToJson(report.b_from_a_translation)}}},
                  {"stamp_ns", report.stamp_ns},
@@ -63,6 +64,10 @@ ChangeReport ChangeReportFromJson(const std::string& text, const std::string& so
   report.environment = reader.String(reader.Field(doc, "$", "environment"), "$.environment");
   report.tour_a = reader.String(reader.Field(doc, "$", "tour_a"), "$.tour_a");
   report.tour_b = reader.String(reader.Field(doc, "$", "tour_b"), "$.tour_b");
+  // Reports written before tours could be replaced read as checksum 0 (unknown).
+  if (doc.contains("checksum_b")) {
+    report.checksum_b = static_cast<uint32_t>(reader.Unsigned(doc["checksum_b"], "$.checksum_b"));
+  }
   report.aligned = reader.Bool(reader.Field(doc, "$", "aligned"), "$.aligned");
   const json& b_from_a = reader.Field(doc, "$", "b_from_a");
   report.b_from_a_yaw = reader.Number(reader.Field(b_from_a, "$.b_from_a", "yaw"), "$.b_from_a.yaw");

@@ -26,6 +26,8 @@ struct TourChunk {
   uint32_t crc32 = 0;
   // Id of the upload this chunk is part of (docs/protocol.md, "One name, one content").
   uint64_t upload = 0;
+  // The upload replaces the done tour of this name, which must be its environment's latest.
+  bool replace = false;
   std::vector<uint8_t> payload;
 };
 
@@ -37,8 +39,9 @@ struct TourCommit {
   uint64_t point_count = 0;
   // CRC-32 over the chunk payloads concatenated in index order (ChunksChecksum).
   uint32_t checksum = 0;
-  // Id of the upload, as its chunks'.
+  // Id of the upload, and whether it replaces the tour, as its chunks'.
   uint64_t upload = 0;
+  bool replace = false;
 };
 
 enum class TourState : uint8_t { kReceiving, kQueued, kDetecting, kMatching, kDone, kFailed, kBusy };
@@ -97,6 +100,8 @@ struct ChangeReport {
   std::string environment;
   std::string tour_a;
   std::string tour_b;
+  // The checksum of tour_b's committed content (TourCommit.checksum): a replaced tour's reports differ in it.
+  uint32_t checksum_b = 0;
   // Whether the transform from tour_a's frame to tour_b's could be estimated (identity when not).
   bool aligned = false;
   double b_from_a_yaw = 0.0;

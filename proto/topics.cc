@@ -163,6 +163,7 @@ void ToC(const TourChunk& in, smnet_proto_TourChunk* out, WriteScratch*) {
   out->index = in.index;
   out->crc32 = in.crc32;
   out->upload = in.upload;
+  out->replace = in.replace;
   PointSequence(const_cast<uint8_t*>(in.payload.data()), in.payload.size(), "TourChunk.payload", &out->payload);
 }
 
@@ -173,6 +174,7 @@ TourChunk FromC(const smnet_proto_TourChunk& in) {
   out.index = in.index;
   out.crc32 = in.crc32;
   out.upload = in.upload;
+  out.replace = in.replace;
   out.payload = FromSequence<uint8_t>(in.payload);
   return out;
 }
@@ -184,6 +186,7 @@ void ToC(const TourCommit& in, smnet_proto_TourCommit* out, WriteScratch*) {
   out->point_count = in.point_count;
   out->checksum = in.checksum;
   out->upload = in.upload;
+  out->replace = in.replace;
 }
 
 TourCommit FromC(const smnet_proto_TourCommit& in) {
@@ -194,6 +197,7 @@ TourCommit FromC(const smnet_proto_TourCommit& in) {
   out.point_count = in.point_count;
   out.checksum = in.checksum;
   out.upload = in.upload;
+  out.replace = in.replace;
   return out;
 }
 
@@ -232,6 +236,7 @@ void ToC(const ChangeReport& in, smnet_proto_ChangeReport* out, WriteScratch* sc
   CopyBounded(in.environment, "ChangeReport.environment", out->environment);
   CopyBounded(in.tour_a, "ChangeReport.tour_a", out->tour_a);
   CopyBounded(in.tour_b, "ChangeReport.tour_b", out->tour_b);
+  out->checksum_b = in.checksum_b;
   out->aligned = in.aligned;
   out->b_from_a_yaw = in.b_from_a_yaw;
   for (int i = 0; i < 3; ++i) out->b_from_a_translation[i] = in.b_from_a_translation[i];
@@ -248,6 +253,7 @@ ChangeReport FromC(const smnet_proto_ChangeReport& in) {
   out.environment = FromBounded(in.environment);
   out.tour_a = FromBounded(in.tour_a);
   out.tour_b = FromBounded(in.tour_b);
+  out.checksum_b = in.checksum_b;
   out.aligned = in.aligned;
   out.b_from_a_yaw = in.b_from_a_yaw;
   out.b_from_a_translation =

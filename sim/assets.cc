@@ -1082,7 +1082,9 @@ void CategoryCatalogOptions::Check() const {
     throw OptionsError("CategoryCatalogOptions.furniture_table: must name the mapping table when furniture_catalogs are given");
   }
   for (const auto& [name, fraction] : furniture_real_fraction) {
-    const bool known = std::any_of(categories.begin(), categories.end(), [&](const CategoryInfo& c) { return c.name == name; });
+    const std::string& class_name = name;  // a lambda cannot capture a structured binding in C++17
+    const bool known =
+        std::any_of(categories.begin(), categories.end(), [&](const CategoryInfo& c) { return c.name == class_name; });
     if (!known) throw OptionsError("CategoryCatalogOptions.furniture_real_fraction: '" + name + "' is not a class");
     if (!(fraction >= 0.0 && fraction <= 1.0)) {
       throw OptionsError("CategoryCatalogOptions.furniture_real_fraction." + name + " = " + std::to_string(fraction) +

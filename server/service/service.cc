@@ -71,6 +71,8 @@ struct Environment {
   // Done tours in order; the report of done_tours[k] is report k + 1 of `history`.
   std::vector<std::string> done_tours;
   ObjectHistory history;
+  // The largest uid of the environment's superseded tours: new objects get uids above it.
+  uint64_t uid_floor = 0;
 };
 
 std::string JoinIndices(const std::vector<uint32_t>& indices, size_t max_listed) {
@@ -215,6 +217,46 @@ struct Service::Impl {
     return {};
   }
 
+  // Replaces done tour `name` of `env` for `upload` (docs/protocol.md, "Replacing a tour"): the tour must be
+  // the environment's latest committed one (failed tours aside) with nothing queued after it. Its folder
+  // moves to superseded/, the identities and the reference are rebuilt from the tours before it, and `tour`
+  // starts empty; false, with a refusal of `upload`, when it cannot.
+  bool Supersede(const std::string& env_name, const std::string& name, Environment& env, Tour& tour, uint64_t upload,
+                 Pending& pending) {
+    std::string why;
+    if (tour.state != TourState::kDone) {
+      why = env_name + "/" + name + " is " + TourStateName(tour.state) + "; replace it once it is done";
+    } else if (!env.queue.empty()) {
+      why = env_name + "/" + env.queue.front() + " is queued after " + name + "; only the latest tour can be replaced";
+    } else {
+      for (const auto& [other, later] : env.tours) {
+        if (later.commit && later.state != TourState::kFailed && later.commit->order > tour.commit->order) {
+          why = env_name + "/" + other + " came after " + name +
+                "; only the latest tour can be replaced, so upload under a new tour name";
+          break;
+        }
+      }
+    }
+    if (why.empty()) {
+      try {
+        store.SupersedeTour(EnvId(env_name), TourId(name), tour.commit->order);
+      } catch (const Error& e) {
+        why = std::string("cannot replace the tour: ") + e.what();
+      }
+    }
+    if (!why.empty()) {
+      Refuse(env_name, name, tour, Refusal(upload, why), pending);
+      return false;
+    }
+    spdlog::warn("{}/{}: replaced by upload {}; tour {} of the environment moved to superseded/", env_name, name,
+                 proto::UploadIdText(upload), tour.commit->order);
+    const uint64_t max_uid = std::max(env.history.max_uid(), env.uid_floor);
+    tour = Tour{};
+    Replay(env_name, env);
+    env.uid_floor = max_uid;
+    return true;
+  }
+
   void Fail(const std::string& env, const std::string& name, Tour& tour, const std::string& reason, Pending& pending) {
     spdlog::warn("{}/{}: failed: {}", env, name, reason);
     try {
@@ -245,7 +287,11 @@ struct Service::Impl {
       refusal = "environment " + env + " holds " + std::to_string(found->second.tours.size()) +
                 " tours, its limit (limits.max_tours_per_environment)";
     }
-    if (refusal.empty()) return &environments[env].tours[name];
+    if (refusal.empty()) {
+      // An environment whose tours were all replaced before a restart still keeps its uids unique.
+      if (found == environments.end()) environments[env].uid_floor = store.SupersededMaxUid(EnvId(env));
+      return &environments[env].tours[name];
+    }
     spdlog::warn("{}/{}: refused: {}", env, name, refusal);
     Tour refused;
     refused.upload = upload;
@@ -259,6 +305,10 @@ struct Service::Impl {
   // until the missing ones arrive.
   void Commit(const std::string& env_name, const std::string& name, Environment& env, Tour& tour,
               const proto::TourCommit& commit, Pending& pending) {
+    if (commit.replace && tour.commit && tour.state != TourState::kFailed && commit.upload != tour.commit->commit.upload &&
+        !Supersede(env_name, name, env, tour, commit.upload, pending)) {
+      return;
+    }
     if (tour.state != TourState::kReceiving && tour.state != TourState::kBusy) {
       const proto::TourCommit* held = tour.commit ? &tour.commit->commit : nullptr;
       if (held != nullptr && (held->point_count != commit.point_count || held->checksum != commit.checksum ||
@@ -309,11 +359,14 @@ struct Service::Impl {
 
   // Whether `chunk` of a tour that exists is taken: not the rest of an upload that failed, nor one of
   // another upload while the tour is receiving (MayUpload), nor a chunk of a committed tour (a duplicate is
-  // idempotent; a chunk 0 of other content is refused at once, so that its client learns it early). Chunk 0
-  // of a failed tour restarts it clean.
+  // idempotent; a chunk 0 of other content is refused at once, so that its client learns it early), unless
+  // it asks to replace the tour (Supersede). Chunk 0 of a failed tour restarts it clean.
   bool TakesChunk(const std::string& env_name, const std::string& name, const proto::TourChunk& chunk, Tour& tour,
                   Pending& pending) {
     const uint32_t index = chunk.index;
+    if (tour.commit && tour.state != TourState::kFailed && chunk.replace && chunk.upload != tour.commit->commit.upload) {
+      return Supersede(env_name, name, environments.at(env_name), tour, chunk.upload, pending);
+    }
     if (tour.commit && tour.state != TourState::kFailed) {
       if (index == 0 && chunk.upload != tour.commit->commit.upload) {
         uint32_t held = 0;
@@ -419,7 +472,10 @@ struct Service::Impl {
       tour.upload = stored.commit ? std::optional<uint64_t>(stored.commit->commit.upload) : stored.upload;
       tour.last_heard = Clock::now();  // the owner of an upload in progress gets upload_idle_s to come back
       tour.has_detections = stored.has_detections;
-      if (stored.done) continue;  // applied below, in order
+      if (stored.done) {
+        tour.state = TourState::kDone;  // applied by Replay, in order
+        continue;
+      }
       // Chunk records of tours not done: their checksums and sizes, re-checked from the files.
       for (uint32_t index : stored.chunks) {
         try {
@@ -434,31 +490,44 @@ struct Service::Impl {
       tour.state = stored.commit ? TourState::kQueued : TourState::kReceiving;
     }
     for (auto& [env_name, env] : environments) {
-      std::vector<std::pair<int64_t, std::string>> ordered;
-      for (const auto& [name, tour] : env.tours) {
-        if (tour.commit && tour.state != TourState::kFailed) ordered.emplace_back(tour.commit->order, name);
-      }
-      std::sort(ordered.begin(), ordered.end());
-      const EnvId env_id(env_name);
-      for (const auto& [order, name] : ordered) {
-        Tour& tour = env.tours[name];
-        if (tour.state == TourState::kQueued) {
-          env.queue.push_back(name);
-          continue;
-        }
-        try {
-          ObjectMap map = store.ReadMap(env_id, TourId(name));
-          proto::ChangeReport report = store.ReadReport(env_id, TourId(name));
-          const Yaw3d b_from_a(report.b_from_a_yaw, report.b_from_a_translation);
-          Complete(env, name, std::move(map), std::move(report), b_from_a);
-        } catch (const Error& e) {
-          tour.state = TourState::kFailed;
-          tour.reason = std::string("stored result unreadable: ") + e.what();
-          spdlog::error("{}/{}: {}", env_name, name, tour.reason);
-        }
-      }
+      env.uid_floor = store.SupersededMaxUid(EnvId(env_name));
+      Replay(env_name, env);
       spdlog::info("{}: {} done tours, {} queued, {} known objects", env_name, env.done_tours.size(), env.queue.size(),
                    env.history.max_uid());
+    }
+  }
+
+  // Rebuilds the environment's identities and reference from its done tours' stored results, in order,
+  // and queues its committed tours that are not done.
+  void Replay(const std::string& env_name, Environment& env) {
+    env.history = ObjectHistory();
+    env.done_tours.clear();
+    env.latest_map.reset();
+    env.env_from_latest = Yaw3d();
+    env.latest_report.reset();
+    env.queue.clear();
+    std::vector<std::pair<int64_t, std::string>> ordered;
+    for (const auto& [name, tour] : env.tours) {
+      if (tour.commit && tour.state != TourState::kFailed) ordered.emplace_back(tour.commit->order, name);
+    }
+    std::sort(ordered.begin(), ordered.end());
+    const EnvId env_id(env_name);
+    for (const auto& [order, name] : ordered) {
+      Tour& tour = env.tours[name];
+      if (tour.state == TourState::kQueued) {
+        env.queue.push_back(name);
+        continue;
+      }
+      try {
+        ObjectMap map = store.ReadMap(env_id, TourId(name));
+        proto::ChangeReport report = store.ReadReport(env_id, TourId(name));
+        const Yaw3d b_from_a(report.b_from_a_yaw, report.b_from_a_translation);
+        Complete(env, name, std::move(map), std::move(report), b_from_a);
+      } catch (const Error& e) {
+        tour.state = TourState::kFailed;
+        tour.reason = std::string("stored result unreadable: ") + e.what();
+        spdlog::error("{}/{}: {}", env_name, name, tour.reason);
+      }
     }
   }
 
@@ -593,7 +662,7 @@ struct Service::Impl {
         std::lock_guard<std::mutex> guard(mutex);
         Environment& env = environments[env_name];
         previous = env.latest_map;
-        max_uid = env.history.max_uid();
+        max_uid = std::max(env.history.max_uid(), env.uid_floor);
         if (previous) previous_chunks = env.tours[previous->tour.str()].commit->commit.chunk_count;
       }
       // Both tours' clouds, read from their chunks, for the change step's alignment and evidence.
@@ -615,6 +684,10 @@ struct Service::Impl {
                                       max_uid, proto::NowNs());
       spdlog::info("{}/{}: change step in {:.2f} s", env_name, name,
                    std::chrono::duration<double>(Clock::now() - start).count());
+      {
+        std::lock_guard<std::mutex> guard(mutex);
+        matched.report.checksum_b = environments[env_name].tours[name].commit->commit.checksum;
+      }
       store.WriteResult(env_id, tour_id, matched.map, matched.report);
       std::lock_guard<std::mutex> guard(mutex);
       Environment& env = environments[env_name];

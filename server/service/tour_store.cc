@@ -142,6 +142,30 @@ void TourStore::RemoveTour(const EnvId& env, const TourId& tour) {
   if (error) throw InputError(TourDir(env, tour) + ": cannot remove: " + error.message());
 }
 
+void TourStore::SupersedeTour(const EnvId& env, const TourId& tour, int64_t order) {
+  const fs::path superseded = fs::path(data_dir_) / "envs" / env.str() / "superseded";
+  MakeDirectories(superseded);
+  RenameDurably(TourDir(env, tour), (superseded / (std::to_string(order) + "-" + tour.str())).string());
+}
+
+uint64_t TourStore::SupersededMaxUid(const EnvId& env) const {
+  const fs::path superseded = fs::path(data_dir_) / "envs" / env.str() / "superseded";
+  uint64_t max_uid = 0;
+  std::error_code error;
+  if (!fs::is_directory(superseded, error)) return 0;
+  for (const fs::directory_entry& entry : fs::directory_iterator(superseded, error)) {
+    const fs::path path = entry.path() / "report.json";
+    try {
+      for (const proto::ObjectChange& change : proto::ChangeReportFromJson(ReadFileToString(path.string()), path.string()).objects) {
+        max_uid = std::max(max_uid, change.uid);
+      }
+    } catch (const Error& e) {
+      spdlog::warn("{}", e.what());
+    }
+  }
+  return max_uid;
+}
+
 std::vector<StoredTour> TourStore::Scan() const {
   std::vector<StoredTour> tours;
   const fs::path envs = fs::path(data_dir_) / "envs";

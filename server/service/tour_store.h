@@ -8,6 +8,7 @@
 //   envs/<env>/tours/<tour>/map.json               the object map with identities (uids)
 //   envs/<env>/tours/<tour>/report.json            the change report; its presence marks the tour done
 //   envs/<env>/tours/<tour>/failed.json            why the tour failed (its chunks are deleted)
+//   envs/<env>/superseded/<order>-<tour>/          a done tour that an upload replaced, moved whole
 //
 // map.json is written before report.json, so a done tour always has both.
 #pragma once
@@ -68,6 +69,12 @@ class TourStore {
   void MarkFailed(const EnvId& env, const TourId& tour, const std::string& reason);
   // Deletes everything of the tour (a failed tour that is uploaded again starts clean).
   void RemoveTour(const EnvId& env, const TourId& tour);
+  // Moves a done tour whole to envs/<env>/superseded/<order>-<tour>/ in one durable rename, so that after a
+  // kill -9 the tour is either still in place or gone from tours/; its report stays there for the record.
+  void SupersedeTour(const EnvId& env, const TourId& tour, int64_t order);
+  // The largest object uid in the reports of the environment's superseded tours (0 when none), so that uids
+  // they gave out are never given to other objects.
+  uint64_t SupersededMaxUid(const EnvId& env) const;
 
   // Every tour on disk, by environment then tour name. Leftover temporary files of interrupted writes are
   // deleted; folders whose names are not valid ids are skipped with a warning.

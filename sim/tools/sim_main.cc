@@ -365,8 +365,9 @@ int Assets(const AssetsArgs& args) {
     std::map<std::string, Summary> triangles, milliseconds;
     const auto start = std::chrono::steady_clock::now();
     for (const auto& [rank, entry] : used) {
+      const std::string& catalog_name = entry->catalog;  // a lambda cannot capture a structured binding in C++17
       const FurnitureCatalog& catalog = **std::find_if(catalogs.begin(), catalogs.end(), [&](const auto& c) {
-        return c->file_name() == entry->catalog;
+        return c->file_name() == catalog_name;
       });
       const auto t0 = std::chrono::steady_clock::now();
       try {

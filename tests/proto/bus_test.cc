@@ -68,7 +68,11 @@ TEST_F(BusTest, TourChunkRoundTrips) {
   chunk.index = 7;
   chunk.payload = {1, 2, 3, 250, 0, 9};
   chunk.crc32 = Crc32(chunk.payload.data(), chunk.payload.size());
+  chunk.upload = 0xFEDCBA9876543210ull;
+  chunk.replace = true;
   const TourChunk got = RoundTrip(bus_, chunk);
+  EXPECT_EQ(got.upload, chunk.upload);
+  EXPECT_TRUE(got.replace);
   EXPECT_EQ(got.environment, chunk.environment);
   EXPECT_EQ(got.tour, chunk.tour);
   EXPECT_EQ(got.index, 7u);
@@ -83,7 +87,11 @@ TEST_F(BusTest, TourCommitRoundTrips) {
   commit.chunk_count = 12;
   commit.point_count = 5'000'000'000ull;
   commit.checksum = 0xDEADBEEF;
+  commit.upload = 42;
+  commit.replace = true;
   const TourCommit got = RoundTrip(bus_, commit);
+  EXPECT_EQ(got.upload, 42u);
+  EXPECT_TRUE(got.replace);
   EXPECT_EQ(got.environment, commit.environment);
   EXPECT_EQ(got.tour, commit.tour);
   EXPECT_EQ(got.chunk_count, 12u);
@@ -117,6 +125,7 @@ TEST_F(BusTest, ChangeReportRoundTrips) {
   report.environment = env_;
   report.tour_a = "monday";
   report.tour_b = "tuesday";
+  report.checksum_b = 0xCAFEF00D;
   report.aligned = true;
   report.b_from_a_yaw = 0.3;
   report.b_from_a_translation = Eigen::Vector3d(1.0, -2.0, 0.01);
@@ -138,6 +147,7 @@ TEST_F(BusTest, ChangeReportRoundTrips) {
   EXPECT_EQ(got.environment, report.environment);
   EXPECT_EQ(got.tour_a, "monday");
   EXPECT_EQ(got.tour_b, "tuesday");
+  EXPECT_EQ(got.checksum_b, 0xCAFEF00Du);
   EXPECT_TRUE(got.aligned);
   EXPECT_EQ(got.b_from_a_yaw, 0.3);
   EXPECT_EQ(got.b_from_a_translation, report.b_from_a_translation);

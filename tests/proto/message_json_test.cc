@@ -13,6 +13,7 @@ ChangeReport SampleReport() {
   report.environment = "lab";
   report.tour_a = "a";
   report.tour_b = "b";
+  report.checksum_b = 0x89ABCDEF;
   report.aligned = true;
   report.b_from_a_yaw = 0.5;
   report.b_from_a_translation = {1, 2, 3};

@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -350,6 +351,45 @@ TEST_F(ServerProcessTest, ATourNameKeepsOneContentWhateverOtherClientsUpload) {
   EXPECT_EQ(again_same.state, proto::TourState::kDone) << again_same.reason;
   ASSERT_TRUE(again_same.report.has_value());
   EXPECT_EQ(again_same.report->tour_b, "a");
+  EXPECT_EQ(server.Kill(SIGTERM), 0);
+}
+
+// Each object's (label, state) of a report, sorted: two reports of the same clouds agree on it.
+std::vector<std::pair<std::string, ObjectState>> LabelStates(const proto::ChangeReport& report) {
+  std::vector<std::pair<std::string, ObjectState>> states;
+  for (const proto::ObjectChange& change : report.objects) states.emplace_back(change.label, change.state);
+  std::sort(states.begin(), states.end());
+  return states;
+}
+
+TEST_F(ServerProcessTest, AReplacedTourIsReportedAsIfItsFirstContentHadNeverCome) {
+  ServerProcess server(config_, (dir_ / "data").string());
+  Client client;
+  ASSERT_TRUE(client.WaitForServer(seconds(60)));
+  // home: a, then b uploaded with a's cloud by mistake, then b replaced by its own cloud; clean: a, then b.
+  ASSERT_EQ(UploadAs("home", "a", episode_->a.cloud).state, proto::TourState::kDone);
+  ASSERT_EQ(UploadAs("home", "b", episode_->a.cloud).state, proto::TourState::kDone);
+  proto::Bus bus(Client::Options());
+  client::TourUploaderOptions options = UploaderOptions("home", "b", 0);
+  options.replace = true;
+  client::TourUploader replacing(bus, options);
+  replacing.AddPoints(episode_->b.cloud);
+  const client::UploadResult replaced = replacing.Finish();
+  ASSERT_EQ(replaced.state, proto::TourState::kDone) << replaced.reason;
+  ASSERT_TRUE(replaced.report.has_value());
+  EXPECT_EQ(replaced.report->tour_a, "a");
+  ASSERT_EQ(UploadAs("clean", "a", episode_->a.cloud).state, proto::TourState::kDone);
+  const client::UploadResult clean = UploadAs("clean", "b", episode_->b.cloud);
+  ASSERT_TRUE(clean.report.has_value());
+  EXPECT_EQ(LabelStates(*replaced.report), LabelStates(*clean.report));
+  // a is no longer the latest tour of home, so it cannot be replaced.
+  client::TourUploaderOptions replace_a = UploaderOptions("home", "a", 0);
+  replace_a.replace = true;
+  client::TourUploader refused(bus, replace_a);
+  refused.AddPoints(episode_->b.cloud);
+  const client::UploadResult refusal = refused.Finish();
+  EXPECT_EQ(refusal.state, proto::TourState::kFailed);
+  EXPECT_THAT(refusal.reason, ::testing::HasSubstr("home/b came after a"));
   EXPECT_EQ(server.Kill(SIGTERM), 0);
 }
 

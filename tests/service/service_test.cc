@@ -435,6 +435,73 @@ TEST_F(ServiceTest, ATourNameHoldsOneContentAndOtherContentIsRefused) {
   EXPECT_EQ(last_stages_->calls, 1);
 }
 
+proto::EncodedTour AsReplacing(proto::EncodedTour tour) {
+  for (proto::TourChunk& chunk : tour.chunks) chunk.replace = true;
+  tour.commit.replace = true;
+  return tour;
+}
+
+TEST_F(ServiceTest, AReplacingUploadSupersedesTheLatestTourAndOnlyIt) {
+  auto service = Start();
+  // Tour a, then a wrong b (a's objects and a stray object 7 in b's frame), then b replaced by its right content.
+  std::map<int, Eigen::Vector3d> wrong_centres = CentresA();
+  wrong_centres[7] = {2, -2, 0.25};
+  Upload(*service, Encode("lab", "a", RoomCloud(CentresA(), Yaw3d(), 1)));
+  Upload(*service, Encode("lab", "b", RoomCloud(wrong_centres, BFromWorld(), 3)));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  ASSERT_EQ(outbox_.reports().size(), 2u);
+  ASSERT_EQ(ByUid(outbox_.reports()[1]).count(6), 1u);  // the stray object's uid
+  const proto::EncodedTour right = Encode("lab", "b", RoomCloud(CentresB(), BFromWorld(), 2));
+
+  // Without asking, other content is refused; asking replaces b, and a is what it is compared with.
+  Upload(*service, right);
+  EXPECT_THAT(outbox_.Latest("lab", "b").reason, HasSubstr("already exists with other content"));
+  Upload(*service, AsReplacing(right));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  const proto::TourStatus status = outbox_.Latest("lab", "b");
+  ASSERT_EQ(status.state, proto::TourState::kDone) << status.reason;
+  EXPECT_EQ(status.committed_checksum, right.commit.checksum);
+  ASSERT_EQ(outbox_.reports().size(), 3u);
+  const proto::ChangeReport replaced = outbox_.reports()[2];
+  EXPECT_EQ(replaced.tour_a, "a");
+  const auto changes = ByUid(replaced);
+  ASSERT_EQ(changes.size(), 6u);
+  for (uint64_t uid : {1, 2, 3}) EXPECT_EQ(changes.at(uid).state, ObjectState::kUnchanged) << uid;
+  EXPECT_EQ(changes.at(4).state, ObjectState::kMoved);
+  EXPECT_EQ(changes.at(5).state, ObjectState::kRemoved);
+  // Object 6 of the clean run: uid 6 went to the superseded tour's stray object, so it is 7.
+  EXPECT_EQ(changes.count(6), 0u);
+  ASSERT_EQ(changes.count(7), 1u);
+  EXPECT_EQ(changes.at(7).state, ObjectState::kAdded);
+  EXPECT_TRUE(fs::exists(dir_ / "envs/lab/superseded/2-b/report.json"));
+
+  // The same replacing upload again is a repeat; a, no longer the latest tour, cannot be replaced.
+  Upload(*service, AsReplacing(right));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  EXPECT_EQ(outbox_.reports().size(), 3u);
+  Upload(*service, AsReplacing(Encode("lab", "a", RoomCloud(CentresB(), Yaw3d(), 4))));
+  EXPECT_THAT(outbox_.Latest("lab", "a").reason, HasSubstr("lab/b came after a; only the latest tour can be replaced"));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  EXPECT_EQ(outbox_.reports().size(), 3u);
+
+  // After a restart the environment is a then the new b, and the next new object gets uid 8.
+  service.reset();
+  service = Start();
+  const std::vector<proto::ChangeReport> latest = service->LatestReports();
+  ASSERT_EQ(latest.size(), 1u);
+  EXPECT_EQ(ByUid(latest[0]).size(), 6u);
+  EXPECT_EQ(latest[0].tour_b, "b");
+  std::map<int, Eigen::Vector3d> c_centres = CentresB();
+  c_centres[8] = {-4, 4, 0.25};
+  Upload(*service, Encode("lab", "c", RoomCloud(c_centres, BFromWorld(), 5)));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  ASSERT_EQ(outbox_.Latest("lab", "c").state, proto::TourState::kDone) << outbox_.Latest("lab", "c").reason;
+  const auto next = ByUid(outbox_.reports().back());
+  EXPECT_EQ(next.at(7).state, ObjectState::kUnchanged);
+  ASSERT_EQ(next.count(8), 1u);
+  EXPECT_EQ(next.at(8).state, ObjectState::kAdded);
+}
+
 TEST_F(ServiceTest, TwoUploadsOfOneNameAtOnceKeepTheFirstWhole) {
   auto service = Start();
   const proto::EncodedTour first = AsUpload(Encode("lab", "a", ObjectsCloud(CentresA(), Yaw3d(), 1)), 1);
