@@ -488,6 +488,11 @@ struct Service::Impl {
         }
       }
       tour.state = stored.commit ? TourState::kQueued : TourState::kReceiving;
+      // Detection keeps no partial results, so its progress starts again from 0: the status says why.
+      if (stored.commit) {
+        tour.reason = stored.has_detections ? "queued again after a server restart; its detections were kept"
+                                            : "queued again after a server restart; detection starts over";
+      }
     }
     for (auto& [env_name, env] : environments) {
       env.uid_floor = store.SupersededMaxUid(EnvId(env_name));

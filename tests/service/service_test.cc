@@ -763,7 +763,15 @@ TEST_F(ServiceTest, StopAbandonsDetectionAndTheNextStartFinishesIt) {
   detect_steps_ = 1;
   auto service = Start();
   ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  // Its progress started again from 0, and its statuses said why until it was done.
+  bool restart_said = false;
+  for (const proto::TourStatus& status : outbox_.statuses()) {
+    restart_said |= status.state == proto::TourState::kDetecting &&
+                    status.reason.find("detection starts over") != std::string::npos;
+  }
+  EXPECT_TRUE(restart_said);
   EXPECT_EQ(outbox_.Latest("lab", "a").state, proto::TourState::kDone);
+  EXPECT_EQ(outbox_.Latest("lab", "a").reason, "");
   EXPECT_EQ(outbox_.reports().back().objects.size(), 5u);
 }
 
