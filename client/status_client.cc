@@ -40,15 +40,20 @@ ServerSnapshot ReadServerSnapshot(proto::Bus& bus, const StatusReadOptions& opti
     for (proto::ServerHealth& health : samples) servers[health.server_id] = std::move(health);
     return !samples.empty();
   };
+  // Takes the statuses that came; true when one is of a tour not seen before.
   const auto take_statuses = [&](std::chrono::milliseconds timeout) {
-    std::vector<proto::TourStatus> samples = status_reader.Take(timeout, 256);
-    for (proto::TourStatus& status : samples) tours[{status.environment, status.tour}] = std::move(status);
-    return !samples.empty();
+    bool new_tour = false;
+    for (proto::TourStatus& status : status_reader.Take(timeout, 256)) {
+      auto [it, inserted] = tours.insert_or_assign({status.environment, status.tour}, std::move(status));
+      new_tour |= inserted;
+    }
+    return new_tour;
   };
   if (!take_health(Milliseconds(options.server_timeout_s))) throw NoServerError(bus.options(), options.server_timeout_s);
   // The server's status writer may match a moment after its health writer.
   status_reader.WaitForWriters(1, Milliseconds(options.server_timeout_s));
-  // Health samples come periodically, so only statuses extend the reading, and never past the timeout.
+  // Health samples come periodically, so only statuses of new tours extend the reading, never past the
+  // timeout: a server busy with uploads updates its tours' statuses several times a second.
   const Clock::time_point give_up = Clock::now() + Milliseconds(options.server_timeout_s);
   Clock::time_point quiet_end = Clock::now() + Milliseconds(options.settle_s);
   while (Clock::now() < std::min(quiet_end, give_up)) {

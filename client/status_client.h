@@ -13,7 +13,8 @@ namespace smnet::client {
 struct StatusReadOptions {
   // How long to wait for a server's health sample, seconds.
   double server_timeout_s = 10.0;
-  // After the first health sample, samples are taken until none has come for this long, seconds.
+  // After the first health sample, samples are taken until no status of a tour not seen yet has come for
+  // this long, seconds; updates of known tours (a busy server sends them all the time) do not extend it.
   double settle_s = 0.5;
 
   // Throws OptionsError naming the field that is out of range.

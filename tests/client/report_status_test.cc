@@ -1,8 +1,10 @@
 // ReportSubscriber, FetchLatestReport and ReadServerSnapshot against the fake server: the latest report
 // on join, the environment filter, later reports, health and tour statuses, and no server.
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
+#include <thread>
 #include <vector>
 
 #include <gmock/gmock.h>
@@ -108,6 +110,37 @@ TEST_F(ReportStatusTest, SnapshotHoldsHealthAndEveryTour) {
   EXPECT_EQ(snapshot.tours[0].state, proto::TourState::kFailed);
   EXPECT_EQ(snapshot.tours[1].tour, "b");
   EXPECT_EQ(snapshot.tours[2].environment, lab_);
+}
+
+TEST_F(ReportStatusTest, ASnapshotDoesNotWaitForABusyServerToFallQuiet) {
+  proto::ServerHealth health;
+  health.server_id = "busy";
+  health.stamp_ns = proto::NowNs();
+  server_.Health(health);
+  // One tour's status updated every 20 ms, as a server receiving an upload sends them, for 5 s.
+  std::atomic<bool> stop{false};
+  std::thread updates([&] {
+    proto::TourStatus status;
+    status.environment = home_;
+    status.tour = "uploading";
+    for (int i = 0; i < 250 && !stop; ++i) {
+      status.chunks_received = static_cast<uint32_t>(i);
+      server_.Status(status);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  StatusReadOptions options;
+  options.server_timeout_s = 5.0;
+  options.settle_s = 0.3;
+  const auto start = std::chrono::steady_clock::now();
+  const ServerSnapshot snapshot = ReadServerSnapshot(client_bus_, options);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  stop = true;
+  updates.join();
+  ASSERT_EQ(snapshot.tours.size(), 1u);
+  EXPECT_EQ(snapshot.tours[0].tour, "uploading");
+  // Before, it read until the 5 s timeout.
+  EXPECT_LT(seconds, 2.5);
 }
 
 TEST(ReportStatusNoServerTest, EachNamesTheDomain) {
