@@ -14,9 +14,10 @@ set(SMNET_WARNING_FLAGS -Wall -Wextra)
 
 option(SMNET_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SMNET_BUILD_BENCH "Build the Google Benchmark programs in bench/" ON)
-# Sanitized builds (scripts/sanitize.sh): "address,undefined" runs the unit suite and, with SMNET_FUZZ,
-# the libFuzzer targets under ASan + UBSan; "thread" runs the service and client suites under TSan. -O1 -g1
-# keeps stacks readable at a third of a debug build's run time.
+# Sanitized builds: "address,undefined" runs the unit suite under ASan + UBSan and "thread" the service and
+# client suites under TSan (scripts/sanitize.sh); SMNET_FUZZ adds the libFuzzer targets to an
+# "address,undefined" clang build (scripts/fuzz.sh). -O1 -g1 keeps stacks readable at a third of a debug
+# build's run time.
 set(SMNET_SANITIZE "" CACHE STRING "Build everything under these sanitizers: address,undefined or thread")
 option(SMNET_FUZZ "Also build the libFuzzer targets of fuzz/ (clang; needs SMNET_SANITIZE=address,undefined)" OFF)
 if(SMNET_SANITIZE)

@@ -1,6 +1,5 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets (fuzz/, clang, ASan + UBSan) in build-asan/ (shared with
-# scripts/sanitize.sh address) and runs each for RUNS
+# Builds the libFuzzer targets (fuzz/, clang, ASan + UBSan) in build-fuzz/ and runs each for RUNS
 # executions (default 1,000,000) from a copy of its committed seed corpus, with a fixed seed; inputs that
 # crash are kept in runs/fuzz/<target>/ and make the script fail. CI runs it with a short count.
 # Usage: scripts/fuzz.sh [RUNS] [TARGET...]
@@ -10,8 +9,9 @@ runs=${1:-1000000}
 shift || true
 targets=("$@")
 [[ ${#targets[@]} -gt 0 ]] || targets=(draco_frame_fuzzer ply_fuzzer json_fuzzer yaml_options_fuzzer service_handlers_fuzzer)
-build=build-asan
-bash scripts/configure-sanitized.sh "$build" -DSMNET_SANITIZE=address,undefined -DSMNET_FUZZ=ON
+build=build-fuzz
+CC=clang CXX=clang++ bash scripts/configure-sanitized.sh "$build" -DSMNET_SANITIZE=address,undefined -DSMNET_FUZZ=ON \
+  -DSMNET_BUILD_TESTS=OFF
 cmake --build "$build" --parallel "$(nproc)" --target "${targets[@]}"
 status=0
 for target in "${targets[@]}"; do

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The test suites under sanitizers, each in its own clang build folder:
-#   address  ASan + UBSan (build-asan/, shared with scripts/fuzz.sh): builds everything, runs the unit suite
+# The test suites under sanitizers, each in its own gcc build folder:
+#   address  ASan + UBSan (build-asan/): builds everything, runs the unit suite
 #   thread   TSan (build-tsan/): builds the service and client suites and runs them
 # A sanitizer report fails the test that printed it, so the script exits non-zero on any report.
 # Usage: scripts/sanitize.sh address|thread [CTEST ARGS...]
@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 mode=${1:?usage: scripts/sanitize.sh address|thread}
 shift
 case $mode in
-  address) build=build-asan; options=(-DSMNET_SANITIZE=address,undefined -DSMNET_FUZZ=ON) ;;
+  address) build=build-asan; options=(-DSMNET_SANITIZE=address,undefined) ;;
   thread) build=build-tsan; options=(-DSMNET_SANITIZE=thread) ;;
   *) echo "sanitize: unknown mode '$mode' (address or thread)" >&2; exit 2 ;;
 esac

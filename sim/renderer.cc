@@ -184,7 +184,7 @@ RgbdFrame EmbreeRenderer::Render(const PinholeCamera& camera, const Rigid3d& wor
     rtcInitIntersectContext(&context);
     context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
     RTCRayHit16 packet;
-    int valid[16];
+    alignas(64) int valid[16];  // Embree reads the mask with aligned 64-byte loads
     for (int ty = rows.begin(); ty != rows.end(); ++ty) {
       for (int tx = 0; tx < tiles_x; ++tx) {
         for (int k = 0; k < 16; ++k) {
