@@ -3,7 +3,7 @@
 #   address  ASan + UBSan (build-asan/): builds everything, runs the unit suite
 #   thread   TSan (build-tsan/): builds the service and client suites and runs them
 # A sanitizer report fails the test that printed it, so the script exits non-zero on any report.
-# Usage: scripts/sanitize.sh address|thread [CTEST ARGS...]
+# Usage: scripts/sanitize.sh address|thread [CTEST ARGS (address) or GTEST ARGS (thread)...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mode=${1:?usage: scripts/sanitize.sh address|thread}
@@ -17,12 +17,19 @@ bash scripts/configure-sanitized.sh "$build" "${options[@]}"
 # Leaks are not reported: LibTorch and Cyclone DDS keep process-lifetime allocations by design.
 export ASAN_OPTIONS=detect_leaks=0:abort_on_error=0:detect_stack_use_after_return=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-export TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0
+export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0:suppressions=$PWD/tests/tsan.supp"
 if [[ $mode == address ]]; then
   cmake --build "$build" --parallel "$(nproc)"
-  labels=(-L unit)
+  ctest --test-dir "$build" -L unit --output-on-failure --parallel "$(nproc)" --timeout 1500 "$@"
 else
-  cmake --build "$build" --parallel "$(nproc)" --target smnet_service_test smnet_client_test
-  labels=(-L '^(service|client)$')
+  # Each suite runs whole in one process, so that its tests' threads (workers, DDS) overlap as in use.
+  suites=(smnet_service_test smnet_client_test)
+  cmake --build "$build" --parallel "$(nproc)" --target "${suites[@]}"
+  status=0
+  for suite in "${suites[@]}"; do
+    "$build/bin/$suite" --gtest_brief=1 "$@" > "$build/$suite.log" 2>&1 || status=1
+    echo "sanitize thread: $suite: $(grep -cE 'WARNING: ThreadSanitizer' "$build/$suite.log") reports; $(grep -E '^\[  (PASSED|FAILED)' "$build/$suite.log" | tr '\n' ' ')"
+  done
+  [[ $status == 0 ]] || grep -m 3 -A 12 -E "WARNING: ThreadSanitizer|Failure" "$build"/*.log
+  exit "$status"
 fi
-ctest --test-dir "$build" "${labels[@]}" --output-on-failure --parallel "$(nproc)" --timeout 1500 "$@"

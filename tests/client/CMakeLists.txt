@@ -10,7 +10,6 @@ smnet_add_test(smnet_client_test
     rgbd_frame_test.cc
     tour_source_test.cc
     tour_uploader_test.cc
-  LINKS smnet_client smnet_testing
-  LABELS unit client)
+  LINKS smnet_client smnet_testing)
 target_compile_definitions(smnet_client_test PRIVATE SMNET_CLI="$<TARGET_FILE:smnet>")
 add_dependencies(smnet_client_test smnet)

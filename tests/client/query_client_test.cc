@@ -47,8 +47,11 @@ class QueryClientTest : public ::testing::Test {
 };
 
 TEST_F(QueryClientTest, ConcurrentQueriesGetTheirOwnReplies) {
+  // The fake server's thread records queries while this one reads them (the client may send one again).
+  std::mutex mutex;
   std::vector<proto::ObjectQuery> held;
   FakeServer server(server_bus_, FakeServerBehaviour(), [&](FakeServer& fake, const proto::ObjectQuery& query) {
+    std::lock_guard<std::mutex> guard(mutex);
     held.push_back(query);
     if (held.size() < 2) return;
     // Another client's reply with the same correlation id comes first, then the replies in reverse order.
@@ -71,13 +74,16 @@ TEST_F(QueryClientTest, ConcurrentQueriesGetTheirOwnReplies) {
   EXPECT_EQ(bed_reply.objects[0].label, "bed");
   EXPECT_EQ(chair_reply.client, client.client_id());
   EXPECT_LT(chair_reply.correlation_id, bed_reply.correlation_id);
+  std::lock_guard<std::mutex> guard(mutex);
   EXPECT_EQ(held[0].environment, env_);
   EXPECT_EQ(held[0].kind, proto::QueryKind::kLabel);
 }
 
 TEST_F(QueryClientTest, SendsAQueryAgainWhenItsReplyIsLost) {
+  std::mutex mutex;
   std::vector<proto::ObjectQuery> seen;
   FakeServer server(server_bus_, FakeServerBehaviour(), [&](FakeServer& fake, const proto::ObjectQuery& query) {
+    std::lock_guard<std::mutex> guard(mutex);
     seen.push_back(query);
     if (seen.size() > 1) fake.Reply(Answer(query));
   });
@@ -87,6 +93,7 @@ TEST_F(QueryClientTest, SendsAQueryAgainWhenItsReplyIsLost) {
   const proto::ObjectQueryReply reply = client.Query(UidQuery(env_, 17), milliseconds(3000));
   ASSERT_TRUE(reply.ok);
   EXPECT_EQ(reply.objects[0].uid, 17u);
+  std::lock_guard<std::mutex> guard(mutex);
   ASSERT_GE(seen.size(), 2u);
   EXPECT_EQ(seen[0].correlation_id, seen[1].correlation_id);
   EXPECT_EQ(seen[0].kind, proto::QueryKind::kUid);

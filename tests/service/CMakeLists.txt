@@ -1,7 +1,6 @@
 smnet_add_test(smnet_service_test
   SOURCES object_history_test.cc service_test.cc
-  LINKS smnet_service smnet_testing
-  LABELS unit service)
+  LINKS smnet_service smnet_testing)
 
 # smnet-server as its own process with the shipped models, driven over loopback DDS. Its episode (small,
 # procedural) agreed with the ground truth on 14 of 40 objects (0.35) with models/detector-homes-2026.pt and
