@@ -73,7 +73,15 @@ struct Environment {
   ObjectHistory history;
   // The largest uid of the environment's superseded tours: new objects get uids above it.
   uint64_t uid_floor = 0;
+
+  // The largest uid given out so far, superseded tours included.
+  uint64_t max_uid() const { return std::max(history.max_uid(), uid_floor); }
 };
+
+// Whether a chunk or commit of `upload` asks to replace `tour`, a committed tour of another upload.
+bool AsksToReplace(const Tour& tour, bool replace, uint64_t upload) {
+  return replace && tour.commit && tour.state != TourState::kFailed && upload != tour.commit->commit.upload;
+}
 
 std::string JoinIndices(const std::vector<uint32_t>& indices, size_t max_listed) {
   std::ostringstream out;
@@ -250,7 +258,7 @@ struct Service::Impl {
     }
     spdlog::warn("{}/{}: replaced by upload {}; tour {} of the environment moved to superseded/", env_name, name,
                  proto::UploadIdText(upload), tour.commit->order);
-    const uint64_t max_uid = std::max(env.history.max_uid(), env.uid_floor);
+    const uint64_t max_uid = env.max_uid();
     tour = Tour{};
     Replay(env_name, env);
     env.uid_floor = max_uid;
@@ -305,8 +313,7 @@ struct Service::Impl {
   // until the missing ones arrive.
   void Commit(const std::string& env_name, const std::string& name, Environment& env, Tour& tour,
               const proto::TourCommit& commit, Pending& pending) {
-    if (commit.replace && tour.commit && tour.state != TourState::kFailed && commit.upload != tour.commit->commit.upload &&
-        !Supersede(env_name, name, env, tour, commit.upload, pending)) {
+    if (AsksToReplace(tour, commit.replace, commit.upload) && !Supersede(env_name, name, env, tour, commit.upload, pending)) {
       return;
     }
     if (tour.state != TourState::kReceiving && tour.state != TourState::kBusy) {
@@ -364,7 +371,7 @@ struct Service::Impl {
   bool TakesChunk(const std::string& env_name, const std::string& name, const proto::TourChunk& chunk, Tour& tour,
                   Pending& pending) {
     const uint32_t index = chunk.index;
-    if (tour.commit && tour.state != TourState::kFailed && chunk.replace && chunk.upload != tour.commit->commit.upload) {
+    if (AsksToReplace(tour, chunk.replace, chunk.upload)) {
       return Supersede(env_name, name, environments.at(env_name), tour, chunk.upload, pending);
     }
     if (tour.commit && tour.state != TourState::kFailed) {
@@ -624,12 +631,13 @@ struct Service::Impl {
     Pending pending;
     try {
       bool has_detections;
-      uint32_t chunk_count;
+      uint32_t chunk_count, checksum;
       {
         std::lock_guard<std::mutex> guard(mutex);
         const Tour& tour = environments[env_name].tours[name];
         has_detections = tour.has_detections;
         chunk_count = tour.commit->commit.chunk_count;
+        checksum = tour.commit->commit.checksum;
       }
       ObjectMap detections;
       std::optional<PointCloud> cloud;
@@ -667,7 +675,7 @@ struct Service::Impl {
         std::lock_guard<std::mutex> guard(mutex);
         Environment& env = environments[env_name];
         previous = env.latest_map;
-        max_uid = std::max(env.history.max_uid(), env.uid_floor);
+        max_uid = env.max_uid();
         if (previous) previous_chunks = env.tours[previous->tour.str()].commit->commit.chunk_count;
       }
       // Both tours' clouds, read from their chunks, for the change step's alignment and evidence.
@@ -689,10 +697,7 @@ struct Service::Impl {
                                       max_uid, proto::NowNs());
       spdlog::info("{}/{}: change step in {:.2f} s", env_name, name,
                    std::chrono::duration<double>(Clock::now() - start).count());
-      {
-        std::lock_guard<std::mutex> guard(mutex);
-        matched.report.checksum_b = environments[env_name].tours[name].commit->commit.checksum;
-      }
+      matched.report.checksum_b = checksum;
       store.WriteResult(env_id, tour_id, matched.map, matched.report);
       std::lock_guard<std::mutex> guard(mutex);
       Environment& env = environments[env_name];
