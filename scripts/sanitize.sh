@@ -20,7 +20,15 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0:suppressions=$PWD/tests/tsan.supp"
 if [[ $mode == address ]]; then
   cmake --build "$build" --parallel "$(nproc)"
-  ctest --test-dir "$build" -L unit --output-on-failure --parallel "$(nproc)" --timeout 1500 "$@"
+  status=0
+  ctest --test-dir "$build" -L unit --output-on-failure --parallel "$(nproc)" --timeout 1500 "$@" \
+    > "$build/ctest.log" 2>&1 || status=1
+  # One line that names what failed, because the full log is long.
+  echo "sanitize address: $(grep -cE 'ERROR: AddressSanitizer|runtime error:' "$build/ctest.log") reports;" \
+    "$(grep -E 'tests passed|tests failed' "$build/ctest.log" | tail -1);" \
+    "failed: $(grep -E '^\s+[0-9]+ - ' "$build/ctest.log" | awk '{print $3}' | tr '\n' ' ')"
+  [[ $status == 0 ]] || grep -m 3 -B 2 -A 12 -E "ERROR: AddressSanitizer|runtime error:|Failure" "$build/ctest.log"
+  exit "$status"
 else
   # Each suite runs whole in one process, so that its tests' threads (workers, DDS) overlap as in use.
   suites=(smnet_service_test smnet_client_test)

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -50,11 +51,36 @@ PointCloud RoomCloud(const std::map<int, Eigen::Vector3d>& centres, const Yaw3d&
   return cloud;
 }
 
+// Makes the first `count` callers of Meet wait (up to 20 s) until all of them have come, so that a test of
+// concurrent detection does not depend on how fast the machine uploads; later callers do not wait.
+class Rendezvous {
+ public:
+  explicit Rendezvous(int count) : count_(count) {}
+  void Meet() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (met_) return;
+    if (++arrived_ >= count_) {
+      met_ = true;
+      cv_.notify_all();
+      return;
+    }
+    cv_.wait_for(lock, std::chrono::seconds(20), [this] { return met_; });
+  }
+
+ private:
+  const int count_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  int arrived_ = 0;
+  bool met_ = false;
+};
+
 // Finds one object per red value of the points with no green (the room has some): its centre is the mean of its points, its descriptor encodes the value.
 class BlobStages : public TourStages {
  public:
   std::vector<detect::Detection> Detect(const PointCloud& cloud, const std::function<void(double)>& progress) override {
     ++calls;
+    if (rendezvous != nullptr) rendezvous->Meet();
     for (int step = 0; step < detect_steps; ++step) {
       if (progress) progress(static_cast<double>(step) / detect_steps);
       std::this_thread::sleep_for(milliseconds(step_ms));
@@ -96,6 +122,7 @@ class BlobStages : public TourStages {
   std::atomic<int> calls{0};
   int detect_steps = 1;
   int step_ms = 0;
+  Rendezvous* rendezvous = nullptr;  // shared by the stages of every worker
 
  private:
   std::vector<std::string> names_{"chair", "table"};
@@ -155,6 +182,7 @@ class ServiceTest : public ::testing::Test {
       auto stages = std::make_unique<BlobStages>();
       stages->detect_steps = detect_steps_;
       stages->step_ms = step_ms_;
+      stages->rendezvous = rendezvous_.get();
       last_stages_ = stages.get();
       return stages;
     }, &outbox_);
@@ -197,6 +225,7 @@ class ServiceTest : public ::testing::Test {
   BlobStages* last_stages_ = nullptr;
   int detect_steps_ = 1;
   int step_ms_ = 0;
+  std::unique_ptr<Rendezvous> rendezvous_;
 };
 
 std::map<uint64_t, proto::ObjectChange> ByUid(const proto::ChangeReport& report) {
@@ -694,6 +723,7 @@ TEST_F(ServiceTest, EnvironmentsAreProcessedConcurrentlyAndToursInOrder) {
   options_.tour_workers = 2;
   detect_steps_ = 10;
   step_ms_ = 20;
+  rendezvous_ = std::make_unique<Rendezvous>(2);
   auto service = Start();
   for (const char* env : {"e1", "e2"}) {
     Upload(*service, Encode(env, "a", RoomCloud(CentresA(), Yaw3d(), 1)));
@@ -731,13 +761,14 @@ TEST_F(ServiceTest, EnvironmentsTakeTurnsSoThatOneCannotStarveAnother) {
 
 TEST_F(ServiceTest, ADetectionPastItsTimeLimitFailsTheTourAndFreesTheWorker) {
   options_.limits.max_detection_s = 0.1;
-  detect_steps_ = 50;
+  detect_steps_ = 2000;
   step_ms_ = 10;
   auto service = Start();
   Upload(*service, Encode("slow", "t", ObjectsCloud(CentresA(), Yaw3d(), 1)));
   const auto start = std::chrono::steady_clock::now();
   ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
-  EXPECT_LT(std::chrono::steady_clock::now() - start, milliseconds(400));
+  // The whole detection would take 20 s; a quarter of that leaves room for a loaded or sanitized build.
+  EXPECT_LT(std::chrono::steady_clock::now() - start, milliseconds(5000));
   const proto::TourStatus status = outbox_.Latest("slow", "t");
   EXPECT_EQ(status.state, proto::TourState::kFailed);
   EXPECT_THAT(status.reason, HasSubstr("limits.max_detection_s (0.1 s)"));
