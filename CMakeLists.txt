@@ -12,8 +12,19 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 set(SMNET_WARNING_FLAGS -Wall -Wextra)
 
+# The client SDK alone: common, proto and client with the smnet CLI, installable as a CMake package
+# (find_package(smnet COMPONENTS client)); needs none of the server's libraries (LibTorch, PCL, Embree,
+# OpenCV, Open3D, Assimp, TBB), and builds no tests or benchmarks.
+option(SMNET_CLIENT_ONLY "Build and install only the client SDK and the smnet CLI" OFF)
 option(SMNET_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SMNET_BUILD_BENCH "Build the Google Benchmark programs in bench/" ON)
+if(SMNET_CLIENT_ONLY)
+  set(SMNET_BUILD_TESTS OFF)
+  set(SMNET_BUILD_BENCH OFF)
+  if(SMNET_SANITIZE OR SMNET_FUZZ)
+    message(FATAL_ERROR "SMNET_CLIENT_ONLY builds no tests: leave SMNET_SANITIZE and SMNET_FUZZ unset")
+  endif()
+endif()
 # Sanitized builds: "address,undefined" runs the unit suite under ASan + UBSan and "thread" the service and
 # client suites under TSan (scripts/sanitize.sh); SMNET_FUZZ adds the libFuzzer targets to an
 # "address,undefined" clang build (scripts/fuzz.sh). -O1 -g1 keeps stacks readable at a third of a debug
@@ -43,22 +54,26 @@ endif()
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(smnet_helpers)
 
+# The client SDK's dependencies (cmake/smnetConfig.cmake.in finds the same for its users).
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(draco REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(spdlog REQUIRED)
-find_package(TBB REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
-find_package(embree 3 REQUIRED)
-find_package(assimp REQUIRED)
-# Reads Sweet Home 3D furniture catalogues (.sh3f ZIP archives) in sim.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(MINIZIP REQUIRED IMPORTED_TARGET minizip)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
-find_package(Open3D REQUIRED)
-find_package(Torch REQUIRED)
+# The server's and the generator's.
+if(NOT SMNET_CLIENT_ONLY)
+  find_package(TBB REQUIRED)
+  find_package(embree 3 REQUIRED)
+  find_package(assimp REQUIRED)
+  # Reads Sweet Home 3D furniture catalogues (.sh3f ZIP archives) in sim.
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(MINIZIP REQUIRED IMPORTED_TARGET minizip)
+  find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+  find_package(Open3D REQUIRED)
+  find_package(Torch REQUIRED)
+endif()
 
 if(SMNET_BUILD_TESTS)
   find_package(GTest REQUIRED)
@@ -68,9 +83,12 @@ endif()
 
 add_subdirectory(common)
 add_subdirectory(proto)
-add_subdirectory(sim)
-add_subdirectory(server)
+if(NOT SMNET_CLIENT_ONLY)
+  add_subdirectory(sim)
+  add_subdirectory(server)
+endif()
 add_subdirectory(client)
+include(smnet_install)
 
 if(SMNET_BUILD_TESTS)
   add_subdirectory(tests)

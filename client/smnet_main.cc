@@ -9,6 +9,7 @@
 #include <csignal>
 #include <cstdio>
 #include <deque>
+#include <filesystem>
 #include <iostream>
 #include <mutex>
 #include <optional>
@@ -48,10 +49,22 @@ void StopOnSignals() {
   sigaction(SIGINT, &action, nullptr);
 }
 
+// The Cyclone DDS configuration used when --config is not given: the repository's configs/cyclonedds.xml
+// when run from a checkout, else the one installed beside this program (PREFIX/share/smnet/).
+std::string DefaultDdsConfig() {
+  namespace fs = std::filesystem;
+  const std::string checkout = "configs/cyclonedds.xml";
+  std::error_code error;
+  if (fs::is_regular_file(checkout, error)) return checkout;
+  const fs::path installed = fs::read_symlink("/proc/self/exe", error).parent_path().parent_path() / "share/smnet/cyclonedds.xml";
+  if (!error && fs::is_regular_file(installed, error)) return installed.string();
+  return checkout;
+}
+
 // The options every command that talks to a server shares.
 struct BusFlags {
   int domain = 0;
-  std::string config = "configs/cyclonedds.xml";
+  std::string config = DefaultDdsConfig();
   double timeout_s = 10.0;
   std::string log_level = "info";
 
@@ -67,8 +80,9 @@ void AddBusFlags(CLI::App* command, BusFlags* flags) {
   command->add_option("--domain", flags->domain, "DDS domain id, the server's bus.domain_id (default 0)")
       ->check(CLI::Range(0, 229));
   command->add_option("--config", flags->config,
-                      "Cyclone DDS XML configuration, the server's bus.config_file (default configs/cyclonedds.xml; "
-                      "\"\" for CYCLONEDDS_URI or Cyclone's defaults)");
+                      "Cyclone DDS XML configuration, the server's bus.config_file (default configs/cyclonedds.xml, "
+                      "else PREFIX/share/smnet/cyclonedds.xml of an installed smnet; \"\" for CYCLONEDDS_URI or "
+                      "Cyclone's defaults)");
   command->add_option("--timeout", flags->timeout_s, "seconds to wait for the server before giving up (default 10)")
       ->check(CLI::Range(0.1, 3600.0));
   command->add_option("--log-level", flags->log_level, "trace, debug, info, warn, error, off (default info)");

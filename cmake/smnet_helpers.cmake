@@ -1,11 +1,13 @@
 # Helpers that give every layer the same shape: one library per folder, explicit link lists.
+include(GNUInstallDirs)
 
 # smnet_add_library(NAME SOURCES a.cc b.cc LINKS dep1 dep2 [PRIVATE_LINKS dep3])
 # Creates static library NAME whose public link list names the layers below it.
 function(smnet_add_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LINKS;PRIVATE_LINKS" ${ARGN})
   add_library(${name} STATIC ${ARG_SOURCES})
-  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smnet>)
   target_link_libraries(${name} PUBLIC ${ARG_LINKS} PRIVATE ${ARG_PRIVATE_LINKS})
   target_compile_options(${name} PRIVATE ${SMNET_WARNING_FLAGS})
 endfunction()

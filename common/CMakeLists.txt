@@ -1,4 +1,5 @@
-# The common layer: types, geometry, codec, IO, options, logging and the worker pool.
+# The common layer: types, geometry, codec, IO, options and logging; the client SDK builds on it, so it needs
+# none of the server's libraries.
 set(SMNET_COMMON_SOURCES
   box3.cc
   box_iou.cc
@@ -18,10 +19,9 @@ set(SMNET_COMMON_SOURCES
   point_cloud.cc
   point_cloud_ops.cc
   rigid_transform.cc
-  worker_pool.cc
 )
 set(SMNET_COMMON_LINKS Eigen3::Eigen spdlog::spdlog)
-set(SMNET_COMMON_PRIVATE_LINKS draco::draco ZLIB::ZLIB yaml-cpp nlohmann_json::nlohmann_json TBB::tbb)
+set(SMNET_COMMON_PRIVATE_LINKS draco::draco ZLIB::ZLIB yaml-cpp nlohmann_json::nlohmann_json)
 
 smnet_add_library(smnet_common
   SOURCES ${SMNET_COMMON_SOURCES}

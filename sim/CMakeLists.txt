@@ -1,4 +1,5 @@
-# The episode generator: environments, object assets, layouts, tours, Embree rendering, episodes on disk.
+# The episode generator: environments, object assets, layouts, tours, Embree rendering, episodes on disk, and
+# the worker pool its tools (and the detector's dataset tools) run on.
 smnet_add_library(smnet_sim
   SOURCES
     assets.cc
@@ -16,6 +17,7 @@ smnet_add_library(smnet_sim
     sensor.cc
     topdown.cc
     tour.cc
+    worker_pool.cc
   LINKS smnet_common
   PRIVATE_LINKS embree Open3D::Open3D assimp::assimp PkgConfig::MINIZIP ${OpenCV_LIBS} TBB::tbb nlohmann_json::nlohmann_json yaml-cpp)
 

@@ -20,7 +20,7 @@
 #include "common/file_io.h"
 #include "common/logging.h"
 #include "common/options.h"
-#include "common/worker_pool.h"
+#include "sim/worker_pool.h"
 #include "sim/episode.h"
 #include "sim/episode_io.h"
 #include "sim/furniture_catalog.h"

@@ -13,5 +13,4 @@ smnet_add_test(smnet_common_test
     ply_io_test.cc
     point_cloud_ops_test.cc
     rigid_transform_test.cc
-    worker_pool_test.cc
   LINKS smnet_common smnet_testing)

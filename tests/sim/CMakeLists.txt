@@ -13,6 +13,7 @@ smnet_add_test(smnet_sim_test
     renderer_test.cc
     sensor_test.cc
     tour_test.cc
+    worker_pool_test.cc
   LINKS smnet_sim smnet_testing)
 
 # The smnet-sim command line, end to end.

@@ -5,7 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "common/options.h"
-#include "common/worker_pool.h"
+#include "sim/worker_pool.h"
 #include "sim/assets.h"
 
 namespace smnet::detect {

@@ -1,4 +1,4 @@
-#include "common/worker_pool.h"
+#include "sim/worker_pool.h"
 
 #include <atomic>
 #include <chrono>
