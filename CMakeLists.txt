@@ -89,6 +89,7 @@ if(NOT SMNET_CLIENT_ONLY)
 endif()
 add_subdirectory(client)
 include(smnet_install)
+include(smnet_package)
 
 if(SMNET_BUILD_TESTS)
   add_subdirectory(tests)

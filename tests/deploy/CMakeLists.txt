@@ -16,3 +16,10 @@ add_test(NAME smnet_demo COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh ${CM
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(smnet_demo PROPERTIES LABELS "integration" TIMEOUT 900
                      ENVIRONMENT "SMNET_BIN=${CMAKE_BINARY_DIR}/bin;DEMO_MIN_AGREEMENT=0.45")
+
+# The Debian packages of cmake/smnet_package.cmake: made by cpack, installed by dpkg into a root file system
+# that holds only their dependencies from the archive, and used there: the server as its systemd unit runs
+# it, the example built against the installed SDK (label container, as root).
+add_test(NAME smnet_deploy_packages COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/packages_test.sh ${CMAKE_BINARY_DIR}
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(smnet_deploy_packages PROPERTIES LABELS "container" TIMEOUT 1500 SKIP_RETURN_CODE 77)
