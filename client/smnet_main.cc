@@ -166,7 +166,7 @@ int Upload(const BusFlags& flags, const std::string& environment, const std::str
   if (source.HasFrames()) {
     for (size_t i = 0; i < source.frames.size(); ++i) {
       const FrameFiles& files = source.frames[i];
-      uploader.AddFrame(ReadFrame(files, source.camera), source.camera, files.world_from_camera);
+      uploader.AddFrame(ReadFrame(source, files), source.camera, files.world_from_camera);
       show_upload(static_cast<double>(i + 1) / source.frames.size());
     }
   } else {
@@ -296,13 +296,14 @@ int main(int argc, char** argv) {
   upload->add_option("ENV", environment, "environment name")->required();
   upload->add_option("TOUR", tour, "tour name, unique in the environment")->required();
   upload->add_option("SOURCE", source,
-                     "file.ply, file.drc, EPISODE_DIR/a or EPISODE_DIR/b, or a folder with frames.json")
+                     "file.ply, file.pcd, file.drc, EPISODE_DIR/a or EPISODE_DIR/b, or a folder of frames.json, a TUM "
+                     "RGB-D sequence or a ScanNet export (docs/client.md)")
       ->required();
   upload->add_option("--processing-timeout", processing_timeout_s,
                      "seconds to wait for the server to finish the tour (default 3600)")
       ->check(CLI::Range(1.0, 7.0 * 86400.0));
   upload->add_flag("--keep-points", keep_points,
-                   "send a .ply or .drc cloud as it is, without the 3 cm voxel grid (a cloud already on a grid)");
+                   "send a .ply, .pcd or .drc cloud as it is, without the 3 cm voxel grid (a cloud already on a grid)");
   upload->add_flag("--replace", replace,
                    "replace the tour of this name, which must be the environment's latest, with this content");
   AddBusFlags(upload, &flags);

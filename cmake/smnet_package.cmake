@@ -35,7 +35,7 @@ set(CPACK_DEBIAN_CLIENT_DEV_PACKAGE_NAME libsmnet-client-dev)
 set(CPACK_DEBIAN_CLIENT_DEV_PACKAGE_SECTION libdevel)
 set(CPACK_COMPONENT_CLIENT_DEV_DESCRIPTION "smnet client SDK: find_package(smnet COMPONENTS client), smnet::client")
 set(CPACK_DEBIAN_CLIENT_DEV_PACKAGE_DEPENDS
-  "smnet-client (= ${PROJECT_VERSION}), cyclonedds-dev, libdraco-dev, libeigen3-dev, libpng-dev, libspdlog-dev, libyaml-cpp-dev, nlohmann-json3-dev, zlib1g-dev")
+  "smnet-client (= ${PROJECT_VERSION}), cyclonedds-dev, libdraco-dev, libeigen3-dev, libpng-dev, libspdlog-dev, libturbojpeg0-dev, libyaml-cpp-dev, nlohmann-json3-dev, zlib1g-dev")
 
 set(CPACK_DEBIAN_SERVER_PACKAGE_NAME smnet-server)
 set(CPACK_COMPONENT_SERVER_DESCRIPTION "smnet server: VoteNet detection and learned re-identification of tours over DDS, with its models")

@@ -15,6 +15,7 @@ set(SMNET_COMMON_SOURCES
   object_map.cc
   object_state.cc
   options.cc
+  pcd_io.cc
   ply_io.cc
   point_cloud.cc
   point_cloud_ops.cc

@@ -9,7 +9,7 @@ packages=(
   libeigen3-dev libdraco-dev zlib1g-dev libyaml-cpp-dev nlohmann-json3-dev
   libspdlog-dev libfmt-dev libtbb-dev libcli11-dev
   # proto / server / client
-  cyclonedds-dev cyclonedds-tools libpng-dev
+  cyclonedds-dev cyclonedds-tools libpng-dev libturbojpeg0-dev
   # sim
   libembree-dev libopencv-dev libassimp-dev assimp-testmodels libminizip-dev libopen3d-dev
   # sim: real furniture models (Sweet Home 3D catalogues: CC0 and CC-BY 3.0)

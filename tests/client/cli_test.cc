@@ -116,8 +116,8 @@ TEST(CliTest, BadInputFailsWithAClearMessage) {
   std::ofstream(dir / "notes.txt") << "hello";
   run = RunSmnet({"upload", "home", "t1", dir / "notes.txt"});
   EXPECT_EQ(run.status, 2);
-  EXPECT_THAT(run.err, HasSubstr("not a .ply or .drc file, an episode tour (EPISODE_DIR/a or EPISODE_DIR/b) or a folder "
-                                 "with frames.json"));
+  EXPECT_THAT(run.err, HasSubstr("not a .ply, .pcd or .drc file, an episode tour (EPISODE_DIR/a or EPISODE_DIR/b) or "
+                                 "a folder of frames.json, TUM RGB-D or ScanNet frames"));
   run = RunSmnet({"upload", "my home", "t1", dir / "notes.txt"});
   EXPECT_EQ(run.status, 2);
   EXPECT_THAT(run.err, HasSubstr("invalid environment id 'my home'"));

@@ -59,7 +59,7 @@ TEST(TourSourceTest, ReadsAFramesFolderAsAnUploadWouldSendIt) {
     EXPECT_TRUE(source.frames[1].world_from_camera.rotation.isApprox(poses[1].rotation));
   }
   const TourSource source = ResolveTourSource(dir / "walk");
-  const RgbdFrame frame = ReadFrame(source.frames[0], source.camera);
+  const RgbdFrame frame = ReadFrame(source, source.frames[0]);
   EXPECT_EQ(frame.depth_mm, testing::FlatFrame(kCamera, 1500).depth_mm);
   EXPECT_EQ(frame.color, testing::FlatFrame(kCamera, 1500).color);
   // 24 pixels per frame in voxels of their own, the second frame half a metre further: 48 voxels.
@@ -100,7 +100,7 @@ TEST(TourSourceTest, NamesWhatIsWrong) {
   EXPECT_THAT([&] { ResolveTourSource(dir / "missing.ply"); }, ThrowsMessage<InputError>(HasSubstr("missing.ply: no such file")));
   std::ofstream(dir / "notes.txt") << "hello";
   EXPECT_THAT([&] { ResolveTourSource(dir / "notes.txt"); },
-              ThrowsMessage<InputError>(HasSubstr("notes.txt': not a .ply or .drc file, an episode tour")));
+              ThrowsMessage<InputError>(HasSubstr("notes.txt': not a .ply, .pcd or .drc file, an episode tour")));
   EXPECT_THAT([&] { ResolveTourSource(dir / "nothing"); }, ThrowsMessage<InputError>(HasSubstr("no such file or folder")));
   fs::create_directories(dir / "empty");
   EXPECT_THAT([&] { ResolveTourSource(dir / "empty"); }, ThrowsMessage<InputError>(HasSubstr("a folder without frames.json")));
@@ -122,7 +122,7 @@ TEST(TourSourceTest, NamesWhatIsWrong) {
   // A frame of another size than the camera.
   write(R"({"camera": {"width": 7, "height": 4, "fx": 3, "fy": 3, "cx": 2.5, "cy": 1.5}, "frames": [{"depth": "000000_depth.png", "color": "000000_color.png", "world_from_camera": [0, 0, 0, 1, 0, 0, 0]}]})");
   const TourSource wrong = ResolveTourSource(dir / "walk");
-  EXPECT_THAT([&] { ReadFrame(wrong.frames[0], wrong.camera); },
+  EXPECT_THAT([&] { ReadFrame(wrong, wrong.frames[0]); },
               ThrowsMessage<InputError>(HasSubstr("000000_depth.png: 6x4 pixels, the camera has 7x4")));
 }
 

@@ -43,7 +43,9 @@ cmake -S examples -B "$work/examples" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" > "
 cmake --build "$work/examples" > "$work/examples-build.log" 2>&1 || fail "build examples: $(tail -n 20 "$work/examples-build.log")"
 example=$work/examples/where_did_it_go/where_did_it_go
 for program in "$example" "$prefix/bin/smnet"; do
-  if ldd "$program" | grep -iE 'torch|c10|embree|opencv|open3d|pcl|tbb'; then fail "$program links a server library"; fi
+  if ldd "$program" | awk '{print $1}' | grep -iE 'torch|c10|embree|opencv|open3d|pcl|tbb'; then
+    fail "$program links a server library"
+  fi
 done
 status=0
 "$example" > "$work/usage.txt" 2>&1 || status=$?
