@@ -11,6 +11,7 @@ endfunction()
 
 smnet_add_fuzzer(draco_frame_fuzzer LINKS smnet_common)
 smnet_add_fuzzer(ply_fuzzer LINKS smnet_common)
+smnet_add_fuzzer(pcd_fuzzer LINKS smnet_common)
 smnet_add_fuzzer(json_fuzzer LINKS smnet_common smnet_proto smnet_detect_metrics)
 smnet_add_fuzzer(yaml_options_fuzzer LINKS smnet_common smnet_proto)
 smnet_add_fuzzer(service_handlers_fuzzer LINKS smnet_service)

@@ -70,6 +70,32 @@ int main(int argc, char** argv) {
         "property uchar red\nproperty uchar green\nproperty uchar blue\nelement face 1\n"
         "property list uchar int vertex_indices\nend_header\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n3 0 1 2\n");
 
+  // PCD in its three layouts: an organised ascii cloud with a missing return, binary records with a
+  // skipped field, and binary_compressed (one LZF literal run holding the transposed fields).
+  const std::string pcd_head = "VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\n";
+  Write(dir / "pcd_fuzzer" / "ascii.pcd", pcd_head + "WIDTH 2\nHEIGHT 2\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4\nDATA ascii\n"
+                                          "0 0 0 16711680\n1 0 0 65280\nnan nan nan 0\n0 1 0.5 255\n");
+  std::string binary = "FIELDS x y z intensity rgb\nSIZE 4 4 4 2 4\nTYPE F F F U F\nWIDTH 2\nHEIGHT 1\nDATA binary\n";
+  std::string fields;
+  for (int i = 0; i < 2; ++i) {
+    const float xyz[3] = {0.5f * i, 1.0f, 2.0f};
+    const uint16_t intensity = 7;
+    const uint32_t rgb = 0x00123456u * (i + 1);
+    binary.append(reinterpret_cast<const char*>(xyz), 12);
+    binary.append(reinterpret_cast<const char*>(&intensity), 2);
+    binary.append(reinterpret_cast<const char*>(&rgb), 4);
+  }
+  Write(dir / "pcd_fuzzer" / "binary.pcd", binary);
+  const float positions[6] = {0.0f, 1.0f, 2.0f, 3.0f, 0.5f, 0.5f};  // all x, then all y, then all z
+  const uint32_t colors[2] = {0x00102030u, 0x00405060u};
+  std::string compressed = pcd_head + "WIDTH 2\nHEIGHT 1\nDATA binary_compressed\n";
+  const uint32_t sizes[2] = {1 + 32, 32};
+  compressed.append(reinterpret_cast<const char*>(sizes), 8);
+  compressed.push_back(31);
+  compressed.append(reinterpret_cast<const char*>(positions), 24);
+  compressed.append(reinterpret_cast<const char*>(colors), 8);
+  Write(dir / "pcd_fuzzer" / "compressed.pcd", compressed);
+
   smnet::ObjectMap map;
   map.env = smnet::EnvId("flat");
   map.tour = smnet::TourId("a");

@@ -11,7 +11,7 @@ jobs=${FUZZ_JOBS:-1}
 [[ $jobs =~ ^[1-9][0-9]*$ ]] || { echo "fuzz: FUZZ_JOBS must be a positive integer, not '$jobs'" >&2; exit 2; }
 shift || true
 targets=("$@")
-[[ ${#targets[@]} -gt 0 ]] || targets=(draco_frame_fuzzer ply_fuzzer json_fuzzer yaml_options_fuzzer service_handlers_fuzzer)
+[[ ${#targets[@]} -gt 0 ]] || targets=(draco_frame_fuzzer ply_fuzzer pcd_fuzzer json_fuzzer yaml_options_fuzzer service_handlers_fuzzer)
 build=build-fuzz
 CC=clang CXX=clang++ bash scripts/configure-sanitized.sh "$build" -DSMNET_SANITIZE=address,undefined -DSMNET_FUZZ=ON \
   -DSMNET_BUILD_TESTS=OFF
