@@ -70,6 +70,9 @@ if(NOT SMNET_CLIENT_ONLY)
   # Reads Sweet Home 3D furniture catalogues (.sh3f ZIP archives) in sim.
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(MINIZIP REQUIRED IMPORTED_TARGET minizip)
+  # The server's /metrics and /health (server/service/http_endpoint.cc): Debian's cpp-httplib is a compiled
+  # library whose flags come from pkg-config.
+  pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
   find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
   find_package(Open3D REQUIRED)
   find_package(Torch REQUIRED)

@@ -80,3 +80,7 @@ bus:
   domain_id: 0
   config_file: configs/cyclonedds.xml      # loopback; see deploy/README.md for other interfaces
   max_blocking_s: 10.0
+
+http:                                      # GET /metrics (Prometheus text) and /health (docs/server.md)
+  address: 127.0.0.1                       # loopback: the metrics name environments; 0.0.0.0 for every interface
+  port: 0                                  # 0: no HTTP; smnet-server --http-port 9464 turns it on

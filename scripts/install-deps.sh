@@ -10,6 +10,8 @@ packages=(
   libspdlog-dev libfmt-dev libtbb-dev libcli11-dev
   # proto / server / client
   cyclonedds-dev cyclonedds-tools libpng-dev libturbojpeg0-dev
+  # server: /metrics and /health
+  libcpp-httplib-dev
   # sim
   libembree-dev libopencv-dev libassimp-dev assimp-testmodels libminizip-dev libopen3d-dev
   # sim: real furniture models (Sweet Home 3D catalogues: CC0 and CC-BY 3.0)

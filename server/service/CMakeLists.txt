@@ -3,13 +3,15 @@
 smnet_add_library(smnet_service
   SOURCES
     dds_front_end.cc
+    http_endpoint.cc
+    metrics.cc
     object_history.cc
     service.cc
     service_options.cc
     tour_pipeline.cc
     tour_store.cc
   LINKS smnet_proto smnet_detect smnet_match
-  PRIVATE_LINKS ZLIB::ZLIB nlohmann_json::nlohmann_json)
+  PRIVATE_LINKS ZLIB::ZLIB nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
 target_compile_definitions(smnet_service PRIVATE SMNET_VERSION="${PROJECT_VERSION}")
 
 smnet_add_executable(smnet-server

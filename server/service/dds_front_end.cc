@@ -43,7 +43,8 @@ void DdsOutbox::Report(const proto::ChangeReport& report) {
   WriteOrLog(impl_->report, report, "change report");
 }
 
-void ServeOnBus(proto::Bus& bus, Service& service, double health_period_s, const std::atomic<bool>& stop) {
+void ServeOnBus(proto::Bus& bus, Service& service, double health_period_s, const std::atomic<bool>& stop,
+                ServiceMetrics* metrics) {
   proto::Reader<proto::TourChunk> chunks(bus);
   proto::Reader<proto::TourCommit> commits(bus);
   proto::Reader<proto::ObjectQuery> queries(bus);
@@ -55,7 +56,14 @@ void ServeOnBus(proto::Bus& bus, Service& service, double health_period_s, const
     while (!stop) {
       milliseconds wait(20);
       for (std::vector<proto::TourChunk> batch; !(batch = chunks.Take(wait, 16)).empty(); wait = milliseconds(0)) {
-        for (const proto::TourChunk& chunk : batch) service.OnChunk(chunk);
+        for (const proto::TourChunk& chunk : batch) {
+          const auto start = std::chrono::steady_clock::now();
+          service.OnChunk(chunk);
+          if (metrics != nullptr) {
+            metrics->ObserveChunk(chunk.payload.size(),
+                                  std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+          }
+        }
       }
       for (const proto::TourCommit& commit : commits.Take(milliseconds(0))) service.OnCommit(commit);
     }

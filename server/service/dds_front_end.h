@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "proto/bus.h"
+#include "server/service/metrics.h"
 #include "server/service/service.h"
 
 namespace smnet::service {
@@ -27,6 +28,8 @@ class DdsOutbox : public Outbox {
 
 // Serves `service` on `bus` until `stop` becomes true (a signal handler sets it): reads and answers, ticks
 // the service and publishes its health every `health_period_s`. A write that fails is logged and dropped.
-void ServeOnBus(proto::Bus& bus, Service& service, double health_period_s, const std::atomic<bool>& stop);
+// When `metrics` is set, each chunk's size and intake time go to it.
+void ServeOnBus(proto::Bus& bus, Service& service, double health_period_s, const std::atomic<bool>& stop,
+                ServiceMetrics* metrics = nullptr);
 
 }  // namespace smnet::service

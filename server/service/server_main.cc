@@ -5,6 +5,7 @@
 // resumed at the next start.
 #include <atomic>
 #include <csignal>
+#include <memory>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
@@ -13,6 +14,8 @@
 #include "common/options.h"
 #include "proto/bus.h"
 #include "server/service/dds_front_end.h"
+#include "server/service/http_endpoint.h"
+#include "server/service/metrics.h"
 #include "server/service/service.h"
 
 namespace {
@@ -31,10 +34,13 @@ int main(int argc, char** argv) {
   std::string dds_config;
   std::string log_level = "info";
   int domain = -1;
+  int http_port = -1;
   app.add_option("--config", config, "server options file (sections service and bus)")->check(CLI::ExistingFile);
   app.add_option("--data-dir", data_dir, "override service.data_dir");
   app.add_option("--domain", domain, "override bus.domain_id")->check(CLI::Range(0, 229));
   app.add_option("--dds-config", dds_config, "override bus.config_file (Cyclone DDS XML)")->check(CLI::ExistingFile);
+  app.add_option("--http-port", http_port, "override http.port: serve /metrics and /health there (0: no HTTP)")
+      ->check(CLI::Range(0, 65535));
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error");
   CLI11_PARSE(app, argc, argv);
 
@@ -44,7 +50,10 @@ int main(int argc, char** argv) {
     LoadOptions(root.Child("service"), &options);
     proto::BusOptions bus_options;
     LoadOptions(root.Child("bus"), &bus_options);
+    service::HttpOptions http_options;
+    if (root.Has("http")) LoadOptions(root.Child("http"), &http_options);
     root.CheckNoUnknownKeys();
+    if (http_port >= 0) http_options.port = http_port;
     if (!data_dir.empty()) options.data_dir = data_dir;
     if (domain >= 0) bus_options.domain_id = domain;
     if (!dds_config.empty()) bus_options.config_file = dds_config;
@@ -55,11 +64,19 @@ int main(int argc, char** argv) {
     sigaction(SIGINT, &action, nullptr);
 
     proto::Bus bus(bus_options);
-    service::DdsOutbox outbox(bus);
+    service::DdsOutbox dds_outbox(bus);
+    service::ServiceMetrics metrics;
+    service::MetricsOutbox outbox(&dds_outbox, &metrics);
     service::Service service(options, [&] { return service::MakeModelStages(options); }, &outbox);
+    std::unique_ptr<service::HttpEndpoint> http;
+    if (http_options.port != 0) {
+      http = std::make_unique<service::HttpEndpoint>(
+          http_options, [&] { return metrics.Exposition(service.Health()); }, [] { return !g_stop; });
+    }
     spdlog::info("smnet-server {} serving {} on DDS domain {}", SMNET_VERSION, options.data_dir, bus_options.domain_id);
-    service::ServeOnBus(bus, service, options.health_period_s, g_stop);
+    service::ServeOnBus(bus, service, options.health_period_s, g_stop, &metrics);
     spdlog::info("stopping: finishing or checkpointing the tour in flight");
+    http.reset();
     service.Stop();
     spdlog::info("stopped");
     return 0;

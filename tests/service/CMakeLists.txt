@@ -2,12 +2,18 @@ smnet_add_test(smnet_service_test
   SOURCES object_history_test.cc service_test.cc
   LINKS smnet_service smnet_testing)
 
+# The metrics and the HTTP endpoint, with cpp-httplib's client; apart from smnet_service_test so that the
+# TSan suite does not run the uninstrumented cpp-httplib.
+smnet_add_test(smnet_service_http_test
+  SOURCES metrics_test.cc
+  LINKS smnet_service PkgConfig::HTTPLIB)
+
 # smnet-server as its own process with the shipped models, driven over loopback DDS. Its episode (small,
 # procedural) agreed with the ground truth on 14 of 40 objects (0.35) with models/detector-homes-2026.pt and
 # its matchers (15 after its first stage, 19 with the procedural detector's); the floor is two objects below.
 smnet_add_test(smnet_server_process_test
   SOURCES server_process_test.cc
-  LINKS smnet_proto smnet_client smnet_match_tools smnet_sim smnet_testing
+  LINKS smnet_proto smnet_client smnet_match_tools smnet_sim smnet_testing PkgConfig::HTTPLIB
   LABELS integration)
 target_compile_definitions(smnet_server_process_test PRIVATE SMNET_SERVER_BINARY="$<TARGET_FILE:smnet-server>"
                            SERVER_MIN_STATE_AGREEMENT=0.30)

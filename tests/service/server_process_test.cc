@@ -26,6 +26,9 @@
 #include "sim/assets.h"
 #include "sim/episode.h"
 #include "tests/testing/dds_domain.h"
+// After Eigen (through the headers above): OpenSSL's headers, which httplib.h includes, define a macro that
+// breaks Eigen's product kernels when they come first.
+#include <httplib.h>
 
 namespace smnet::service {
 namespace {
@@ -37,6 +40,9 @@ using std::chrono::seconds;
 const char* const kServer = SMNET_SERVER_BINARY;
 
 int DomainId() { return smnet::testing::ClaimTestDomain(); }
+
+// The server's HTTP port: one per claimed DDS domain (10 to 209), so parallel test processes never share it.
+int HttpPort() { return 20000 + DomainId(); }
 
 // A running smnet-server; killed (SIGKILL) if the test did not stop it.
 class ServerProcess {
@@ -168,7 +174,9 @@ class ServerProcessTest : public ::testing::Test {
                               "  health_period_s: 0.5\n"
                               "  limits: {commit_timeout_s: 5}\n"
                               "bus:\n"
-                              "  config_file: configs/cyclonedds.xml\n";
+                              "  config_file: configs/cyclonedds.xml\n"
+                              "http:\n"
+                              "  port: " << HttpPort() << "\n";
   }
   void TearDown() override { fs::remove_all(dir_); }
 
@@ -224,6 +232,22 @@ TEST_F(ServerProcessTest, TwoToursGiveAReportThatAgreesWithTheGroundTruth) {
   ASSERT_TRUE(unknown.has_value());
   EXPECT_FALSE(unknown->ok);
   EXPECT_THAT(unknown->error, ::testing::HasSubstr("unknown environment"));
+
+  // What a monitoring system reads meanwhile: both tours done, their chunks, each stage timed.
+  httplib::Client http("127.0.0.1", HttpPort());
+  const auto health = http.Get("/health");
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
+  const auto metrics = http.Get("/metrics");
+  ASSERT_TRUE(metrics);
+  ASSERT_EQ(metrics->status, 200);
+  const size_t chunks = proto::EncodeTour("home", "a", episode_->a.cloud, proto::ChunkingOptions()).chunks.size() +
+                        proto::EncodeTour("home", "b", episode_->b.cloud, proto::ChunkingOptions()).chunks.size();
+  EXPECT_THAT(metrics->body, ::testing::HasSubstr("\nsmnet_tours_total{state=\"done\"} 2\n"));
+  EXPECT_THAT(metrics->body, ::testing::HasSubstr("\nsmnet_upload_chunks_total " + std::to_string(chunks) + "\n"));
+  EXPECT_THAT(metrics->body, ::testing::HasSubstr("\nsmnet_stage_seconds_count{stage=\"detect\"} 2\n"));
+  EXPECT_THAT(metrics->body, ::testing::HasSubstr("\nsmnet_stage_seconds_count{stage=\"match\"} 2\n"));
+  EXPECT_THAT(metrics->body, ::testing::HasSubstr("smnet_model_info{model=\"detector-homes-2026.pt "));
 
   EXPECT_EQ(server.Kill(SIGTERM), 0);
 }
