@@ -31,7 +31,10 @@ ENV SMNET_CONFIG=/opt/smnet/configs/server.yaml \
     SMNET_DATA_DIR=/var/lib/smnet \
     SMNET_DOMAIN=0 \
     SMNET_DDS_INTERFACE=eth0 \
-    SMNET_DDS_PEERS=
-# DDS discovery and data use UDP 7400 + 250 * domain + ... (see deploy/README.md).
+    SMNET_DDS_PEERS= \
+    SMNET_HTTP_PORT=0 \
+    SMNET_HTTP_ADDRESS=0.0.0.0
+# DDS discovery and data use UDP 7400 + 250 * domain + ... (see deploy/README.md); with SMNET_HTTP_PORT set,
+# /metrics and /health on that TCP port, reachable only where it is published.
 HEALTHCHECK --interval=30s --timeout=20s --start-period=60s --retries=3 CMD ["/usr/local/bin/healthcheck.sh"]
 ENTRYPOINT ["/usr/local/bin/entrypoint.sh"]

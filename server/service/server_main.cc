@@ -35,12 +35,14 @@ int main(int argc, char** argv) {
   std::string log_level = "info";
   int domain = -1;
   int http_port = -1;
+  std::string http_address;
   app.add_option("--config", config, "server options file (sections service and bus)")->check(CLI::ExistingFile);
   app.add_option("--data-dir", data_dir, "override service.data_dir");
   app.add_option("--domain", domain, "override bus.domain_id")->check(CLI::Range(0, 229));
   app.add_option("--dds-config", dds_config, "override bus.config_file (Cyclone DDS XML)")->check(CLI::ExistingFile);
   app.add_option("--http-port", http_port, "override http.port: serve /metrics and /health there (0: no HTTP)")
       ->check(CLI::Range(0, 65535));
+  app.add_option("--http-address", http_address, "override http.address (127.0.0.1: loopback only; 0.0.0.0: every interface)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error");
   CLI11_PARSE(app, argc, argv);
 
@@ -54,6 +56,7 @@ int main(int argc, char** argv) {
     if (root.Has("http")) LoadOptions(root.Child("http"), &http_options);
     root.CheckNoUnknownKeys();
     if (http_port >= 0) http_options.port = http_port;
+    if (!http_address.empty()) http_options.address = http_address;
     if (!data_dir.empty()) options.data_dir = data_dir;
     if (domain >= 0) bus_options.domain_id = domain;
     if (!dds_config.empty()) bus_options.config_file = dds_config;
