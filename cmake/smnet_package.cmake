@@ -1,7 +1,7 @@
 # Debian packages with CPack (`cpack -G DEB` in a build folder; tests/deploy/packages_test.sh):
 #   smnet-client         the smnet CLI and its Cyclone DDS configuration (install component "client")
 #   libsmnet-client-dev  the client SDK: static libraries, headers, CMake package ("client_dev")
-#   smnet-server         smnet-server, configs/, models/ under /usr/share/smnet and a systemd unit ("server";
+#   smnet-server         smnet-server, configs/, models/ and viewer/ under /usr/share/smnet and a systemd unit ("server";
 #                        full builds only)
 # Shared-library dependencies come from dpkg-shlibdeps; the -dev package depends on the -dev packages of
 # what the static libraries link.
@@ -11,6 +11,15 @@ if(NOT SMNET_CLIENT_ONLY)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/smnet/models COMPONENT server
     FILES_MATCHING PATTERN "*.pt" PATTERN "*.json" PATTERN "*.md")
   install(FILES ${PROJECT_SOURCE_DIR}/deploy/systemd/smnet-server.service DESTINATION lib/systemd/system COMPONENT server)
+  # The viewer (server/service/viewer_routes.h): its page and the three.js modules npm installed.
+  set(SMNET_VIEWER_DIR ${CMAKE_INSTALL_DATADIR}/smnet/viewer)
+  set(SMNET_THREE ${PROJECT_SOURCE_DIR}/viewer/node_modules/three)
+  install(FILES ${PROJECT_SOURCE_DIR}/viewer/index.html ${PROJECT_SOURCE_DIR}/viewer/viewer.js
+    DESTINATION ${SMNET_VIEWER_DIR} COMPONENT server)
+  install(FILES ${SMNET_THREE}/build/three.module.js ${SMNET_THREE}/build/three.core.js
+    DESTINATION ${SMNET_VIEWER_DIR}/node_modules/three/build COMPONENT server OPTIONAL)
+  install(FILES ${SMNET_THREE}/examples/jsm/controls/OrbitControls.js
+    DESTINATION ${SMNET_VIEWER_DIR}/node_modules/three/examples/jsm/controls COMPONENT server OPTIONAL)
   set(CPACK_COMPONENTS_ALL client client_dev server)
 else()
   set(CPACK_COMPONENTS_ALL client client_dev)

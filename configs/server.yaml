@@ -84,3 +84,7 @@ bus:
 http:                                      # GET /metrics (Prometheus text) and /health (docs/server.md)
   address: 127.0.0.1                       # loopback: the metrics name environments; 0.0.0.0 for every interface
   port: 0                                  # 0: no HTTP; smnet-server --http-port 9464 turns it on
+  viewer:                                  # the change viewer at / (docs/server.md, "Viewer")
+    enabled: true
+    viewer_dir: viewer                     # index.html, viewer.js and node_modules/three (npm)
+    max_points: 500000                     # a denser tour is thinned by a stride

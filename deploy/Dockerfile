@@ -7,7 +7,8 @@ WORKDIR /src
 COPY scripts/install-deps.sh scripts/install-deps.sh
 RUN bash scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
-RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DSMNET_BUILD_TESTS=OFF -DSMNET_BUILD_BENCH=OFF \
+RUN bash scripts/install-deps.sh \
+ && cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DSMNET_BUILD_TESTS=OFF -DSMNET_BUILD_BENCH=OFF \
  && cmake --build /build --target smnet-server smnet \
  && deploy/runtime_packages.sh /build/bin/smnet-server /build/bin/smnet > /build/runtime-packages.txt
 
@@ -23,6 +24,12 @@ RUN apt-get update \
 COPY --from=build /build/bin/smnet-server /build/bin/smnet /usr/local/bin/
 COPY configs/ /opt/smnet/configs/
 COPY models/ /opt/smnet/models/
+# The viewer the HTTP endpoint serves (with SMNET_HTTP_PORT): its page and the three.js modules it loads.
+COPY viewer/index.html viewer/viewer.js /opt/smnet/viewer/
+COPY --from=build /src/viewer/node_modules/three/build/three.module.js /src/viewer/node_modules/three/build/three.core.js \
+     /opt/smnet/viewer/node_modules/three/build/
+COPY --from=build /src/viewer/node_modules/three/examples/jsm/controls/OrbitControls.js \
+     /opt/smnet/viewer/node_modules/three/examples/jsm/controls/
 COPY deploy/entrypoint.sh deploy/healthcheck.sh deploy/dds_config.sh /usr/local/bin/
 WORKDIR /opt/smnet
 USER smnet

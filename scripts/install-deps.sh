@@ -22,7 +22,11 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev mmdebstrap
   # fuzzing (scripts/fuzz.sh): clang with libFuzzer
   clang libfuzzer-14-dev
+  # the change viewer's browser test: headless chromium, which puppeteer-core drives
+  chromium
 )
+# Node.js and npm for the viewer's front-end packages: Debian's, unless a node with npm is already installed.
+if ! command -v node > /dev/null || ! command -v npm > /dev/null; then packages+=(nodejs npm); fi
 
 missing=()
 for p in "${packages[@]}"; do
@@ -33,12 +37,19 @@ done
 
 if [ "${#missing[@]}" -eq 0 ]; then
   echo "install-deps: all ${#packages[@]} packages already installed"
-  exit 0
+else
+  sudo_cmd=()
+  if [ "$(id -u)" -ne 0 ]; then sudo_cmd=(sudo); fi
+  echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+  "${sudo_cmd[@]}" apt-get update -q
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
-sudo_cmd=()
-if [ "$(id -u)" -ne 0 ]; then sudo_cmd=(sudo); fi
-echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
-"${sudo_cmd[@]}" apt-get update -q
-DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
+# The viewer's npm packages (three.js; puppeteer-core for its test) at viewer/package-lock.json's versions,
+# from the npm registry; again only when the lockfile changed. Absent in the image's first build layer.
+viewer=$(dirname "$0")/../viewer
+if [ -f "$viewer/package-lock.json" ] && [ "$viewer/package-lock.json" -nt "$viewer/node_modules/.package-lock.json" ]; then
+  echo "install-deps: npm ci in viewer/"
+  (cd "$viewer" && npm ci --no-audit --no-fund)
+fi
 echo "install-deps: done"

@@ -9,6 +9,7 @@ add_subdirectory(service)
 add_subdirectory(client)
 add_subdirectory(deploy)
 add_subdirectory(sdk)
+add_subdirectory(viewer)
 
 # The libFuzzer targets of fuzz/ for a short fixed count each from their committed seed corpus
 # (scripts/fuzz.sh builds them with clang, ASan and UBSan in build-fuzz/); its default is 10^6 runs.

@@ -31,7 +31,8 @@ struct HttpEndpoint::Impl {
   int port = 0;
 };
 
-HttpEndpoint::HttpEndpoint(const HttpOptions& options, std::function<std::string()> metrics, std::function<bool()> healthy)
+HttpEndpoint::HttpEndpoint(const HttpOptions& options, std::function<std::string()> metrics, std::function<bool()> healthy,
+                           std::map<std::string, HttpHandler> routes)
     : impl_(std::make_unique<Impl>()) {
   options.Check();
   if (options.port == 0) throw OptionsError("HttpEndpoint: HttpOptions.port is 0, which serves no HTTP");
@@ -44,6 +45,21 @@ HttpEndpoint::HttpEndpoint(const HttpOptions& options, std::function<std::string
     response.status = ok ? 200 : 503;
     response.set_content(ok ? "ok\n" : "unavailable\n", "text/plain; charset=utf-8");
   });
+  for (auto& [path, handler] : routes) {
+    // The path as a regular expression that matches only itself (httplib's patterns are regexes).
+    std::string pattern;
+    for (const char c : path) {
+      if (std::string("\\^$.|?*+()[]{}").find(c) != std::string::npos) pattern += '\\';
+      pattern += c;
+    }
+    server.Get(pattern, [handler = std::move(handler)](const httplib::Request& request, httplib::Response& response) {
+      std::map<std::string, std::string> query;
+      for (const auto& [key, value] : request.params) query.emplace(key, value);
+      const HttpReply reply = handler(query);
+      response.status = reply.status;
+      response.set_content(reply.body, reply.content_type.c_str());
+    });
+  }
   // A handler that throws answers 500 rather than ending the server.
   server.set_exception_handler([](const httplib::Request& request, httplib::Response& response, std::exception_ptr error) {
     std::string what = "unknown error";

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 
@@ -23,12 +24,23 @@ struct HttpOptions {
 };
 void ReadOptions(const OptionsNode& node, HttpOptions* options);
 
+// The answer to a GET.
+struct HttpReply {
+  int status = 200;
+  std::string content_type = "text/plain; charset=utf-8";
+  std::string body;
+};
+// Answers a GET from its query parameters (name to value); an exception it throws is a 500.
+using HttpHandler = std::function<HttpReply(const std::map<std::string, std::string>& query)>;
+
 class HttpEndpoint {
  public:
   // Binds options.address:port and serves on a thread of its own: /metrics answers metrics() as
-  // text/plain; version=0.0.4, /health answers 200 "ok" while healthy() holds and 503 otherwise. Throws
-  // OptionsError for bad options (port 0 included), Error naming the address and port when it cannot bind.
-  HttpEndpoint(const HttpOptions& options, std::function<std::string()> metrics, std::function<bool()> healthy);
+  // text/plain; version=0.0.4, /health answers 200 "ok" while healthy() holds and 503 otherwise, and each
+  // path of `routes` (exact paths) its handler. Throws OptionsError for bad options (port 0 included),
+  // Error naming the address and port when it cannot bind.
+  HttpEndpoint(const HttpOptions& options, std::function<std::string()> metrics, std::function<bool()> healthy,
+               std::map<std::string, HttpHandler> routes = {});
   // Stops serving and joins the thread.
   ~HttpEndpoint();
   HttpEndpoint(const HttpEndpoint&) = delete;

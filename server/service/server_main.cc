@@ -17,6 +17,7 @@
 #include "server/service/http_endpoint.h"
 #include "server/service/metrics.h"
 #include "server/service/service.h"
+#include "server/service/viewer_routes.h"
 
 namespace {
 
@@ -53,7 +54,12 @@ int main(int argc, char** argv) {
     proto::BusOptions bus_options;
     LoadOptions(root.Child("bus"), &bus_options);
     service::HttpOptions http_options;
-    if (root.Has("http")) LoadOptions(root.Child("http"), &http_options);
+    service::ViewerOptions viewer_options;
+    if (root.Has("http")) {
+      const OptionsNode http_node = root.Child("http");
+      if (http_node.Has("viewer")) LoadOptions(http_node.Child("viewer"), &viewer_options);
+      LoadOptions(http_node, &http_options);
+    }
     root.CheckNoUnknownKeys();
     if (http_port >= 0) http_options.port = http_port;
     if (!http_address.empty()) http_options.address = http_address;
@@ -73,8 +79,10 @@ int main(int argc, char** argv) {
     service::Service service(options, [&] { return service::MakeModelStages(options); }, &outbox);
     std::unique_ptr<service::HttpEndpoint> http;
     if (http_options.port != 0) {
+      std::map<std::string, service::HttpHandler> routes;
+      if (viewer_options.enabled) routes = service::ViewerRoutes(service, options.data_dir, viewer_options);
       http = std::make_unique<service::HttpEndpoint>(
-          http_options, [&] { return metrics.Exposition(service.Health()); }, [] { return !g_stop; });
+          http_options, [&] { return metrics.Exposition(service.Health()); }, [] { return !g_stop; }, std::move(routes));
     }
     spdlog::info("smnet-server {} serving {} on DDS domain {}", SMNET_VERSION, options.data_dir, bus_options.domain_id);
     service::ServeOnBus(bus, service, options.health_period_s, g_stop, &metrics);

@@ -37,6 +37,8 @@ contains smnet-server bin/smnet-server
 contains smnet-server share/smnet/configs/server.yaml
 contains smnet-server share/smnet/models/detector-homes-2026.pt
 contains smnet-server lib/systemd/system/smnet-server.service
+contains smnet-server share/smnet/viewer/index.html
+contains smnet-server share/smnet/viewer/node_modules/three/build/three.module.js
 
 # The root holds what the packages depend on (the first of alternatives) and the example's tools; it is
 # rebuilt only when that list changes.

@@ -180,6 +180,33 @@ TEST(HttpEndpointTest, AThrowingMetricsCallIsA500AndTheEndpointGoesOn) {
   EXPECT_EQ(second->status, 200);
 }
 
+TEST(HttpEndpointTest, RoutesMatchTheirExactPathAndGetTheQuery) {
+  HttpOptions options;
+  options.port = FreePort();
+  std::map<std::string, HttpHandler> routes;
+  routes["/api/echo.v1"] = [](const std::map<std::string, std::string>& query) {
+    const auto env = query.find("env");
+    if (env == query.end()) return HttpReply{400, "text/plain", "missing env"};
+    return HttpReply{200, "application/json", "{\"env\":\"" + env->second + "\"}"};
+  };
+  HttpEndpoint endpoint(options, [] { return std::string(); }, [] { return true; }, routes);
+  httplib::Client client("127.0.0.1", endpoint.port());
+  auto echo = client.Get("/api/echo.v1?env=my%20home");
+  ASSERT_TRUE(echo);
+  EXPECT_EQ(echo->status, 200);
+  EXPECT_EQ(echo->body, "{\"env\":\"my home\"}");
+  EXPECT_EQ(echo->get_header_value("Content-Type"), "application/json");
+  auto missing = client.Get("/api/echo.v1");
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->status, 400);
+  // The '.' is a character, not a pattern; a longer path is another path.
+  for (const char* other : {"/api/echoXv1", "/api/echo.v12", "/api/echo.v1/x"}) {
+    auto reply = client.Get(other);
+    ASSERT_TRUE(reply);
+    EXPECT_EQ(reply->status, 404) << other;
+  }
+}
+
 TEST(HttpEndpointTest, OptionsNameTheBadField) {
   HttpOptions options;
   options.port = 70000;
