@@ -120,7 +120,7 @@ function drawReport(report, points) {
   }));
   document.getElementById('summary').textContent =
     `${report.tour_a || '(first tour)'} → ${report.tour_b}, ${report.objects.length} objects` +
-    (report.aligned ? '' : ', tours not aligned') + (points ? `, ${points.n.toLocaleString()} points` : '');
+    (report.tour_a && !report.aligned ? ', tours not aligned' : '') + (points ? `, ${points.n.toLocaleString()} points` : '');
 }
 
 function describe(object) {
