@@ -15,8 +15,10 @@ command -v node > /dev/null || fail "node is not installed (scripts/install-deps
 [ -x "${CHROMIUM:-/usr/bin/chromium}" ] || fail "chromium is not installed (scripts/install-deps.sh installs it)"
 [ -d viewer/node_modules/puppeteer-core ] || fail "viewer/node_modules lacks puppeteer-core (scripts/install-deps.sh runs npm ci)"
 
-"$bin/smnet-sim" generate --split test --episodes 1 --seed 3 --preset small --out "$work/data" 2> "$work/sim.log" ||
-  fail "smnet-sim: $(tail -n 5 "$work/sim.log")"
+# The demo's episode (homes preset, seed 7, realistic capture): its report has moved objects to search for.
+. scripts/furniture-catalogs.sh
+"$bin/smnet-sim" generate --split test --episodes 1 --seed 7 --preset homes --capture realistic "${furniture_catalogs[@]}" \
+  --out "$work/data" 2> "$work/sim.log" || fail "smnet-sim: $(tail -n 5 "$work/sim.log")"
 . scripts/dds-domain.sh
 claim_dds_domain
 port=$(( 21000 + dds_domain ))
@@ -34,6 +36,7 @@ read -r uid label < <(awk '$1 ~ /^[0-9]+$/ && $3 == "moved" { print $1, $2; exit
   read -r uid label < <(awk '$1 ~ /^[0-9]+$/ && ($3 == "added" || $3 == "unchanged") { print $1, $2; exit }' "$work/b.txt") || true
 [ -n "$label" ] || fail "no object in the report to search for: $(cat "$work/b.txt")"
 screenshot=$bin/../viewer-screenshot.png
+echo "viewer test: searching '$label' for #$uid"
 node viewer/test/viewer_test.mjs "http://127.0.0.1:$port" home "$work/report.json" "$label" "$uid" "$screenshot" ||
   fail "the browser test failed (server log: $(tail -n 3 "$work/server.log"))"
 [ -s "$screenshot" ] || fail "no screenshot at $screenshot"
