@@ -1,8 +1,9 @@
 // The change viewer: draws an environment's latest tour (points from /api/points) and its change report
 // (/api/report) in three.js, z up, metres; hovering a box names its object, the search box asks the server
 // where objects of a label are (/api/query), the timeline lists the environment's tours (/api/tours).
-// For tests, document.body.dataset says when the page is drawn (ready = "1") and how long the first render
-// of the points took (renderMs); each legend row carries data-state and data-count.
+// For tests, document.body.dataset says when the page is drawn (ready = "1"), how long drawing the points
+// and boxes took (renderMs) and when the first picture was there, ms after navigation (firstRenderAt); each
+// legend row carries data-state and data-count.
 import * as THREE from 'three';
 import { OrbitControls } from '/OrbitControls.js';
 
@@ -197,6 +198,8 @@ async function showEnvironment(env) {
     drawReport(report, buffer ? parsePoints(buffer) : null);
     render();
     document.body.dataset.renderMs = (performance.now() - start).toFixed(1);
+    // Since the page was asked for: what a user waits for the first picture.
+    if (!document.body.dataset.firstRenderAt) document.body.dataset.firstRenderAt = performance.now().toFixed(0);
     await showTours(env);
   } catch (error) {
     status.textContent = error.message;

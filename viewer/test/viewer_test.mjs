@@ -52,9 +52,10 @@ try {
 
   await page.screenshot({ path: screenshot });
   if (errors.length) failures.push(`page errors: ${errors.join('; ')}`);
-  const renderMs = await page.evaluate(() => document.body.dataset.renderMs);
-  console.log(`viewer: ${report.objects.length} boxes (${JSON.stringify(counts)}), page ready in ${loadMs} ms, ` +
-              `first render ${renderMs} ms; "${label}": ${found.length} found; screenshot ${screenshot}`);
+  const [renderMs, firstRenderAt] = await page.evaluate(() => [document.body.dataset.renderMs, document.body.dataset.firstRenderAt]);
+  console.log(`viewer: ${report.objects.length} boxes (${JSON.stringify(counts)}), first picture ${firstRenderAt} ms ` +
+              `after navigation (drawing ${renderMs} ms), ready in ${loadMs} ms; "${label}": ${found.length} found; ` +
+              `screenshot ${screenshot}`);
 } finally {
   await browser.close();
 }
