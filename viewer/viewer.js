@@ -53,11 +53,9 @@ function parsePoints(buffer) {
   const magic = String.fromCharCode(...new Uint8Array(buffer, 0, 4));
   if (magic !== 'SMPT') throw new Error('/api/points: not an SMPT buffer');
   const n = view.getUint32(4, true);
-  const positions = new Float32Array(buffer.slice(8, 8 + 12 * n));
-  const bytes = new Uint8Array(buffer, 8 + 12 * n, 3 * n);
-  const colors = new Float32Array(3 * n);
-  for (let i = 0; i < 3 * n; ++i) colors[i] = bytes[i] / 255;
-  return { n, positions, colors };
+  if (buffer.byteLength !== 8 + 15 * n) throw new Error(`/api/points: ${buffer.byteLength} bytes for ${n} points`);
+  // Views on the buffer, no copies: the positions start at byte 8, aligned for float32.
+  return { n, positions: new Float32Array(buffer, 8, 3 * n), colors: new Uint8Array(buffer, 8 + 12 * n, 3 * n) };
 }
 
 // A yawed box's 12 edges as line segments, and an invisible mesh to pick it with.
@@ -82,7 +80,7 @@ function drawReport(report, points) {
   if (points && points.n > 0) {
     const geometry = new THREE.BufferGeometry();
     geometry.setAttribute('position', new THREE.BufferAttribute(points.positions, 3));
-    geometry.setAttribute('color', new THREE.BufferAttribute(points.colors, 3));
+    geometry.setAttribute('color', new THREE.BufferAttribute(points.colors, 3, true));  // uint8, normalised
     content.add(new THREE.Points(geometry, new THREE.PointsMaterial({ size: 0.03, vertexColors: true })));
   }
   const counts = Object.fromEntries(kStates.map((s) => [s, 0]));
@@ -171,7 +169,8 @@ document.getElementById('search').addEventListener('submit', async (event) => {
       row.dataset.state = o.state;
       const now = o.now.center.map((v) => v.toFixed(2)).join(', ');
       const was = o.was ? `, was (${o.was.center.map((v) => v.toFixed(2)).join(', ')}) in ${o.was_tour}` : '';
-      row.textContent = `#${o.uid} ${o.state}${o.present ? '' : ' (removed)'}: (${now}) in ${o.now_tour}${was}`;
+      const gone = o.present || o.state === 'removed' ? '' : ' (gone)';
+      row.textContent = `#${o.uid} ${o.state}${gone}: (${now}) in ${o.now_tour}${was}`;
       row.addEventListener('click', () => {
         controls.target.set(...o.now.center);
         controls.update();
