@@ -140,12 +140,15 @@ std::map<std::string, HttpHandler> ViewerRoutes(const Service& service, const st
                                                 const ViewerOptions& options) {
   options.Check();
   std::map<std::string, HttpHandler> routes;
+  // JavaScript goes as "application/javascript; charset=utf-8", a type cpp-httplib does not compress: it
+  // compresses text/* with Brotli's slowest setting, which took 1 s of the page's first 2.6 s for three.js.
+  const std::string js = "application/javascript; charset=utf-8";
   const std::map<std::string, StaticFile> files = {
       {"/", {"index.html", "text/html; charset=utf-8"}},
-      {"/viewer.js", {"viewer.js", "text/javascript; charset=utf-8"}},
-      {"/three.module.js", {"node_modules/three/build/three.module.js", "text/javascript; charset=utf-8"}},
-      {"/three.core.js", {"node_modules/three/build/three.core.js", "text/javascript; charset=utf-8"}},
-      {"/OrbitControls.js", {"node_modules/three/examples/jsm/controls/OrbitControls.js", "text/javascript; charset=utf-8"}},
+      {"/viewer.js", {"viewer.js", js}},
+      {"/three.module.js", {"node_modules/three/build/three.module.js", js}},
+      {"/three.core.js", {"node_modules/three/build/three.core.js", js}},
+      {"/OrbitControls.js", {"node_modules/three/examples/jsm/controls/OrbitControls.js", js}},
   };
   for (const auto& [route, file] : files) {
     const fs::path path = fs::path(options.viewer_dir) / file.path;

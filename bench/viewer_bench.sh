@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The viewer's first picture of a 2M-point tour: writes a seeded 2,000,000-point room (floor and four walls,
+# ascii PLY), uploads it as it is to smnet-server with its HTTP endpoint, and loads the viewer in fresh pages
+# of headless chromium (viewer/test/first_picture_bench.mjs). The first page after the server starts also
+# pays for decoding the tour's chunks into the points cache. It measures, it asserts nothing.
+# Usage: bench/viewer_bench.sh [BIN_DIR] [PAGES]   (run from the repository root)
+set -euo pipefail
+bin=${1:-build/bin}
+pages=${2:-5}
+work=$(mktemp -d)
+server_pid=
+cleanup() { [ -n "$server_pid" ] && kill -9 "$server_pid" 2>/dev/null; rm -rf "$work"; }
+trap cleanup EXIT
+awk -v n=2000000 'BEGIN {
+  srand(1)
+  printf "ply\nformat ascii 1.0\nelement vertex %d\nproperty float x\nproperty float y\nproperty float z\n", n
+  printf "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n"
+  for (i = 0; i < n; ++i) {
+    k = i % 3
+    if (k == 0) { x = 10 * rand(); y = 8 * rand(); z = 0 }
+    else if (k == 1) { x = 10 * rand(); y = (rand() < 0.5) ? 0 : 8; z = 2.5 * rand() }
+    else { x = (rand() < 0.5) ? 0 : 10; y = 8 * rand(); z = 2.5 * rand() }
+    printf "%.4f %.4f %.4f 150 140 130\n", x, y, z
+  }
+}' > "$work/room.ply"
+. scripts/dds-domain.sh
+claim_dds_domain
+port=$(( 21000 + dds_domain ))
+"$bin/smnet-server" --config configs/server.yaml --data-dir "$work/server" --domain "$dds_domain" --http-port "$port" \
+  --log-level warn > "$work/server.log" 2>&1 &
+server_pid=$!
+"$bin/smnet" upload room a "$work/room.ply" --keep-points --domain "$dds_domain" --timeout 60 > "$work/upload.txt" 2>&1 ||
+  { echo "viewer_bench: the upload failed: $(tail -n 3 "$work/upload.txt")" >&2; exit 1; }
+node viewer/test/first_picture_bench.mjs "http://127.0.0.1:$port/?env=room" "$pages"
+kill -TERM "$server_pid"
+wait "$server_pid" || true
+server_pid=
