@@ -164,9 +164,8 @@ double ParseDouble(const std::string& token, const std::string& where) {
 
 std::string Where(const fs::path& path, int line) { return path.string() + ":" + std::to_string(line); }
 
-// A 4 x 4 rigid transform as ScanNet writes it (four rows of four numbers); std::nullopt when it holds a
-// non-finite value, ScanNet's mark of a frame whose tracking was lost.
-std::optional<Rigid3d> ReadMatrixPose(const fs::path& path) {
+// A 4 x 4 matrix as ScanNet writes its poses and intrinsics: four rows of four numbers.
+Eigen::Matrix4d ReadMatrix4(const fs::path& path) {
   const std::vector<TextLine> lines = ReadTextLines(path);
   if (lines.size() != 4) throw InputError(path.string() + ": " + std::to_string(lines.size()) + " rows, a 4 x 4 matrix has 4");
   Eigen::Matrix4d m;
@@ -175,6 +174,13 @@ std::optional<Rigid3d> ReadMatrixPose(const fs::path& path) {
     if (line.tokens.size() != 4) throw InputError(Where(path, line.number) + ": " + std::to_string(line.tokens.size()) + " numbers, a row has 4");
     for (int c = 0; c < 4; ++c) m(r, c) = ParseDouble(line.tokens[static_cast<size_t>(c)], Where(path, line.number));
   }
+  return m;
+}
+
+// A ScanNet pose, world_from_camera; std::nullopt when it holds a non-finite value, ScanNet's mark of a frame
+// whose tracking was lost.
+std::optional<Rigid3d> ReadMatrixPose(const fs::path& path) {
+  const Eigen::Matrix4d m = ReadMatrix4(path);
   if (!m.allFinite()) return std::nullopt;
   const Eigen::Matrix3d rotation = m.topLeftCorner<3, 3>();
   if ((rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-3 || rotation.determinant() < 0.0) {
@@ -186,21 +192,13 @@ std::optional<Rigid3d> ReadMatrixPose(const fs::path& path) {
   return Rigid3d(Eigen::Quaterniond(rotation).normalized(), m.topRightCorner<3, 1>());
 }
 
-// A ScanNet intrinsics file: a 4 x 4 matrix whose upper-left 3 x 3 is the camera matrix, for images of
-// width x height pixels.
+// A ScanNet intrinsics file, whose upper-left 3 x 3 is the camera matrix, for images of width x height pixels.
 PinholeCamera ReadMatrixCamera(const fs::path& path, int width, int height) {
-  const std::vector<TextLine> lines = ReadTextLines(path);
-  if (lines.size() != 4) throw InputError(path.string() + ": " + std::to_string(lines.size()) + " rows, a 4 x 4 matrix has 4");
-  double k[3][3];
-  for (int r = 0; r < 3; ++r) {
-    const TextLine& line = lines[static_cast<size_t>(r)];
-    if (line.tokens.size() != 4) throw InputError(Where(path, line.number) + ": " + std::to_string(line.tokens.size()) + " numbers, a row has 4");
-    for (int c = 0; c < 3; ++c) k[r][c] = ParseDouble(line.tokens[static_cast<size_t>(c)], Where(path, line.number));
-  }
-  PinholeCamera camera{width, height, k[0][0], k[1][1], k[0][2], k[1][2]};
-  if (k[0][1] != 0.0 || k[1][0] != 0.0 || k[2][0] != 0.0 || k[2][1] != 0.0 || k[2][2] != 1.0) {
+  const Eigen::Matrix3d k = ReadMatrix4(path).topLeftCorner<3, 3>();
+  if (k(0, 1) != 0.0 || k(1, 0) != 0.0 || k(2, 0) != 0.0 || k(2, 1) != 0.0 || k(2, 2) != 1.0) {
     throw InputError(path.string() + ": not a pinhole camera matrix (fx 0 cx / 0 fy cy / 0 0 1)");
   }
+  const PinholeCamera camera{width, height, k(0, 0), k(1, 1), k(0, 2), k(1, 2)};
   try {
     camera.Check();
   } catch (const OptionsError& e) {
