@@ -5,6 +5,7 @@
 // restarted on its data directory, so that Load reads what the previous inputs left. Whatever happens,
 // the service must not crash, throw or hang, and its statuses must name valid tours.
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -81,6 +82,9 @@ class Input {
   size_t at_ = 0;
 };
 
+struct State;
+State& GetState();
+
 const char* const kNames[] = {"home", "lab", "a", "b", "../x", "", "t.1", "a-b_c"};
 
 struct State {
@@ -94,6 +98,13 @@ struct State {
     dir = fs::path(fs::exists("/dev/shm") ? "/dev/shm" : fs::temp_directory_path()) /
           ("smnet-service-fuzz-" + std::to_string(::getpid()));
     fs::remove_all(dir);
+    // The service's store is removed when libFuzzer exits, so that repeated runs do not fill /dev/shm.
+    std::atexit([] {
+      State& state = GetState();
+      state.service.reset();
+      std::error_code ignored;
+      fs::remove_all(state.dir, ignored);
+    });
     options.data_dir = dir.string();
     options.detector_model = "stand-in";
     options.matcher = "stand-in";

@@ -10,6 +10,7 @@ smnet_add_library(smnet_service
     service_options.cc
     tour_pipeline.cc
     tour_store.cc
+    viewer_points.cc
     viewer_routes.cc
   LINKS smnet_proto smnet_detect smnet_match
   PRIVATE_LINKS ZLIB::ZLIB nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)

@@ -75,12 +75,21 @@ int main(int argc, char** argv) {
     proto::Bus bus(bus_options);
     service::DdsOutbox dds_outbox(bus);
     service::ServiceMetrics metrics;
-    service::MetricsOutbox outbox(&dds_outbox, &metrics);
-    service::Service service(options, [&] { return service::MakeModelStages(options); }, &outbox);
+    service::MetricsOutbox metrics_outbox(&dds_outbox, &metrics);
+    // The viewer's points of every published report are decoded in the background, so a page does not wait.
+    const bool viewer = http_options.port != 0 && viewer_options.enabled;
+    std::unique_ptr<service::ViewerPoints> viewer_points;
+    if (viewer) viewer_points = std::make_unique<service::ViewerPoints>(options.data_dir, viewer_options.max_points);
+    service::ViewerPointsOutbox viewer_outbox(&metrics_outbox, viewer_points.get());
+    service::Outbox* outbox = viewer ? static_cast<service::Outbox*>(&viewer_outbox) : &metrics_outbox;
+    service::Service service(options, [&] { return service::MakeModelStages(options); }, outbox);
     std::unique_ptr<service::HttpEndpoint> http;
     if (http_options.port != 0) {
       std::map<std::string, service::HttpHandler> routes;
-      if (viewer_options.enabled) routes = service::ViewerRoutes(service, options.data_dir, viewer_options);
+      if (viewer) {
+        routes = service::ViewerRoutes(service, options.data_dir, viewer_options, viewer_points.get());
+        for (const proto::ChangeReport& report : service.LatestReports()) viewer_points->Warm(report);
+      }
       http = std::make_unique<service::HttpEndpoint>(
           http_options, [&] { return metrics.Exposition(service.Health()); }, [] { return !g_stop; }, std::move(routes));
     }

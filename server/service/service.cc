@@ -4,6 +4,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <deque>
+#include <filesystem>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -47,9 +48,12 @@ struct Tour {
   Clock::time_point deadline;
   std::optional<StoredCommit> commit;
   // The upload the tour belongs to: its first stored chunk's (or its commit's, when that came first), and
-  // when that upload last sent a chunk or a commit.
+  // when that upload last sent a chunk or a commit, or the tour failed.
   std::optional<uint64_t> upload;
   Clock::time_point last_heard;
+  // Whether the server ever accepted a commit of the tour (also when it failed since): only a tour that was
+  // never accepted is forgotten once abandoned (limits.abandoned_upload_s).
+  bool accepted = false;
   bool has_detections = false;
   // Status throttling: when the last one went out, and whether a newer one is held back.
   Clock::time_point last_status;
@@ -62,6 +66,8 @@ struct Environment {
   std::deque<std::string> queue;
   bool running = false;
   int64_t last_order = 0;
+  // Bytes the environment keeps in the data directory: its files at start, then its chunks as they come and go.
+  int64_t stored_bytes = 0;
   // The reference: the latest done tour that aligned with the one before it (Complete says when an
   // unaligned tour takes its place), its map with uids and the transform from its frame to the environment
   // frame (the first done tour's). The next tour is matched against it and queries answer in its frame.
@@ -205,8 +211,85 @@ struct Service::Impl {
       Refuse(env, name, tour, Refusal(upload, e.what()), pending);
       return false;
     }
+    Uncount(env, tour);
     tour = Tour{};
     return true;
+  }
+
+  // Forgets the bytes of the chunks of `tour` (of environment `env`), whose files are being deleted.
+  void Uncount(const std::string& env, const Tour& tour) {
+    const auto found = environments.find(env);
+    if (found == environments.end()) return;
+    int64_t& bytes = found->second.stored_bytes;
+    for (const auto& [index, chunk] : tour.chunks) bytes -= static_cast<int64_t>(chunk.bytes);
+    bytes = std::max<int64_t>(bytes, 0);
+  }
+
+  // Why `bytes` more of environment `env_name` may not be stored (limits.max_environment_bytes,
+  // max_stored_bytes, min_free_bytes), or empty when they may.
+  std::string NoRoom(const std::string& env_name, const Environment& env, int64_t bytes) const {
+    const UploadLimits& limits = options.limits;
+    if (limits.max_environment_bytes > 0 && env.stored_bytes + bytes > limits.max_environment_bytes) {
+      return "environment " + env_name + " keeps " + std::to_string(env.stored_bytes) + " bytes; " +
+             std::to_string(bytes) + " more would pass its budget of " + std::to_string(limits.max_environment_bytes) +
+             " (limits.max_environment_bytes)";
+    }
+    if (limits.max_stored_bytes > 0) {
+      int64_t total = 0;
+      for (const auto& [name, other] : environments) total += other.stored_bytes;
+      if (total + bytes > limits.max_stored_bytes) {
+        return "the data directory keeps " + std::to_string(total) + " bytes; " + std::to_string(bytes) +
+               " more would pass its budget of " + std::to_string(limits.max_stored_bytes) + " (limits.max_stored_bytes)";
+      }
+    }
+    if (limits.min_free_bytes > 0) {
+      std::error_code error;
+      const std::filesystem::space_info space = std::filesystem::space(store.data_dir(), error);
+      if (!error && static_cast<int64_t>(space.available) - bytes < limits.min_free_bytes) {
+        return "the data directory's file system has " + std::to_string(space.available) + " bytes free; " +
+               std::to_string(bytes) + " more would leave less than " + std::to_string(limits.min_free_bytes) +
+               " (limits.min_free_bytes)";
+      }
+    }
+    return {};
+  }
+
+  // Forgets the tours that were never accepted and have been silent for limits.abandoned_upload_s, with their
+  // files, and then each environment left with nothing: an abandoned upload keeps no disk and no place.
+  void ForgetAbandoned() {
+    for (auto env_it = environments.begin(); env_it != environments.end();) {
+      Environment& env = env_it->second;
+      const std::string& env_name = env_it->first;
+      for (auto it = env.tours.begin(); it != env.tours.end();) {
+        const Tour& tour = it->second;
+        if (tour.accepted || SecondsSince(tour.last_heard) < options.limits.abandoned_upload_s) {
+          ++it;
+          continue;
+        }
+        try {
+          store.RemoveTour(EnvId(env_name), TourId(it->first));
+        } catch (const Error& e) {
+          spdlog::error("{}", e.what());
+          ++it;
+          continue;
+        }
+        spdlog::warn("{}/{}: forgotten, {} chunks deleted: never committed and silent for {} s (limits.abandoned_upload_s)",
+                     env_name, it->first, tour.chunks.size(), options.limits.abandoned_upload_s);
+        Uncount(env_name, tour);
+        it = env.tours.erase(it);
+      }
+      if (env.tours.empty() && env.last_order == 0 && env.uid_floor == 0 && env.queue.empty() && !env.running) {
+        try {
+          store.RemoveEnvironment(EnvId(env_name));
+          spdlog::warn("{}: forgotten, it holds no tour", env_name);
+          env_it = environments.erase(env_it);
+          continue;
+        } catch (const Error& e) {
+          spdlog::error("{}", e.what());
+        }
+      }
+      ++env_it;
+    }
   }
 
   // Makes `upload` the owner of a tour that has none yet and notes that it was heard; the failure when
@@ -275,6 +358,8 @@ struct Service::Impl {
     tour.state = TourState::kFailed;
     tour.reason = reason;
     tour.progress = 0.0f;
+    tour.last_heard = Clock::now();
+    Uncount(env, tour);
     tour.chunks.clear();
     tour.pending_commit.reset();
     Announce(env, name, tour, pending, false);
@@ -456,6 +541,7 @@ struct Service::Impl {
     }
     env.last_order = stored.order;
     tour.commit = stored;
+    tour.accepted = true;
     tour.state = TourState::kQueued;
     tour.reason.clear();
     env.queue.push_back(name);
@@ -470,6 +556,8 @@ struct Service::Impl {
       Environment& env = environments[stored.env.str()];
       Tour& tour = env.tours[stored.tour.str()];
       if (stored.commit) env.last_order = std::max(env.last_order, stored.commit->order);
+      tour.accepted = stored.commit.has_value();
+      tour.last_heard = Clock::now();  // the owner of an upload in progress gets upload_idle_s to come back
       if (stored.failure) {
         tour.state = TourState::kFailed;
         tour.reason = *stored.failure;
@@ -477,7 +565,6 @@ struct Service::Impl {
       }
       tour.commit = stored.commit;
       tour.upload = stored.commit ? std::optional<uint64_t>(stored.commit->commit.upload) : stored.upload;
-      tour.last_heard = Clock::now();  // the owner of an upload in progress gets upload_idle_s to come back
       tour.has_detections = stored.has_detections;
       if (stored.done) {
         tour.state = TourState::kDone;  // applied by Replay, in order
@@ -503,6 +590,7 @@ struct Service::Impl {
     }
     for (auto& [env_name, env] : environments) {
       env.uid_floor = store.SupersededMaxUid(EnvId(env_name));
+      env.stored_bytes = store.EnvironmentBytes(EnvId(env_name));
       Replay(env_name, env);
       spdlog::info("{}: {} done tours, {} queued, {} known objects", env_name, env.done_tours.size(), env.queue.size(),
                    env.history.max_uid());
@@ -814,6 +902,14 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
                     " points (limits.max_tour_points)";
         }
       }
+      const auto held = tour.chunks.find(chunk.index);
+      const int64_t added = static_cast<int64_t>(chunk.payload.size()) -
+                            (held != tour.chunks.end() ? static_cast<int64_t>(held->second.bytes) : 0);
+      if (failure.empty()) {
+        if (const std::string no_room = s.NoRoom(env_name, env, added); !no_room.empty()) {
+          failure = "cannot store " + what + ": " + no_room;
+        }
+      }
       if (failure.empty()) failure = s.Bind(env_name, name, tour, chunk.upload);
       if (failure.empty()) {
         try {
@@ -825,6 +921,7 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
       if (!failure.empty()) {
         s.Fail(env_name, name, tour, failure, pending);
       } else {
+        env.stored_bytes += added;
         tour.chunks[chunk.index] = {chunk.crc32, chunk.payload.size(), points.size()};
         tour.dropped.erase(chunk.index);
         tour.reason.clear();
@@ -883,6 +980,7 @@ void Service::Tick() {
         }
       }
     }
+    s.ForgetAbandoned();
   }
   s.Send(pending);
 }

@@ -1,5 +1,7 @@
 #include "server/service/service_options.h"
 
+#include <limits>
+
 #include "common/error.h"
 
 namespace smnet::service {
@@ -13,6 +15,11 @@ void UploadLimits::Check() const {
   CheckOptionPositive("UploadLimits", "commit_timeout_s", commit_timeout_s);
   CheckOptionPositive("UploadLimits", "upload_idle_s", upload_idle_s);
   CheckOptionPositive("UploadLimits", "max_detection_s", max_detection_s);
+  CheckOptionPositive("UploadLimits", "abandoned_upload_s", abandoned_upload_s);
+  CheckOptionRange<int64_t>("UploadLimits", "max_stored_bytes", max_stored_bytes, 0, std::numeric_limits<int64_t>::max());
+  CheckOptionRange<int64_t>("UploadLimits", "max_environment_bytes", max_environment_bytes, 0,
+                            std::numeric_limits<int64_t>::max());
+  CheckOptionRange<int64_t>("UploadLimits", "min_free_bytes", min_free_bytes, 0, std::numeric_limits<int64_t>::max());
 }
 
 void ReadOptions(const OptionsNode& node, UploadLimits* options) {
@@ -24,6 +31,10 @@ void ReadOptions(const OptionsNode& node, UploadLimits* options) {
   node.Get("commit_timeout_s", &options->commit_timeout_s);
   node.Get("upload_idle_s", &options->upload_idle_s);
   node.Get("max_detection_s", &options->max_detection_s);
+  node.Get("abandoned_upload_s", &options->abandoned_upload_s);
+  node.Get("max_stored_bytes", &options->max_stored_bytes);
+  node.Get("max_environment_bytes", &options->max_environment_bytes);
+  node.Get("min_free_bytes", &options->min_free_bytes);
 }
 
 void ServiceOptions::Check() const {

@@ -32,6 +32,18 @@ struct UploadLimits {
   // refused until the owner has sent nothing for this long, seconds (then the owner's chunks are deleted and
   // the name is the newcomer's). Long enough for a device that uploads while it walks.
   double upload_idle_s = 300.0;
+  // A tour whose commit the server never accepted (still receiving, or failed before it), silent for this
+  // long, is forgotten with its files, and its environment with it when that holds nothing else, seconds:
+  // an abandoned upload keeps neither disk space nor a place under max_environments.
+  double abandoned_upload_s = 3600.0;
+  // Most bytes all environments, and one environment, may keep in the data directory (0: no budget); a chunk
+  // that would pass either fails its tour with a reason naming the limit. Counted from the files at start,
+  // then as chunks are stored and deleted.
+  int64_t max_stored_bytes = 0;
+  int64_t max_environment_bytes = 0;
+  // Least free space the data directory's file system keeps, bytes (0: none); a chunk that would leave less
+  // fails its tour, so that the server never fills the disk it shares.
+  int64_t min_free_bytes = int64_t{1} << 30;
 
   void Check() const;
 };

@@ -166,6 +166,27 @@ uint64_t TourStore::SupersededMaxUid(const EnvId& env) const {
   return max_uid;
 }
 
+void TourStore::RemoveEnvironment(const EnvId& env) {
+  const fs::path dir = fs::path(data_dir_) / "envs" / env.str();
+  std::error_code error;
+  fs::remove_all(dir, error);
+  if (error) throw InputError(dir.string() + ": cannot remove: " + error.message());
+}
+
+int64_t TourStore::EnvironmentBytes(const EnvId& env) const {
+  const fs::path dir = fs::path(data_dir_) / "envs" / env.str();
+  int64_t bytes = 0;
+  std::error_code error;
+  for (fs::recursive_directory_iterator it(dir, error), end; !error && it != end; it.increment(error)) {
+    std::error_code ignored;
+    if (it->is_regular_file(ignored)) {
+      const uintmax_t size = it->file_size(ignored);
+      if (!ignored) bytes += static_cast<int64_t>(size);
+    }
+  }
+  return bytes;
+}
+
 std::vector<StoredTour> TourStore::Scan() const {
   std::vector<StoredTour> tours;
   const fs::path envs = fs::path(data_dir_) / "envs";

@@ -75,6 +75,10 @@ class TourStore {
   // The largest object uid in the reports of the environment's superseded tours (0 when none), so that uids
   // they gave out are never given to other objects.
   uint64_t SupersededMaxUid(const EnvId& env) const;
+  // Deletes envs/<env>/ whole (an environment left with nothing that matters).
+  void RemoveEnvironment(const EnvId& env);
+  // Bytes of every file under envs/<env>/ (0 when it does not exist).
+  int64_t EnvironmentBytes(const EnvId& env) const;
 
   // Every tour on disk, by environment then tour name. Leftover temporary files of interrupted writes are
   // deleted; folders whose names are not valid ids are skipped with a warning.

@@ -1,13 +1,10 @@
 #include "server/service/viewer_routes.h"
 
 #include <algorithm>
-#include <cstring>
 #include <filesystem>
-#include <mutex>
 
 #include <nlohmann/json.hpp>
 
-#include "common/draco_codec.h"
 #include "common/error.h"
 #include "common/file_io.h"
 #include "common/ids.h"
@@ -71,58 +68,6 @@ struct StaticFile {
   std::string content_type;
 };
 
-// /api/points, computed once per (environment, tour, checksum) and kept.
-class PointsCache {
- public:
-  PointsCache(std::string data_dir, int max_points) : store_(std::move(data_dir)), max_points_(max_points) {}
-
-  HttpReply Get(const proto::ChangeReport& report) {
-    const std::string key = report.environment + "/" + report.tour_b + "/" + std::to_string(report.checksum_b);
-    std::lock_guard<std::mutex> guard(mutex_);
-    const auto found = cache_.find(report.environment);
-    if (found != cache_.end() && found->second.first == key) return found->second.second;
-    HttpReply reply = Encode(Read(report));
-    cache_[report.environment] = {key, reply};
-    return reply;
-  }
-
- private:
-  PointCloud Read(const proto::ChangeReport& report) const {
-    const EnvId env(report.environment);
-    const TourId tour(report.tour_b);
-    for (const StoredTour& stored : store_.Scan()) {
-      if (stored.env != env || stored.tour != tour || !stored.commit) continue;
-      PointCloud cloud;
-      for (uint32_t i = 0; i < stored.commit->commit.chunk_count; ++i) {
-        const std::vector<uint8_t> payload = store_.ReadChunk(env, tour, i);
-        cloud.Append(DecodePointCloud(payload.data(), payload.size(), DecodeLimits(),
-                                      report.environment + "/" + report.tour_b + " chunk " + std::to_string(i)));
-      }
-      return cloud;
-    }
-    throw Error("the data directory holds no committed tour " + report.environment + "/" + report.tour_b);
-  }
-
-  HttpReply Encode(const PointCloud& cloud) const {
-    const size_t stride = std::max<size_t>(1, (cloud.size() + max_points_ - 1) / static_cast<size_t>(max_points_));
-    const uint32_t n = static_cast<uint32_t>((cloud.size() + stride - 1) / stride);
-    std::string body("SMPT", 4);
-    body.append(reinterpret_cast<const char*>(&n), 4);
-    body.reserve(8 + 15 * static_cast<size_t>(n));
-    for (size_t i = 0; i < cloud.size(); i += stride) body.append(reinterpret_cast<const char*>(cloud.positions[i].data()), 12);
-    for (size_t i = 0; i < cloud.size(); i += stride) {
-      const Rgb c = cloud.HasColors() ? cloud.colors[i] : Rgb(180, 180, 180);
-      body.append(reinterpret_cast<const char*>(c.data()), 3);
-    }
-    return HttpReply{200, "application/octet-stream", std::move(body)};
-  }
-
-  const TourStore store_;
-  const int max_points_;
-  std::mutex mutex_;
-  std::map<std::string, std::pair<std::string, HttpReply>> cache_;
-};
-
 }  // namespace
 
 void ViewerOptions::Check() const {
@@ -137,7 +82,7 @@ void ReadOptions(const OptionsNode& node, ViewerOptions* options) {
 }
 
 std::map<std::string, HttpHandler> ViewerRoutes(const Service& service, const std::string& data_dir,
-                                                const ViewerOptions& options) {
+                                                const ViewerOptions& options, ViewerPoints* points) {
   options.Check();
   std::map<std::string, HttpHandler> routes;
   // JavaScript goes as "application/javascript; charset=utf-8", a type cpp-httplib does not compress: it
@@ -208,12 +153,12 @@ std::map<std::string, HttpHandler> ViewerRoutes(const Service& service, const st
     object_query.label = label->second;
     return Json(QueryReplyJson(service.OnQuery(object_query)));
   };
-  routes["/api/points"] = [&service, cache = std::make_shared<PointsCache>(data_dir, options.max_points)](const Query& query) {
+  routes["/api/points"] = [&service, points](const Query& query) {
     const EnvParameter env = ReadEnv(query, service);
     if (env.refusal) return *env.refusal;
     const std::optional<proto::ChangeReport> report = LatestReport(service, env.name);
     if (!report) return Problem(404, "environment '" + env.name + "' has no processed tour yet");
-    return cache->Get(*report);
+    return points->Get(*report);
   };
   return routes;
 }

@@ -11,8 +11,8 @@
 //   /api/report?env=E             E's latest change report (proto/message_json.h), 404 before one
 //   /api/tours?env=E              {"tours": [{"tour", "state", "reason", "stamp_ns"}]}, E's tours as they stand
 //   /api/query?env=E&label=L      the label query's reply, as `smnet query E L` asks it
-//   /api/points?env=E             E's latest tour's points, at most ViewerOptions::max_points of them:
-//                                 "SMPT", uint32 count n, n x 3 float32 xyz, n x 3 uint8 rgb (little-endian)
+//   /api/points?env=E             E's latest tour's points, at most ViewerOptions::max_points of them, in
+//                                 the binary form of server/service/viewer_points.h
 //
 // A bad or missing parameter is a 400 naming it, an unknown environment a 404.
 #pragma once
@@ -23,6 +23,7 @@
 
 #include "server/service/http_endpoint.h"
 #include "server/service/service.h"
+#include "server/service/viewer_points.h"
 
 namespace smnet::service {
 
@@ -39,9 +40,10 @@ struct ViewerOptions {
 };
 void ReadOptions(const OptionsNode& node, ViewerOptions* options);
 
-// The routes above over `service` and the data directory it keeps at `data_dir`; the service must outlive
-// them. Throws InputError when viewer_dir lacks a file the page needs.
+// The routes above over `service`, the data directory it keeps at `data_dir` and the points of its tours
+// (made with options.max_points); the service and `points` must outlive them. Throws InputError when
+// viewer_dir lacks a file the page needs.
 std::map<std::string, HttpHandler> ViewerRoutes(const Service& service, const std::string& data_dir,
-                                                const ViewerOptions& options);
+                                                const ViewerOptions& options, ViewerPoints* points);
 
 }  // namespace smnet::service

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <random>
@@ -701,6 +702,84 @@ TEST_F(ServiceTest, UploadsPastTheEnvironmentAndTourLimitsAreRefused) {
   }
   EXPECT_FALSE(fs::exists(dir_ / "envs" / "e3"));
   EXPECT_FALSE(fs::exists(dir_ / "envs" / "e1" / "tours" / "t3"));
+}
+
+TEST_F(ServiceTest, AnAbandonedUploadIsForgottenWithItsFilesAndFreesItsEnvironment) {
+  options_.limits.max_environments = 2;
+  options_.limits.abandoned_upload_s = 3.0;
+  auto service = Start();
+  Upload(*service, Encode("kept", "a", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 1)));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  // Chunks that are never committed, and a tour that failed on its first chunk, in a second environment.
+  const proto::EncodedTour abandoned = Encode("idle", "t", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 2));
+  service->OnChunk(abandoned.chunks[0]);
+  proto::TourChunk garbage = abandoned.chunks[0];
+  garbage.tour = "bad";
+  garbage.payload.assign(24, 7);
+  garbage.crc32 = Crc32(garbage.payload.data(), garbage.payload.size());
+  service->OnChunk(garbage);
+  EXPECT_EQ(outbox_.Latest("idle", "bad").state, proto::TourState::kFailed);
+  ASSERT_TRUE(fs::exists(dir_ / "envs" / "idle" / "tours" / "t" / "chunks"));
+  // The server is full: a third environment is refused.
+  Upload(*service, Encode("new", "a", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 3)));
+  EXPECT_THAT(outbox_.Latest("new", "a").reason, HasSubstr("limits.max_environments"));
+
+  // Still heard from within the period: kept.
+  service->Tick();
+  EXPECT_TRUE(fs::exists(dir_ / "envs" / "idle"));
+  std::this_thread::sleep_for(milliseconds(3500));
+  service->Tick();
+  EXPECT_FALSE(fs::exists(dir_ / "envs" / "idle"));
+  EXPECT_THAT(service->Health().environments, ::testing::ElementsAre("kept"));
+  // The done tour of the other environment is untouched, however long it has been silent.
+  EXPECT_TRUE(fs::exists(dir_ / "envs" / "kept" / "tours" / "a" / "report.json"));
+  // Its place is free: the third environment is taken now, and after a restart the abandoned one stays gone.
+  Upload(*service, Encode("new", "a", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 3)));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  EXPECT_EQ(outbox_.Latest("new", "a").state, proto::TourState::kDone);
+  service.reset();
+  service = Start();
+  EXPECT_THAT(service->Health().environments, ::testing::ElementsAre("kept", "new"));
+}
+
+TEST_F(ServiceTest, AChunkPastADiskBudgetFailsItsTourNamingTheLimitAndOtherEnvironmentsGoOn) {
+  const proto::EncodedTour first = Encode("e1", "a", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 1));
+  int64_t first_bytes = 0;
+  for (const proto::TourChunk& chunk : first.chunks) first_bytes += static_cast<int64_t>(chunk.payload.size());
+  // e1 may keep its first tour and its files, not a second tour of the same size.
+  options_.limits.max_environment_bytes = first_bytes + first_bytes / 2;
+  auto service = Start();
+  Upload(*service, first);
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  ASSERT_EQ(outbox_.Latest("e1", "a").state, proto::TourState::kDone);
+  Upload(*service, Encode("e1", "b", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 2)));
+  EXPECT_EQ(outbox_.Latest("e1", "b").state, proto::TourState::kFailed);
+  EXPECT_THAT(outbox_.Latest("e1", "b").reason, HasSubstr("limits.max_environment_bytes"));
+  EXPECT_FALSE(fs::exists(dir_ / "envs" / "e1" / "tours" / "b" / "chunks"));
+  // Another environment has its own budget.
+  Upload(*service, Encode("e2", "a", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 3)));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  EXPECT_EQ(outbox_.Latest("e2", "a").state, proto::TourState::kDone);
+  // After a restart the files on disk still count.
+  service.reset();
+  service = Start();
+  Upload(*service, Encode("e1", "c", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 4)));
+  EXPECT_THAT(outbox_.Latest("e1", "c").reason, HasSubstr("limits.max_environment_bytes"));
+
+  // The budget of all environments, and the disk's free space.
+  service.reset();
+  options_.limits.max_environment_bytes = 0;
+  options_.limits.max_stored_bytes = 2 * first_bytes;
+  service = Start();
+  Upload(*service, Encode("e3", "a", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 5)));
+  EXPECT_THAT(outbox_.Latest("e3", "a").reason, HasSubstr("limits.max_stored_bytes"));
+  service.reset();
+  options_.limits.max_stored_bytes = 0;
+  options_.limits.min_free_bytes = std::numeric_limits<int64_t>::max() / 2;
+  service = Start();
+  Upload(*service, Encode("e3", "a", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 5)));
+  EXPECT_THAT(outbox_.Latest("e3", "a").reason, HasSubstr("limits.min_free_bytes"));
+  EXPECT_FALSE(fs::exists(dir_ / "envs" / "e3" / "tours" / "a" / "chunks"));
 }
 
 TEST_F(ServiceTest, FullQueueSaysBusy) {

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # smnet-server when its data directory fails under it: the directory is a small tmpfs, so a tour that does
 # not fit fails with ENOSPC, and then it is remounted read-only. Each failed tour gets a reason that names
-# the path and the error, what the server accepted before stays whole, queries are still answered, and once
-# the disk is writable again the next tour goes through against the earlier one. Needs root (mount).
+# the path and the error, what the server accepted before stays whole, queries are still answered, once
+# the disk is writable again the next tour goes through against the earlier one, and with the server's own
+# floor (limits.min_free_bytes) a tour is refused before the disk fills. Needs root (mount).
 # Usage: storage_faults_test.sh BIN_DIR   (run from the repository root; exit 77: skipped)
 set -euo pipefail
 bin=$1
@@ -25,8 +26,14 @@ mount -t tmpfs -o size=24m smnet-faults "$data"
 "$bin/smnet-sim" generate --preset small --split test --episodes 1 --seed 4242 --out "$work/episode" > /dev/null 2>&1 ||
   fail "smnet-sim could not generate the episode"
 episode=$(dirname "$(find "$work/episode" -name episode.json | head -n 1)")
-"$bin/smnet-server" --config configs/server.yaml --data-dir "$data" --domain "$dds_domain" > "$work/server.log" 2>&1 &
-server_pid=$!
+# The server's own free-space floor (limits.min_free_bytes) is off at first, so that the disk itself fails.
+start_server() {  # MIN_FREE_BYTES
+  sed "s/^    min_free_bytes: .*/    min_free_bytes: $1/" configs/server.yaml > "$work/server.yaml"
+  grep -q "min_free_bytes: $1\$" "$work/server.yaml" || fail "configs/server.yaml has no limits.min_free_bytes line"
+  "$bin/smnet-server" --config "$work/server.yaml" --data-dir "$data" --domain "$dds_domain" >> "$work/server.log" 2>&1 &
+  server_pid=$!
+}
+start_server 0
 upload() {  # ENV TOUR SOURCE: the client's exit status, its output in $work/upload.log
   "$bin/smnet" upload --domain "$dds_domain" --timeout 60 --log-level warn "$@" > "$work/upload.log" 2>&1
 }
@@ -55,4 +62,15 @@ grep -q "tour a -> b" "$work/upload.log" || fail "b was not matched against a: $
 for f in commit.json detections.json map.json report.json; do
   [[ -s $data/envs/home/tours/a/$f ]] || fail "tour a lost $f"
 done
-echo "storage faults: ENOSPC and read-only tours failed with their paths; a kept; b done against a"
+
+# The floor on: with less free space than limits.min_free_bytes left, the next tour is refused before the
+# disk fills, and the server says which limit.
+kill -TERM "$server_pid"
+wait "$server_pid" || true
+free_bytes=$(( $(df --output=avail -k "$data" | tail -n 1) * 1024 ))
+start_server $(( free_bytes - 100000 ))
+if upload home d "$episode/b"; then fail "tour d was accepted past limits.min_free_bytes"; fi
+grep -q "limits.min_free_bytes" "$work/upload.log" || fail "no min_free_bytes reason: $(tail -3 "$work/upload.log")"
+[[ ! -d $data/envs/home/tours/d/chunks ]] || fail "tour d kept its chunks"
+echo "storage faults: ENOSPC and read-only tours failed with their paths; a kept; b done against a;" \
+  "d refused at limits.min_free_bytes"
