@@ -883,7 +883,6 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
     std::lock_guard<std::mutex> guard(s.mutex);
     Environment& env = s.environments[env_name];
     Tour& tour = env.tours[name];
-    if (!failure.empty() && !tour.upload) tour.upload = chunk.upload;  // its failed status is this upload's
     if (failure.empty() && crc != chunk.crc32) {
       // Corrupted on the way: the client can send it again, so the tour goes on without it.
       tour.reason = what + " dropped: CRC mismatch (sent " + Crc32Text(chunk.crc32) + ", computed " + Crc32Text(crc) +
@@ -919,6 +918,7 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
         }
       }
       if (!failure.empty()) {
+        if (!tour.upload) tour.upload = chunk.upload;  // its failed status is this upload's
         s.Fail(env_name, name, tour, failure, pending);
       } else {
         env.stored_bytes += added;

@@ -752,9 +752,11 @@ TEST_F(ServiceTest, AChunkPastADiskBudgetFailsItsTourNamingTheLimitAndOtherEnvir
   Upload(*service, first);
   ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
   ASSERT_EQ(outbox_.Latest("e1", "a").state, proto::TourState::kDone);
-  Upload(*service, Encode("e1", "b", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 2)));
+  const proto::EncodedTour second = Encode("e1", "b", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 2));
+  Upload(*service, second);
   EXPECT_EQ(outbox_.Latest("e1", "b").state, proto::TourState::kFailed);
   EXPECT_THAT(outbox_.Latest("e1", "b").reason, HasSubstr("limits.max_environment_bytes"));
+  EXPECT_EQ(outbox_.Latest("e1", "b").upload, second.commit.upload);  // so that its client hears of it
   EXPECT_FALSE(fs::exists(dir_ / "envs" / "e1" / "tours" / "b" / "chunks"));
   // Another environment has its own budget.
   Upload(*service, Encode("e2", "a", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 3)));
