@@ -40,8 +40,16 @@ function render() {
 }
 controls.addEventListener('change', render);
 
+// The response of `url`: the one index.html started early when it has one not yet taken, else a new fetch.
+function request(url) {
+  const early = window.smnetEarly && window.smnetEarly[url];
+  if (!early) return fetch(url);
+  delete window.smnetEarly[url];
+  return early;
+}
+
 async function getJson(url) {
-  const response = await fetch(url);
+  const response = await request(url);
   const body = await response.json();
   if (!response.ok) throw new Error(body.error || `${url}: HTTP ${response.status}`);
   return body;
@@ -191,7 +199,7 @@ async function showEnvironment(env) {
   try {
     const [report, buffer] = await Promise.all([
       getJson(`/api/report?env=${encodeURIComponent(env)}`),
-      fetch(`/api/points?env=${encodeURIComponent(env)}`).then((r) => (r.ok ? r.arrayBuffer() : null)),
+      request(`/api/points?env=${encodeURIComponent(env)}`).then((r) => (r.ok ? r.arrayBuffer() : null)),
     ]);
     const start = performance.now();
     drawReport(report, buffer ? parsePoints(buffer) : null);
