@@ -118,6 +118,11 @@ struct State {
     options.limits.commit_timeout_s = 0.05;
     options.limits.upload_idle_s = 0.05;
     options.limits.max_detection_s = 2.0;
+    // Small enough that inputs reach them: abandoned uploads expire, and the disk budgets refuse chunks.
+    options.limits.abandoned_upload_s = 0.05;
+    options.limits.max_environment_bytes = 96 << 10;
+    options.limits.max_stored_bytes = 256 << 10;
+    options.limits.min_free_bytes = 0;
     options.decode.max_points = 20000;
     for (int k = 0; k < 3; ++k) {
       PointCloud cloud;
@@ -193,7 +198,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         s.service->Tick();
         break;
       default:
-        if (in.Byte() % 8 == 0) {
+        // A restart replays the whole data directory, the costliest step, so it is one op in about 200.
+        if (in.Byte() % 32 == 0) {
           if (!s.service->WaitIdle(std::chrono::milliseconds(10000))) __builtin_trap();  // a hang
           s.Start();  // restart on the data directory
         }
