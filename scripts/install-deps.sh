@@ -12,6 +12,8 @@ packages=(
   cyclonedds-dev cyclonedds-tools libpng-dev libturbojpeg0-dev
   # server: /metrics and /health
   libcpp-httplib-dev
+  # DDS Security: the PKI of deploy/make_pki.sh
+  openssl
   # sim
   libembree-dev libopencv-dev libassimp-dev assimp-testmodels libminizip-dev libopen3d-dev
   # sim: real furniture models (Sweet Home 3D catalogues: CC0 and CC-BY 3.0)

@@ -23,3 +23,9 @@ set_tests_properties(smnet_demo PROPERTIES LABELS "integration" TIMEOUT 900
 add_test(NAME smnet_deploy_packages COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/packages_test.sh ${CMAKE_BINARY_DIR}
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(smnet_deploy_packages PROPERTIES LABELS "container" TIMEOUT 1500 SKIP_RETURN_CODE 77)
+
+# DDS Security with the PKI of deploy/make_pki.sh: a client of the PKI uploads; one without security, of
+# another CA or expired finds no server; a client cannot write the server's topics.
+add_test(NAME smnet_deploy_security COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_test.sh ${CMAKE_BINARY_DIR}/bin
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(smnet_deploy_security PROPERTIES LABELS "integration" TIMEOUT 300)
