@@ -13,18 +13,7 @@ work=$(mktemp -d)
 server_pid=
 cleanup() { [ -n "$server_pid" ] && kill -9 "$server_pid" 2>/dev/null; rm -rf "$work"; }
 trap cleanup EXIT
-awk -v n=2000000 'BEGIN {
-  srand(1)
-  printf "ply\nformat ascii 1.0\nelement vertex %d\nproperty float x\nproperty float y\nproperty float z\n", n
-  printf "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n"
-  for (i = 0; i < n; ++i) {
-    k = i % 3
-    if (k == 0) { x = 10 * rand(); y = 8 * rand(); z = 0 }
-    else if (k == 1) { x = 10 * rand(); y = (rand() < 0.5) ? 0 : 8; z = 2.5 * rand() }
-    else { x = (rand() < 0.5) ? 0 : 10; y = 8 * rand(); z = 2.5 * rand() }
-    printf "%.4f %.4f %.4f 150 140 130\n", x, y, z
-  }
-}' > "$work/room.ply"
+bash bench/room_ply.sh 2000000 > "$work/room.ply"
 . scripts/dds-domain.sh
 claim_dds_domain
 port=$(( 21000 + dds_domain ))
