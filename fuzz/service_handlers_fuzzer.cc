@@ -198,8 +198,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         s.service->Tick();
         break;
       default:
-        // A restart replays the whole data directory, by far the costliest step, so it is one op in about 1500.
-        if (in.Byte() % 256 == 0) {
+        // A restart replays the whole data directory, by far the costliest step, so it is one op in about
+        // 1500; its byte is 1, which the zeros past the input's end never are.
+        if (in.Byte() == 1) {
           if (!s.service->WaitIdle(std::chrono::milliseconds(10000))) __builtin_trap();  // a hang
           s.Start();  // restart on the data directory
         }
