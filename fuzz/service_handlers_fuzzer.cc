@@ -93,6 +93,7 @@ struct State {
   DiscardingOutbox outbox;
   std::unique_ptr<service::Service> service;
   std::vector<proto::EncodedTour> valid;  // well-formed uploads to draw chunks and commits from
+  int inputs_since_start = 0;
 
   State() {
     dir = fs::path(fs::exists("/dev/shm") ? "/dev/shm" : fs::temp_directory_path()) /
@@ -137,6 +138,7 @@ struct State {
     Start();
   }
   void Start() {
+    inputs_since_start = 0;
     service.reset();
     service = std::make_unique<service::Service>(options, [] { return std::make_unique<FewBoxesStages>(); }, &outbox);
   }
@@ -151,6 +153,7 @@ State& GetState() {
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   State& s = GetState();
+  ++s.inputs_since_start;
   Input in(data, size);
   for (int op = 0; op < 24 && !in.done(); ++op) {
     const uint8_t kind = in.Byte();
@@ -198,9 +201,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         s.service->Tick();
         break;
       default:
-        // A restart replays the whole data directory, by far the costliest step, so it is one op in about
-        // 1500; its byte is 1, which the zeros past the input's end never are.
-        if (in.Byte() == 1) {
+        // A restart replays the whole data directory, by far the costliest step: an input asks for one with
+        // the byte 1 (never the zeros past its end), and it happens at most once in 64 inputs, however many
+        // of the corpus's inputs ask, so that Load does not take most of the run.
+        if (in.Byte() == 1 && s.inputs_since_start >= 64) {
           if (!s.service->WaitIdle(std::chrono::milliseconds(10000))) __builtin_trap();  // a hang
           s.Start();  // restart on the data directory
         }
