@@ -556,8 +556,12 @@ struct Service::Impl {
       Environment& env = environments[stored.env.str()];
       Tour& tour = env.tours[stored.tour.str()];
       if (stored.commit) env.last_order = std::max(env.last_order, stored.commit->order);
-      tour.accepted = stored.commit.has_value();
-      tour.last_heard = Clock::now();  // the owner of an upload in progress gets upload_idle_s to come back
+      // A commit.json that cannot be read still says the tour was accepted: such a tour is never forgotten.
+      std::error_code ignored;
+      tour.accepted = stored.commit.has_value() ||
+                      std::filesystem::exists(std::filesystem::path(store.TourDir(stored.env, stored.tour)) / "commit.json", ignored);
+      // The owner of an upload in progress gets upload_idle_s to come back, and abandoned_upload_s starts again.
+      tour.last_heard = Clock::now();
       if (stored.failure) {
         tour.state = TourState::kFailed;
         tour.reason = *stored.failure;

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -740,6 +741,21 @@ TEST_F(ServiceTest, AnAbandonedUploadIsForgottenWithItsFilesAndFreesItsEnvironme
   service.reset();
   service = Start();
   EXPECT_THAT(service->Health().environments, ::testing::ElementsAre("kept", "new"));
+}
+
+TEST_F(ServiceTest, AnAcceptedTourWhoseCommitFileIsDamagedIsNeverForgotten) {
+  options_.limits.abandoned_upload_s = 0.05;
+  auto service = Start();
+  Upload(*service, Encode("e1", "a", ObjectsCloud({{1, {0, 0, 0}}}, Yaw3d(), 1)));
+  ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+  service.reset();
+  const fs::path tour = dir_ / "envs" / "e1" / "tours" / "a";
+  { std::ofstream(tour / "commit.json") << "{ not json"; }
+  service = Start();
+  std::this_thread::sleep_for(milliseconds(200));
+  service->Tick();
+  EXPECT_TRUE(fs::exists(tour / "chunks"));
+  EXPECT_TRUE(fs::exists(tour / "report.json"));
 }
 
 TEST_F(ServiceTest, AChunkPastADiskBudgetFailsItsTourNamingTheLimitAndOtherEnvironmentsGoOn) {
