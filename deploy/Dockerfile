@@ -30,7 +30,7 @@ COPY --from=build /src/viewer/node_modules/three/build/three.module.js /src/view
      /opt/smnet/viewer/node_modules/three/build/
 COPY --from=build /src/viewer/node_modules/three/examples/jsm/controls/OrbitControls.js \
      /opt/smnet/viewer/node_modules/three/examples/jsm/controls/
-COPY deploy/entrypoint.sh deploy/healthcheck.sh deploy/dds_config.sh /usr/local/bin/
+COPY deploy/entrypoint.sh deploy/healthcheck.sh deploy/dds_config.sh deploy/dds_security.sh /usr/local/bin/
 WORKDIR /opt/smnet
 USER smnet
 VOLUME /var/lib/smnet

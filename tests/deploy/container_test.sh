@@ -27,7 +27,7 @@ fi
 
 # The Dockerfile's COPY and RUN steps of the runtime stage.
 install -m 755 "$bin/smnet-server" "$bin/smnet" deploy/entrypoint.sh deploy/healthcheck.sh deploy/dds_config.sh \
-  "$root/usr/local/bin/"
+  deploy/dds_security.sh "$root/usr/local/bin/"
 rm -rf "$root/opt/smnet" "$root/var/lib/smnet"
 mkdir -p "$root/opt/smnet" "$root/var/lib/smnet"
 cp -r configs models "$root/opt/smnet/"
@@ -39,6 +39,16 @@ for b in smnet-server smnet; do
   missing=$(chroot "$root" ldd "/usr/local/bin/$b" | grep "not found" || true)
   [[ -z $missing ]] || fail "$b in the container misses libraries: $missing"
 done
+
+# DDS Security in the image (SMNET_DDS_SECURITY): the configuration names Cyclone's plugins, and they are there.
+rm -rf "$root/etc/smnet/pki"
+bash deploy/make_pki.sh "$root/etc/smnet/pki" client > /dev/null
+security=$(chroot "$root" /usr/local/bin/dds_config.sh lo "" /etc/smnet/pki/server) ||
+  fail "dds_config.sh could not add the security section in the container"
+for plugin in $(grep -o '/[^"]*libdds_security_[a-z]*\.so' <<< "$security"); do
+  [[ -f $root$plugin ]] || fail "the container lacks the DDS Security plugin $plugin"
+done
+[[ $(grep -c 'libdds_security_' <<< "$security") == 3 ]] || fail "the security section does not name the three plugins"
 
 . scripts/dds-domain.sh
 claim_dds_domain
