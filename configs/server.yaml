@@ -92,3 +92,4 @@ http:                                      # GET /metrics (Prometheus text) and 
     enabled: true
     viewer_dir: viewer                     # index.html, viewer.js and node_modules/three (npm)
     max_points: 500000                     # a denser tour is thinned by a stride
+    cached_environments: 8                 # environments whose points are kept (7.5 MB each), warmed at start

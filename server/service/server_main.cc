@@ -3,9 +3,11 @@
 // worker threads and publishes tour statuses, change reports, query replies and its health
 // (docs/protocol.md). SIGTERM or SIGINT stops it cleanly: a detection in flight is abandoned and
 // resumed at the next start.
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <memory>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
@@ -79,7 +81,10 @@ int main(int argc, char** argv) {
     // The viewer's points of every published report are decoded in the background, so a page does not wait.
     const bool viewer = http_options.port != 0 && viewer_options.enabled;
     std::unique_ptr<service::ViewerPoints> viewer_points;
-    if (viewer) viewer_points = std::make_unique<service::ViewerPoints>(options.data_dir, viewer_options.max_points);
+    if (viewer) {
+      viewer_points = std::make_unique<service::ViewerPoints>(options.data_dir, viewer_options.max_points,
+                                                              viewer_options.cached_environments);
+    }
     service::ViewerPointsOutbox viewer_outbox(&metrics_outbox, viewer_points.get());
     service::Outbox* outbox = viewer ? static_cast<service::Outbox*>(&viewer_outbox) : &metrics_outbox;
     service::Service service(options, [&] { return service::MakeModelStages(options); }, outbox);
@@ -88,7 +93,11 @@ int main(int argc, char** argv) {
       std::map<std::string, service::HttpHandler> routes;
       if (viewer) {
         routes = service::ViewerRoutes(service, options.data_dir, viewer_options, viewer_points.get());
-        for (const proto::ChangeReport& report : service.LatestReports()) viewer_points->Warm(report);
+        // The most recent reports first, as many as the cache keeps.
+        std::vector<proto::ChangeReport> reports = service.LatestReports();
+        std::sort(reports.begin(), reports.end(), [](const auto& a, const auto& b) { return a.stamp_ns > b.stamp_ns; });
+        reports.resize(std::min(reports.size(), static_cast<size_t>(viewer_options.cached_environments)));
+        for (const proto::ChangeReport& report : reports) viewer_points->Warm(report);
       }
       http = std::make_unique<service::HttpEndpoint>(
           http_options, [&] { return metrics.Exposition(service.Health()); }, [] { return !g_stop; }, std::move(routes));

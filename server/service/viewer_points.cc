@@ -21,8 +21,11 @@ std::string KeyOf(const proto::ChangeReport& report) {
 
 }  // namespace
 
-ViewerPoints::ViewerPoints(std::string data_dir, int max_points)
-    : store_(std::move(data_dir)), max_points_(std::max(1, max_points)), thread_([this] { Run(); }) {}
+ViewerPoints::ViewerPoints(std::string data_dir, int max_points, int max_environments)
+    : store_(std::move(data_dir)),
+      max_points_(std::max(1, max_points)),
+      max_environments_(static_cast<size_t>(std::max(1, max_environments))),
+      thread_([this] { Run(); }) {}
 
 ViewerPoints::~ViewerPoints() {
   {
@@ -58,6 +61,7 @@ std::shared_future<HttpReply> ViewerPoints::Request(const proto::ChangeReport& r
   const std::string key = KeyOf(report);
   const auto found = cache_.find(report.environment);
   if (found != cache_.end() && found->second.key == key) {
+    found->second.used = ++uses_;
     if (urgent) {
       // A queued warming of this key moves ahead of the others, so that the page waits for its own tour only.
       const auto queued = std::find_if(queue_.begin(), queue_.end(), [&](const Job& job) { return job.key == key; });
@@ -71,7 +75,12 @@ std::shared_future<HttpReply> ViewerPoints::Request(const proto::ChangeReport& r
   }
   Job job{report, key, {}};
   std::shared_future<HttpReply> reply = job.promise.get_future().share();
-  cache_[report.environment] = Entry{key, reply};
+  cache_[report.environment] = Entry{key, reply, ++uses_};
+  // The least recently used environment goes; a page still waiting for it keeps its own future.
+  if (cache_.size() > max_environments_) {
+    cache_.erase(std::min_element(cache_.begin(), cache_.end(),
+                                  [](const auto& a, const auto& b) { return a.second.used < b.second.used; }));
+  }
   if (urgent) {
     queue_.push_front(std::move(job));
   } else {

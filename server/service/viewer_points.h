@@ -9,10 +9,12 @@
 //
 // Decoding a 2M-point tour takes about a second, so it happens once per (environment, tour, checksum) on a
 // background thread: Warm starts it when a report is published or the server starts, and a page that asks
-// before it is done waits for that computation instead of starting a second one.
+// before it is done waits for that computation instead of starting a second one. The points of at most
+// max_environments environments are kept, the most recently asked for or warmed.
 #pragma once
 
 #include <condition_variable>
+#include <cstdint>
 #include <deque>
 #include <future>
 #include <map>
@@ -30,8 +32,8 @@ namespace smnet::service {
 
 class ViewerPoints {
  public:
-  // Reads tours from the data directory at `data_dir`; max_points >= 1.
-  ViewerPoints(std::string data_dir, int max_points);
+  // Reads tours from the data directory at `data_dir`; max_points >= 1, max_environments >= 1.
+  ViewerPoints(std::string data_dir, int max_points, int max_environments);
   // Stops the thread; a Get still waiting gets an error.
   ~ViewerPoints();
   ViewerPoints(const ViewerPoints&) = delete;
@@ -51,6 +53,7 @@ class ViewerPoints {
   struct Entry {
     std::string key;  // "<env>/<tour>/<checksum>"
     std::shared_future<HttpReply> reply;
+    uint64_t used = 0;  // the value of uses_ when last asked for or warmed
   };
   struct Job {
     proto::ChangeReport report;
@@ -65,6 +68,8 @@ class ViewerPoints {
 
   const TourStore store_;
   const int max_points_;
+  const size_t max_environments_;
+  uint64_t uses_ = 0;
   mutable std::mutex mutex_;
   std::condition_variable wake_;
   bool stop_ = false;

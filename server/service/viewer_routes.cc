@@ -73,12 +73,14 @@ struct StaticFile {
 void ViewerOptions::Check() const {
   if (viewer_dir.empty()) throw OptionsError("ViewerOptions.viewer_dir must not be empty");
   CheckOptionRange("ViewerOptions", "max_points", max_points, 1000, 20'000'000);
+  CheckOptionRange("ViewerOptions", "cached_environments", cached_environments, 1, 1024);
 }
 
 void ReadOptions(const OptionsNode& node, ViewerOptions* options) {
   node.Get("enabled", &options->enabled);
   node.Get("viewer_dir", &options->viewer_dir);
   node.Get("max_points", &options->max_points);
+  node.Get("cached_environments", &options->cached_environments);
 }
 
 std::map<std::string, HttpHandler> ViewerRoutes(const Service& service, const std::string& data_dir,

@@ -34,6 +34,9 @@ struct ViewerOptions {
   std::string viewer_dir = "viewer";
   // Most points /api/points sends; a denser tour is thinned by a stride, so the page stays fast.
   int max_points = 500000;
+  // Environments whose encoded points are kept (15 bytes a point, 7.5 MB each at max_points), the most
+  // recently asked for or reported; the server warms this many at start.
+  int cached_environments = 8;
 
   // Throws OptionsError naming the field that is out of range.
   void Check() const;
@@ -41,7 +44,7 @@ struct ViewerOptions {
 void ReadOptions(const OptionsNode& node, ViewerOptions* options);
 
 // The routes above over `service`, the data directory it keeps at `data_dir` and the points of its tours
-// (made with options.max_points); the service and `points` must outlive them. Throws InputError when
+// (made with options.max_points and cached_environments); the service and `points` must outlive them. Throws InputError when
 // viewer_dir lacks a file the page needs.
 std::map<std::string, HttpHandler> ViewerRoutes(const Service& service, const std::string& data_dir,
                                                 const ViewerOptions& options, ViewerPoints* points);

@@ -92,7 +92,7 @@ TEST_F(ViewerPointsTest, GetThinsTheStoredTourByAStrideToAtMostMaxPoints) {
   ASSERT_EQ(decoded.size(), 3500u);
   ASSERT_TRUE(decoded.HasColors());
 
-  ViewerPoints points(dir_.string(), 1000);
+  ViewerPoints points(dir_.string(), 1000, 8);
   const HttpReply reply = points.Get(report);
   EXPECT_EQ(reply.status, 200);
   EXPECT_EQ(reply.content_type, "application/octet-stream");
@@ -100,13 +100,13 @@ TEST_F(ViewerPointsTest, GetThinsTheStoredTourByAStrideToAtMostMaxPoints) {
   EXPECT_EQ(reply.body.size(), 8u + 15u * 875u);
   EXPECT_EQ(reply.body, SlowEncoding(decoded, 4));
 
-  ViewerPoints all(dir_.string(), 5000);
+  ViewerPoints all(dir_.string(), 5000, 8);
   EXPECT_EQ(all.Get(report).body, SlowEncoding(decoded, 1));
 }
 
 TEST_F(ViewerPointsTest, WarmEncodesInTheBackgroundAndGetServesTheCacheWithoutTheChunks) {
   const proto::ChangeReport report = Store("home", "a", testing::MakeIndoorCloud(3000, 4));
-  ViewerPoints points(dir_.string(), 1000);
+  ViewerPoints points(dir_.string(), 1000, 8);
   EXPECT_FALSE(points.Cached(report));
   points.Warm(report);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
@@ -125,7 +125,7 @@ TEST_F(ViewerPointsTest, WarmEncodesInTheBackgroundAndGetServesTheCacheWithoutTh
 }
 
 TEST_F(ViewerPointsTest, AFailedTourIsNotCachedAndTheNextGetTriesAgain) {
-  ViewerPoints points(dir_.string(), 1000);
+  ViewerPoints points(dir_.string(), 1000, 8);
   proto::ChangeReport missing;
   missing.environment = "home";
   missing.tour_b = "a";
@@ -145,7 +145,7 @@ TEST_F(ViewerPointsTest, EachEnvironmentKeepsItsLatestTour) {
   const proto::ChangeReport a = Store("home", "a", testing::MakeIndoorCloud(1200, 6));
   const proto::ChangeReport b = Store("home", "b", testing::MakeIndoorCloud(1800, 7));
   const proto::ChangeReport lab = Store("lab", "a", testing::MakeIndoorCloud(900, 8));
-  ViewerPoints points(dir_.string(), 100000);
+  ViewerPoints points(dir_.string(), 100000, 8);
   EXPECT_EQ(points.Get(a).body.size(), 8u + 15u * 1200u);
   EXPECT_EQ(points.Get(lab).body.size(), 8u + 15u * 900u);
   EXPECT_EQ(points.Get(b).body.size(), 8u + 15u * 1800u);
@@ -154,9 +154,23 @@ TEST_F(ViewerPointsTest, EachEnvironmentKeepsItsLatestTour) {
   EXPECT_TRUE(points.Cached(lab));
 }
 
+TEST_F(ViewerPointsTest, OnlyTheMostRecentlyUsedEnvironmentsAreKept) {
+  const proto::ChangeReport home = Store("home", "a", testing::MakeIndoorCloud(1000, 11));
+  const proto::ChangeReport lab = Store("lab", "a", testing::MakeIndoorCloud(1000, 12));
+  const proto::ChangeReport flat = Store("flat", "a", testing::MakeIndoorCloud(1000, 13));
+  ViewerPoints points(dir_.string(), 100000, 2);
+  points.Get(home);
+  points.Get(lab);
+  points.Get(home);  // lab is now the least recently used
+  points.Get(flat);
+  EXPECT_TRUE(points.Cached(home));
+  EXPECT_FALSE(points.Cached(lab));
+  EXPECT_TRUE(points.Cached(flat));
+}
+
 TEST_F(ViewerPointsTest, TheOutboxPassesEverythingOnAndWarmsEachReport) {
   const proto::ChangeReport report = Store("home", "a", testing::MakeIndoorCloud(1000, 9));
-  ViewerPoints points(dir_.string(), 1000);
+  ViewerPoints points(dir_.string(), 1000, 8);
   CountingOutbox inner;
   ViewerPointsOutbox outbox(&inner, &points);
   outbox.Status(proto::TourStatus());
@@ -172,7 +186,7 @@ TEST_F(ViewerPointsTest, TheOutboxPassesEverythingOnAndWarmsEachReport) {
 
 TEST_F(ViewerPointsTest, ManyConcurrentGetsOfOneTourAllGetTheSameBytes) {
   const proto::ChangeReport report = Store("home", "a", testing::MakeIndoorCloud(5000, 10));
-  ViewerPoints points(dir_.string(), 2000);
+  ViewerPoints points(dir_.string(), 2000, 8);
   std::vector<std::string> bodies(6);
   std::vector<std::thread> threads;
   for (size_t t = 0; t < bodies.size(); ++t) {
