@@ -552,6 +552,7 @@ struct Service::Impl {
   }
 
   void Load() {
+    store.DeleteInterruptedWrites();
     for (const StoredTour& stored : store.Scan()) {
       Environment& env = environments[stored.env.str()];
       Tour& tour = env.tours[stored.tour.str()];

@@ -187,6 +187,24 @@ int64_t TourStore::EnvironmentBytes(const EnvId& env) const {
   return bytes;
 }
 
+void TourStore::DeleteInterruptedWrites() {
+  std::error_code error;
+  for (fs::recursive_directory_iterator it(fs::path(data_dir_) / "envs", error), end; !error && it != end;
+       it.increment(error)) {
+    const std::string name = it->path().filename().string();
+    std::error_code ignored;
+    if (name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0 && it->is_regular_file(ignored)) {
+      fs::remove(it->path(), ignored);
+    }
+  }
+}
+
+std::optional<StoredCommit> TourStore::ReadCommit(const EnvId& env, const TourId& tour) const {
+  const fs::path path = fs::path(TourDir(env, tour)) / "commit.json";
+  if (!fs::exists(path)) return std::nullopt;
+  return CommitFromJson(ReadFileToString(path.string()), path.string());
+}
+
 std::vector<StoredTour> TourStore::Scan() const {
   std::vector<StoredTour> tours;
   const fs::path envs = fs::path(data_dir_) / "envs";
@@ -215,16 +233,10 @@ std::vector<StoredTour> TourStore::Scan() const {
       StoredTour stored;
       stored.env = env;
       stored.tour = TourId(dir.filename().string());
-      std::error_code error;
-      for (const fs::path& sub : {dir, dir / "chunks"}) {
-        if (!fs::is_directory(sub)) continue;
-        for (const fs::directory_entry& entry : fs::directory_iterator(sub)) {
-          const std::string name = entry.path().filename().string();
-          if (name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0) {
-            fs::remove(entry.path(), error);
-          } else if (sub == dir / "chunks" && ChunkIndex(name) >= 0) {
-            stored.chunks.push_back(static_cast<uint32_t>(ChunkIndex(name)));
-          }
+      if (fs::is_directory(dir / "chunks")) {
+        for (const fs::directory_entry& entry : fs::directory_iterator(dir / "chunks")) {
+          const int64_t index = ChunkIndex(entry.path().filename().string());
+          if (index >= 0) stored.chunks.push_back(static_cast<uint32_t>(index));
         }
       }
       std::sort(stored.chunks.begin(), stored.chunks.end());
@@ -239,10 +251,7 @@ std::vector<StoredTour> TourStore::Scan() const {
           const JsonReader reader(path);
           stored.upload = reader.Unsigned(reader.Field(reader.Parse(ReadFileToString(path)), "$", "upload"), "$.upload");
         }
-        if (fs::exists(dir / "commit.json")) {
-          const std::string path = (dir / "commit.json").string();
-          stored.commit = CommitFromJson(ReadFileToString(path), path);
-        }
+        stored.commit = ReadCommit(env, stored.tour);
         stored.has_detections = fs::exists(dir / "detections.json");
         stored.done = fs::exists(dir / "report.json") && fs::exists(dir / "map.json");
       } catch (const Error& e) {

@@ -80,9 +80,13 @@ class TourStore {
   // Bytes of every file under envs/<env>/ (0 when it does not exist).
   int64_t EnvironmentBytes(const EnvId& env) const;
 
-  // Every tour on disk, by environment then tour name. Leftover temporary files of interrupted writes are
-  // deleted; folders whose names are not valid ids are skipped with a warning.
+  // Every tour on disk, by environment then tour name, read only (the viewer scans while the service
+  // writes); folders whose names are not valid ids are skipped with a warning.
   std::vector<StoredTour> Scan() const;
+  // Deletes the leftover temporary files of interrupted writes; only while nothing writes (at start).
+  void DeleteInterruptedWrites();
+  // The commit of one tour, when commit.json exists; throws Error when it cannot be read.
+  std::optional<StoredCommit> ReadCommit(const EnvId& env, const TourId& tour) const;
 
  private:
   std::string data_dir_;

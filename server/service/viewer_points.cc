@@ -121,19 +121,14 @@ void ViewerPoints::Run() {
 HttpReply ViewerPoints::Encode(const proto::ChangeReport& report) const {
   const EnvId env(report.environment);
   const TourId tour(report.tour_b);
+  const std::optional<StoredCommit> commit = store_.ReadCommit(env, tour);
+  if (!commit) throw Error("the data directory holds no committed tour " + report.environment + "/" + report.tour_b);
   PointCloud cloud;
-  bool found = false;
-  for (const StoredTour& stored : store_.Scan()) {
-    if (stored.env != env || stored.tour != tour || !stored.commit) continue;
-    for (uint32_t i = 0; i < stored.commit->commit.chunk_count; ++i) {
-      const std::vector<uint8_t> payload = store_.ReadChunk(env, tour, i);
-      cloud.Append(DecodePointCloud(payload.data(), payload.size(), DecodeLimits(),
-                                    report.environment + "/" + report.tour_b + " chunk " + std::to_string(i)));
-    }
-    found = true;
-    break;
+  for (uint32_t i = 0; i < commit->commit.chunk_count; ++i) {
+    const std::vector<uint8_t> payload = store_.ReadChunk(env, tour, i);
+    cloud.Append(DecodePointCloud(payload.data(), payload.size(), DecodeLimits(),
+                                  report.environment + "/" + report.tour_b + " chunk " + std::to_string(i)));
   }
-  if (!found) throw Error("the data directory holds no committed tour " + report.environment + "/" + report.tour_b);
 
   const size_t stride = std::max<size_t>(1, (cloud.size() + max_points_ - 1) / static_cast<size_t>(max_points_));
   const uint32_t n = static_cast<uint32_t>((cloud.size() + stride - 1) / stride);
