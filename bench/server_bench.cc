@@ -66,12 +66,18 @@ void BM_UploadAndProcessTour(benchmark::State& state) {
   const int environments = static_cast<int>(state.range(0));
   const PointCloud cloud = testing::MakeGridTourCloud(222222, 5);
   Server server;
-  proto::Writer<proto::TourChunk> chunks(server.bus);
-  proto::Writer<proto::TourCommit> commits(server.bus);
-  proto::Reader<proto::TourStatus> statuses(server.bus);
-  proto::Reader<proto::ChangeReport> reports(server.bus);
-  chunks.WaitForReaders(1, std::chrono::seconds(10));
-  commits.WaitForReaders(1, std::chrono::seconds(10));
+  // Each environment's uploads go in its partition, as a client sends them.
+  std::vector<std::unique_ptr<proto::Writer<proto::TourChunk>>> chunk_writers;
+  std::vector<std::unique_ptr<proto::Writer<proto::TourCommit>>> commit_writers;
+  for (int e = 0; e < environments; ++e) {
+    const proto::Partitions partition{proto::EnvironmentPartition("bench" + std::to_string(e))};
+    chunk_writers.push_back(std::make_unique<proto::Writer<proto::TourChunk>>(server.bus, partition));
+    commit_writers.push_back(std::make_unique<proto::Writer<proto::TourCommit>>(server.bus, partition));
+    chunk_writers.back()->WaitForReaders(1, std::chrono::seconds(10));
+    commit_writers.back()->WaitForReaders(1, std::chrono::seconds(10));
+  }
+  proto::Reader<proto::TourStatus> statuses(server.bus, {proto::kEveryEnvironment});
+  proto::Reader<proto::ChangeReport> reports(server.bus, {proto::kEveryEnvironment});
   const double resident_before = ResidentBytes();
 
   double upload_s = 0.0, latency_s = 0.0, bytes = 0.0;
@@ -81,9 +87,9 @@ void BM_UploadAndProcessTour(benchmark::State& state) {
       const proto::EncodedTour tour = proto::EncodeTour(env, "a", cloud, proto::ChunkingOptions());
       for (const proto::TourChunk& chunk : tour.chunks) bytes += static_cast<double>(chunk.payload.size());
       const Clock::time_point start = Clock::now();
-      for (const proto::TourChunk& chunk : tour.chunks) chunks.Write(chunk);
+      for (const proto::TourChunk& chunk : tour.chunks) chunk_writers[e]->Write(chunk);
       const Clock::time_point committed = Clock::now();
-      commits.Write(tour.commit);
+      commit_writers[e]->Write(tour.commit);
       bool queued = false, reported = false;
       while (!reported) {
         for (const proto::TourStatus& s : statuses.Take(std::chrono::milliseconds(5), 256)) {

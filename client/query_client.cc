@@ -102,11 +102,27 @@ struct QueryClient::Impl {
   };
 
   Impl(proto::Bus& b, const QueryClientOptions& o)
-      : bus(b), options(o), client_id(o.client_id.empty() ? DefaultClientId() : o.client_id), writer(b), reader(b) {}
+      : bus(b),
+        options(o),
+        client_id(o.client_id.empty() ? DefaultClientId() : o.client_id),
+        reader(b, {proto::ClientPartition(client_id)}),
+        health(b) {}
 
+  // Writes `query` with the writer of its environment, in that environment's and this client's
+  // partitions (proto/partitions.h); a new writer first waits up to server_timeout_s for the server.
   void Write(const proto::ObjectQuery& query) {
     std::lock_guard<std::mutex> guard(writer_mutex);
-    writer.Write(query);
+    auto found = writers.find(query.environment);
+    if (found == writers.end()) {
+      CheckName(query.environment, "environment");
+      auto writer = std::make_unique<proto::Writer<proto::ObjectQuery>>(
+          bus, proto::Partitions{proto::EnvironmentPartition(query.environment), proto::ClientPartition(client_id)});
+      if (!writer->WaitForReaders(1, std::chrono::ceil<std::chrono::milliseconds>(Seconds(options.server_timeout_s)))) {
+        throw NoServerError(bus.options(), options.server_timeout_s);
+      }
+      found = writers.emplace(query.environment, std::move(writer)).first;
+    }
+    found->second->Write(query);
   }
 
   // Takes replies, fulfils the waiting queries they answer, re-sends unanswered ones and fails expired ones.
@@ -178,8 +194,9 @@ struct QueryClient::Impl {
   const QueryClientOptions options;
   const std::string client_id;
   std::mutex writer_mutex;
-  proto::Writer<proto::ObjectQuery> writer;
+  std::map<std::string, std::unique_ptr<proto::Writer<proto::ObjectQuery>>> writers;  // By environment.
   proto::Reader<proto::ObjectQueryReply> reader;
+  proto::Reader<proto::ServerHealth> health;
   std::mutex mutex;
   uint64_t last_correlation_id = 0;
   std::map<uint64_t, Waiting> waiting;
@@ -194,9 +211,9 @@ QueryClient::QueryClient(proto::Bus& bus, const QueryClientOptions& options) {
   const auto left = [&] {
     return std::max(std::chrono::ceil<std::chrono::milliseconds>(deadline - Clock::now()), std::chrono::milliseconds(0));
   };
-  if (!impl_->writer.WaitForReaders(1, left()) || !impl_->reader.WaitForWriters(1, left())) {
-    throw NoServerError(bus.options(), options.server_timeout_s);
-  }
+  // The server's reply writer for this client appears at its first query; a live server is one whose
+  // health writer is alive.
+  if (!impl_->health.WaitForWriters(1, left())) throw NoServerError(bus.options(), options.server_timeout_s);
   impl_->thread = std::thread([this] { impl_->Run(); });
 }
 

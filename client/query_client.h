@@ -18,8 +18,11 @@ namespace smnet::client {
 
 struct QueryClientOptions {
   // This client's name in queries, unique among the deployment's clients; empty: "smnet-<host>-<pid>-<n>".
+  // Replies come in its partition "client.<client_id>"; under DDS Security it must be the name the
+  // client's permissions were made for (deploy/make_pki.sh).
   std::string client_id;
-  // How long the constructor waits for the server's query reader and reply writer, seconds.
+  // How long the constructor waits for a live server, and the first query of each environment for the
+  // server's query reader, seconds.
   double server_timeout_s = 10.0;
   // A query without a reply after this long is sent again (same correlation id), seconds: replies are
   // not kept for readers that join late, so one written before the server's writer matched this client

@@ -19,6 +19,11 @@ std::chrono::milliseconds Milliseconds(double seconds) {
   return std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000.0 + 0.5));
 }
 
+// The partition of `environment`'s reports, or every environment's for an empty name.
+proto::Partitions ReportPartitions(const std::string& environment) {
+  return {environment.empty() ? std::string(proto::kEveryEnvironment) : proto::EnvironmentPartition(environment)};
+}
+
 }  // namespace
 
 void ReportSubscriberOptions::Check() const {
@@ -36,7 +41,7 @@ void ReadOptions(const OptionsNode& node, ReportSubscriberOptions* options) {
 
 struct ReportSubscriber::Impl {
   Impl(proto::Bus& bus, const ReportSubscriberOptions& o, Callback c)
-      : options(o), callback(std::move(c)), reader(bus) {}
+      : options(o), callback(std::move(c)), reader(bus, ReportPartitions(o.environment)), health(bus) {}
 
   void Run() {
     while (!stop) {
@@ -55,6 +60,7 @@ struct ReportSubscriber::Impl {
   const ReportSubscriberOptions options;
   const Callback callback;
   proto::Reader<proto::ChangeReport> reader;
+  proto::Reader<proto::ServerHealth> health;
   std::atomic<bool> stop{false};
   std::thread thread;
 };
@@ -63,8 +69,9 @@ ReportSubscriber::ReportSubscriber(proto::Bus& bus, const ReportSubscriberOption
   options.Check();
   SMNET_CHECK_MSG(static_cast<bool>(callback), "ReportSubscriber needs a callback");
   impl_ = std::make_unique<Impl>(bus, options, std::move(callback));
+  // The report writer of an environment appears with its first status, so this waits for a live server.
   if (options.server_timeout_s > 0.0 &&
-      !impl_->reader.WaitForWriters(1, Milliseconds(options.server_timeout_s))) {
+      !impl_->health.WaitForWriters(1, Milliseconds(options.server_timeout_s))) {
     throw NoServerError(bus.options(), options.server_timeout_s);
   }
   impl_->thread = std::thread([this] { impl_->Run(); });
@@ -78,9 +85,12 @@ ReportSubscriber::~ReportSubscriber() {
 std::optional<proto::ChangeReport> FetchLatestReport(proto::Bus& bus, const std::string& environment,
                                                      double server_timeout_s, double settle_s) {
   CheckName(environment, EnvIdTag::kWhat);
-  proto::Reader<proto::ChangeReport> reader(bus);
-  if (!reader.WaitForWriters(1, Milliseconds(server_timeout_s))) throw NoServerError(bus.options(), server_timeout_s);
+  proto::Reader<proto::ChangeReport> reader(bus, ReportPartitions(environment));
+  proto::Reader<proto::ServerHealth> health(bus);
+  if (!health.WaitForWriters(1, Milliseconds(server_timeout_s))) throw NoServerError(bus.options(), server_timeout_s);
+  // A server that knows the environment has its report writer, which then matches and delivers.
   const Clock::time_point deadline = Clock::now() + Milliseconds(settle_s);
+  reader.WaitForWriters(1, Milliseconds(settle_s));
   std::optional<proto::ChangeReport> latest;
   while (!latest && Clock::now() < deadline) {
     for (proto::ChangeReport& report : reader.Take(std::chrono::milliseconds(100), 16)) {

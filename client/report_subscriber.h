@@ -15,10 +15,11 @@
 namespace smnet::client {
 
 struct ReportSubscriberOptions {
-  // Only reports of this environment; empty: every environment.
+  // Only reports of this environment (its partition); empty: every environment ("env.*", which DDS
+  // Security's permissions grant only to clients allowed to read every environment).
   std::string environment;
-  // How long the constructor waits for the server's report writer, seconds; 0: do not wait (reports
-  // arrive whenever a server appears).
+  // How long the constructor waits for a live server (its health writer), seconds; 0: do not wait
+  // (reports arrive whenever a server appears).
   double server_timeout_s = 10.0;
 
   // Throws OptionsError naming the field that is out of range or not a valid name.

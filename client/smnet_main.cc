@@ -227,7 +227,8 @@ int Watch(const BusFlags& flags, const std::string& environment, bool as_json, i
 }
 
 int Query(const BusFlags& flags, const std::string& environment, const std::string& label,
-          const std::optional<uint64_t>& uid, const std::string& since, bool as_json) {
+          const std::optional<uint64_t>& uid, const std::string& since, const std::string& client_id,
+          bool as_json) {
   CheckName(environment, EnvIdTag::kWhat);
   const int given = (label.empty() ? 0 : 1) + (uid ? 1 : 0) + (since.empty() ? 0 : 1);
   if (given != 1) throw InputError("smnet query: give exactly one of LABEL, --uid N or --since TOUR");
@@ -237,6 +238,8 @@ int Query(const BusFlags& flags, const std::string& environment, const std::stri
   proto::Bus bus(flags.Options());
   QueryClientOptions options;
   options.server_timeout_s = flags.timeout_s;
+  options.client_id = client_id;
+  options.Check();
   QueryClient client(bus, options);
   const proto::ObjectQueryReply reply =
       client.Query(query, std::chrono::milliseconds(static_cast<int64_t>(flags.timeout_s * 1000.0)));
@@ -245,10 +248,12 @@ int Query(const BusFlags& flags, const std::string& environment, const std::stri
   return 0;
 }
 
-int Status(const BusFlags& flags, bool as_json) {
-  proto::Bus bus(flags.Options());
+int Status(const BusFlags& flags, const std::vector<std::string>& environments, bool as_json) {
   StatusReadOptions options;
+  options.environments = environments;
   options.server_timeout_s = flags.timeout_s;
+  options.Check();
+  proto::Bus bus(flags.Options());
   const ServerSnapshot snapshot = ReadServerSnapshot(bus, options);
   std::cout << (as_json ? SnapshotToJson(snapshot) + "\n" : FormatSnapshot(snapshot)) << std::flush;
   return 0;
@@ -324,10 +329,18 @@ int main(int argc, char** argv) {
   query->add_option("LABEL", label, "every object of this label");
   CLI::Option* uid_option = query->add_option("--uid", uid, "the object with this uid");
   query->add_option("--since", since, "every object that changed in a tour after this one");
+  std::string client_id;
+  query->add_option("--client", client_id,
+                    "this client's name, where the reply comes (under DDS Security: the name its permissions were made "
+                    "for; default smnet-<host>-<pid>-<n>)");
   query->add_flag("--json", as_json, "the reply as smnet.query_reply JSON");
   AddBusFlags(query, &flags);
 
   CLI::App* status = app.add_subcommand("status", "the servers alive and every tour's state");
+  std::vector<std::string> status_environments;
+  status->add_option("ENV", status_environments,
+                     "only the tours of these environments (default every one, which DDS Security grants only to a "
+                     "client allowed to read every environment)");
   status->add_flag("--json", as_json, "as smnet.status JSON");
   AddBusFlags(status, &flags);
 
@@ -346,9 +359,9 @@ int main(int argc, char** argv) {
     if (watch->parsed()) return Watch(flags, environment, as_json, count);
     if (query->parsed()) {
       const std::optional<uint64_t> wanted = uid_option->count() > 0 ? std::optional<uint64_t>(uid) : std::nullopt;
-      return Query(flags, environment, label, wanted, since, as_json);
+      return Query(flags, environment, label, wanted, since, client_id, as_json);
     }
-    if (status->parsed()) return Status(flags, as_json);
+    if (status->parsed()) return Status(flags, status_environments, as_json);
     return Report(flags, environment, png, points, pixels_per_metre);
   });
 }

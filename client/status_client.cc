@@ -7,6 +7,8 @@
 #include <utility>
 
 #include "client/bus_errors.h"
+#include "common/error.h"
+#include "common/ids.h"
 
 namespace smnet::client {
 namespace {
@@ -20,11 +22,18 @@ std::chrono::milliseconds Milliseconds(double seconds) {
 }  // namespace
 
 void StatusReadOptions::Check() const {
+  for (const std::string& environment : environments) {
+    if (!IsValidName(environment)) {
+      throw OptionsError("StatusReadOptions.environments: '" + environment +
+                         "' is not 1-64 characters of [A-Za-z0-9_.-], not starting with '.'");
+    }
+  }
   CheckOptionRange("StatusReadOptions", "server_timeout_s", server_timeout_s, 0.001, 3600.0);
   CheckOptionRange("StatusReadOptions", "settle_s", settle_s, 0.0, 60.0);
 }
 
 void ReadOptions(const OptionsNode& node, StatusReadOptions* options) {
+  node.Get("environments", &options->environments);
   node.Get("server_timeout_s", &options->server_timeout_s);
   node.Get("settle_s", &options->settle_s);
 }
@@ -32,7 +41,10 @@ void ReadOptions(const OptionsNode& node, StatusReadOptions* options) {
 ServerSnapshot ReadServerSnapshot(proto::Bus& bus, const StatusReadOptions& options) {
   options.Check();
   proto::Reader<proto::ServerHealth> health_reader(bus);
-  proto::Reader<proto::TourStatus> status_reader(bus);
+  proto::Partitions partitions;
+  for (const std::string& environment : options.environments) partitions.push_back(proto::EnvironmentPartition(environment));
+  if (partitions.empty()) partitions.push_back(proto::kEveryEnvironment);
+  proto::Reader<proto::TourStatus> status_reader(bus, partitions);
   std::map<std::string, proto::ServerHealth> servers;
   std::map<std::pair<std::string, std::string>, proto::TourStatus> tours;
   const auto take_health = [&](std::chrono::milliseconds timeout) {
@@ -50,8 +62,16 @@ ServerSnapshot ReadServerSnapshot(proto::Bus& bus, const StatusReadOptions& opti
     return new_tour;
   };
   if (!take_health(Milliseconds(options.server_timeout_s))) throw NoServerError(bus.options(), options.server_timeout_s);
-  // The server's status writer may match a moment after its health writer.
-  status_reader.WaitForWriters(1, Milliseconds(options.server_timeout_s));
+  // The server has a status writer per environment it knows (its health lists them), which may match a
+  // moment after its health writer.
+  size_t known = 0;
+  for (const auto& [id, health] : servers) {
+    for (const std::string& environment : health.environments) {
+      known += options.environments.empty() || std::find(options.environments.begin(), options.environments.end(),
+                                                         environment) != options.environments.end();
+    }
+  }
+  status_reader.WaitForWriters(static_cast<int>(known), Milliseconds(options.server_timeout_s));
   // Health samples come periodically, so only statuses of new tours extend the reading, never past the
   // timeout: a server busy with uploads updates its tours' statuses several times a second.
   const Clock::time_point give_up = Clock::now() + Milliseconds(options.server_timeout_s);

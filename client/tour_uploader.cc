@@ -102,11 +102,16 @@ struct TourUploader::Impl {
         options(o),
         progress_callback(std::move(callback)),
         filter(o.voxel_grid),
-        chunk_writer(b),
-        commit_writer(b),
-        status_reader(b),
-        report_reader(b),
+        chunk_writer(b, Partition(o)),
+        commit_writer(b, Partition(o)),
+        status_reader(b, Partition(o)),
+        report_reader(b, Partition(o)),
         health_reader(b) {}
+
+  // Everything of the tour but the server's health goes in its environment's partition.
+  static proto::Partitions Partition(const TourUploaderOptions& o) {
+    return {proto::EnvironmentPartition(o.environment)};
+  }
 
   // "lab/t1", for messages.
   std::string Name() const { return options.environment + "/" + options.tour; }
@@ -141,8 +146,10 @@ struct TourUploader::Impl {
 
   void WaitForServer() {
     const Clock::time_point deadline = Clock::now() + Seconds(options.server_timeout_s);
+    // The server's status writer of a new environment appears with its first status, so a live server is
+    // one that reads uploads and whose health writer is alive.
     if (!chunk_writer.WaitForReaders(1, Until(deadline)) || !commit_writer.WaitForReaders(1, Until(deadline)) ||
-        !status_reader.WaitForWriters(1, Until(deadline))) {
+        !health_reader.WaitForWriters(1, Until(deadline))) {
       throw NoServerError(bus.options(), options.server_timeout_s);
     }
     // The server's start time, to tell a restart later (its health sample is delivered on matching).

@@ -2,21 +2,29 @@
 # Makes the certificates and signed documents that DDS Security needs for one smnet deployment
 # (deploy/README.md, "Security"): an identity CA and a permissions CA (ECDSA P-256, self-signed), a
 # certificate and key for the server and for each named client, the governance document and each
-# participant's permissions document, signed by the permissions CA (S/MIME, as DDS Security requires), and
-# for each participant a Cyclone DDS configuration: configs/cyclonedds.xml with the <Security> section of
-# deploy/dds_security.sh, which names its files.
+# participant's permissions document, signed by the permissions CA (S/MIME, as DDS Security requires), the
+# identity CA's revocation list, and for each participant a Cyclone DDS configuration:
+# configs/cyclonedds.xml with the <Security> section of deploy/dds_security.sh, which names its files.
 #
-#   OUT/identity_ca.pem, permissions_ca.pem    the CAs' certificates (their keys: OUT/private/)
+#   OUT/identity_ca.pem, permissions_ca.pem    the CAs' certificates (their keys and the identity CA's
+#                                              database: OUT/private/)
+#   OUT/crl.pem                                the identity CA's revoked certificates (deploy/revoke.sh)
 #   OUT/governance.p7s                         signed governance (governance.xml beside it, for reading)
 #   OUT/<name>/cert.pem, key.pem               a participant's identity ("server" and each client)
 #   OUT/<name>/permissions.p7s                 its signed permissions (permissions.xml beside it)
 #   OUT/<name>/cyclonedds.xml                  --dds-config for smnet-server, --config for smnet
 #
-# Permissions: only the server may write TourStatus, ChangeReport, ObjectQueryReply and ServerHealth and
-# read the uploads and queries; a client may write TourChunk, TourCommit and ObjectQuery and read the rest.
+# Permissions, by DDS partition (proto/partitions.h): only the server may write TourStatus, ChangeReport,
+# ObjectQueryReply and ServerHealth and read the uploads and queries. A client is named with the
+# environments it may use:
+#   NAME                        upload to and read every environment (an operator)
+#   NAME:upload=a,b:read=c      upload to a and b (which it may also read), read c; either part may be left out
+# Reading an environment is reading its statuses and reports and querying it; a client's query replies
+# come in its own partition client.NAME, so `smnet query` must be given --client NAME.
 # Run again on the same OUT, it keeps the CAs, the governance and the server's identity and adds or renews
-# the clients named. DAYS (default 365) is how long the new identities and permissions stay valid; 0 makes
-# ones that have already expired (for tests).
+# the clients named (a renewed client's old certificate stays valid until revoked). DAYS (default 365) is
+# how long the new identities and permissions stay valid; 0 makes ones that have already expired (for
+# tests).
 # Usage: [DAYS=N] deploy/make_pki.sh OUT CLIENT...   (run from the repository root)
 set -euo pipefail
 out=${1:?usage: deploy/make_pki.sh OUT CLIENT...}
@@ -24,13 +32,16 @@ shift
 [[ $# -gt 0 ]] || { echo "make_pki: name at least one client" >&2; exit 2; }
 days=${DAYS:-365}
 [[ $days =~ ^[0-9]+$ ]] || { echo "make_pki: DAYS must be a whole number of days, not '$days'" >&2; exit 2; }
-for name in server "$@"; do
-  [[ $name =~ ^[A-Za-z0-9_.-]{1,64}$ ]] || { echo "make_pki: '$name' is not a valid participant name ([A-Za-z0-9_.-], 1-64)" >&2; exit 2; }
+name_re='[A-Za-z0-9_-][A-Za-z0-9_.-]{0,63}'  # IsValidName (common/ids.h)
+for spec in "$@"; do
+  [[ $spec =~ ^$name_re(:(upload|read)=$name_re(,$name_re)*)*$ ]] ||
+    { echo "make_pki: '$spec' is not NAME[:upload=ENV,...][:read=ENV,...] (names: [A-Za-z0-9_.-], 1-64, not starting with '.')" >&2; exit 2; }
+  [[ ${spec%%:*} != server ]] || { echo "make_pki: 'server' is the server's name, not a client's" >&2; exit 2; }
 done
 base_config=${SMNET_DDS_BASE_CONFIG:-configs/cyclonedds.xml}
 [[ -f $base_config ]] || { echo "make_pki: $base_config: missing (the configuration the secure ones extend)" >&2; exit 2; }
 
-mkdir -p "$out/private"
+mkdir -p "$out/private/identity_db"
 chmod 700 "$out/private"
 out=$(cd "$out" && pwd)
 work=$(mktemp -d)
@@ -90,14 +101,18 @@ $(topic_rule)
 EOF
 [[ -f $out/governance.p7s ]] || sign "$out/governance.xml" "$out/governance.p7s"
 
-# The identity CA signs participants' certificates with openssl ca, which takes explicit validity dates.
-cat > "$work/ca.cnf" << EOF
+# The identity CA signs participants' certificates with openssl ca, which takes explicit validity dates and
+# keeps the database that revocation (deploy/revoke.sh) and the revocation list need.
+db=$out/private/identity_db
+cat > "$db/ca.cnf" << EOF
 [ ca ]
 default_ca = identity
 [ identity ]
-database = $work/index.txt
-new_certs_dir = $work
-serial = $work/serial
+database = $db/index.txt
+new_certs_dir = $db
+serial = $db/serial
+crlnumber = $db/crlnumber
+default_crl_days = 3650
 default_md = sha256
 policy = names
 x509_extensions = participant
@@ -109,33 +124,61 @@ commonName = supplied
 basicConstraints = CA:FALSE
 keyUsage = digitalSignature, keyAgreement
 EOF
-: > "$work/index.txt"
-openssl rand -hex 16 > "$work/serial"
+[[ -f $db/index.txt ]] || : > "$db/index.txt"
+[[ -f $db/serial ]] || openssl rand -hex 16 > "$db/serial"
+[[ -f $db/crlnumber ]] || echo 01 > "$db/crlnumber"
+[[ -f $out/crl.pem ]] || openssl ca -batch -config "$db/ca.cnf" -cert "$out/identity_ca.pem" \
+  -keyfile "$out/private/identity_ca.key" -gencrl -out "$out/crl.pem" 2> /dev/null
 
-topics() {  # TOPIC...: a <topics> list
-  echo "<topics>"
-  for topic in "$@"; do echo "            <topic>smnet/$topic</topic>"; done
+rule() {  # publish|subscribe "TOPIC..." PARTITION...: one rule; no PARTITION: the default partition only
+  local kind=$1 topics=$2
+  shift 2
+  echo "        <$kind>"
+  echo "          <topics>"
+  for topic in $topics; do echo "            <topic>smnet/$topic</topic>"; done
   echo "          </topics>"
+  if [[ $# -gt 0 ]]; then
+    echo "          <partitions>"
+    for partition in "$@"; do echo "            <partition>$partition</partition>"; done
+    echo "          </partitions>"
+  fi
+  echo "        </$kind>"
 }
-participant() {  # NAME
-  local name=$1 dir=$out/$1 subject="/O=smnet/CN=$1"
+env_partitions() {  # ENV,ENV,... or "*": the partitions of those environments
+  local list=$1 env
+  if [[ $list == "*" ]]; then echo "env.*"; return; fi
+  IFS=, read -ra envs <<< "$list"
+  for env in "${envs[@]}"; do echo "env.$env"; done | sort -u
+}
+participant() {  # NAME UPLOAD READ: UPLOAD and READ are ENV,ENV,..., "*" for every one, or empty
+  local name=$1 upload=$2 read=$3 dir=$out/$1 subject="/O=smnet/CN=$1"
   mkdir -p "$dir"
   openssl ecparam -name prime256v1 -genkey -noout -out "$dir/key.pem" 2> /dev/null
   chmod 600 "$dir/key.pem"
   openssl req -new -key "$dir/key.pem" -subj "$subject" -out "$work/$name.csr"
-  openssl ca -batch -config "$work/ca.cnf" -cert "$out/identity_ca.pem" -keyfile "$out/private/identity_ca.key" \
+  openssl ca -batch -config "$db/ca.cnf" -cert "$out/identity_ca.pem" -keyfile "$out/private/identity_ca.key" \
     -in "$work/$name.csr" -out "$dir/cert.pem" -startdate "$(openssl_time "$start")" -enddate "$(openssl_time "$end")" \
     -notext 2> "$work/ca.log" || { cat "$work/ca.log" >&2; exit 1; }
   # The subject as the permissions document names it (RFC 2253, as Cyclone reads it from the certificate).
   local subject_name
   subject_name=$(openssl x509 -in "$dir/cert.pem" -noout -subject -nameopt RFC2253 | sed 's/^subject=//')
-  local publish subscribe
+  local rules
   if [[ $name == server ]]; then
-    publish=$(topics TourStatus ChangeReport ObjectQueryReply ServerHealth)
-    subscribe=$(topics TourChunk TourCommit ObjectQuery)
+    rules=$(rule publish "TourStatus ChangeReport" "env.*"; rule publish ObjectQueryReply "client.*"
+      rule publish ServerHealth; rule subscribe "TourChunk TourCommit ObjectQuery" "env.*")
   else
-    publish=$(topics TourChunk TourCommit ObjectQuery)
-    subscribe=$(topics TourStatus ChangeReport ObjectQueryReply ServerHealth)
+    # Uploading an environment needs its statuses and reports, so it may also be read.
+    local readable uploadable
+    uploadable=$( [[ -z $upload ]] || env_partitions "$upload")
+    readable=$( { [[ -z $upload ]] || env_partitions "$upload"; [[ -z $read ]] || env_partitions "$read"; } | sort -u)
+    [[ $readable != *"env.*"* ]] || readable="env.*"
+    rules=$(
+      # shellcheck disable=SC2086
+      [[ -z $uploadable ]] || rule publish "TourChunk TourCommit" $uploadable
+      # shellcheck disable=SC2086
+      [[ -z $readable ]] || { rule publish ObjectQuery $readable "client.$name"; rule subscribe "TourStatus ChangeReport" $readable; }
+      rule subscribe ObjectQueryReply "client.$name"
+      rule subscribe ServerHealth)
   fi
   cat > "$dir/permissions.xml" << EOF
 <?xml version="1.0" encoding="UTF-8"?>
@@ -148,12 +191,7 @@ participant() {  # NAME
       <validity><not_before>$(xml_time "$start")</not_before><not_after>$(xml_time "$end")</not_after></validity>
       <allow_rule>
         <domains><id_range><min>0</min><max>230</max></id_range></domains>
-        <publish>
-          $publish
-        </publish>
-        <subscribe>
-          $subscribe
-        </subscribe>
+$rules
       </allow_rule>
       <default>DENY</default>
     </grant>
@@ -166,6 +204,17 @@ EOF
   awk -v security="$security" '/<\/Domain>/ { print security } { print }' "$base_config" > "$dir/cyclonedds.xml"
 }
 # The server keeps its identity when clients are added later.
-[[ -f $out/server/cert.pem ]] || participant server
-for name in "$@"; do participant "$name"; done
+[[ -f $out/server/cert.pem ]] || participant server "" ""
+for spec in "$@"; do
+  name=${spec%%:*} upload= read=
+  [[ $spec == *:* ]] || upload="*"
+  IFS=: read -ra parts <<< "${spec#"$name"}"
+  for part in "${parts[@]}"; do
+    case $part in
+      upload=*) upload=${upload:+$upload,}${part#upload=} ;;
+      read=*) read=${read:+$read,}${part#read=} ;;
+    esac
+  done
+  participant "$name" "$upload" "$read"
+done
 echo "make_pki: $out: the CAs, the governance, the server's and $# client(s)' certificates, permissions and configurations"

@@ -12,6 +12,7 @@ smnet_add_library(smnet_proto
     bus.cc
     message_json.cc
     messages.cc
+    partitions.cc
     topics.cc
     tour_chunks.cc
   LINKS smnet_common

@@ -98,6 +98,40 @@ dds_entity_t CreateTopic(dds_entity_t participant, const dds_qos_t* qos) {
   return topic;
 }
 
+// A QoS holding only `partitions`, for the publisher or subscriber of one writer or reader.
+QosPtr PartitionQos(const Partitions& partitions) {
+  QosPtr qos(dds_create_qos());
+  if (partitions.empty()) return qos;
+  std::vector<const char*> names;
+  for (const std::string& name : partitions) names.push_back(name.c_str());
+  dds_qset_partition(qos.get(), static_cast<uint32_t>(names.size()), names.data());
+  return qos;
+}
+
+// "smnet/TourChunk in [env.a]", for errors.
+template <typename M>
+std::string Endpoint(const Partitions& partitions) {
+  return std::string(Topic<M>::kName) + " in " + DescribePartitions(partitions);
+}
+
+// The partitions of the writer a sample came from, as discovery knows it; empty when it is gone.
+Partitions WriterPartitions(dds_entity_t reader, dds_instance_handle_t publication) {
+  dds_builtintopic_endpoint_t* endpoint = dds_get_matched_publication_data(reader, publication);
+  if (endpoint == nullptr) return {};
+  Partitions partitions;
+  uint32_t n = 0;
+  char** names = nullptr;
+  if (endpoint->qos != nullptr && dds_qget_partition(endpoint->qos, &n, &names)) {
+    for (uint32_t i = 0; i < n; ++i) {
+      partitions.emplace_back(names[i]);
+      dds_free(names[i]);
+    }
+    dds_free(names);
+  }
+  dds_builtintopic_free_endpoint(endpoint);  // It frees the struct too.
+  return partitions;
+}
+
 }  // namespace
 
 void BusOptions::Check() const {
@@ -142,23 +176,26 @@ template <typename M>
 struct Writer<M>::Impl {
   double max_blocking_s = 0.0;
   dds_entity_t topic = 0;
+  dds_entity_t publisher = 0;
   dds_entity_t writer = 0;
 
   ~Impl() {
     if (writer > 0) dds_delete(writer);
+    if (publisher > 0) dds_delete(publisher);
     if (topic > 0) dds_delete(topic);
   }
 };
 
 template <typename M>
-Writer<M>::Writer(Bus& bus) : impl_(std::make_unique<Impl>()) {
+Writer<M>::Writer(Bus& bus, const Partitions& partitions) : impl_(std::make_unique<Impl>()) {
   impl_->max_blocking_s = bus.options().max_blocking_s;
+  const std::string what = "cannot create a DDS writer on " + Endpoint<M>(partitions);
   const QosPtr qos = MakeQos(Topic<M>::kQos, bus.options().max_blocking_s);
   impl_->topic = CreateTopic<M>(bus.impl().participant, qos.get());
-  impl_->writer = dds_create_writer(bus.impl().participant, impl_->topic, qos.get(), nullptr);
-  if (impl_->writer < 0) {
-    throw Error(DdsError(std::string("cannot create a DDS writer on ") + Topic<M>::kName, impl_->writer));
-  }
+  impl_->publisher = dds_create_publisher(bus.impl().participant, PartitionQos(partitions).get(), nullptr);
+  if (impl_->publisher < 0) throw Error(DdsError(what, impl_->publisher));
+  impl_->writer = dds_create_writer(impl_->publisher, impl_->topic, qos.get(), nullptr);
+  if (impl_->writer < 0) throw Error(DdsError(what, impl_->writer));
 }
 
 template <typename M>
@@ -195,24 +232,35 @@ bool Writer<M>::WaitForReaders(int count, std::chrono::milliseconds timeout) con
 template <typename M>
 struct Reader<M>::Impl {
   dds_entity_t topic = 0;
+  dds_entity_t subscriber = 0;
   dds_entity_t reader = 0;
   dds_entity_t waitset = 0;
+  // Writer partitions by publication handle, for TakeReceived; cleared when it passes kMaxWriters.
+  static constexpr size_t kMaxWriters = 4096;
+  std::map<dds_instance_handle_t, Partitions> writer_partitions;
 
   // Deleting the reader also deletes its read condition.
   ~Impl() {
     if (waitset > 0) dds_delete(waitset);
     if (reader > 0) dds_delete(reader);
+    if (subscriber > 0) dds_delete(subscriber);
     if (topic > 0) dds_delete(topic);
   }
+
+  // Takes like Reader::Take and hands each valid sample and its info to `consume`.
+  template <typename Consume>
+  void TakeInto(std::chrono::milliseconds timeout, size_t max_samples, Consume consume);
 };
 
 template <typename M>
-Reader<M>::Reader(Bus& bus) : impl_(std::make_unique<Impl>()) {
+Reader<M>::Reader(Bus& bus, const Partitions& partitions) : impl_(std::make_unique<Impl>()) {
   const dds_entity_t participant = bus.impl().participant;
   const QosPtr qos = MakeQos(Topic<M>::kQos, bus.options().max_blocking_s);
   impl_->topic = CreateTopic<M>(participant, qos.get());
-  const std::string what = std::string("cannot create a DDS reader on ") + Topic<M>::kName;
-  impl_->reader = dds_create_reader(participant, impl_->topic, qos.get(), nullptr);
+  const std::string what = "cannot create a DDS reader on " + Endpoint<M>(partitions);
+  impl_->subscriber = dds_create_subscriber(participant, PartitionQos(partitions).get(), nullptr);
+  if (impl_->subscriber < 0) throw Error(DdsError(what, impl_->subscriber));
+  impl_->reader = dds_create_reader(impl_->subscriber, impl_->topic, qos.get(), nullptr);
   if (impl_->reader < 0) throw Error(DdsError(what, impl_->reader));
   const dds_entity_t condition = dds_create_readcondition(impl_->reader, DDS_ANY_STATE);
   if (condition < 0) throw Error(DdsError(what, condition));
@@ -226,17 +274,17 @@ template <typename M>
 Reader<M>::~Reader() = default;
 
 template <typename M>
-std::vector<M> Reader<M>::Take(std::chrono::milliseconds timeout, size_t max_samples) {
+template <typename Consume>
+void Reader<M>::Impl::TakeInto(std::chrono::milliseconds timeout, size_t max_samples, Consume consume) {
   SMNET_CHECK_MSG(max_samples > 0, "Reader::Take needs max_samples > 0");
   using Sample = typename Topic<M>::Sample;
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   std::vector<void*> samples(max_samples);
   std::vector<dds_sample_info_t> infos(max_samples);
-  std::vector<M> messages;
   while (true) {
     // A null first pointer asks Cyclone to lend its own sample memory, returned below.
     std::fill(samples.begin(), samples.end(), nullptr);
-    const dds_return_t n = dds_take(impl_->reader, samples.data(), infos.data(), max_samples,
+    const dds_return_t n = dds_take(reader, samples.data(), infos.data(), max_samples,
                                     static_cast<uint32_t>(max_samples));
     if (n < 0) throw Error(DdsError(std::string("cannot take from ") + Topic<M>::kName, n));
     struct Loan {
@@ -246,18 +294,50 @@ std::vector<M> Reader<M>::Take(std::chrono::milliseconds timeout, size_t max_sam
       ~Loan() {
         if (n > 0) dds_return_loan(reader, samples, n);
       }
-    } loan{impl_->reader, samples.data(), n};
+    } loan{reader, samples.data(), n};
     // Samples without valid data carry only a key and a change of instance state (a dispose).
+    bool got = false;
     for (dds_return_t i = 0; i < n; ++i) {
-      if (infos[i].valid_data) messages.push_back(FromC(*static_cast<const Sample*>(samples[i])));
+      if (!infos[i].valid_data) continue;
+      consume(*static_cast<const Sample*>(samples[i]), infos[i]);
+      got = true;
     }
-    if (!messages.empty()) return messages;
+    if (got) return;
     const auto left = deadline - std::chrono::steady_clock::now();
-    if (left <= std::chrono::steady_clock::duration::zero()) return messages;
+    if (left <= std::chrono::steady_clock::duration::zero()) return;
     const dds_return_t rc = dds_waitset_wait(
-        impl_->waitset, nullptr, 0, std::chrono::duration_cast<std::chrono::nanoseconds>(left).count());
+        waitset, nullptr, 0, std::chrono::duration_cast<std::chrono::nanoseconds>(left).count());
     if (rc < 0) throw Error(DdsError(std::string("cannot wait for ") + Topic<M>::kName, rc));
   }
+}
+
+template <typename M>
+std::vector<M> Reader<M>::Take(std::chrono::milliseconds timeout, size_t max_samples) {
+  std::vector<M> messages;
+  impl_->TakeInto(timeout, max_samples, [&](const typename Topic<M>::Sample& sample, const dds_sample_info_t&) {
+    messages.push_back(FromC(sample));
+  });
+  return messages;
+}
+
+template <typename M>
+std::vector<Received<M>> Reader<M>::TakeReceived(std::chrono::milliseconds timeout, size_t max_samples) {
+  std::vector<Received<M>> messages;
+  impl_->TakeInto(timeout, max_samples, [&](const typename Topic<M>::Sample& sample, const dds_sample_info_t& info) {
+    auto found = impl_->writer_partitions.find(info.publication_handle);
+    if (found == impl_->writer_partitions.end()) {
+      // Not cached when empty: a writer not known yet is looked up again at its next sample.
+      Partitions partitions = WriterPartitions(impl_->reader, info.publication_handle);
+      if (partitions.empty()) {
+        messages.push_back({FromC(sample), {}});
+        return;
+      }
+      if (impl_->writer_partitions.size() >= Impl::kMaxWriters) impl_->writer_partitions.clear();
+      found = impl_->writer_partitions.emplace(info.publication_handle, std::move(partitions)).first;
+    }
+    messages.push_back({FromC(sample), found->second});
+  });
+  return messages;
 }
 
 template <typename M>

@@ -1,6 +1,7 @@
 // A thin RAII layer over Cyclone DDS: a participant on one domain, and a typed writer and reader per
-// message of proto/messages.h. Each message type has one topic and one QoS (proto/topics.h); the DDS
-// types and calls stay in proto/*.cc behind a pimpl, so this header includes no DDS header.
+// message of proto/messages.h. Each message type has one topic and one QoS (proto/topics.h), and each
+// writer and reader its partitions (proto/partitions.h); the DDS types and calls stay in proto/*.cc behind
+// a pimpl, so this header includes no DDS header.
 #pragma once
 
 #include <chrono>
@@ -11,6 +12,7 @@
 
 #include "common/options.h"
 #include "proto/messages.h"
+#include "proto/partitions.h"
 
 namespace smnet::proto {
 
@@ -49,12 +51,15 @@ class Bus {
   std::unique_ptr<Impl> impl_;
 };
 
-// Publishes messages of type M (one of proto/messages.h) on M's topic. One thread at a time may use a
-// Writer; different Writers and Readers may be used from different threads.
+// Publishes messages of type M (one of proto/messages.h) on M's topic, in `partitions` (a publisher of its
+// own). One thread at a time may use a Writer; different Writers and Readers may be used from different
+// threads.
 template <typename M>
 class Writer {
  public:
-  explicit Writer(Bus& bus);
+  // Throws Error naming the topic and partitions when DDS refuses them ("Not Allowed By Security" when
+  // this participant's permissions do not grant them).
+  explicit Writer(Bus& bus, const Partitions& partitions = {});
   ~Writer();
   Writer(const Writer&) = delete;
   Writer& operator=(const Writer&) = delete;
@@ -72,11 +77,21 @@ class Writer {
   std::unique_ptr<Impl> impl_;
 };
 
-// Receives messages of type M on M's topic. One thread at a time may use a Reader.
+// A received message and the partitions its writer was created with. Under DDS Security a writer's
+// partitions are ones its participant's signed permissions grant it, so they say who may have sent it.
+template <typename M>
+struct Received {
+  M message;
+  Partitions writer_partitions;
+};
+
+// Receives messages of type M on M's topic, from writers in `partitions` (a subscriber of its own;
+// patterns such as "env.*" match every partition they fit). One thread at a time may use a Reader.
 template <typename M>
 class Reader {
  public:
-  explicit Reader(Bus& bus);
+  // Throws Error naming the topic and partitions when DDS refuses them.
+  explicit Reader(Bus& bus, const Partitions& partitions = {});
   ~Reader();
   Reader(const Reader&) = delete;
   Reader& operator=(const Reader&) = delete;
@@ -84,6 +99,9 @@ class Reader {
   // Takes up to `max_samples` received messages, waiting up to `timeout` for the first one; empty on
   // timeout.
   std::vector<M> Take(std::chrono::milliseconds timeout, size_t max_samples = 64);
+  // Take, with each message's writer partitions (looked up once per writer); a message whose writer is
+  // already gone from discovery comes with none.
+  std::vector<Received<M>> TakeReceived(std::chrono::milliseconds timeout, size_t max_samples = 64);
   // Writers of this topic discovered so far (alive ones: a writer whose liveliness lapsed is not counted).
   int MatchedWriters() const;
   // Waits until at least `count` writers are matched; false on timeout.

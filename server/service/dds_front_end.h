@@ -1,6 +1,8 @@
-// The service on the protocol's DDS topics (proto/topics.h): chunks and commits feed Service::OnChunk and
-// OnCommit on one intake thread, queries are answered on another, and statuses, reports, replies and the
-// periodic health sample are published.
+// The service on the protocol's DDS topics (proto/topics.h) and partitions (proto/partitions.h): chunks and
+// commits feed Service::OnChunk and OnCommit on one intake thread, queries are answered on another, and
+// statuses, reports, replies and the periodic health sample are published. A chunk, commit or query whose
+// writer is not in the partition of the environment it names (and, for a query, of the client it names)
+// is refused and logged: under DDS Security the writer's partitions are what its permissions grant.
 #pragma once
 
 #include <atomic>

@@ -12,12 +12,14 @@ using std::chrono::milliseconds;
 FakeServer::FakeServer(proto::Bus& bus, FakeServerBehaviour behaviour, QueryHandler on_query)
     : behaviour_(std::move(behaviour)),
       on_query_(std::move(on_query)),
-      chunks_(bus),
-      commits_(bus),
-      queries_(bus),
-      status_writer_(bus),
-      report_writer_(bus),
-      reply_writer_(bus),
+      chunks_(bus, {proto::kEveryEnvironment}),
+      commits_(bus, {proto::kEveryEnvironment}),
+      queries_(bus, {proto::kEveryEnvironment}),
+      // Pattern writers reach every environment's and client's readers; the real server, whose readers
+      // under DDS Security must not see other environments, writes in each one's own partition.
+      status_writer_(bus, {proto::kEveryEnvironment}),
+      report_writer_(bus, {proto::kEveryEnvironment}),
+      reply_writer_(bus, {"client.*"}),
       health_writer_(bus) {
   thread_ = std::thread([this] { Run(); });
 }

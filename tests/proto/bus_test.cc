@@ -375,6 +375,32 @@ TEST_F(BusTest, TakeReturnsAtMostMaxSamplesAndTimesOutEmpty) {
   EXPECT_GE(std::chrono::steady_clock::now() - start, milliseconds(140));
 }
 
+TEST_F(BusTest, PartitionsSeparateTrafficAndTravelWithEachSample) {
+  const std::string a = EnvironmentPartition(UniqueName("a"));
+  const std::string b = EnvironmentPartition(UniqueName("b"));
+  Reader<TourCommit> every(bus_, {kEveryEnvironment});
+  Reader<TourCommit> only_b(bus_, {b});
+  Reader<TourCommit> unpartitioned(bus_);
+  Writer<TourCommit> writer_a(bus_, {a, ClientPartition("c")});
+  ASSERT_TRUE(writer_a.WaitForReaders(1, kDiscovery));
+  TourCommit commit;
+  commit.environment = env_;
+  commit.tour = "in-a";
+  writer_a.Write(commit);
+  const std::vector<Received<TourCommit>> taken = every.TakeReceived(kArrival);
+  ASSERT_EQ(taken.size(), 1u);
+  EXPECT_EQ(taken[0].message.tour, "in-a");
+  EXPECT_EQ(taken[0].writer_partitions, (Partitions{a, ClientPartition("c")}));
+  EXPECT_TRUE(HasPartition(taken[0].writer_partitions, a));
+  EXPECT_FALSE(HasPartition(taken[0].writer_partitions, b));
+  // The pattern reader matched; the reader of b and the one in the default partition did not.
+  EXPECT_EQ(writer_a.MatchedReaders(), 1);
+  EXPECT_TRUE(only_b.Take(milliseconds(200)).empty());
+  EXPECT_TRUE(unpartitioned.Take(milliseconds(0)).empty());
+  EXPECT_EQ(DescribePartitions({}), "[the default partition]");
+  EXPECT_EQ(DescribePartitions({a, "x"}), "[" + a + ", x]");
+}
+
 TEST_F(BusTest, SecondBusOnTheDomainSharesItsConfiguration) {
   Bus other(TestBusOptions());
   Reader<TourCommit> reader(other);

@@ -1,9 +1,9 @@
 // The other process of bus_cross_process_test.cc, so that samples cross loopback UDP instead of Cyclone's
-// in-process delivery. Usage: smnet_proto_peer DOMAIN CONFIG KEY state|chunk [BYTES]
+// in-process delivery. Usage: smnet_proto_peer DOMAIN CONFIG KEY state|chunk [BYTES [PARTITION]]
 //   state: writes three versions (chunks_received 0, 1, 2) of 50 TourStatus instances (environment KEY,
 //          tours tour-0 .. tour-49) and one ServerHealth (server_id KEY), then prints "ready".
-//   chunk: waits for a TourChunk reader, writes one chunk (environment KEY) of BYTES PatternBytes, then
-//          prints "ready".
+//   chunk: waits for a TourChunk reader, writes one chunk (environment KEY, tour "large") of BYTES
+//          PatternBytes from a writer in PARTITION (default: the default partition), then prints "ready".
 // Then it runs until its standard input closes.
 #include <unistd.h>
 
@@ -49,8 +49,8 @@ void WriteState(Bus& bus, const std::string& key) {
   ReadyUntilStdinCloses();
 }
 
-void WriteChunk(Bus& bus, const std::string& key, size_t bytes) {
-  Writer<TourChunk> writer(bus);
+void WriteChunk(Bus& bus, const std::string& key, size_t bytes, const Partitions& partitions) {
+  Writer<TourChunk> writer(bus, partitions);
   if (!writer.WaitForReaders(1, std::chrono::seconds(20))) throw Error("no TourChunk reader within 20 s");
   TourChunk chunk;
   chunk.environment = key;
@@ -68,8 +68,8 @@ void WriteChunk(Bus& bus, const std::string& key, size_t bytes) {
 int main(int argc, char** argv) {
   using namespace smnet::proto;
   const std::string mode = argc > 4 ? argv[4] : "";
-  if (argc < 5 || (mode != "state" && mode != "chunk") || (mode == "chunk" && argc != 6)) {
-    std::fprintf(stderr, "usage: smnet_proto_peer DOMAIN CONFIG KEY state|chunk [BYTES]\n");
+  if (argc < 5 || (mode != "state" && mode != "chunk") || (mode == "chunk" && argc != 6 && argc != 7)) {
+    std::fprintf(stderr, "usage: smnet_proto_peer DOMAIN CONFIG KEY state|chunk [BYTES [PARTITION]]\n");
     return 2;
   }
   try {
@@ -81,7 +81,7 @@ int main(int argc, char** argv) {
     if (mode == "state") {
       WriteState(bus, argv[3]);
     } else {
-      WriteChunk(bus, argv[3], std::stoul(argv[5]));
+      WriteChunk(bus, argv[3], std::stoul(argv[5]), argc == 7 ? Partitions{argv[6]} : Partitions{});
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "smnet_proto_peer: %s\n", e.what());

@@ -75,8 +75,12 @@ class ServerProcess {
 // The client side: the protocol's writers and readers, and waits on what the server says.
 class Client {
  public:
-  Client() : bus_(Options()), chunks_(bus_), commits_(bus_), queries_(bus_), statuses_(bus_), reports_(bus_),
-             replies_(bus_), health_(bus_) {}
+  Client()
+      : bus_(Options()),
+        statuses_(bus_, {proto::kEveryEnvironment}),
+        reports_(bus_, {proto::kEveryEnvironment}),
+        replies_(bus_, {proto::ClientPartition(Name())}),
+        health_(bus_) {}
 
   static proto::BusOptions Options() {
     proto::BusOptions options;
@@ -85,17 +89,21 @@ class Client {
     return options;
   }
 
-  void Upload(const proto::EncodedTour& tour) {
-    for (const proto::TourChunk& chunk : tour.chunks) chunks_.Write(chunk);
-    commits_.Write(tour.commit);
-  }
-  void Send(const proto::TourChunk& chunk) { chunks_.Write(chunk); }
-  void Send(const proto::TourCommit& commit) { commits_.Write(commit); }
+  // This client's name in queries, and so its reply partition.
+  static std::string Name() { return "test-" + std::to_string(getpid()); }
 
-  // True once the server's health writer and its readers of chunks, commits and queries are matched.
+  void Upload(const proto::EncodedTour& tour) {
+    for (const proto::TourChunk& chunk : tour.chunks) Send(chunk);
+    Send(tour.commit);
+  }
+  void Send(const proto::TourChunk& chunk) { WriterOf(chunks_, chunk.environment).Write(chunk); }
+  void Send(const proto::TourCommit& commit) { WriterOf(commits_, commit.environment).Write(commit); }
+
+  // True once the server's health writer is alive and its readers of chunks, commits and queries match.
   bool WaitForServer(seconds timeout) {
-    return health_.WaitForWriters(1, timeout) && chunks_.WaitForReaders(1, timeout) &&
-           commits_.WaitForReaders(1, timeout) && queries_.WaitForReaders(1, timeout);
+    return health_.WaitForWriters(1, timeout) && WriterOf(chunks_, "home").WaitForReaders(1, timeout) &&
+           WriterOf(commits_, "home").WaitForReaders(1, timeout) &&
+           WriterOf(queries_, "home", {proto::ClientPartition(Name())}).WaitForReaders(1, timeout);
   }
 
   // The first status of (env, tour) that satisfies `done`, or none after `timeout`.
@@ -126,9 +134,9 @@ class Client {
   }
 
   std::optional<proto::ObjectQueryReply> Ask(proto::ObjectQuery query, seconds timeout) {
-    query.client = "test-" + std::to_string(getpid());
+    query.client = Name();
     query.correlation_id = ++next_id_;
-    queries_.Write(query);
+    WriterOf(queries_, query.environment, {proto::ClientPartition(Name())}).Write(query);
     const auto end = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < end) {
       for (const proto::ObjectQueryReply& r : replies_.Take(milliseconds(100))) {
@@ -140,11 +148,36 @@ class Client {
 
   int ServersAlive() const { return health_.MatchedWriters(); }
 
+  // Writes `chunk` and `commit` from a writer in `partitions`, whatever environment they name.
+  void SendFrom(const proto::Partitions& partitions, const proto::TourChunk& chunk, const proto::TourCommit& commit) {
+    proto::Writer<proto::TourChunk> chunks(bus_, partitions);
+    proto::Writer<proto::TourCommit> commits(bus_, partitions);
+    chunks.WaitForReaders(1, seconds(10));
+    commits.WaitForReaders(1, seconds(10));
+    chunks.Write(chunk);
+    commits.Write(commit);
+  }
+
  private:
+  // Writers of M by environment, each in its environment's partition (and `extra`), as a client writes;
+  // a new one waits for the server's reader first.
+  template <typename M>
+  using Writers = std::map<std::string, std::unique_ptr<proto::Writer<M>>>;
+  template <typename M>
+  proto::Writer<M>& WriterOf(Writers<M>& writers, const std::string& env, proto::Partitions extra = {}) {
+    std::unique_ptr<proto::Writer<M>>& writer = writers[env];
+    if (writer == nullptr) {
+      extra.insert(extra.begin(), proto::EnvironmentPartition(env));
+      writer = std::make_unique<proto::Writer<M>>(bus_, extra);
+      writer->WaitForReaders(1, seconds(10));
+    }
+    return *writer;
+  }
+
   proto::Bus bus_;
-  proto::Writer<proto::TourChunk> chunks_;
-  proto::Writer<proto::TourCommit> commits_;
-  proto::Writer<proto::ObjectQuery> queries_;
+  Writers<proto::TourChunk> chunks_;
+  Writers<proto::TourCommit> commits_;
+  Writers<proto::ObjectQuery> queries_;
   proto::Reader<proto::TourStatus> statuses_;
   proto::Reader<proto::ChangeReport> reports_;
   proto::Reader<proto::ObjectQueryReply> replies_;
@@ -283,6 +316,13 @@ TEST_F(ServerProcessTest, BadInputIsAnsweredAndFourEnvironmentsUploadAtOnce) {
   ASSERT_TRUE(client.WaitForServer(seconds(60)));
   const proto::EncodedTour tour = Tour("bad", "t", episode_->a.cloud);
 
+  // A tour of "bad" sent from the partition of another environment is refused before the service sees it.
+  proto::TourChunk intruder = tour.chunks[0];
+  intruder.tour = "intruder";
+  proto::TourCommit intruder_commit = tour.commit;
+  intruder_commit.tour = "intruder";
+  client.SendFrom({proto::EnvironmentPartition("other")}, intruder, intruder_commit);
+
   proto::TourChunk corrupt = tour.chunks[0];
   corrupt.payload[100] ^= 0xff;
   client.Send(corrupt);
@@ -310,6 +350,9 @@ TEST_F(ServerProcessTest, BadInputIsAnsweredAndFourEnvironmentsUploadAtOnce) {
   const std::optional<proto::TourStatus> timed_out = client.WaitFinal("bad", "incomplete", seconds(30));
   ASSERT_TRUE(timed_out.has_value());
   EXPECT_THAT(timed_out->reason, ::testing::HasSubstr("still missing"));
+  // By now the intruder's samples, sent first, have long been taken: refused, they left no status or file.
+  EXPECT_FALSE(client.WaitStatus("bad", "intruder", [](const proto::TourStatus&) { return true; }, seconds(1)));
+  EXPECT_FALSE(fs::exists(dir_ / "data" / "envs" / "bad" / "tours" / "intruder"));
 
   // Four environments at once, each uploading from its own thread.
   std::vector<std::thread> uploads;
