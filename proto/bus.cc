@@ -1,5 +1,6 @@
 #include "proto/bus.h"
 
+#include <deque>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -235,9 +236,35 @@ struct Reader<M>::Impl {
   dds_entity_t subscriber = 0;
   dds_entity_t reader = 0;
   dds_entity_t waitset = 0;
-  // Writer partitions by publication handle, for TakeReceived; cleared when it passes kMaxWriters.
+  // Writer partitions by publication handle, for TakeReceived, noted when each writer matches so that
+  // samples still held from a writer that has left keep theirs; the oldest are forgotten past kMaxWriters.
   static constexpr size_t kMaxWriters = 4096;
+  std::mutex partitions_mutex;
   std::map<dds_instance_handle_t, Partitions> writer_partitions;
+  std::deque<dds_instance_handle_t> noted_order;
+
+  void NoteWriter(dds_instance_handle_t publication) {
+    Partitions partitions = WriterPartitions(reader, publication);
+    std::lock_guard<std::mutex> guard(partitions_mutex);
+    if (!writer_partitions.emplace(publication, std::move(partitions)).second) return;
+    noted_order.push_back(publication);
+    if (noted_order.size() > kMaxWriters) {
+      writer_partitions.erase(noted_order.front());
+      noted_order.pop_front();
+    }
+  }
+  // The noted partitions of `publication`, looked up now if it was not noted.
+  Partitions PartitionsOf(dds_instance_handle_t publication) {
+    {
+      std::lock_guard<std::mutex> guard(partitions_mutex);
+      const auto found = writer_partitions.find(publication);
+      if (found != writer_partitions.end()) return found->second;
+    }
+    return WriterPartitions(reader, publication);
+  }
+  static void OnSubscriptionMatched(dds_entity_t, const dds_subscription_matched_status_t status, void* self) {
+    if (status.current_count_change > 0) static_cast<Impl*>(self)->NoteWriter(status.last_publication_handle);
+  }
 
   // Deleting the reader also deletes its read condition.
   ~Impl() {
@@ -260,7 +287,11 @@ Reader<M>::Reader(Bus& bus, const Partitions& partitions) : impl_(std::make_uniq
   const std::string what = "cannot create a DDS reader on " + Endpoint<M>(partitions);
   impl_->subscriber = dds_create_subscriber(participant, PartitionQos(partitions).get(), nullptr);
   if (impl_->subscriber < 0) throw Error(DdsError(what, impl_->subscriber));
-  impl_->reader = dds_create_reader(impl_->subscriber, impl_->topic, qos.get(), nullptr);
+  // The listener notes each writer's partitions as it matches (Cyclone copies the listener).
+  dds_listener_t* listener = dds_create_listener(impl_.get());
+  dds_lset_subscription_matched(listener, &Impl::OnSubscriptionMatched);
+  impl_->reader = dds_create_reader(impl_->subscriber, impl_->topic, qos.get(), listener);
+  dds_delete_listener(listener);
   if (impl_->reader < 0) throw Error(DdsError(what, impl_->reader));
   const dds_entity_t condition = dds_create_readcondition(impl_->reader, DDS_ANY_STATE);
   if (condition < 0) throw Error(DdsError(what, condition));
@@ -324,18 +355,7 @@ template <typename M>
 std::vector<Received<M>> Reader<M>::TakeReceived(std::chrono::milliseconds timeout, size_t max_samples) {
   std::vector<Received<M>> messages;
   impl_->TakeInto(timeout, max_samples, [&](const typename Topic<M>::Sample& sample, const dds_sample_info_t& info) {
-    auto found = impl_->writer_partitions.find(info.publication_handle);
-    if (found == impl_->writer_partitions.end()) {
-      // Not cached when empty: a writer not known yet is looked up again at its next sample.
-      Partitions partitions = WriterPartitions(impl_->reader, info.publication_handle);
-      if (partitions.empty()) {
-        messages.push_back({FromC(sample), {}});
-        return;
-      }
-      if (impl_->writer_partitions.size() >= Impl::kMaxWriters) impl_->writer_partitions.clear();
-      found = impl_->writer_partitions.emplace(info.publication_handle, std::move(partitions)).first;
-    }
-    messages.push_back({FromC(sample), found->second});
+    messages.push_back({FromC(sample), impl_->PartitionsOf(info.publication_handle)});
   });
   return messages;
 }

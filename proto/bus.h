@@ -99,8 +99,8 @@ class Reader {
   // Takes up to `max_samples` received messages, waiting up to `timeout` for the first one; empty on
   // timeout.
   std::vector<M> Take(std::chrono::milliseconds timeout, size_t max_samples = 64);
-  // Take, with each message's writer partitions (looked up once per writer); a message whose writer is
-  // already gone from discovery comes with none.
+  // Take, with each message's writer partitions, noted when the writer matched (so a writer that has
+  // left since still vouches for the samples it sent; only the 4096 most recent writers are kept).
   std::vector<Received<M>> TakeReceived(std::chrono::milliseconds timeout, size_t max_samples = 64);
   // Writers of this topic discovered so far (alive ones: a writer whose liveliness lapsed is not counted).
   int MatchedWriters() const;

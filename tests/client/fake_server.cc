@@ -12,13 +12,13 @@ using std::chrono::milliseconds;
 FakeServer::FakeServer(proto::Bus& bus, FakeServerBehaviour behaviour, QueryHandler on_query)
     : behaviour_(std::move(behaviour)),
       on_query_(std::move(on_query)),
+      bus_(bus),
       chunks_(bus, {proto::kEveryEnvironment}),
       commits_(bus, {proto::kEveryEnvironment}),
       queries_(bus, {proto::kEveryEnvironment}),
-      // Pattern writers reach every environment's and client's readers; the real server, whose readers
-      // under DDS Security must not see other environments, writes in each one's own partition.
-      status_writer_(bus, {proto::kEveryEnvironment}),
-      report_writer_(bus, {proto::kEveryEnvironment}),
+      // A pattern writer reaches every client's reader of its own partition; statuses and reports need a
+      // writer per environment, as the server makes them, since a pattern does not match the pattern
+      // reader ("env.*") of `smnet status`.
       reply_writer_(bus, {"client.*"}),
       health_writer_(bus) {
   thread_ = std::thread([this] { Run(); });
@@ -29,8 +29,23 @@ FakeServer::~FakeServer() {
   thread_.join();
 }
 
-void FakeServer::Status(const proto::TourStatus& status) { status_writer_.Write(status); }
-void FakeServer::Report(const proto::ChangeReport& report) { report_writer_.Write(report); }
+FakeServer::EnvironmentWriters& FakeServer::WritersOf(const std::string& environment) {
+  std::unique_ptr<EnvironmentWriters>& writers = environment_writers_[environment];
+  if (writers == nullptr) {
+    writers = std::make_unique<EnvironmentWriters>(bus_, proto::Partitions{proto::EnvironmentPartition(environment)});
+  }
+  return *writers;
+}
+
+void FakeServer::Status(const proto::TourStatus& status) {
+  std::lock_guard<std::mutex> guard(writers_mutex_);
+  WritersOf(status.environment).status.Write(status);
+}
+
+void FakeServer::Report(const proto::ChangeReport& report) {
+  std::lock_guard<std::mutex> guard(writers_mutex_);
+  WritersOf(report.environment).report.Write(report);
+}
 void FakeServer::Reply(const proto::ObjectQueryReply& reply) { reply_writer_.Write(reply); }
 void FakeServer::Health(const proto::ServerHealth& health) { health_writer_.Write(health); }
 

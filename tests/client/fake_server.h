@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -68,13 +69,23 @@ class FakeServer {
   void Answer();
   proto::TourStatus MakeStatus(proto::TourState state) const;
 
+  // One environment's status and report writers, in its partition.
+  struct EnvironmentWriters {
+    EnvironmentWriters(proto::Bus& bus, const proto::Partitions& partitions) : status(bus, partitions), report(bus, partitions) {}
+    proto::Writer<proto::TourStatus> status;
+    proto::Writer<proto::ChangeReport> report;
+  };
+  // The writers of `environment`, made at its first message; call with writers_mutex_ held.
+  EnvironmentWriters& WritersOf(const std::string& environment);
+
   FakeServerBehaviour behaviour_;
   QueryHandler on_query_;
+  proto::Bus& bus_;
   proto::Reader<proto::TourChunk> chunks_;
   proto::Reader<proto::TourCommit> commits_;
   proto::Reader<proto::ObjectQuery> queries_;
-  proto::Writer<proto::TourStatus> status_writer_;
-  proto::Writer<proto::ChangeReport> report_writer_;
+  std::mutex writers_mutex_;
+  std::map<std::string, std::unique_ptr<EnvironmentWriters>> environment_writers_;
   proto::Writer<proto::ObjectQueryReply> reply_writer_;
   proto::Writer<proto::ServerHealth> health_writer_;
 

@@ -24,8 +24,13 @@ add_test(NAME smnet_deploy_packages COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pac
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(smnet_deploy_packages PROPERTIES LABELS "container" TIMEOUT 1500 SKIP_RETURN_CODE 77)
 
-# DDS Security with the PKI of deploy/make_pki.sh: a client of the PKI uploads; one without security, of
-# another CA or expired finds no server; a client cannot write the server's topics.
-add_test(NAME smnet_deploy_security COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_test.sh ${CMAKE_BINARY_DIR}/bin
+# DDS Security with the PKI of deploy/make_pki.sh: the probes of issue 22 (per-environment permissions,
+# private replies, strangers, expired and revoked clients, an impostor server, a bit flipped on the wire,
+# which the shim below flips).
+add_library(smnet_flip_bit_preload MODULE flip_bit_preload.c)
+target_link_libraries(smnet_flip_bit_preload PRIVATE ${CMAKE_DL_LIBS})
+add_test(NAME smnet_deploy_security
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_test.sh ${CMAKE_BINARY_DIR}/bin
+                 $<TARGET_FILE:smnet_flip_bit_preload>
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(smnet_deploy_security PROPERTIES LABELS "integration" TIMEOUT 300)

@@ -8,15 +8,21 @@
 #   - a chunk of b that alice sends in her own partition reaches the server and is refused in its log;
 #   - a participant without security, one of another CA, an expired one and the revoked one find no
 #     server and leave nothing on it;
-#   - alice cannot create a writer of the server's topics, and ops sees exactly one server.
-# Usage: security_test.sh BIN_DIR   (run from the repository root)
+#   - alice cannot create a writer of the server's topics, and ops sees exactly one server;
+#   - a bit flipped in an encrypted chunk on the wire (flip_bit_preload.c) is rejected before the service
+#     sees it, and the chunk is sent again; without security the same flip reaches the service, whose CRC
+#     check catches it.
+# Usage: security_test.sh BIN_DIR FLIP_BIT_PRELOAD_SO   (run from the repository root)
 set -euo pipefail
 bin=$1
+flip_so=$2
 fail() { echo "FAIL: $*" >&2; exit 1; }
 work=$(mktemp -d)
 server_pid=
+plain_pid=
 cleanup() {
   [[ -n $server_pid ]] && kill -9 "$server_pid" 2> /dev/null
+  [[ -n $plain_pid ]] && kill -9 "$plain_pid" 2> /dev/null
   rm -rf "$work"
 }
 trap cleanup EXIT
@@ -112,3 +118,24 @@ smnet ops status.txt status --timeout 5 || fail "smnet status failed: $(tail -3 
 grep -q "1 server" "$work/status.txt" || fail "ops does not see exactly one server: $(head -3 "$work/status.txt")"
 kill -0 "$server_pid" || fail "the server died: $(tail -5 "$work/server.log")"
 echo "security: a client cannot write the server's topics; ops sees one server and every environment"
+
+# A bit flipped in the middle of the 5th datagram of 30 KB or more (a fragment of a chunk: handshakes are
+# smaller) of an upload, with security and without.
+flipped_upload() {  # CONFIG TOUR LOG: alice's upload to a through the shim
+  LD_PRELOAD=$flip_so SMNET_FLIP_NTH=5 SMNET_FLIP_MIN_BYTES=30000 "$bin/smnet" upload --config "$1" --domain "$dds_domain" --timeout 60 \
+    --log-level warn a "$2" "$episode/a" > "$work/$3" 2>&1 || fail "the upload with a flipped bit failed: $(tail -3 "$work/$3")"
+  grep -q "flip_bit_preload: flipped" "$work/$3" || fail "the shim flipped no bit: $(tail -3 "$work/$3")"
+}
+flipped_upload "$(config alice)" flipped flip-secure.log
+grep -q "CRC mismatch" "$work/server.log" && fail "a flipped bit reached the service under security: $(grep "CRC mismatch" "$work/server.log")"
+kill "$server_pid"
+wait "$server_pid" || true
+server_pid=
+# The control: without security the flip reaches the service, so the check above could fail.
+SMNET_SERVER=$bin/smnet-server SMNET_CONFIG=configs/server.yaml SMNET_DATA_DIR=$work/plain-data SMNET_DOMAIN=$dds_domain \
+  SMNET_DDS_INTERFACE=lo SMNET_DDS_CONFIG=$work/plain-dds.xml sh deploy/entrypoint.sh > "$work/plain.log" 2>&1 &
+plain_pid=$!
+flipped_upload configs/cyclonedds.xml flipped flip-plain.log
+grep -q "a/flipped chunk [0-9]* dropped: CRC mismatch" "$work/plain.log" ||
+  fail "without security the flipped bit did not reach the service: $(tail -3 "$work/plain.log")"
+echo "security: a bit flipped on the wire is rejected under security (the chunk is sent again); without it the CRC check catches it"

@@ -397,6 +397,17 @@ TEST_F(BusTest, PartitionsSeparateTrafficAndTravelWithEachSample) {
   EXPECT_EQ(writer_a.MatchedReaders(), 1);
   EXPECT_TRUE(only_b.Take(milliseconds(200)).empty());
   EXPECT_TRUE(unpartitioned.Take(milliseconds(0)).empty());
+  // A writer that left before its sample was taken still vouches for it.
+  {
+    Writer<TourCommit> gone(bus_, {b});
+    ASSERT_TRUE(gone.WaitForReaders(2, kDiscovery));
+    commit.tour = "from-a-writer-that-left";
+    gone.Write(commit);
+  }
+  const std::vector<Received<TourCommit>> late = every.TakeReceived(kArrival);
+  ASSERT_EQ(late.size(), 1u);
+  EXPECT_EQ(late[0].message.tour, "from-a-writer-that-left");
+  EXPECT_EQ(late[0].writer_partitions, Partitions{b});
   EXPECT_EQ(DescribePartitions({}), "[the default partition]");
   EXPECT_EQ(DescribePartitions({a, "x"}), "[" + a + ", x]");
 }
