@@ -1,5 +1,6 @@
 #include "proto/bus.h"
 
+#include <algorithm>
 #include <deque>
 #include <map>
 #include <mutex>
@@ -236,15 +237,16 @@ struct Reader<M>::Impl {
   dds_entity_t subscriber = 0;
   dds_entity_t reader = 0;
   dds_entity_t waitset = 0;
-  // Writer partitions by publication handle, for TakeReceived, noted when each writer matches so that
-  // samples still held from a writer that has left keep theirs; the oldest are forgotten past kMaxWriters.
+  // Writer partitions by publication handle, for TakeReceived, noted as each writer's data arrives so
+  // that samples still held from a writer that has left keep theirs; the oldest are forgotten past
+  // kMaxWriters.
   static constexpr size_t kMaxWriters = 4096;
   std::mutex partitions_mutex;
   std::map<dds_instance_handle_t, Partitions> writer_partitions;
   std::deque<dds_instance_handle_t> noted_order;
 
-  void NoteWriter(dds_instance_handle_t publication) {
-    Partitions partitions = WriterPartitions(reader, publication);
+  void NoteWriter(dds_instance_handle_t publication, Partitions partitions) {
+    if (partitions.empty()) return;  // not known (yet), or in the default partition: looked up at each sample
     std::lock_guard<std::mutex> guard(partitions_mutex);
     if (!writer_partitions.emplace(publication, std::move(partitions)).second) return;
     noted_order.push_back(publication);
@@ -253,18 +255,35 @@ struct Reader<M>::Impl {
       noted_order.pop_front();
     }
   }
-  // The noted partitions of `publication`, looked up now if it was not noted.
+  // The noted partitions of `publication`, looked up (and noted) now if they were not.
   Partitions PartitionsOf(dds_instance_handle_t publication) {
     {
       std::lock_guard<std::mutex> guard(partitions_mutex);
       const auto found = writer_partitions.find(publication);
       if (found != writer_partitions.end()) return found->second;
     }
-    return WriterPartitions(reader, publication);
+    Partitions partitions = WriterPartitions(reader, publication);
+    NoteWriter(publication, partitions);
+    return partitions;
   }
-  static void OnSubscriptionMatched(dds_entity_t, const dds_subscription_matched_status_t status, void* self) {
-    if (status.current_count_change > 0) static_cast<Impl*>(self)->NoteWriter(status.last_publication_handle);
+  // Notes the partitions of every matched writer not noted yet. Called as data arrives, when the writer
+  // that sent it is matched (at the match itself Cyclone 0.10 cannot describe a remote writer yet).
+  void NoteMatchedWriters() {
+    std::vector<dds_instance_handle_t> handles(16);
+    dds_return_t n = dds_get_matched_publications(reader, handles.data(), handles.size());
+    if (n > static_cast<dds_return_t>(handles.size())) {
+      handles.resize(static_cast<size_t>(n) + 16);
+      n = dds_get_matched_publications(reader, handles.data(), handles.size());
+    }
+    for (dds_return_t i = 0; i < std::min<dds_return_t>(n, static_cast<dds_return_t>(handles.size())); ++i) {
+      {
+        std::lock_guard<std::mutex> guard(partitions_mutex);
+        if (writer_partitions.count(handles[i]) > 0) continue;
+      }
+      NoteWriter(handles[i], WriterPartitions(reader, handles[i]));
+    }
   }
+  static void OnDataAvailable(dds_entity_t, void* self) { static_cast<Impl*>(self)->NoteMatchedWriters(); }
 
   // Deleting the reader also deletes its read condition.
   ~Impl() {
@@ -287,11 +306,15 @@ Reader<M>::Reader(Bus& bus, const Partitions& partitions) : impl_(std::make_uniq
   const std::string what = "cannot create a DDS reader on " + Endpoint<M>(partitions);
   impl_->subscriber = dds_create_subscriber(participant, PartitionQos(partitions).get(), nullptr);
   if (impl_->subscriber < 0) throw Error(DdsError(what, impl_->subscriber));
-  // The listener notes each writer's partitions as it matches (Cyclone copies the listener).
-  dds_listener_t* listener = dds_create_listener(impl_.get());
-  dds_lset_subscription_matched(listener, &Impl::OnSubscriptionMatched);
+  // The listener notes the writers' partitions as their data arrives (Cyclone copies the listener); a
+  // reader in the default partition hears only writers in it, whose partitions are empty.
+  dds_listener_t* listener = nullptr;
+  if (!partitions.empty()) {
+    listener = dds_create_listener(impl_.get());
+    dds_lset_data_available(listener, &Impl::OnDataAvailable);
+  }
   impl_->reader = dds_create_reader(impl_->subscriber, impl_->topic, qos.get(), listener);
-  dds_delete_listener(listener);
+  if (listener != nullptr) dds_delete_listener(listener);
   if (impl_->reader < 0) throw Error(DdsError(what, impl_->reader));
   const dds_entity_t condition = dds_create_readcondition(impl_->reader, DDS_ANY_STATE);
   if (condition < 0) throw Error(DdsError(what, condition));

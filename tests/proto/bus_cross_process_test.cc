@@ -56,7 +56,7 @@ class Peer {
   }
 
   ~Peer() {
-    close(stdin_fd_);
+    if (stdin_fd_ >= 0) close(stdin_fd_);
     close(stdout_fd_);
     Kill();
   }
@@ -74,6 +74,14 @@ class Peer {
       output_.append(buffer, static_cast<size_t>(n));
     }
     return true;
+  }
+
+  // Closes the peer's standard input and waits for it to exit, deleting its writers as it goes.
+  void Finish() {
+    close(stdin_fd_);
+    stdin_fd_ = -1;
+    if (pid_ > 0) waitpid(pid_, nullptr, 0);
+    pid_ = -1;
   }
 
   // Ends the peer at once, as a crash would: it sends nothing more, not even the deletion of its writers.
@@ -106,6 +114,20 @@ TEST(BusCrossProcessTest, FourMiBChunkArrivesIntact) {
   size_t mismatches = 0;
   for (size_t i = 0; i < kBytes; ++i) mismatches += chunk.payload[i] != testing::PatternByte(i);
   EXPECT_EQ(mismatches, 0u);
+}
+
+TEST(BusCrossProcessTest, ASampleKeepsItsWriterPartitionsAfterTheWriterHasLeft) {
+  Bus bus(TestBusOptions());
+  Reader<TourChunk> reader(bus, {kEveryEnvironment});
+  const std::string key = UniqueName("left");
+  Peer peer(key, {"chunk", "4096", EnvironmentPartition(key)});
+  ASSERT_TRUE(peer.WaitForLine("ready", seconds(20)));
+  peer.Finish();
+  const std::vector<Received<TourChunk>> taken = reader.TakeReceived(seconds(5), 1);
+  ASSERT_EQ(taken.size(), 1u);
+  EXPECT_EQ(taken[0].message.environment, key);
+  EXPECT_EQ(taken[0].writer_partitions, Partitions{EnvironmentPartition(key)});
+  EXPECT_EQ(reader.MatchedWriters(), 0);
 }
 
 TEST(BusCrossProcessTest, LateReaderGetsTheLatestSampleOfEachOf50Instances) {
