@@ -121,7 +121,7 @@ struct DdsOutbox::Impl {
   }
 
   proto::Bus& bus;
-  std::mutex mutex;
+  mutable std::mutex mutex;
   std::map<std::string, std::unique_ptr<Writers>> writers;
 };
 
@@ -136,6 +136,16 @@ void DdsOutbox::Status(const proto::TourStatus& status) {
 void DdsOutbox::Report(const proto::ChangeReport& report) {
   std::lock_guard<std::mutex> guard(impl_->mutex);
   if (Impl::Writers* writers = impl_->Of(report.environment)) WriteOrLog(writers->report, report, "change report");
+}
+
+void DdsOutbox::Forget(const std::string& environment) {
+  std::lock_guard<std::mutex> guard(impl_->mutex);
+  impl_->writers.erase(environment);
+}
+
+size_t DdsOutbox::EnvironmentsWithWriters() const {
+  std::lock_guard<std::mutex> guard(impl_->mutex);
+  return impl_->writers.size();
 }
 
 void ServeOnBus(proto::Bus& bus, Service& service, double health_period_s, const std::atomic<bool>& stop,

@@ -22,6 +22,10 @@ class DdsOutbox : public Outbox {
 
   void Status(const proto::TourStatus& status) override;
   void Report(const proto::ChangeReport& report) override;
+  // Deletes the environment's writers, which disposes its statuses and report for every reader.
+  void Forget(const std::string& environment) override;
+  // Environments with writers now, for tests.
+  size_t EnvironmentsWithWriters() const;
 
  private:
   struct Impl;

@@ -55,6 +55,7 @@ class MetricsOutbox : public Outbox {
     inner_->Status(status);
   }
   void Report(const proto::ChangeReport& report) override { inner_->Report(report); }
+  void Forget(const std::string& environment) override { inner_->Forget(environment); }
 
  private:
   Outbox* inner_;

@@ -124,6 +124,8 @@ struct Service::Impl {
   struct Pending {
     std::vector<proto::TourStatus> statuses;
     std::vector<proto::ChangeReport> reports;
+    // Environments forgotten since (ForgetAbandoned), whose samples the outbox may drop.
+    std::vector<std::string> forgotten;
   };
 
   Impl(const ServiceOptions& o, Outbox* box) : options(o), outbox(box), store(o.data_dir) {}
@@ -138,6 +140,7 @@ struct Service::Impl {
   void Send(Pending& pending) {
     for (const proto::TourStatus& s : pending.statuses) outbox->Status(s);
     for (const proto::ChangeReport& r : pending.reports) outbox->Report(r);
+    for (const std::string& environment : pending.forgotten) outbox->Forget(environment);
     pending = {};
   }
 
@@ -256,7 +259,7 @@ struct Service::Impl {
 
   // Forgets the tours that were never accepted and have been silent for limits.abandoned_upload_s, with their
   // files, and then each environment left with nothing: an abandoned upload keeps no disk and no place.
-  void ForgetAbandoned() {
+  void ForgetAbandoned(Pending& pending) {
     for (auto env_it = environments.begin(); env_it != environments.end();) {
       Environment& env = env_it->second;
       const std::string& env_name = env_it->first;
@@ -282,6 +285,7 @@ struct Service::Impl {
         try {
           store.RemoveEnvironment(EnvId(env_name));
           spdlog::warn("{}: forgotten, it holds no tour", env_name);
+          pending.forgotten.push_back(env_name);
           env_it = environments.erase(env_it);
           continue;
         } catch (const Error& e) {
@@ -985,7 +989,7 @@ void Service::Tick() {
         }
       }
     }
-    s.ForgetAbandoned();
+    s.ForgetAbandoned(pending);
   }
   s.Send(pending);
 }

@@ -24,6 +24,9 @@ class Outbox {
   virtual ~Outbox() = default;
   virtual void Status(const proto::TourStatus& status) = 0;
   virtual void Report(const proto::ChangeReport& report) = 0;
+  // The service forgot `environment` (an abandoned upload's, limits.abandoned_upload_s): what the outbox
+  // holds of it may go, so that environments that come and go do not accumulate.
+  virtual void Forget(const std::string& environment) { (void)environment; }
 };
 
 class Service {

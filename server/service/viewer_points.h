@@ -87,6 +87,7 @@ class ViewerPointsOutbox : public Outbox {
     inner_->Report(report);
     points_->Warm(report);
   }
+  void Forget(const std::string& environment) override { inner_->Forget(environment); }
 
  private:
   Outbox* inner_;

@@ -2,11 +2,11 @@ smnet_add_test(smnet_service_test
   SOURCES object_history_test.cc service_test.cc viewer_points_test.cc
   LINKS smnet_service smnet_testing)
 
-# The metrics and the HTTP endpoint, with cpp-httplib's client; apart from smnet_service_test so that the
-# TSan suite does not run the uninstrumented cpp-httplib.
+# The metrics and the HTTP endpoint, with cpp-httplib's client, and the DDS outbox; apart from
+# smnet_service_test so that the TSan suite does not run the uninstrumented cpp-httplib and Cyclone DDS.
 smnet_add_test(smnet_service_http_test
-  SOURCES metrics_test.cc
-  LINKS smnet_service PkgConfig::HTTPLIB)
+  SOURCES dds_front_end_test.cc metrics_test.cc
+  LINKS smnet_service smnet_proto smnet_testing PkgConfig::HTTPLIB)
 
 # smnet-server as its own process with the shipped models, driven over loopback DDS. Its episode (small,
 # procedural) agreed with the ground truth on 14 of 40 objects (0.35) with models/detector-homes-2026.pt and

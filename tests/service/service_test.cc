@@ -140,6 +140,14 @@ class RecordingOutbox : public Outbox {
     std::lock_guard<std::mutex> guard(mutex_);
     reports_.push_back(report);
   }
+  void Forget(const std::string& environment) override {
+    std::lock_guard<std::mutex> guard(mutex_);
+    forgotten_.push_back(environment);
+  }
+  std::vector<std::string> Forgotten() const {
+    std::lock_guard<std::mutex> guard(mutex_);
+    return forgotten_;
+  }
   // The latest status of a tour, or a receiving status with reason "none" when there is none yet.
   proto::TourStatus Latest(const std::string& env, const std::string& tour) const {
     std::lock_guard<std::mutex> guard(mutex_);
@@ -163,6 +171,7 @@ class RecordingOutbox : public Outbox {
   mutable std::mutex mutex_;
   std::vector<proto::TourStatus> statuses_;
   std::vector<proto::ChangeReport> reports_;
+  std::vector<std::string> forgotten_;
 };
 
 class ServiceTest : public ::testing::Test {
@@ -732,6 +741,7 @@ TEST_F(ServiceTest, AnAbandonedUploadIsForgottenWithItsFilesAndFreesItsEnvironme
   service->Tick();
   EXPECT_FALSE(fs::exists(dir_ / "envs" / "idle"));
   EXPECT_THAT(service->Health().environments, ::testing::ElementsAre("kept"));
+  EXPECT_THAT(outbox_.Forgotten(), ::testing::ElementsAre("idle"));
   // The done tour of the other environment is untouched, however long it has been silent.
   EXPECT_TRUE(fs::exists(dir_ / "envs" / "kept" / "tours" / "a" / "report.json"));
   // Its place is free: the third environment is taken now, and after a restart the abandoned one stays gone.
