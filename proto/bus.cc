@@ -15,7 +15,11 @@ namespace smnet::proto {
 namespace {
 
 std::string DdsError(const std::string& what, dds_return_t rc) {
-  return what + ": Cyclone DDS returned \"" + dds_strretcode(rc) + "\"";
+  std::string text = what + ": Cyclone DDS returned \"" + dds_strretcode(rc) + "\"";
+  if (rc == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) {
+    text += " (this participant's DDS Security permissions do not grant it: deploy/README.md, \"Security\")";
+  }
+  return text;
 }
 
 // A domain this process created from a configuration file, shared by the Buses on it.
