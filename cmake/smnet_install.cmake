@@ -18,14 +18,15 @@ install(TARGETS smnet_common smnet_proto smnet_client EXPORT smnetClientTargets
 install(TARGETS smnet RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT client)
 install(FILES ${PROJECT_SOURCE_DIR}/configs/cyclonedds.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/smnet COMPONENT client)
 
-# Public headers: every header of common/, the protocol's messages and bus (not topics.h, which holds the DDS
-# types), and the client's (not the CLI's).
+# Public headers: every header of common/, the protocol's messages, partitions and bus (not topics.h, which
+# holds the DDS types), and the client's (not the CLI's).
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/common/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smnet/common
   COMPONENT client_dev FILES_MATCHING PATTERN "*.h")
 install(FILES
     ${PROJECT_SOURCE_DIR}/proto/bus.h
     ${PROJECT_SOURCE_DIR}/proto/message_json.h
     ${PROJECT_SOURCE_DIR}/proto/messages.h
+    ${PROJECT_SOURCE_DIR}/proto/partitions.h
     ${PROJECT_SOURCE_DIR}/proto/tour_chunks.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smnet/proto COMPONENT client_dev)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/client/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smnet/client

@@ -138,6 +138,77 @@ Partitions WriterPartitions(dds_entity_t reader, dds_instance_handle_t publicati
   return partitions;
 }
 
+// The partitions of the writers each reader heard from, by reader and publication handle, for
+// Reader::TakeReceived. They are noted as each writer's data arrives, so that samples still held from a
+// writer that has left keep theirs; each reader keeps its kMaxNotedWriters most recent. Cyclone's listener
+// thread writes them, and hands memory over through atomics ThreadSanitizer cannot see, so they live in
+// static storage (made before any thread) under one mutex rather than in each Reader.
+constexpr size_t kMaxNotedWriters = 4096;
+struct NotedWriters {
+  std::map<dds_instance_handle_t, Partitions> partitions;
+  std::deque<dds_instance_handle_t> order;  // Oldest first.
+};
+std::mutex& NotedMutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+std::map<dds_entity_t, NotedWriters>& Noted() {
+  static std::map<dds_entity_t, NotedWriters> noted;
+  return noted;
+}
+
+// Notes `partitions` of `publication` for `reader`; empty ones are not (a writer not described yet, or one
+// in the default partition, is looked up at each sample).
+void NoteWriter(dds_entity_t reader, dds_instance_handle_t publication, Partitions partitions) {
+  if (partitions.empty()) return;
+  std::lock_guard<std::mutex> guard(NotedMutex());
+  NotedWriters& noted = Noted()[reader];
+  if (!noted.partitions.emplace(publication, std::move(partitions)).second) return;
+  noted.order.push_back(publication);
+  if (noted.order.size() > kMaxNotedWriters) {
+    noted.partitions.erase(noted.order.front());
+    noted.order.pop_front();
+  }
+}
+
+bool IsNoted(dds_entity_t reader, dds_instance_handle_t publication, Partitions* partitions = nullptr) {
+  std::lock_guard<std::mutex> guard(NotedMutex());
+  const auto noted = Noted().find(reader);
+  if (noted == Noted().end()) return false;
+  const auto found = noted->second.partitions.find(publication);
+  if (found == noted->second.partitions.end()) return false;
+  if (partitions != nullptr) *partitions = found->second;
+  return true;
+}
+
+void ForgetReader(dds_entity_t reader) {
+  std::lock_guard<std::mutex> guard(NotedMutex());
+  Noted().erase(reader);
+}
+
+// The partitions of the writer of a sample `reader` took: noted, or looked up (and noted) now.
+Partitions PartitionsOf(dds_entity_t reader, dds_instance_handle_t publication) {
+  Partitions partitions;
+  if (IsNoted(reader, publication, &partitions)) return partitions;
+  partitions = WriterPartitions(reader, publication);
+  NoteWriter(reader, publication, partitions);
+  return partitions;
+}
+
+// The data-available listener of readers in partitions: notes every matched writer not noted yet. Data
+// arriving means its writer is matched; at the match itself Cyclone 0.10 cannot describe a remote writer.
+void OnDataAvailable(dds_entity_t reader, void*) {
+  std::vector<dds_instance_handle_t> handles(16);
+  dds_return_t n = dds_get_matched_publications(reader, handles.data(), handles.size());
+  if (n > static_cast<dds_return_t>(handles.size())) {
+    handles.resize(static_cast<size_t>(n) + 16);
+    n = dds_get_matched_publications(reader, handles.data(), handles.size());
+  }
+  for (dds_return_t i = 0; i < std::min<dds_return_t>(n, static_cast<dds_return_t>(handles.size())); ++i) {
+    if (!IsNoted(reader, handles[i])) NoteWriter(reader, handles[i], WriterPartitions(reader, handles[i]));
+  }
+}
+
 }  // namespace
 
 void BusOptions::Check() const {
@@ -241,58 +312,13 @@ struct Reader<M>::Impl {
   dds_entity_t subscriber = 0;
   dds_entity_t reader = 0;
   dds_entity_t waitset = 0;
-  // Writer partitions by publication handle, for TakeReceived, noted as each writer's data arrives so
-  // that samples still held from a writer that has left keep theirs; the oldest are forgotten past
-  // kMaxWriters.
-  static constexpr size_t kMaxWriters = 4096;
-  std::mutex partitions_mutex;
-  std::map<dds_instance_handle_t, Partitions> writer_partitions;
-  std::deque<dds_instance_handle_t> noted_order;
-
-  void NoteWriter(dds_instance_handle_t publication, Partitions partitions) {
-    if (partitions.empty()) return;  // not known (yet), or in the default partition: looked up at each sample
-    std::lock_guard<std::mutex> guard(partitions_mutex);
-    if (!writer_partitions.emplace(publication, std::move(partitions)).second) return;
-    noted_order.push_back(publication);
-    if (noted_order.size() > kMaxWriters) {
-      writer_partitions.erase(noted_order.front());
-      noted_order.pop_front();
-    }
-  }
-  // The noted partitions of `publication`, looked up (and noted) now if they were not.
-  Partitions PartitionsOf(dds_instance_handle_t publication) {
-    {
-      std::lock_guard<std::mutex> guard(partitions_mutex);
-      const auto found = writer_partitions.find(publication);
-      if (found != writer_partitions.end()) return found->second;
-    }
-    Partitions partitions = WriterPartitions(reader, publication);
-    NoteWriter(publication, partitions);
-    return partitions;
-  }
-  // Notes the partitions of every matched writer not noted yet. Called as data arrives, when the writer
-  // that sent it is matched (at the match itself Cyclone 0.10 cannot describe a remote writer yet).
-  void NoteMatchedWriters() {
-    std::vector<dds_instance_handle_t> handles(16);
-    dds_return_t n = dds_get_matched_publications(reader, handles.data(), handles.size());
-    if (n > static_cast<dds_return_t>(handles.size())) {
-      handles.resize(static_cast<size_t>(n) + 16);
-      n = dds_get_matched_publications(reader, handles.data(), handles.size());
-    }
-    for (dds_return_t i = 0; i < std::min<dds_return_t>(n, static_cast<dds_return_t>(handles.size())); ++i) {
-      {
-        std::lock_guard<std::mutex> guard(partitions_mutex);
-        if (writer_partitions.count(handles[i]) > 0) continue;
-      }
-      NoteWriter(handles[i], WriterPartitions(reader, handles[i]));
-    }
-  }
-  static void OnDataAvailable(dds_entity_t, void* self) { static_cast<Impl*>(self)->NoteMatchedWriters(); }
-
-  // Deleting the reader also deletes its read condition.
+  // Deleting the reader also deletes its read condition, and its listener then runs no more.
   ~Impl() {
     if (waitset > 0) dds_delete(waitset);
-    if (reader > 0) dds_delete(reader);
+    if (reader > 0) {
+      dds_delete(reader);
+      ForgetReader(reader);
+    }
     if (subscriber > 0) dds_delete(subscriber);
     if (topic > 0) dds_delete(topic);
   }
@@ -314,8 +340,8 @@ Reader<M>::Reader(Bus& bus, const Partitions& partitions) : impl_(std::make_uniq
   // reader in the default partition hears only writers in it, whose partitions are empty.
   dds_listener_t* listener = nullptr;
   if (!partitions.empty()) {
-    listener = dds_create_listener(impl_.get());
-    dds_lset_data_available(listener, &Impl::OnDataAvailable);
+    listener = dds_create_listener(nullptr);
+    dds_lset_data_available(listener, &OnDataAvailable);
   }
   impl_->reader = dds_create_reader(impl_->subscriber, impl_->topic, qos.get(), listener);
   if (listener != nullptr) dds_delete_listener(listener);
@@ -382,7 +408,7 @@ template <typename M>
 std::vector<Received<M>> Reader<M>::TakeReceived(std::chrono::milliseconds timeout, size_t max_samples) {
   std::vector<Received<M>> messages;
   impl_->TakeInto(timeout, max_samples, [&](const typename Topic<M>::Sample& sample, const dds_sample_info_t& info) {
-    messages.push_back({FromC(sample), impl_->PartitionsOf(info.publication_handle)});
+    messages.push_back({FromC(sample), PartitionsOf(impl_->reader, info.publication_handle)});
   });
   return messages;
 }

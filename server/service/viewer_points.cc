@@ -42,22 +42,24 @@ void ViewerPoints::Warm(const proto::ChangeReport& report) {
 }
 
 HttpReply ViewerPoints::Get(const proto::ChangeReport& report) {
-  std::shared_future<HttpReply> reply;
+  std::shared_future<Encoded> encoded;
   {
     std::lock_guard<std::mutex> guard(mutex_);
-    reply = Request(report, true);
+    encoded = Request(report, true);
   }
-  return reply.get();
+  const Encoded& done = encoded.get();
+  if (!done.error.empty()) throw Error(done.error);
+  return done.reply;
 }
 
 bool ViewerPoints::Cached(const proto::ChangeReport& report) const {
   std::lock_guard<std::mutex> guard(mutex_);
   const auto found = cache_.find(report.environment);
   return found != cache_.end() && found->second.key == KeyOf(report) &&
-         found->second.reply.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
+         found->second.encoded.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
 }
 
-std::shared_future<HttpReply> ViewerPoints::Request(const proto::ChangeReport& report, bool urgent) {
+std::shared_future<ViewerPoints::Encoded> ViewerPoints::Request(const proto::ChangeReport& report, bool urgent) {
   const std::string key = KeyOf(report);
   const auto found = cache_.find(report.environment);
   if (found != cache_.end() && found->second.key == key) {
@@ -71,11 +73,11 @@ std::shared_future<HttpReply> ViewerPoints::Request(const proto::ChangeReport& r
         queue_.push_front(std::move(job));
       }
     }
-    return found->second.reply;
+    return found->second.encoded;
   }
   Job job{report, key, {}};
-  std::shared_future<HttpReply> reply = job.promise.get_future().share();
-  cache_[report.environment] = Entry{key, reply, ++uses_};
+  std::shared_future<Encoded> encoded = job.promise.get_future().share();
+  cache_[report.environment] = Entry{key, encoded, ++uses_};
   // The least recently used environment goes; a page still waiting for it keeps its own future.
   if (cache_.size() > max_environments_) {
     cache_.erase(std::min_element(cache_.begin(), cache_.end(),
@@ -87,7 +89,7 @@ std::shared_future<HttpReply> ViewerPoints::Request(const proto::ChangeReport& r
     queue_.push_back(std::move(job));
   }
   wake_.notify_one();
-  return reply;
+  return encoded;
 }
 
 void ViewerPoints::Run() {
@@ -98,23 +100,20 @@ void ViewerPoints::Run() {
     Job job = std::move(queue_.front());
     queue_.pop_front();
     lock.unlock();
-    HttpReply reply;
-    std::exception_ptr failure;
+    Encoded encoded;
     try {
-      reply = Encode(job.report);
+      encoded.reply = Encode(job.report);
     } catch (const std::exception& e) {
       spdlog::warn("viewer: the points of {} are not available: {}", job.key, e.what());
-      failure = std::current_exception();
+      encoded.error = e.what();
     }
     lock.lock();
-    if (failure) {
+    if (!encoded.error.empty()) {
       // Forgotten before the waiters hear of it, so that their next call tries again.
       const auto found = cache_.find(job.report.environment);
       if (found != cache_.end() && found->second.key == job.key) cache_.erase(found);
-      job.promise.set_exception(failure);
-    } else {
-      job.promise.set_value(std::move(reply));
     }
+    job.promise.set_value(std::move(encoded));
   }
 }
 

@@ -50,19 +50,26 @@ class ViewerPoints {
   bool Cached(const proto::ChangeReport& report) const;
 
  private:
+  // What the thread made of one tour: its reply, or why it has none. A message rather than an exception
+  // crosses the threads, so that each caller throws its own (an exception_ptr shared between threads is
+  // released through libstdc++'s uninstrumented reference count, which ThreadSanitizer reports).
+  struct Encoded {
+    HttpReply reply;
+    std::string error;
+  };
   struct Entry {
     std::string key;  // "<env>/<tour>/<checksum>"
-    std::shared_future<HttpReply> reply;
+    std::shared_future<Encoded> encoded;
     uint64_t used = 0;  // the value of uses_ when last asked for or warmed
   };
   struct Job {
     proto::ChangeReport report;
     std::string key;
-    std::promise<HttpReply> promise;
+    std::promise<Encoded> promise;
   };
 
   // Under mutex_: the entry of `report`, queued (at the front when `urgent`) if it is not cached yet.
-  std::shared_future<HttpReply> Request(const proto::ChangeReport& report, bool urgent);
+  std::shared_future<Encoded> Request(const proto::ChangeReport& report, bool urgent);
   void Run();
   HttpReply Encode(const proto::ChangeReport& report) const;
 

@@ -123,11 +123,16 @@ TEST(BusCrossProcessTest, ASampleKeepsItsWriterPartitionsAfterTheWriterHasLeft) 
   Peer peer(key, {"chunk", "4096", EnvironmentPartition(key)});
   ASSERT_TRUE(peer.WaitForLine("ready", seconds(20)));
   peer.Finish();
+  // The writer's deletion reaches this reader a moment after the peer exits.
+  const auto deadline = std::chrono::steady_clock::now() + seconds(5);
+  while (reader.MatchedWriters() > 0 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  ASSERT_EQ(reader.MatchedWriters(), 0);
   const std::vector<Received<TourChunk>> taken = reader.TakeReceived(seconds(5), 1);
   ASSERT_EQ(taken.size(), 1u);
   EXPECT_EQ(taken[0].message.environment, key);
   EXPECT_EQ(taken[0].writer_partitions, Partitions{EnvironmentPartition(key)});
-  EXPECT_EQ(reader.MatchedWriters(), 0);
 }
 
 TEST(BusCrossProcessTest, LateReaderGetsTheLatestSampleOfEachOf50Instances) {
