@@ -142,7 +142,7 @@ Partitions WriterPartitions(dds_entity_t reader, dds_instance_handle_t publicati
 // Reader::TakeReceived. They are noted as each writer's data arrives, so that samples still held from a
 // writer that has left keep theirs; each reader keeps its kMaxNotedWriters most recent. Cyclone's listener
 // thread writes them, and hands memory over through atomics ThreadSanitizer cannot see, so they live in
-// static storage (made before any thread) under one mutex rather than in each Reader.
+// function-local statics (whose initialisation guard it does see) under one mutex, not in each Reader.
 constexpr size_t kMaxNotedWriters = 4096;
 struct NotedWriters {
   std::map<dds_instance_handle_t, Partitions> partitions;
