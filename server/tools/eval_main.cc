@@ -283,10 +283,31 @@ struct ChangesArgs {
   std::string dataset, split = "test", maps, server_config = "configs/server.yaml", out;
   int max_episodes = 0;
   std::string episode, report;
+  // A folder of <episode id>.json reports (smnet watch --json) to score over the split instead of --maps.
+  std::string reports;
   double min_agreement = 0.0;
   // Detections below this score are left out of the maps (a sweep of the object map's threshold).
   double min_score = 0.0;
 };
+
+// changes.md (the score's tables, then `extra`), changes.json and reliability.png, the diagram of the mean
+// confidence and right share per confidence decile with reports, into the folder `out`.
+void WriteChangeScore(const match::ChangeScore& score, const std::string& title, const std::string& extra,
+                      const std::string& out) {
+  std::filesystem::create_directories(out);
+  const std::filesystem::path dir(out);
+  WriteFileAtomically((dir / "changes.md").string(), score.Markdown(title) + extra);
+  std::vector<std::pair<double, double>> reliability;
+  for (size_t k = 0; k < score.confidence_counts().size(); ++k) {
+    if (score.confidence_counts()[k] == 0) continue;
+    const double n = static_cast<double>(score.confidence_counts()[k]);
+    reliability.emplace_back(score.confidence_sums()[k] / n, static_cast<double>(score.confidence_right()[k]) / n);
+  }
+  match::WriteCurvesPng((dir / "reliability.png").string(),
+                        {{"change step", reliability}, {"calibrated", {{0.0, 0.0}, {1.0, 1.0}}}}, "confidence",
+                        "right share");
+  WriteFileAtomically((dir / "changes.json").string(), score.Json() + "\n");
+}
 
 // One report against its episode, or every episode of a split through the server's change step
 // (service::MatchTour on the tours' clouds and object maps, with the server configuration's matcher).
@@ -297,20 +318,36 @@ int EvalChanges(const ChangesArgs& args) {
     std::cout << agreement.Table();
     return agreement.Fraction() >= args.min_agreement ? 0 : 1;
   }
-  const service::ServiceOptions options = LoadOptionsFile<service::ServiceOptions>(args.server_config, "service");
-  const std::unique_ptr<match::Matcher> matcher = match::MakeMatcher(options.matcher);
-  const match::Reidentifier reidentify = [&](const std::vector<Detection>& a, const std::vector<Detection>& b) {
-    return matcher->Match(a, b);
-  };
   const sim::Dataset dataset(args.dataset);
-  const DetectionSet maps = ReadDetectionSet(args.maps);
-  std::map<std::string, const DetectionScene*> scenes;
-  for (const DetectionScene& scene : maps.scenes) scenes[scene.id] = &scene;
   std::vector<sim::ManifestEntry> entries = dataset.Episodes(sim::ParseSplit(args.split));
   if (args.max_episodes > 0 && entries.size() > static_cast<size_t>(args.max_episodes)) {
     entries.resize(static_cast<size_t>(args.max_episodes));
   }
   match::ChangeScore score;
+  if (!args.reports.empty()) {
+    // The reports a server gave, as a user reads them: no change basis, only states, places and confidences.
+    for (const sim::ManifestEntry& entry : entries) {
+      const std::string path = (std::filesystem::path(args.reports) / (entry.id + ".json")).string();
+      if (!std::filesystem::exists(path)) throw InputError(path + ": no report of episode " + entry.id);
+      const match::ReportAgreement agreement = match::CompareReportWithTruth(
+          proto::ChangeReportFromJson(ReadFileToString(path), path), dataset.Load(entry.id));
+      spdlog::info("{}: {} of {} objects right, {} phantoms of {} reported", entry.id, agreement.num_agree(),
+                   agreement.rows.size(), agreement.num_phantoms(), agreement.reported.size());
+      score.Add(agreement);
+    }
+    const std::string title = "Server reports on " + args.split + " (" + std::to_string(score.episodes()) + " episodes)";
+    std::printf("%s", score.Markdown(title).c_str());
+    if (!args.out.empty()) WriteChangeScore(score, title, "", args.out);
+    return score.Accuracy() >= args.min_agreement ? 0 : 1;
+  }
+  const service::ServiceOptions options = LoadOptionsFile<service::ServiceOptions>(args.server_config, "service");
+  const std::unique_ptr<match::Matcher> matcher = match::MakeMatcher(options.matcher);
+  const match::Reidentifier reidentify = [&](const std::vector<Detection>& a, const std::vector<Detection>& b) {
+    return matcher->Match(a, b);
+  };
+  const DetectionSet maps = ReadDetectionSet(args.maps);
+  std::map<std::string, const DetectionScene*> scenes;
+  for (const DetectionScene& scene : maps.scenes) scenes[scene.id] = &scene;
   double step_seconds = 0.0;
   // Per basis of the change step: report objects and the right ones, the confidence each should carry.
   std::array<int64_t, match::kNumChangeBases> basis_total{}, basis_right{};
@@ -343,6 +380,11 @@ int EvalChanges(const ChangesArgs& args) {
                  agreement.rows.size(), agreement.num_phantoms(), agreement.reported.size());
     spdlog::debug("{}", agreement.Table());
     score.Add(agreement);
+    if (!args.out.empty()) {
+      const std::filesystem::path reports = std::filesystem::path(args.out) / "reports";
+      std::filesystem::create_directories(reports);
+      WriteFileAtomically((reports / (entry.id + ".json")).string(), proto::ChangeReportToJson(matched.report) + "\n");
+    }
     for (size_t j = 0; j < matched.bases.size(); ++j) {
       ++basis_total[static_cast<size_t>(matched.bases[j])];
       basis_right[static_cast<size_t>(matched.bases[j])] += agreement.reported[j].right ? 1 : 0;
@@ -366,20 +408,8 @@ int EvalChanges(const ChangesArgs& args) {
               score.Markdown(title).c_str(), bases.c_str(), confidence.c_str(),
               entries.empty() ? 0.0 : step_seconds / static_cast<double>(entries.size()));
   if (!args.out.empty()) {
-    std::filesystem::create_directories(args.out);
-    WriteFileAtomically((std::filesystem::path(args.out) / "changes.md").string(), score.Markdown(title) + bases);
+    WriteChangeScore(score, title, bases, args.out);
     WriteFileAtomically((std::filesystem::path(args.out) / "confidence.yaml").string(), confidence);
-    // The reliability diagram: per confidence decile with reports, their mean confidence and right share.
-    std::vector<std::pair<double, double>> reliability;
-    for (size_t k = 0; k < score.confidence_counts().size(); ++k) {
-      if (score.confidence_counts()[k] == 0) continue;
-      const double n = static_cast<double>(score.confidence_counts()[k]);
-      reliability.emplace_back(score.confidence_sums()[k] / n, static_cast<double>(score.confidence_right()[k]) / n);
-    }
-    match::WriteCurvesPng((std::filesystem::path(args.out) / "reliability.png").string(),
-                          {{"change step", reliability}, {"calibrated", {{0.0, 0.0}, {1.0, 1.0}}}}, "confidence",
-                          "right share");
-    WriteFileAtomically((std::filesystem::path(args.out) / "changes.json").string(), score.Json() + "\n");
   }
   return score.Accuracy() >= args.min_agreement ? 0 : 1;
 }
@@ -449,9 +479,12 @@ int main(int argc, char** argv) {
   ccmd->add_option("--server-config", changes.server_config, "the change step's options and matcher: service section")
       ->check(CLI::ExistingFile);
   ccmd->add_option("--max-episodes", changes.max_episodes, "the first N episodes (0: all)")->check(CLI::NonNegativeNumber);
-  ccmd->add_option("--out", changes.out, "write changes.md and changes.json here");
+  ccmd->add_option("--out", changes.out, "write changes.md, changes.json, reliability.png and (with --maps) reports/EPISODE_ID.json here");
   ccmd->add_option("--episode", changes.episode, "one episode directory (smnet-sim generate), with --report")->check(CLI::ExistingDirectory);
   ccmd->add_option("--report", changes.report, "smnet.change_report JSON of the episode's tours a then b")->check(CLI::ExistingFile);
+  ccmd->add_option("--reports", changes.reports,
+                   "with --dataset: a folder of EPISODE_ID.json reports (smnet watch --json) to score instead of --maps")
+      ->check(CLI::ExistingDirectory);
   ccmd->add_option("--min-score", changes.min_score, "leave out detections below this score (sweeps the map's threshold)")
       ->check(CLI::Range(0.0, 1.0));
   ccmd->add_option("--min-agreement", changes.min_agreement, "exit 1 when fewer objects than this fraction are right")
@@ -460,8 +493,10 @@ int main(int argc, char** argv) {
   return smnet::RunTool("smnet-eval", log_level, [&] {
     if (ccmd->parsed()) {
       const bool one = !changes.report.empty() && !changes.episode.empty();
-      const bool split = !changes.dataset.empty() && !changes.maps.empty();
-      if (one == split) throw smnet::InputError("smnet-eval changes: give --episode and --report, or --dataset and --maps");
+      const bool split = !changes.dataset.empty() && (changes.maps.empty() != changes.reports.empty());
+      if (one == split) {
+        throw smnet::InputError("smnet-eval changes: give --episode and --report, or --dataset and one of --maps and --reports");
+      }
       return EvalChanges(changes);
     }
     if (cmd->parsed()) return EvalDetect(args);

@@ -131,6 +131,12 @@ printf 'service:\n  matcher: h-l2\n' >"$work/server.yaml"
 grep -q "Object-level change accuracy" "$work/changes.txt" || fail "no accuracy in: $(cat "$work/changes.txt")"
 grep -q '"format": "smnet.change_score"' "$work/changes/changes.json" || fail "no changes.json"
 [ -s "$work/changes/reliability.png" ] || fail "no reliability.png"
-expect_error "give --episode and --report, or --dataset and --maps" "$bin/smnet-eval" changes --dataset "$data"
+# The reports it wrote, scored as a server's reports, agree object for object with the change step's score.
+"$bin/smnet-eval" changes --dataset "$data" --split test --reports "$work/changes/reports" \
+  >"$work/reports.txt" 2>/dev/null || fail "smnet-eval changes --reports failed"
+[ "$(grep "Object-level" "$work/changes.txt")" = "$(grep "Object-level" "$work/reports.txt")" ] ||
+  fail "the written reports score otherwise: $(grep "Object-level" "$work/changes.txt") / $(grep "Object-level" "$work/reports.txt")"
+expect_error "no report of episode test-00000" "$bin/smnet-eval" changes --dataset "$data" --split test --reports "$work"
+expect_error "give --episode and --report, or --dataset and one of --maps and --reports" "$bin/smnet-eval" changes --dataset "$data"
 expect_error "other model options" train --no-color
 echo "detector and matcher CLIs: all checks passed"

@@ -171,6 +171,8 @@ void ChangeScore::Add(const ReportAgreement& agreement) {
     ++rows_;
     right_ += row.agrees ? 1 : 0;
     ++truth_total_[static_cast<size_t>(row.truth)];
+    const ObjectState truth_row = row.unobserved_right ? ObjectState::kUnobserved : row.truth;
+    ++confusion_[static_cast<size_t>(truth_row)][static_cast<size_t>(row.found ? static_cast<int>(row.reported) : kNotReportedColumn)];
     truth_right_[static_cast<size_t>(row.truth)] += row.agrees ? 1 : 0;
     if (row.unobserved_right) {
       ++truth_total_[static_cast<size_t>(ObjectState::kUnobserved)];
@@ -224,6 +226,18 @@ std::string ChangeScore::Markdown(const std::string& title) const {
                   static_cast<long long>(truth_total_[static_cast<size_t>(s)]), Recall(state),
                   static_cast<long long>(reported_total_[static_cast<size_t>(s)]), Precision(state));
     out << line;
+  }
+  out << "\n| true state \\ reported |";
+  for (int s = 0; s < kNumObjectStates; ++s) out << " " << ObjectStateName(static_cast<ObjectState>(s)) << " |";
+  out << " not reported |\n|---|";
+  for (int s = 0; s <= kNumObjectStates; ++s) out << "---|";
+  out << "\n";
+  for (int t = 0; t < kNumObjectStates; ++t) {
+    const auto& counts = confusion_[static_cast<size_t>(t)];
+    if (std::all_of(counts.begin(), counts.end(), [](int64_t c) { return c == 0; })) continue;
+    out << "| " << ObjectStateName(static_cast<ObjectState>(t)) << " |";
+    for (int s = 0; s <= kNumObjectStates; ++s) out << " " << confusion_[static_cast<size_t>(t)][static_cast<size_t>(s)] << " |";
+    out << "\n";
   }
   out << "\n| confidence | reported | right |\n|---|---|---|\n";
   for (size_t k = 0; k < bin_total_.size(); ++k) {

@@ -85,6 +85,12 @@ class ChangeScore {
   const std::array<double, 10>& confidence_sums() const { return bin_confidence_; }
   // The mean of |confidence - accuracy| over the deciles, weighted by their report objects.
   double CalibrationError() const;
+  // Observed objects by true state (row; kUnobserved: those the other tour never saw) and reported state
+  // (column, ObjectState order), the last column counting those no report object overlaps.
+  int64_t Confusion(ObjectState truth, int reported_column) const {
+    return confusion_[static_cast<size_t>(truth)][static_cast<size_t>(reported_column)];
+  }
+  static constexpr int kNotReportedColumn = kNumObjectStates;
 
   std::string Markdown(const std::string& title) const;
   std::string Json() const;
@@ -95,6 +101,7 @@ class ChangeScore {
   std::array<int64_t, kNumObjectStates> truth_total_{}, truth_right_{}, reported_total_{}, reported_right_{};
   std::array<int64_t, 10> bin_total_{}, bin_right_{};
   std::array<double, 10> bin_confidence_{};
+  std::array<std::array<int64_t, kNumObjectStates + 1>, kNumObjectStates> confusion_{};
 };
 
 }  // namespace smnet::match
