@@ -60,6 +60,9 @@ service:
     static_pair_iou: 0.25                  # detections at the same place after alignment are unchanged
     in_place_distance_m: 0.3
     reid_same_label: true
+    reid_min_score: 0.1                    # what left against what appeared: matcher score (3D-SMNet: probability),
+    reid_max_size_ratio: 1.3               #   box extents within this ratio, mean colours within this
+    reid_max_color_distance: 40            #   distance (0-255 RGB); measured in models/matchers.md
     drop_single_static: true               # one tour's detection on structure both tours hold: a false detection
     evidence:                              # server/match/object_evidence.h
       box_margin_m: 0.05
@@ -72,12 +75,13 @@ service:
       seen_below_m: 0.15
       min_seen_fraction: 0.1
     confidence:                            # right share of each basis on val: smnet-eval changes --split val
-      in_place: 0.879                      #   (data/fresh-val: smnet-sim generate --split val --episodes 8
-      still_there: 0.105                   #   --seed 9002 --preset medium; still_there with
-      not_seen: 0.297                      #   drop_single_static false; no val tour was unaligned, so
-      reidentified: 0.541                  #   unaligned keeps not_seen's value)
-      gone: 0.443
-      appeared: 0.514
+      in_place: 0.694                      #   (data/fresh-homes-val: smnet-sim generate --split val --episodes 8
+      still_there: 0.089                   #   --seed 9302 --preset homes --capture realistic with the furniture
+      not_seen: 0.136                      #   catalogues; still_there with drop_single_static false; no val
+      reidentified: 0.765                  #   tour was unaligned, so unaligned keeps not_seen's value)
+      gone: 0.440
+      appeared: 0.422
+      unaligned: 0.136
       unaligned: 0.297
 
 bus:

@@ -5,6 +5,7 @@
 
 #include "common/box_iou.h"
 #include "common/error.h"
+#include "common/hungarian.h"
 #include "common/options.h"
 
 namespace smnet::match {
@@ -15,6 +16,67 @@ std::vector<Detection> Subset(const std::vector<Detection>& all, const std::vect
   subset.reserve(indices.size());
   for (const int i : indices) subset.push_back(all[static_cast<size_t>(i)]);
   return subset;
+}
+
+// What an object looks like in its own tour: its box's extents and the mean colour of its points.
+struct ObjectLook {
+  Eigen::Vector3d size;
+  Eigen::Vector3d mean_rgb;
+  bool has_color = false;
+};
+
+ObjectLook LookOf(const Box3& box, const TourGeometry& own, const EvidenceOptions& evidence) {
+  Box3 lifted = box;
+  const double lift = evidence.support_clearance_m;
+  lifted.size.z() = std::max(0.01, box.size.z() - lift);
+  lifted.center.z() += 0.5 * lift;
+  const BoxContents contents = own.Contents(lifted, 0.0);
+  ObjectLook look;
+  // Footprint extents sorted, so that a turned object compares with itself; then the height.
+  look.size << std::max(box.size.x(), box.size.y()), std::min(box.size.x(), box.size.y()), box.size.z();
+  look.mean_rgb = contents.mean_rgb;
+  look.has_color = own.has_colors() && contents.points > 0;
+  return look;
+}
+
+// Step 5's second pass: what left A and what appeared in B, one to one by the matcher's scores (the
+// Hungarian method on their sum) among the pairs of one label whose sizes and colours agree
+// (ChangeOptions::reid_max_size_ratio, reid_max_color_distance) and whose score reaches reid_min_score.
+std::vector<std::pair<int, int>> AssignLeftToAppeared(const std::vector<Detection>& left, const std::vector<ObjectLook>& left_looks,
+                                                      const std::vector<Detection>& appeared,
+                                                      const std::vector<ObjectLook>& appeared_looks,
+                                                      const Reidentifier& reidentify, const ChangeOptions& options) {
+  std::vector<std::pair<int, int>> pairs;
+  if (left.empty() || appeared.empty()) return pairs;
+  const MatchResult match = reidentify(left, appeared);
+  match.Check(static_cast<int>(left.size()), static_cast<int>(appeared.size()));
+  auto allowed = [&](Eigen::Index i, Eigen::Index j) {
+    const ObjectLook& x = left_looks[static_cast<size_t>(i)];
+    const ObjectLook& y = appeared_looks[static_cast<size_t>(j)];
+    const double size_ratio = (x.size.array() / y.size.array()).max(y.size.array() / x.size.array()).maxCoeff();
+    const bool colors_agree = !x.has_color || !y.has_color || (x.mean_rgb - y.mean_rgb).norm() <= options.reid_max_color_distance;
+    return match.scores(i, j) >= options.reid_min_score && size_ratio <= options.reid_max_size_ratio && colors_agree &&
+           (!options.reid_same_label || left[static_cast<size_t>(i)].label == appeared[static_cast<size_t>(j)].label);
+  };
+  // A pair that is not allowed costs more than every allowed pair together gains, so the assignment takes
+  // one only where nothing allowed is left, and it is dropped below.
+  const double span = match.scores.maxCoeff() - match.scores.minCoeff() + 1.0;
+  const double forbidden = span * static_cast<double>(std::min(left.size(), appeared.size()) + 1);
+  Eigen::MatrixXd cost(match.scores.rows(), match.scores.cols());
+  for (Eigen::Index i = 0; i < cost.rows(); ++i) {
+    for (Eigen::Index j = 0; j < cost.cols(); ++j) cost(i, j) = allowed(i, j) ? -match.scores(i, j) : forbidden;
+  }
+  // SolveAssignment assigns every row when there are no more rows than columns.
+  const bool transpose = cost.rows() > cost.cols();
+  const std::vector<int> assignment = SolveAssignment(transpose ? Eigen::MatrixXd(cost.transpose()) : cost);
+  for (size_t r = 0; r < assignment.size(); ++r) {
+    if (assignment[r] < 0) continue;
+    const Eigen::Index i = transpose ? assignment[r] : static_cast<Eigen::Index>(r);
+    const Eigen::Index j = transpose ? static_cast<Eigen::Index>(r) : assignment[r];
+    if (allowed(i, j)) pairs.emplace_back(static_cast<int>(i), static_cast<int>(j));
+  }
+  std::sort(pairs.begin(), pairs.end());
+  return pairs;
 }
 
 }  // namespace
@@ -56,6 +118,9 @@ void ChangeOptions::Check() const {
   CheckOptionPositive("ChangeOptions", "moved_threshold_m", moved_threshold_m);
   CheckOptionRange("ChangeOptions", "static_pair_iou", static_pair_iou, 0.0, 1.0);
   CheckOptionRange("ChangeOptions", "in_place_distance_m", in_place_distance_m, 0.0, 5.0);
+  CheckOptionRange("ChangeOptions", "reid_min_score", reid_min_score, -1e6, 1e6);
+  CheckOptionRange("ChangeOptions", "reid_max_size_ratio", reid_max_size_ratio, 1.0, 100.0);
+  CheckOptionPositive("ChangeOptions", "reid_max_color_distance", reid_max_color_distance);
   evidence.Check();
   confidence.Check();
 }
@@ -65,6 +130,9 @@ void ReadOptions(const OptionsNode& node, ChangeOptions* options) {
   node.Get("static_pair_iou", &options->static_pair_iou);
   node.Get("in_place_distance_m", &options->in_place_distance_m);
   node.Get("reid_same_label", &options->reid_same_label);
+  node.Get("reid_min_score", &options->reid_min_score);
+  node.Get("reid_max_size_ratio", &options->reid_max_size_ratio);
+  node.Get("reid_max_color_distance", &options->reid_max_color_distance);
   node.Get("drop_single_static", &options->drop_single_static);
   if (node.Has("evidence")) LoadOptions(node.Child("evidence"), &options->evidence);
   if (node.Has("confidence")) LoadOptions(node.Child("confidence"), &options->confidence);
@@ -273,9 +341,15 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
   for (const int j : appeared) {
     if (open_b[static_cast<size_t>(j)]) still_appeared.push_back(j);
   }
-  for (const auto& [x, y] : match_subsets(still_left, still_appeared)) {
-    take(still_left[static_cast<size_t>(x)], still_appeared[static_cast<size_t>(y)]);
-  }
+  auto looks = [&](const std::vector<Detection>& objects, const std::vector<int>& indices, const TourGeometry& own) {
+    std::vector<ObjectLook> out_looks;
+    for (const int k : indices) out_looks.push_back(LookOf(objects[static_cast<size_t>(k)].box, own, change.evidence));
+    return out_looks;
+  };
+  const std::vector<std::pair<int, int>> assigned =
+      AssignLeftToAppeared(Subset(a, still_left), looks(a, still_left, *geometry_a), Subset(b, still_appeared),
+                           looks(b, still_appeared, *geometry_b), reidentify, change);
+  for (const auto& [x, y] : assigned) take(still_left[static_cast<size_t>(x)], still_appeared[static_cast<size_t>(y)]);
   for (const auto& [i, j] : reidentified) {
     const double distance = (b[static_cast<size_t>(j)].box.center - out.b_from_a * a[static_cast<size_t>(i)].box.center).norm();
     add(i, j, distance > change.moved_threshold_m ? ObjectState::kMoved : ObjectState::kUnchanged,

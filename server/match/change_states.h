@@ -80,6 +80,18 @@ struct ChangeOptions {
   double in_place_distance_m = 0.3;
   // Re-identified pairs must share a label (the detector's labels are right for 88% of the objects).
   bool reid_same_label = true;
+  // After the matcher's own pairs, what is left of the objects that left A and of those that appeared in B
+  // is paired one to one (the Hungarian method on the matcher's scores) where a pair's score reaches
+  // reid_min_score, in the matcher's scale (3D-SMNet and Sinkhorn: the assignment probability, 0 to 1;
+  // H-L2: minus the descriptor distance), no extent of one box (footprint sides sorted, height) is more
+  // than reid_max_size_ratio times the other's, and the mean colours of their points differ by at most
+  // reid_max_color_distance (0-255 RGB).
+  // Measured on a fresh homes val split (models/matchers.md): with the shipped detector and 3D-SMNet, 0.1,
+  // 1.3 and 40 lift the object-level accuracy from 0.469 to 0.492, and with the true boxes from 0.778 to 0.820.
+  // With H-L2, whose scores are negative, give a negative reid_min_score.
+  double reid_min_score = 0.1;
+  double reid_max_size_ratio = 1.3;
+  double reid_max_color_distance = 40.0;
   // A detection of one tour only whose surface the other tour holds is dropped (neither reported nor kept in
   // the map) rather than called unchanged: on val 73 of 95 such detections were false detections on static
   // furniture and walls, 10 were objects the other tour's detector missed (models/matchers.md).

@@ -192,6 +192,65 @@ TEST(DetectChangesTest, AlignsLooksThenReidentifiesWhatIsLeft) {
   for (const ObjectChange& c : dropping.changes) EXPECT_NE(c.index_a, 1);
 }
 
+// Two objects of one label leave their places and two of that label appear elsewhere, and the matcher tells
+// none of them apart (equal scores, no pairs of its own): the sizes and colours of their points pair each
+// with itself. A third that leaves is replaced by one of its size in another colour: removed and added.
+TEST(DetectChangesTest, PairsWhatLeftWithWhatAppearedByLabelSizeAndColour) {
+  const Yaw3d b_from_a(0.6, Eigen::Vector3d(2.0, -1.0, 0.0));
+  auto box = [](double x, double y, double edge) {
+    Box3 b;
+    b.center = Eigen::Vector3d(x, y, 0.5 * edge);
+    b.size = Eigen::Vector3d(edge, edge, edge);
+    return b;
+  };
+  struct Move {
+    Box3 from, to;
+    Rgb color_from, color_to;
+  };
+  const std::vector<Move> moves = {{box(2.0, 3.0, 0.4), box(7.0, 1.2, 0.4), Rgb(220, 30, 30), Rgb(220, 30, 30)},
+                                   {box(6.5, 3.0, 0.8), box(4.5, 1.5, 0.8), Rgb(30, 200, 60), Rgb(30, 200, 60)},
+                                   {box(1.0, 1.5, 0.5), box(6.0, 1.0, 0.5), Rgb(200, 200, 200), Rgb(20, 20, 200)}};
+  PointCloud cloud_a = testing::MakeFlatCloud(true), b = testing::MakeFlatCloud(false);
+  std::vector<Detection> a_objects, b_objects;
+  for (size_t k = 0; k < moves.size(); ++k) {
+    testing::AddBoxSurface(moves[k].from, 0.03, moves[k].color_from, &cloud_a);
+    testing::AddBoxSurface(moves[k].to, 0.03, moves[k].color_to, &b);
+    a_objects.push_back(Object(moves[k].from, 0, 0));
+    b_objects.push_back(Object(b_from_a.Apply(moves[k].to), 0, 0));
+  }
+  // B lists its objects in another order than A.
+  std::swap(b_objects[0], b_objects[1]);
+  const PointCloud cloud_b = b_from_a.Apply(b);
+  const Reidentifier blind = [](const std::vector<Detection>& x, const std::vector<Detection>& y) {
+    return MakeMatchResult(Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(x.size()), static_cast<Eigen::Index>(y.size()), 0.5), {});
+  };
+  ChangeStepOptions options;
+  const TourGeometry geometry_a(cloud_a, options.geometry), geometry_b(cloud_b, options.geometry);
+  const TourChanges changes = DetectChanges(a_objects, b_objects, blind, &geometry_a, &geometry_b, options);
+  ASSERT_TRUE(changes.aligned) << changes.registration.BriefReport();
+  std::map<int, ObjectChange> of_a, of_b;
+  for (const ObjectChange& c : changes.changes) {
+    if (c.index_a >= 0) of_a[c.index_a] = c;
+    if (c.index_b >= 0) of_b[c.index_b] = c;
+  }
+  EXPECT_EQ(of_a[0].state, ObjectState::kMoved);
+  EXPECT_EQ(of_a[0].index_b, 1);
+  EXPECT_EQ(of_a[1].state, ObjectState::kMoved);
+  EXPECT_EQ(of_a[1].index_b, 0);
+  EXPECT_EQ(of_a[2].state, ObjectState::kRemoved);
+  EXPECT_EQ(of_b[2].state, ObjectState::kAdded);
+  // Without the gates the blind matcher's equal scores pair all three, the repainted one too.
+  options.change.reid_max_size_ratio = 100.0;
+  options.change.reid_max_color_distance = 1000.0;
+  int moved = 0;
+  for (const ObjectChange& c : DetectChanges(a_objects, b_objects, blind, &geometry_a, &geometry_b, options).changes) {
+    moved += c.state == ObjectState::kMoved;
+  }
+  EXPECT_EQ(moved, 3);
+  options.change.reid_max_size_ratio = 0.5;
+  EXPECT_THROW(options.Check(), OptionsError);
+}
+
 TEST(DetectChangesTest, WithoutAVerifiedAlignmentEveryObjectIsUnobserved) {
   const Revisit r = MakeRevisit();
   const ChangeStepOptions options;
