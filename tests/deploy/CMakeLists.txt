@@ -17,6 +17,12 @@ add_test(NAME smnet_demo COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh ${CM
 set_tests_properties(smnet_demo PROPERTIES LABELS "integration" TIMEOUT 900
                      ENVIRONMENT "SMNET_BIN=${CMAKE_BINARY_DIR}/bin;DEMO_MIN_AGREEMENT=0.45")
 
+# A split scored the way a user sees it (scripts/score_end_to_end.sh): two fresh homes episodes through
+# smnet-server and the smnet client; measured 27 of 54 objects right (0.50) for seed 4261, floor 0.40.
+add_test(NAME smnet_score_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/score_end_to_end_test.sh ${CMAKE_BINARY_DIR}/bin
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(smnet_score_end_to_end PROPERTIES LABELS "integration" TIMEOUT 600 ENVIRONMENT "MIN_AGREEMENT=0.40")
+
 # The Debian packages of cmake/smnet_package.cmake: made by cpack, installed by dpkg into a root file system
 # that holds only their dependencies from the archive, and used there: the server as its systemd unit runs
 # it, the example built against the installed SDK (label container, as root).
