@@ -74,14 +74,15 @@ service:
       seen_margin_m: 0.2
       seen_below_m: 0.15
       min_seen_fraction: 0.1
-    confidence:                            # right share of each basis on val: smnet-eval changes --split val
-      in_place: 0.694                      #   (data/fresh-homes-val: smnet-sim generate --split val --episodes 8
-      still_there: 0.089                   #   --seed 9302 --preset homes --capture realistic with the furniture
-      not_seen: 0.136                      #   catalogues; still_there with drop_single_static false; no val
-      reidentified: 0.765                  #   tour was unaligned, so unaligned keeps not_seen's value)
-      gone: 0.440
-      appeared: 0.422
-      unaligned: 0.136
+    confidence:                            # right share per basis, below and above a detection score of
+      score_edges: [0.98]                  #   0.98, on val: smnet-eval changes --split val (data/fresh-homes-val:
+      in_place: [0.610, 0.806]             #   smnet-sim generate --split val --episodes 8 --seed 9302 --preset
+      still_there: [0.069, 0.089]          #   homes --capture realistic with the furniture catalogues);
+      not_seen: [0.136, 0.136]             #   still_there with drop_single_static false; a band of under 15
+      reidentified: [0.765, 0.765]         #   reports keeps its basis's share, and unaligned, which no val
+      gone: [0.315, 0.587]                 #   tour was, not_seen's
+      appeared: [0.327, 0.532]
+      unaligned: [0.136, 0.136]
       unaligned: 0.297
 
 bus:

@@ -101,16 +101,41 @@ std::string ChangeBasisKey(ChangeBasis basis) {
   return key;
 }
 
+int ChangeConfidence::Band(double score) const {
+  return static_cast<int>(std::upper_bound(score_edges.begin(), score_edges.end(), score) - score_edges.begin());
+}
+
+double ChangeConfidence::Of(ChangeBasis basis, double score) const {
+  return by_basis[static_cast<size_t>(basis)][static_cast<size_t>(Band(score))];
+}
+
 void ChangeConfidence::Check() const {
+  for (size_t e = 0; e < score_edges.size(); ++e) {
+    if (!(score_edges[e] > 0.0 && score_edges[e] < 1.0) || (e > 0 && !(score_edges[e] > score_edges[e - 1]))) {
+      throw OptionsError("ChangeConfidence.score_edges[" + std::to_string(e) + "] = " + std::to_string(score_edges[e]) +
+                         ": the edges must ascend strictly within (0, 1)");
+    }
+  }
   for (int k = 0; k < kNumChangeBases; ++k) {
-    CheckOptionRange("ChangeConfidence", ChangeBasisKey(static_cast<ChangeBasis>(k)).c_str(), by_basis[static_cast<size_t>(k)],
-                     0.0, 1.0);
+    const std::string key = ChangeBasisKey(static_cast<ChangeBasis>(k));
+    const std::vector<double>& values = by_basis[static_cast<size_t>(k)];
+    if (values.size() != score_edges.size() + 1) {
+      throw OptionsError("ChangeConfidence." + key + ": " + std::to_string(values.size()) + " values for " +
+                         std::to_string(score_edges.size() + 1) + " score bands (score_edges + 1)");
+    }
+    for (const double v : values) CheckOptionRange("ChangeConfidence", key.c_str(), v, 0.0, 1.0);
   }
 }
 
 void ReadOptions(const OptionsNode& node, ChangeConfidence* options) {
+  node.Get("score_edges", &options->score_edges);
   for (int k = 0; k < kNumChangeBases; ++k) {
-    node.Get(ChangeBasisKey(static_cast<ChangeBasis>(k)), &options->by_basis[static_cast<size_t>(k)]);
+    std::vector<double>& values = options->by_basis[static_cast<size_t>(k)];
+    node.Get(ChangeBasisKey(static_cast<ChangeBasis>(k)), &values);
+    // A basis the file does not give keeps its one value for every band.
+    if (!node.Has(ChangeBasisKey(static_cast<ChangeBasis>(k))) && values.size() == 1) {
+      values.assign(options->score_edges.size() + 1, values[0]);
+    }
   }
 }
 
@@ -228,7 +253,8 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
     if (i >= 0 && j >= 0) {
       c.displacement = b[static_cast<size_t>(j)].box.center - out.b_from_a * a[static_cast<size_t>(i)].box.center;
     }
-    c.confidence = change.confidence.by_basis[static_cast<size_t>(basis)];
+    c.score = std::min(i >= 0 ? a[static_cast<size_t>(i)].score : 1.0, j >= 0 ? b[static_cast<size_t>(j)].score : 1.0);
+    c.confidence = change.confidence.Of(basis, c.score);
     out.changes.push_back(c);
   };
   // Step 5's matcher on a subset, its pairs restricted to shared labels; indices are the subsets' own.

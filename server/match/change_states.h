@@ -58,15 +58,25 @@ const char* ChangeBasisName(ChangeBasis basis);
 // Its options key: the name with underscores for spaces and no hyphen ("in_place", "reidentified").
 std::string ChangeBasisKey(ChangeBasis basis);
 
-// The probability that a change is right, per basis: the fraction of right changes of that basis on the
-// validation split (smnet-eval changes --split val prints them), so that changes reported with confidence
-// 0.9 are right about 9 times in 10.
+// The probability that a change is right, per basis and band of detection score: the fraction of right
+// changes of that basis and band on the validation split (smnet-eval changes --split val prints them), so
+// that changes reported with confidence 0.9 are right about 9 times in 10. A change's score is its
+// detection's, the lower of the two for a pair: on val a detection below 0.95 is a false one about half
+// the time, one above 0.98 about one time in five.
 struct ChangeConfidence {
-  std::array<double, kNumChangeBases> by_basis = {0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5};
+  // Ascending edges in (0, 1) of the score bands: band k holds scores from edge k-1 (inclusive) to edge k.
+  std::vector<double> score_edges;
+  // Per basis, one value per band (score_edges.size() + 1), each in [0, 1].
+  std::array<std::vector<double>, kNumChangeBases> by_basis = {{{0.5}, {0.5}, {0.5}, {0.5}, {0.5}, {0.5}, {0.5}}};
 
+  // The band of `score`.
+  int Band(double score) const;
+  double Of(ChangeBasis basis, double score) const;
+  // Throws OptionsError naming the field that is out of range or of the wrong length.
   void Check() const;
 };
-// Reads the mapping of basis names (spaces as underscores: in_place, still_there, ...) to values in [0, 1].
+// Reads score_edges and, per basis name (spaces as underscores: in_place, still_there, ...), its list of
+// values, one per band.
 void ReadOptions(const OptionsNode& node, ChangeConfidence* options);
 
 struct ChangeOptions {
@@ -115,6 +125,8 @@ struct ObjectChange {
   ChangeBasis basis = ChangeBasis::kInPlace;
   // For a pair, box_b.center - b_from_a * box_a.center, in B's frame, metres; zero otherwise.
   Eigen::Vector3d displacement = Eigen::Vector3d::Zero();
+  // The detection score the confidence was read at: the object's, or the lower of a pair's (0 to 1).
+  double score = 0.0;
   // The calibrated probability that the state (and the pairing) is right, 0 to 1.
   double confidence = 0.0;
 };

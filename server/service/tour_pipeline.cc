@@ -125,6 +125,7 @@ MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b,
       c.index_b = j;
       c.state = ObjectState::kAdded;
       c.basis = match::ChangeBasis::kAppeared;
+      c.score = objects_b[static_cast<size_t>(j)].score;
       c.confidence = 1.0;
       detected.changes.push_back(c);
     }
@@ -177,6 +178,7 @@ MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b,
     }
     report.objects.push_back(std::move(o));
     out.bases.push_back(c.basis);
+    out.scores.push_back(c.score);
   }
   std::vector<MapObject> kept;
   for (size_t k = 0; k < out.map.objects.size(); ++k) {

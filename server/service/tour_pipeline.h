@@ -51,8 +51,10 @@ struct MatchedTour {
   // Tour B's objects with their uids.
   ObjectMap map;
   proto::ChangeReport report;
-  // What decided each report object's state, in report order.
+  // What decided each report object's state, and the detection score its confidence was read at
+  // (match::ObjectChange::score), in report order.
   std::vector<match::ChangeBasis> bases;
+  std::vector<double> scores;
   // The estimated transform from A's frame to B's (identity when not aligned or no A).
   Yaw3d b_from_a;
 };

@@ -349,8 +349,15 @@ int EvalChanges(const ChangesArgs& args) {
   std::map<std::string, const DetectionScene*> scenes;
   for (const DetectionScene& scene : maps.scenes) scenes[scene.id] = &scene;
   double step_seconds = 0.0;
-  // Per basis of the change step: report objects and the right ones, the confidence each should carry.
-  std::array<int64_t, match::kNumChangeBases> basis_total{}, basis_right{};
+  // Per basis of the change step and band of detection score (the server configuration's
+  // change.confidence.score_edges): report objects and the right ones, the confidence each should carry.
+  const match::ChangeConfidence& calibration = options.change_step.change.confidence;
+  const size_t bands = calibration.score_edges.size() + 1;
+  std::array<std::vector<int64_t>, match::kNumChangeBases> basis_total, basis_right;
+  for (int k = 0; k < match::kNumChangeBases; ++k) {
+    basis_total[static_cast<size_t>(k)].assign(bands, 0);
+    basis_right[static_cast<size_t>(k)].assign(bands, 0);
+  }
   for (const sim::ManifestEntry& entry : entries) {
     const auto a = scenes.find(entry.id + "/a"), b = scenes.find(entry.id + "/b");
     if (a == scenes.end() || b == scenes.end()) {
@@ -386,21 +393,40 @@ int EvalChanges(const ChangesArgs& args) {
       WriteFileAtomically((reports / (entry.id + ".json")).string(), proto::ChangeReportToJson(matched.report) + "\n");
     }
     for (size_t j = 0; j < matched.bases.size(); ++j) {
-      ++basis_total[static_cast<size_t>(matched.bases[j])];
-      basis_right[static_cast<size_t>(matched.bases[j])] += agreement.reported[j].right ? 1 : 0;
+      const size_t basis = static_cast<size_t>(matched.bases[j]), band = static_cast<size_t>(calibration.Band(matched.scores[j]));
+      ++basis_total[basis][band];
+      basis_right[basis][band] += agreement.reported[j].right ? 1 : 0;
     }
   }
-  std::string bases = "\n| basis | reported | right |\n|---|---|---|\n";
+  // A band with fewer reports than this gets its basis's share over all bands; a basis without any, 0.5.
+  constexpr int64_t kMinBandReports = 15;
+  std::string bases = "\n| basis | detection score | reported | right |\n|---|---|---|---|\n";
   std::string confidence = "confidence:  # service.change of configs/server.yaml, from " + args.split + "\n";
+  char line[256];
+  std::string edges;
+  for (const double e : calibration.score_edges) edges += (edges.empty() ? "" : ", ") + std::to_string(e).substr(0, 5);
+  confidence += "  score_edges: [" + edges + "]\n";
   for (int k = 0; k < match::kNumChangeBases; ++k) {
     const size_t i = static_cast<size_t>(k);
-    const double right = basis_total[i] > 0 ? static_cast<double>(basis_right[i]) / static_cast<double>(basis_total[i]) : 0.5;
-    char line[160];
-    std::snprintf(line, sizeof(line), "| %s | %lld | %.3f |\n", match::ChangeBasisName(static_cast<match::ChangeBasis>(k)),
-                  static_cast<long long>(basis_total[i]), right);
-    bases += line;
-    std::snprintf(line, sizeof(line), "  %s: %.3f\n", match::ChangeBasisKey(static_cast<match::ChangeBasis>(k)).c_str(), right);
-    confidence += line;
+    int64_t total = 0, right = 0;
+    for (size_t band = 0; band < bands; ++band) {
+      total += basis_total[i][band];
+      right += basis_right[i][band];
+    }
+    const double share = total > 0 ? static_cast<double>(right) / static_cast<double>(total) : 0.5;
+    std::string values;
+    for (size_t band = 0; band < bands; ++band) {
+      const int64_t n = basis_total[i][band];
+      const double band_share = n > 0 ? static_cast<double>(basis_right[i][band]) / static_cast<double>(n) : share;
+      const std::string from = band == 0 ? "0" : std::to_string(calibration.score_edges[band - 1]).substr(0, 5);
+      const std::string to = band + 1 == bands ? "1" : std::to_string(calibration.score_edges[band]).substr(0, 5);
+      std::snprintf(line, sizeof(line), "| %s | %s-%s | %lld | %.3f |\n", match::ChangeBasisName(static_cast<match::ChangeBasis>(k)),
+                    from.c_str(), to.c_str(), static_cast<long long>(n), band_share);
+      bases += line;
+      std::snprintf(line, sizeof(line), "%s%.3f", values.empty() ? "" : ", ", n >= kMinBandReports ? band_share : share);
+      values += line;
+    }
+    confidence += "  " + match::ChangeBasisKey(static_cast<match::ChangeBasis>(k)) + ": [" + values + "]\n";
   }
   const std::string title = "Change step on " + args.split + " (" + std::to_string(score.episodes()) + " episodes, " +
                             options.matcher + ")";

@@ -72,17 +72,32 @@ TEST(ClassifyChangesTest, RejectsAMatchOfOtherMapsAndBadOptions) {
 
 TEST(ChangeBasisTest, NamesAndConfidenceOptions) {
   EXPECT_STREQ(ChangeBasisName(ChangeBasis::kStillThere), "still there");
-  const OptionsNode node = OptionsNode::Parse("in_place: 0.97\nnot_seen: 0.8\n", "test");
   ChangeConfidence confidence;
-  LoadOptions(node, &confidence);
-  EXPECT_DOUBLE_EQ(confidence.by_basis[static_cast<size_t>(ChangeBasis::kInPlace)], 0.97);
-  EXPECT_DOUBLE_EQ(confidence.by_basis[static_cast<size_t>(ChangeBasis::kNotSeen)], 0.8);
-  try {
-    LoadOptions(OptionsNode::Parse("gone: 1.5\n", "test"), &confidence);
-    ADD_FAILURE() << "expected an OptionsError";
-  } catch (const OptionsError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("ChangeConfidence.gone"));
-  }
+  LoadOptions(OptionsNode::Parse("in_place: [0.97]\nnot_seen: [0.8]\n", "test"), &confidence);
+  EXPECT_DOUBLE_EQ(confidence.Of(ChangeBasis::kInPlace, 0.3), 0.97);
+  EXPECT_DOUBLE_EQ(confidence.Of(ChangeBasis::kNotSeen, 0.99), 0.8);
+  EXPECT_DOUBLE_EQ(confidence.Of(ChangeBasis::kGone, 0.99), 0.5);
+  // Two score bands: below 0.98 and from 0.98 on; a basis the file leaves out keeps one value for both.
+  ChangeConfidence banded;
+  LoadOptions(OptionsNode::Parse("score_edges: [0.98]\nin_place: [0.6, 0.8]\n", "test"), &banded);
+  EXPECT_EQ(banded.Band(0.5), 0);
+  EXPECT_EQ(banded.Band(0.98), 1);
+  EXPECT_DOUBLE_EQ(banded.Of(ChangeBasis::kInPlace, 0.979), 0.6);
+  EXPECT_DOUBLE_EQ(banded.Of(ChangeBasis::kInPlace, 0.98), 0.8);
+  EXPECT_DOUBLE_EQ(banded.Of(ChangeBasis::kGone, 0.99), 0.5);
+  auto rejects = [](const std::string& text, const std::string& field) {
+    ChangeConfidence c;
+    try {
+      LoadOptions(OptionsNode::Parse(text, "test"), &c);
+      ADD_FAILURE() << "expected an OptionsError for " << text;
+    } catch (const OptionsError& e) {
+      EXPECT_THAT(e.what(), HasSubstr(field)) << text;
+    }
+  };
+  rejects("gone: [1.5]\n", "ChangeConfidence.gone");
+  rejects("score_edges: [0.98]\ngone: [0.5]\n", "ChangeConfidence.gone: 1 values for 2 score bands");
+  rejects("score_edges: [0.98, 0.9]\n", "ChangeConfidence.score_edges[1]");
+  rejects("score_edges: [1.0]\n", "ChangeConfidence.score_edges[0]");
 }
 
 Detection Object(const Box3& box, int label, int id) {
@@ -182,7 +197,8 @@ TEST(DetectChangesTest, AlignsLooksThenReidentifiesWhatIsLeft) {
   EXPECT_EQ(changes.evidence_a[1].verdict, PlaceVerdict::kStillThere);
   EXPECT_EQ(changes.evidence_a[3].verdict, PlaceVerdict::kSeenEmpty);
   EXPECT_EQ(changes.evidence_a[4].verdict, PlaceVerdict::kNotSeen);
-  EXPECT_DOUBLE_EQ(of_a[1].confidence, options.change.confidence.by_basis[static_cast<size_t>(ChangeBasis::kStillThere)]);
+  EXPECT_DOUBLE_EQ(of_a[1].score, 0.9);
+  EXPECT_DOUBLE_EQ(of_a[1].confidence, options.change.confidence.Of(ChangeBasis::kStillThere, 0.9));
 
   // By default a detection only one tour has, on a surface both hold, is dropped as a false detection.
   const TourChanges dropping = DetectChanges(r.a, r.b, L2(), &geometry_a, &geometry_b, ChangeStepOptions());

@@ -132,6 +132,17 @@ TEST(ChangeScoreTest, AccuracyPrecisionRecallPhantomsAndReliability) {
   EXPECT_EQ(score.confidence_right()[9], 1);
   // |0.95 - 0.5| for two objects, |0.35 - 0| for one.
   EXPECT_NEAR(score.CalibrationError(), (2 * 0.45 + 0.35) / 3.0, 1e-12);
+  EXPECT_NEAR(score.BrierScore(), (0.05 * 0.05 + 0.95 * 0.95 + 0.35 * 0.35) / 3.0, 1e-12);
+  // The confusion table: one unchanged object reported unchanged, the removed one reported unchanged, and
+  // every observed object in exactly one cell.
+  EXPECT_EQ(score.Confusion(ObjectState::kUnchanged, static_cast<int>(ObjectState::kUnchanged)), 1);
+  EXPECT_EQ(score.Confusion(ObjectState::kRemoved, static_cast<int>(ObjectState::kUnchanged)), 1);
+  int64_t cells = 0;
+  for (int t = 0; t < kNumObjectStates; ++t) {
+    for (int c = 0; c <= ChangeScore::kNotReportedColumn; ++c) cells += score.Confusion(static_cast<ObjectState>(t), c);
+  }
+  EXPECT_EQ(cells, score.objects());
+  EXPECT_THAT(score.Markdown("test"), ::testing::HasSubstr("| true state \\ reported |"));
   EXPECT_THAT(score.Markdown("test"), ::testing::HasSubstr("Object-level change accuracy **0.200**"));
   EXPECT_THAT(score.Json(), ::testing::HasSubstr("\"format\": \"smnet.change_score\""));
 }

@@ -188,6 +188,7 @@ void ChangeScore::Add(const ReportAgreement& agreement) {
     ++bin_total_[bin];
     bin_right_[bin] += r.right ? 1 : 0;
     bin_confidence_[bin] += r.confidence;
+    squared_error_ += (r.confidence - (r.right ? 1.0 : 0.0)) * (r.confidence - (r.right ? 1.0 : 0.0));
   }
 }
 
@@ -210,15 +211,17 @@ double ChangeScore::CalibrationError() const {
   return reported_ > 0 ? error / static_cast<double>(reported_) : kNaN;
 }
 
+double ChangeScore::BrierScore() const { return reported_ > 0 ? squared_error_ / static_cast<double>(reported_) : kNaN; }
+
 std::string ChangeScore::Markdown(const std::string& title) const {
   std::ostringstream out;
   char line[256];
   out << "### " << title << "\n\n";
   std::snprintf(line, sizeof(line),
                 "%d episodes, %lld observed objects, %lld reported. Object-level change accuracy **%.3f**; phantom "
-                "reports %.1f%%; calibration error %.3f.\n\n",
+                "reports %.1f%%; calibration error %.3f; Brier score %.3f.\n\n",
                 episodes_, static_cast<long long>(rows_), static_cast<long long>(reported_), Accuracy(),
-                100.0 * PhantomFraction(), CalibrationError());
+                100.0 * PhantomFraction(), CalibrationError(), BrierScore());
   out << line << "| state | true objects | recall | reported | precision |\n|---|---|---|---|---|\n";
   for (int s = 0; s < kNumObjectStates; ++s) {
     const ObjectState state = static_cast<ObjectState>(s);
@@ -274,6 +277,7 @@ std::string ChangeScore::Json() const {
                         {"accuracy", number(Accuracy())},
                         {"phantom_fraction", number(PhantomFraction())},
                         {"calibration_error", number(CalibrationError())},
+                        {"brier_score", number(BrierScore())},
                         {"states", states},
                         {"reliability", bins}}
       .dump(2);

@@ -85,6 +85,9 @@ class ChangeScore {
   const std::array<double, 10>& confidence_sums() const { return bin_confidence_; }
   // The mean of |confidence - accuracy| over the deciles, weighted by their report objects.
   double CalibrationError() const;
+  // The mean of (confidence - right)^2 over the report objects (right = 1 or 0; phantoms are wrong): a proper
+  // score, which unlike the calibration error also rewards confidences that tell right from wrong apart.
+  double BrierScore() const;
   // Observed objects by true state (row; kUnobserved: those the other tour never saw) and reported state
   // (column, ObjectState order), the last column counting those no report object overlaps.
   int64_t Confusion(ObjectState truth, int reported_column) const {
@@ -101,6 +104,7 @@ class ChangeScore {
   std::array<int64_t, kNumObjectStates> truth_total_{}, truth_right_{}, reported_total_{}, reported_right_{};
   std::array<int64_t, 10> bin_total_{}, bin_right_{};
   std::array<double, 10> bin_confidence_{};
+  double squared_error_ = 0.0;
   std::array<std::array<int64_t, kNumObjectStates + 1>, kNumObjectStates> confusion_{};
 };
 
