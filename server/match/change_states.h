@@ -9,9 +9,11 @@
 //      detector missed it), or dropped as a likely false detection on static structure
 //      (ChangeOptions::drop_single_static); one whose place the other tour never saw is unobserved; the
 //      others left their place (A) or appeared (B);
-//   5. re-identify only those that left against those that appeared (the learned matcher, same label):
-//      a pair is moved (or unchanged when it barely moved); the rest are removed (A) and added (B).
-// Every change carries the basis it was decided on and a calibrated confidence (ChangeConfidence).
+//   5. re-identify only those that left against those that appeared (the learned matcher, same label, then
+//      one to one among those whose sizes and colours agree): a pair is moved (or unchanged when it barely
+//      moved); the rest are removed (A) and added (B).
+// Every change carries the basis it was decided on and a confidence calibrated per basis and detection
+// score (ChangeConfidence).
 #pragma once
 
 #include <array>
