@@ -403,8 +403,13 @@ int EvalChanges(const ChangesArgs& args) {
   std::string bases = "\n| basis | detection score | reported | right |\n|---|---|---|---|\n";
   std::string confidence = "confidence:  # service.change of configs/server.yaml, from " + args.split + "\n";
   char line[256];
+  auto number = [](double x) {
+    char text[32];
+    std::snprintf(text, sizeof(text), "%g", x);
+    return std::string(text);
+  };
   std::string edges;
-  for (const double e : calibration.score_edges) edges += (edges.empty() ? "" : ", ") + std::to_string(e).substr(0, 5);
+  for (const double e : calibration.score_edges) edges += (edges.empty() ? "" : ", ") + number(e);
   confidence += "  score_edges: [" + edges + "]\n";
   for (int k = 0; k < match::kNumChangeBases; ++k) {
     const size_t i = static_cast<size_t>(k);
@@ -418,8 +423,8 @@ int EvalChanges(const ChangesArgs& args) {
     for (size_t band = 0; band < bands; ++band) {
       const int64_t n = basis_total[i][band];
       const double band_share = n > 0 ? static_cast<double>(basis_right[i][band]) / static_cast<double>(n) : share;
-      const std::string from = band == 0 ? "0" : std::to_string(calibration.score_edges[band - 1]).substr(0, 5);
-      const std::string to = band + 1 == bands ? "1" : std::to_string(calibration.score_edges[band]).substr(0, 5);
+      const std::string from = band == 0 ? "0" : number(calibration.score_edges[band - 1]);
+      const std::string to = band + 1 == bands ? "1" : number(calibration.score_edges[band]);
       std::snprintf(line, sizeof(line), "| %s | %s-%s | %lld | %.3f |\n", match::ChangeBasisName(static_cast<match::ChangeBasis>(k)),
                     from.c_str(), to.c_str(), static_cast<long long>(n), band_share);
       bases += line;
