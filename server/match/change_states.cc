@@ -26,11 +26,7 @@ struct ObjectLook {
 };
 
 ObjectLook LookOf(const Box3& box, const TourGeometry& own, const EvidenceOptions& evidence) {
-  Box3 lifted = box;
-  const double lift = evidence.support_clearance_m;
-  lifted.size.z() = std::max(0.01, box.size.z() - lift);
-  lifted.center.z() += 0.5 * lift;
-  const BoxContents contents = own.Contents(lifted, 0.0);
+  const BoxContents contents = own.Contents(RaisedBottom(box, evidence.support_clearance_m), 0.0);
   ObjectLook look;
   // Footprint extents sorted, so that a turned object compares with itself; then the height.
   look.size << std::max(box.size.x(), box.size.y()), std::min(box.size.x(), box.size.y()), box.size.z();
@@ -66,16 +62,11 @@ std::vector<std::pair<int, int>> AssignLeftToAppeared(const std::vector<Detectio
   for (Eigen::Index i = 0; i < cost.rows(); ++i) {
     for (Eigen::Index j = 0; j < cost.cols(); ++j) cost(i, j) = allowed(i, j) ? -match.scores(i, j) : forbidden;
   }
-  // SolveAssignment assigns every row when there are no more rows than columns.
-  const bool transpose = cost.rows() > cost.cols();
-  const std::vector<int> assignment = SolveAssignment(transpose ? Eigen::MatrixXd(cost.transpose()) : cost);
-  for (size_t r = 0; r < assignment.size(); ++r) {
-    if (assignment[r] < 0) continue;
-    const Eigen::Index i = transpose ? assignment[r] : static_cast<Eigen::Index>(r);
-    const Eigen::Index j = transpose ? static_cast<Eigen::Index>(r) : assignment[r];
-    if (allowed(i, j)) pairs.emplace_back(static_cast<int>(i), static_cast<int>(j));
+  const std::vector<int> assignment = SolveAssignment(cost);
+  for (size_t i = 0; i < assignment.size(); ++i) {
+    const Eigen::Index row = static_cast<Eigen::Index>(i);
+    if (assignment[i] >= 0 && allowed(row, assignment[i])) pairs.emplace_back(static_cast<int>(i), assignment[i]);
   }
-  std::sort(pairs.begin(), pairs.end());
   return pairs;
 }
 

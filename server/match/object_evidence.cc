@@ -37,19 +37,21 @@ const char* PlaceVerdictName(PlaceVerdict verdict) {
   return "unknown";
 }
 
+Box3 RaisedBottom(const Box3& box, double lift_m) {
+  Box3 raised = box;
+  raised.size.z() = std::max(0.01, box.size.z() - lift_m);
+  raised.center.z() += 0.5 * lift_m;
+  return raised;
+}
+
 PlaceEvidence LookAtPlace(const Box3& own_box, const TourGeometry& own, const Box3& other_box,
                           const TourGeometry& other, const EvidenceOptions& options) {
   options.Check();
   PlaceEvidence evidence;
   // The box grown by the margin, its bottom raised above the support.
-  auto lifted = [&](Box3 box) {
-    const double lift = options.support_clearance_m + options.box_margin_m;
-    box.size.z() = std::max(0.01, box.size.z() - lift);
-    box.center.z() += 0.5 * lift;
-    return box;
-  };
-  const BoxContents mine = own.Contents(lifted(own_box), options.box_margin_m);
-  const BoxContents theirs = other.Contents(lifted(other_box), options.box_margin_m);
+  const double lift = options.support_clearance_m + options.box_margin_m;
+  const BoxContents mine = own.Contents(RaisedBottom(own_box, lift), options.box_margin_m);
+  const BoxContents theirs = other.Contents(RaisedBottom(other_box, lift), options.box_margin_m);
   evidence.own_voxels = mine.voxels;
   evidence.other_voxels = theirs.voxels;
   evidence.ratio = static_cast<double>(theirs.voxels) / static_cast<double>(std::max<int64_t>(mine.voxels, options.min_voxels));

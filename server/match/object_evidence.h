@@ -64,6 +64,10 @@ struct PlaceEvidence {
   double seen_fraction = 0.0;
 };
 
+// `box` with its bottom raised by `lift_m` metres (its height at least 1 cm): the part above the surface
+// it rests on, which shows through where the object is gone.
+Box3 RaisedBottom(const Box3& box, double lift_m);
+
 // The evidence for an object whose box is `own_box` in its own tour and `other_box` in the other tour's
 // frame (the same box carried by the alignment). Throws OptionsError for bad options.
 PlaceEvidence LookAtPlace(const Box3& own_box, const TourGeometry& own, const Box3& other_box,
