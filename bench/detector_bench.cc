@@ -1,7 +1,8 @@
 // Detector speed on CPU: one VoteNet forward over 20k-point windows for the CPU and reference presets
-// (latency per window at batch 1 and 4, random weights: speed does not depend on them), and the shipped
-// model's sliding-window detection with the product's options over a whole ~2M-point tour of 24 x 18 m
-// (a 3 x 3 grid of the seeded synthetic room) with its peak memory.
+// (latency per window at batch 1 and 4, random weights: speed does not depend on them) on LibTorch and on
+// the lean engine, and the shipped model's sliding-window detection with the product's options over a
+// whole ~2M-point tour of 24 x 18 m (a 3 x 3 grid of the seeded synthetic room) with its peak memory, on
+// each engine. Compare the engines' windows per second within one run.
 // Run from the repository root: ./build/bin/detector_bench --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
@@ -12,6 +13,7 @@
 #include "server/detect/cpu_allocator.h"
 #include "server/detect/detector.h"
 #include "server/detect/detector_model.h"
+#include "server/detect/votenet_model.h"
 #include "tests/testing/synthetic.h"
 
 namespace smnet::detect {
@@ -45,29 +47,37 @@ torch::Tensor Windows(int64_t batch) {
   return input;
 }
 
-// range(0): 0 CPU preset, 1 reference preset; range(1): windows per forward.
+// range(0): 0 CPU preset, 1 reference preset; range(1): windows per forward; range(2): 0 LibTorch, 1 lean.
 void BM_WindowForward(benchmark::State& state) {
   InstallCachingCpuAllocator();
   DetectorModel model = RandomModel(state.range(0) == 1);
   const torch::Tensor input = Windows(state.range(1));
+  const bool lean = state.range(2) == 1;
+  const LeanVoteNet engine = MakeLeanVoteNet(model.net);
   torch::NoGradGuard no_grad;
   for (auto _ : state) {
-    VoteNetOutput out = model.net->forward(input);
+    VoteNetOutput out = lean ? LeanForward(engine, input, model.net->mean_sizes()) : model.net->forward(input);
     benchmark::DoNotOptimize(out.center.data_ptr());
   }
   // Seconds per window: windows per iteration as a rate, inverted.
   state.counters["s_per_window"] = benchmark::Counter(static_cast<double>(state.range(1)),
                                                       benchmark::Counter::kIsIterationInvariantRate |
                                                           benchmark::Counter::kInvert);
-  state.SetLabel(state.range(0) == 1 ? "reference" : "cpu");
+  state.SetLabel(std::string(state.range(0) == 1 ? "reference" : "cpu") + (lean ? " lean" : " torch"));
 }
-BENCHMARK(BM_WindowForward)->Args({0, 1})->Args({0, 4})->Args({1, 1})->Args({1, 4})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_WindowForward)
+    ->ArgsProduct({{0, 1}, {1, 4}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // A 24 x 18 m tour of about 2M points (nine copies of the 8 x 6 m synthetic room side by side) through
-// models/detector-homes-2026.pt with the `detector` section of configs/detector.yaml, as the server runs it.
+// models/detector-homes-2026.pt with the `detector` section of configs/detector.yaml, as the server runs it;
+// range(0): 0 LibTorch, 1 lean.
 void BM_WholeTour(benchmark::State& state) {
   static const PointCloud tour = testing::MakeGridTourCloud(222222, 5);
-  const DetectorOptions options = LoadOptionsFile<DetectorOptions>("configs/detector.yaml", "detector");
+  DetectorOptions options = LoadOptionsFile<DetectorOptions>("configs/detector.yaml", "detector");
+  options.engine = state.range(0) == 1 ? "lean" : "torch";
+  state.SetLabel(options.engine);
   const Detector detector("models/detector-homes-2026.pt", options);
   DetectionSummary summary;
   const double resident_before = bench::ResidentBytes();
@@ -84,7 +94,7 @@ void BM_WholeTour(benchmark::State& state) {
   state.counters["views"] = options.mirror_views;
   state.counters["Mpoints_per_s"] = static_cast<double>(summary.input_points) / summary.seconds / 1e6;
 }
-BENCHMARK(BM_WholeTour)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(2);
+BENCHMARK(BM_WholeTour)->Arg(0)->Arg(1)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(2);
 
 }  // namespace
 }  // namespace smnet::detect

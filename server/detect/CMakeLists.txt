@@ -10,9 +10,11 @@ target_link_libraries(smnet_detect_metrics PRIVATE nlohmann_json::nlohmann_json)
 smnet_add_library(smnet_detect
   SOURCES
     cpu_allocator.cc
+    dense_kernels.cc
     detector.cc
     detector_model.cc
     detector_trainer.cc
+    lean_votenet.cc
     pointnet_ops.cc
     scan_preparation.cc
     training_crops.cc

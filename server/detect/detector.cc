@@ -137,6 +137,12 @@ void DetectorOptions::Check() const {
   if (descriptor != "seeds" && descriptor != "proposal" && descriptor != "none") {
     throw OptionsError("DetectorOptions.descriptor must be seeds, proposal or none, got '" + descriptor + "'");
   }
+  if (engine != "torch" && engine != "lean") {
+    throw OptionsError("DetectorOptions.engine must be torch or lean, got '" + engine + "'");
+  }
+  if (engine == "lean" && device != "cpu") {
+    throw OptionsError("DetectorOptions.engine lean runs on the CPU only, but device is '" + device + "'");
+  }
   CheckOptionRange("DetectorOptions", "threads", threads, 0, 1024);
 }
 
@@ -161,6 +167,7 @@ void ReadOptions(const OptionsNode& node, DetectorOptions* options) {
   node.Get("floor_classes", &options->floor_classes);
   node.Get("max_rest_gap", &options->max_rest_gap);
   node.Get("descriptor", &options->descriptor);
+  node.Get("engine", &options->engine);
   node.Get("device", &options->device);
   node.Get("threads", &options->threads);
   int64_t seed = static_cast<int64_t>(options->seed);
@@ -184,6 +191,8 @@ struct Detector::Impl {
   DetectorModel model;
   DetectorOptions options;
   torch::Device device{torch::kCPU};
+  // The lean engine's folded weights when options.engine is "lean".
+  std::unique_ptr<LeanVoteNet> lean;
   // Per model class: whether its objects stand on the floor (options.floor_classes).
   std::vector<bool> on_floor;
 
@@ -230,6 +239,7 @@ struct Detector::Impl {
     for (size_t i = 0; i < crops.size(); ++i) {
       std::copy(crops[i].points.begin(), crops[i].points.end(), input[static_cast<int64_t>(i)].data_ptr<float>());
     }
+    if (lean) return LeanForward(*lean, input, model.net->mean_sizes());
     VoteNet net = model.net;  // a holder sharing the weights: forward is not const
     return net->forward(input.to(device));
   }
@@ -273,6 +283,7 @@ Detector::Detector(const std::string& model_path, const DetectorOptions& options
   impl_->model = LoadDetectorModel(model_path, impl_->device);
   if (options.num_proposals > 0) impl_->model = WithNumProposals(impl_->model, options.num_proposals);
   impl_->ResolveFloorClasses();
+  if (options.engine == "lean") impl_->lean = std::make_unique<LeanVoteNet>(MakeLeanVoteNet(impl_->model.net));
 }
 
 Detector::Detector(const DetectorModel& model, const DetectorOptions& options) : impl_(std::make_unique<Impl>()) {
@@ -283,6 +294,10 @@ Detector::Detector(const DetectorModel& model, const DetectorOptions& options) :
   impl_->model = options.num_proposals > 0 ? WithNumProposals(model, options.num_proposals) : model;
   impl_->device = model.net->parameters().front().device();
   impl_->ResolveFloorClasses();
+  if (options.engine == "lean") {
+    if (!impl_->device.is_cpu()) throw OptionsError("DetectorOptions.engine lean runs on the CPU only, the model is on " + impl_->device.str());
+    impl_->lean = std::make_unique<LeanVoteNet>(MakeLeanVoteNet(impl_->model.net));
+  }
 }
 
 Detector::~Detector() = default;

@@ -66,6 +66,10 @@ struct DetectorOptions {
   double max_rest_gap = 0.3;
   // "seeds" (paper 4.1), "proposal" (paper appendix) or "none".
   std::string descriptor = "seeds";
+  // The forward pass: "torch" (LibTorch's operators, any device, the training and reference path) or "lean"
+  // (lean_votenet.h: batch norm folded, fused AVX2 kernels, CPU only; same outputs within float rounding,
+  // about 3x the windows per second on 2 cores, measured by detector_bench).
+  std::string engine = "torch";
   // LibTorch device ("cpu", "cuda", "cuda:0") and the intra-op threads on CPU (0: LibTorch's default).
   std::string device = "cpu";
   int threads = 0;

@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <optional>
 #include <sstream>
 #include <string>
+
+#include <tbb/parallel_for.h>
 
 #include "common/error.h"
 #include "common/options.h"
@@ -87,6 +90,13 @@ torch::Tensor GroupFeatures(const torch::Tensor& features, const torch::Tensor& 
   const int64_t b = features.size(0), c = features.size(1), m = idx.size(1), k = idx.size(2);
   const torch::Tensor flat = idx.reshape({b, 1, m * k}).expand({b, c, m * k});
   return features.gather(2, flat).view({b, c, m, k});
+}
+
+// True once for each distinct index of grouped [B, P, K]: ball query pads with the first index.
+torch::Tensor SeedMask(const torch::Tensor& grouped) {
+  torch::Tensor mask = grouped != grouped.slice(2, 0, 1);
+  mask.select(2, 0).fill_(true);
+  return mask;
 }
 
 }  // namespace
@@ -200,34 +210,60 @@ ProposalModuleImpl::ProposalModuleImpl(const VoteNetOptions& options)
   mean_sizes_ = register_buffer("mean_sizes", torch::tensor(sizes).view({num_size_clusters, 3}));
 }
 
-ProposalOutput ProposalModuleImpl::forward(const torch::Tensor& vote_xyz, const torch::Tensor& vote_features) {
-  const SetAbstractionOutput clusters = aggregation_(vote_xyz, vote_features);
-  ProposalOutput out;
-  out.proposal_xyz = clusters.xyz;
-  out.proposal_seed_indices = clusters.grouped;
-  out.proposal_seed_mask = clusters.grouped != clusters.grouped.slice(2, 0, 1);
-  out.proposal_seed_mask.select(2, 0).fill_(true);
-  torch::Tensor x = torch::relu(bn1_(conv1_(clusters.features)));
-  x = torch::relu(bn2_(conv2_(x)));
-  out.proposal_features = x;
-  const torch::Tensor net = conv3_(x).transpose(1, 2);  // [B, P, outputs]
-  const int64_t b = net.size(0), p = net.size(1), nh = num_heading_bins_, ns = mean_sizes_.size(0);
+void DecodeHeads(const torch::Tensor& net, const torch::Tensor& proposal_xyz, const torch::Tensor& mean_sizes,
+                 int num_heading_bins, int num_classes, ProposalOutput* out) {
+  const int64_t b = net.size(0), p = net.size(1), nh = num_heading_bins, ns = mean_sizes.size(0);
   int64_t at = 0;
   auto take = [&](int64_t width) {
     const torch::Tensor part = net.slice(2, at, at + width);
     at += width;
     return part;
   };
-  out.objectness_logits = take(2);
-  out.center = clusters.xyz + take(3);
-  out.heading_scores = take(nh);
-  out.heading_residuals_normalized = take(nh);
-  out.heading_residuals = out.heading_residuals_normalized * (kPi / static_cast<double>(nh));
-  out.size_scores = take(ns);
-  out.size_residuals_normalized = take(3 * ns).reshape({b, p, ns, 3});
-  out.size_residuals = out.size_residuals_normalized * mean_sizes_.view({1, 1, ns, 3});
-  out.semantic_scores = take(num_classes_);
+  out->objectness_logits = take(2);
+  out->center = proposal_xyz + take(3);
+  out->heading_scores = take(nh);
+  out->heading_residuals_normalized = take(nh);
+  out->heading_residuals = out->heading_residuals_normalized * (kPi / static_cast<double>(nh));
+  out->size_scores = take(ns);
+  out->size_residuals_normalized = take(3 * ns).reshape({b, p, ns, 3});
+  out->size_residuals = out->size_residuals_normalized * mean_sizes.view({1, 1, ns, 3});
+  out->semantic_scores = take(num_classes);
+}
+
+ProposalOutput ProposalModuleImpl::forward(const torch::Tensor& vote_xyz, const torch::Tensor& vote_features) {
+  const SetAbstractionOutput clusters = aggregation_(vote_xyz, vote_features);
+  ProposalOutput out;
+  out.proposal_xyz = clusters.xyz;
+  out.proposal_seed_indices = clusters.grouped;
+  out.proposal_seed_mask = SeedMask(clusters.grouped);
+  torch::Tensor x = torch::relu(bn1_(conv1_(clusters.features)));
+  x = torch::relu(bn2_(conv2_(x)));
+  out.proposal_features = x;
+  DecodeHeads(conv3_(x).transpose(1, 2), clusters.xyz, mean_sizes_, num_heading_bins_, num_classes_, &out);
   return out;
+}
+
+void CheckVoteNetInput(const torch::Tensor& points, const VoteNetOptions& options) {
+  if (!points.defined() || points.dim() != 3 || points.size(2) != kVoteNetInputColumns) {
+    std::ostringstream message;
+    message << "VoteNet input must be [batch, points, " << kVoteNetInputColumns << "] (x y z r g b h), got ";
+    if (points.defined()) {
+      message << points.sizes();
+    } else {
+      message << "an undefined tensor";
+    }
+    throw InputError(message.str());
+  }
+  if (points.scalar_type() != torch::kFloat) {
+    throw InputError(std::string("VoteNet input must be float32, got ") + c10::toString(points.scalar_type()));
+  }
+  if (points.size(0) == 0 || points.size(1) == 0) throw InputError("VoteNet input is empty (no crops or no points)");
+  if (points.size(1) < options.sa[0].num_centroids) {
+    throw InputError("VoteNet input has " + std::to_string(points.size(1)) + " points per crop, fewer than the " +
+                     std::to_string(options.sa[0].num_centroids) +
+                     " centroids of the first layer: resample the crop with replacement");
+  }
+  if (!torch::isfinite(points).all().item<bool>()) throw InputError("VoteNet input has a NaN or infinite value");
 }
 
 VoteNetImpl::VoteNetImpl(const VoteNetOptions& options) : options_(options) {
@@ -244,27 +280,7 @@ VoteNetImpl::VoteNetImpl(const VoteNetOptions& options) : options_(options) {
 }
 
 VoteNetOutput VoteNetImpl::forward(const torch::Tensor& points) {
-  if (!points.defined() || points.dim() != 3 || points.size(2) != kVoteNetInputColumns) {
-    std::ostringstream message;
-    message << "VoteNet input must be [batch, points, " << kVoteNetInputColumns << "] (x y z r g b h), got ";
-    if (points.defined()) {
-      message << points.sizes();
-    } else {
-      message << "an undefined tensor";
-    }
-    throw InputError(message.str());
-  }
-  if (points.scalar_type() != torch::kFloat) {
-    throw InputError(std::string("VoteNet input must be float32, got ") + c10::toString(points.scalar_type()));
-  }
-  if (points.size(0) == 0 || points.size(1) == 0) throw InputError("VoteNet input is empty (no crops or no points)");
-  if (points.size(1) < options_.sa[0].num_centroids) {
-    throw InputError("VoteNet input has " + std::to_string(points.size(1)) + " points per crop, fewer than the " +
-                     std::to_string(options_.sa[0].num_centroids) +
-                     " centroids of the first layer: resample the crop with replacement");
-  }
-  if (!torch::isfinite(points).all().item<bool>()) throw InputError("VoteNet input has a NaN or infinite value");
-
+  CheckVoteNetInput(points, options_);
   const torch::Tensor xyz = points.slice(2, 0, 3).contiguous();
   const torch::Tensor features =
       (options_.use_color ? points.slice(2, 3, 7) : points.slice(2, 6, 7)).transpose(1, 2).contiguous();
@@ -309,6 +325,72 @@ void VoteNetImpl::train(bool on) {
 
 std::vector<torch::nn::Module*> VoteNetImpl::BackboneModules() {
   return {sa1_.get(), sa2_.get(), sa3_.get(), sa4_.get(), fp1_.get(), fp2_.get()};
+}
+
+namespace {
+
+// [B, dims...] of one float field of every crop; `transpose` swaps the two dims (point-major to [C, N]).
+torch::Tensor StackFloats(std::vector<LeanVoteNetOutput>* crops, std::vector<float> LeanVoteNetOutput::*field,
+                          const std::vector<int64_t>& dims, bool transpose) {
+  std::vector<torch::Tensor> rows;
+  for (LeanVoteNetOutput& crop : *crops) {
+    const torch::Tensor t = torch::from_blob((crop.*field).data(), dims, torch::kFloat);
+    rows.push_back(transpose ? t.t() : t);
+  }
+  return torch::stack(rows).contiguous();
+}
+
+// [B, dims...] int64 of one index field of every crop.
+torch::Tensor StackIndices(std::vector<LeanVoteNetOutput>* crops, std::vector<int32_t> LeanVoteNetOutput::*field,
+                           const std::vector<int64_t>& dims) {
+  std::vector<torch::Tensor> rows;
+  for (LeanVoteNetOutput& crop : *crops) rows.push_back(torch::from_blob((crop.*field).data(), dims, torch::kInt32));
+  return torch::stack(rows).to(torch::kInt64);
+}
+
+}  // namespace
+
+LeanVoteNet MakeLeanVoteNet(const VoteNet& net) {
+  torch::NoGradGuard no_grad;
+  std::map<std::string, NamedTensor> tensors;
+  const auto add = [&](const std::string& name, const torch::Tensor& t) {
+    const torch::Tensor cpu = t.detach().to(torch::kCPU, torch::kFloat).contiguous();
+    NamedTensor& named = tensors[name];
+    named.shape.assign(cpu.sizes().begin(), cpu.sizes().end());
+    named.values.assign(cpu.data_ptr<float>(), cpu.data_ptr<float>() + cpu.numel());
+  };
+  for (const auto& p : net->named_parameters()) add(p.key(), p.value());
+  for (const auto& b : net->named_buffers()) {
+    if (b.value().is_floating_point()) add(b.key(), b.value());
+  }
+  return LeanVoteNet(net->options(), tensors);
+}
+
+VoteNetOutput LeanForward(const LeanVoteNet& lean, const torch::Tensor& points, const torch::Tensor& mean_sizes) {
+  const VoteNetOptions& options = lean.options();
+  CheckVoteNetInput(points, options);
+  const torch::Tensor input = points.to(torch::kCPU).contiguous();
+  const int64_t b = input.size(0), n = input.size(1);
+  std::vector<LeanVoteNetOutput> crops(static_cast<size_t>(b));
+  tbb::parallel_for(int64_t{0}, b, [&](int64_t i) {
+    crops[static_cast<size_t>(i)] =
+        lean.Forward(input.data_ptr<float>() + i * n * kVoteNetInputColumns, static_cast<int>(n));
+  });
+  const int64_t s = options.NumSeeds(), f = options.SeedFeatureDim(), p = options.num_proposals;
+  const int64_t k = options.proposal_num_samples;
+  VoteNetOutput out;
+  out.seed_xyz = StackFloats(&crops, &LeanVoteNetOutput::seed_xyz, {s, 3}, false);
+  out.seed_features = StackFloats(&crops, &LeanVoteNetOutput::seed_features, {s, f}, true);
+  out.seed_indices = StackIndices(&crops, &LeanVoteNetOutput::seed_indices, {s});
+  out.vote_xyz = StackFloats(&crops, &LeanVoteNetOutput::vote_xyz, {s, 3}, false);
+  out.vote_features = StackFloats(&crops, &LeanVoteNetOutput::vote_features, {s, f}, true);
+  out.proposal_xyz = StackFloats(&crops, &LeanVoteNetOutput::proposal_xyz, {p, 3}, false);
+  out.proposal_seed_indices = StackIndices(&crops, &LeanVoteNetOutput::proposal_seed_indices, {p, k});
+  out.proposal_seed_mask = SeedMask(out.proposal_seed_indices);
+  out.proposal_features = StackFloats(&crops, &LeanVoteNetOutput::proposal_features, {p, options.proposal_mlp.back()}, true);
+  const torch::Tensor heads = StackFloats(&crops, &LeanVoteNetOutput::heads, {p, lean.NumHeadOutputs()}, false);
+  DecodeHeads(heads, out.proposal_xyz, mean_sizes.to(torch::kCPU), options.num_heading_bins, options.NumClasses(), &out);
+  return out;
 }
 
 }  // namespace smnet::detect

@@ -12,6 +12,7 @@
 
 #include <torch/torch.h>
 
+#include "server/detect/lean_votenet.h"
 #include "server/detect/votenet_options.h"
 
 namespace smnet::detect {
@@ -104,6 +105,11 @@ struct ProposalOutput {
   torch::Tensor semantic_scores;               // [B, P, NC]
 };
 
+// Splits the heads' raw outputs net [B, P, outputs] of proposals at proposal_xyz [B, P, 3] into
+// `out`'s centre, objectness, heading, size and semantic fields, as the reference decodes them.
+void DecodeHeads(const torch::Tensor& net, const torch::Tensor& proposal_xyz, const torch::Tensor& mean_sizes,
+                 int num_heading_bins, int num_classes, ProposalOutput* out);
+
 // Vote clustering (FPS over votes, ball query over votes), a PointNet over each cluster and the heads.
 class ProposalModuleImpl : public torch::nn::Module {
  public:
@@ -165,5 +171,15 @@ class VoteNetImpl : public torch::nn::Module {
   ProposalModule proposal_{nullptr};
 };
 TORCH_MODULE(VoteNet);
+
+// Throws InputError unless points is a float32 [B, N, 7] tensor with B, N > 0, N >= the first layer's
+// centroids and every value finite.
+void CheckVoteNetInput(const torch::Tensor& points, const VoteNetOptions& options);
+
+// The lean CPU engine (lean_votenet.h) with `net`'s weights, batch norm folded in.
+LeanVoteNet MakeLeanVoteNet(const VoteNet& net);
+// What net->forward(points) computes in eval mode, from the lean engine: crops in parallel on TBB's
+// threads, results on the CPU. mean_sizes [NS, 3] as VoteNet::mean_sizes(). Throws as CheckVoteNetInput.
+VoteNetOutput LeanForward(const LeanVoteNet& lean, const torch::Tensor& points, const torch::Tensor& mean_sizes);
 
 }  // namespace smnet::detect

@@ -1,5 +1,6 @@
 smnet_add_test(smnet_detect_test
   SOURCES
+    dense_kernels_test.cc
     detector_test.cc
     pointnet_ops_test.cc
     scan_preparation_test.cc

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <limits>
+#include <map>
 #include <random>
 #include <sstream>
 #include <string>
@@ -263,6 +265,85 @@ TEST(VoteNetModel, CpuPresetOutputShapesAndInvariants) {
   EXPECT_TRUE(torch::allclose(out.heading_residuals, out.heading_residuals_normalized * (kPi / 12.0)));
   EXPECT_TRUE(torch::allclose(out.size_residuals,
                               out.size_residuals_normalized * model->mean_sizes().view({1, 1, -1, 3})));
+}
+
+// The maximum of |a - b| over the maximum of |b| (and 1e-3): a scale-free difference of two outputs.
+double RelativeDifference(const torch::Tensor& a, const torch::Tensor& b) {
+  return (a - b).abs().max().item<double>() / std::max(b.abs().max().item<double>(), 1e-3);
+}
+
+TEST(VoteNetModel, LeanEngineComputesWhatTheTorchForwardComputes) {
+  for (const bool use_color : {true, false}) {
+    VoteNetOptions options = VoteNetOptions::Cpu();
+    options.use_color = use_color;
+    options.mean_sizes = {{0.6, 0.4, 0.8}, {0.5, 0.5, 0.5}, {1.0, 0.6, 0.4}};
+    torch::manual_seed(5);
+    VoteNet model(options);
+    // Batch-norm statistics away from 0 and 1, so that folding them is tested.
+    {
+      torch::NoGradGuard no_grad;
+      for (auto& b : model->named_buffers()) {
+        if (b.key().find("running_mean") != std::string::npos) b.value().uniform_(-0.2, 0.2);
+        if (b.key().find("running_var") != std::string::npos) b.value().uniform_(0.5, 2.0);
+      }
+      // One-dimensional weights are batch-norm scales (convolution weights have more dimensions).
+      for (auto& p : model->named_parameters()) {
+        const std::string& key = p.key();
+        if (p.value().dim() == 1 && key.size() > 6 && key.compare(key.size() - 6, 6, "weight") == 0) {
+          p.value().uniform_(0.5, 1.5);
+        }
+      }
+    }
+    model->eval();
+    torch::NoGradGuard no_grad;
+    CropLabels labels;
+    const torch::Tensor points = torch::cat({RandomPoints(1, 4096, 11), SyntheticCrop(4096, 12, &labels)});
+    const VoteNetOutput want = model->forward(points);
+    const VoteNetOutput got = LeanForward(MakeLeanVoteNet(model), points, model->mean_sizes());
+    ExpectOutputShapes(options, got, 2, 4096);
+    // Sampling and grouping see the same coordinates, so they pick the same points.
+    EXPECT_TRUE(torch::equal(got.seed_indices, want.seed_indices));
+    EXPECT_TRUE(torch::equal(got.seed_xyz, want.seed_xyz));
+    EXPECT_TRUE(torch::equal(got.proposal_seed_indices, want.proposal_seed_indices));
+    EXPECT_TRUE(torch::equal(got.proposal_seed_mask, want.proposal_seed_mask));
+    const std::pair<const char*, std::pair<torch::Tensor, torch::Tensor>> fields[] = {
+        {"seed_features", {got.seed_features, want.seed_features}},
+        {"vote_xyz", {got.vote_xyz, want.vote_xyz}},
+        {"vote_features", {got.vote_features, want.vote_features}},
+        {"proposal_xyz", {got.proposal_xyz, want.proposal_xyz}},
+        {"proposal_features", {got.proposal_features, want.proposal_features}},
+        {"center", {got.center, want.center}},
+        {"objectness_logits", {got.objectness_logits, want.objectness_logits}},
+        {"heading_scores", {got.heading_scores, want.heading_scores}},
+        {"heading_residuals", {got.heading_residuals, want.heading_residuals}},
+        {"size_scores", {got.size_scores, want.size_scores}},
+        {"size_residuals", {got.size_residuals, want.size_residuals}},
+        {"semantic_scores", {got.semantic_scores, want.semantic_scores}},
+    };
+    for (const auto& [name, pair] : fields) {
+      EXPECT_LT(RelativeDifference(pair.first, pair.second), 1e-4) << name << " use_color " << use_color;
+    }
+  }
+}
+
+TEST(VoteNetModel, LeanEngineRejectsWhatTheTorchForwardRejects) {
+  torch::manual_seed(6);
+  VoteNet model(TinyVoteNetOptions());
+  model->eval();
+  const LeanVoteNet lean = MakeLeanVoteNet(model);
+  torch::Tensor bad = RandomPoints(1, 512, 13);
+  bad[0][7][2] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(LeanForward(lean, bad, model->mean_sizes()), InputError);
+  EXPECT_THROW(LeanForward(lean, RandomPoints(1, 100, 14), model->mean_sizes()), InputError);
+  EXPECT_THROW(LeanForward(lean, torch::zeros({1, 512, 6}), model->mean_sizes()), InputError);
+  // A model file whose tensors do not fit its options is named.
+  std::map<std::string, NamedTensor> tensors;
+  try {
+    LeanVoteNet missing(TinyVoteNetOptions(), tensors);
+    FAIL() << "no tensors accepted";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("sa1.mlp.layers.0.weight"));
+  }
 }
 
 TEST(VoteNetModel, ReferencePresetRunsOnATinyInput) {
