@@ -7,7 +7,7 @@ service:
   detector_section: detector               # the product options: threshold, window margin, 3D NMS at IoU 0.05
   matcher: models/matcher-smnet.pt         # or h-l2
   tour_workers: 1                          # tours processed at once, each of another environment
-  detector_threads: 0                      # LibTorch threads per detection (0: every core)
+  detector_threads: 0                      # detector threads (LibTorch and the lean engine; 0: every core)
   queue_capacity: 16                       # committed tours waiting or in progress before commits are refused
   health_period_s: 2.0
   status_period_s: 0.25                    # least time between two progress statuses of a tour

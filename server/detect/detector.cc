@@ -7,6 +7,7 @@
 #include <random>
 #include <sstream>
 
+#include <tbb/task_arena.h>
 #include <torch/torch.h>
 
 #include "common/error.h"
@@ -193,6 +194,8 @@ struct Detector::Impl {
   torch::Device device{torch::kCPU};
   // The lean engine's folded weights when options.engine is "lean".
   std::unique_ptr<LeanVoteNet> lean;
+  // The lean engine's threads when options.threads is set (otherwise TBB's default arena, every core).
+  std::unique_ptr<tbb::task_arena> arena;
   // Per model class: whether its objects stand on the floor (options.floor_classes).
   std::vector<bool> on_floor;
 
@@ -239,7 +242,12 @@ struct Detector::Impl {
     for (size_t i = 0; i < crops.size(); ++i) {
       std::copy(crops[i].points.begin(), crops[i].points.end(), input[static_cast<int64_t>(i)].data_ptr<float>());
     }
-    if (lean) return LeanForward(*lean, input, model.net->mean_sizes());
+    if (lean) {
+      if (!arena) return LeanForward(*lean, input, model.net->mean_sizes());
+      VoteNetOutput out;
+      arena->execute([&] { out = LeanForward(*lean, input, model.net->mean_sizes()); });
+      return out;
+    }
     VoteNet net = model.net;  // a holder sharing the weights: forward is not const
     return net->forward(input.to(device));
   }
@@ -284,6 +292,7 @@ Detector::Detector(const std::string& model_path, const DetectorOptions& options
   if (options.num_proposals > 0) impl_->model = WithNumProposals(impl_->model, options.num_proposals);
   impl_->ResolveFloorClasses();
   if (options.engine == "lean") impl_->lean = std::make_unique<LeanVoteNet>(MakeLeanVoteNet(impl_->model.net));
+  if (options.threads > 0) impl_->arena = std::make_unique<tbb::task_arena>(options.threads);
 }
 
 Detector::Detector(const DetectorModel& model, const DetectorOptions& options) : impl_(std::make_unique<Impl>()) {
@@ -298,6 +307,7 @@ Detector::Detector(const DetectorModel& model, const DetectorOptions& options) :
     if (!impl_->device.is_cpu()) throw OptionsError("DetectorOptions.engine lean runs on the CPU only, the model is on " + impl_->device.str());
     impl_->lean = std::make_unique<LeanVoteNet>(MakeLeanVoteNet(impl_->model.net));
   }
+  if (options.threads > 0) impl_->arena = std::make_unique<tbb::task_arena>(options.threads);
 }
 
 Detector::~Detector() = default;

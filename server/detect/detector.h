@@ -70,7 +70,8 @@ struct DetectorOptions {
   // (lean_votenet.h: batch norm folded, fused AVX2 kernels, CPU only; same outputs within float rounding,
   // about 3x the windows per second on 2 cores, measured by detector_bench).
   std::string engine = "torch";
-  // LibTorch device ("cpu", "cuda", "cuda:0") and the intra-op threads on CPU (0: LibTorch's default).
+  // LibTorch device ("cpu", "cuda", "cuda:0") and the threads on CPU: LibTorch's intra-op threads and the
+  // lean engine's (a TBB arena of that many, so that it shares the cores by configuration); 0: every core.
   std::string device = "cpu";
   int threads = 0;
   // Seed of the per-window point sampling, so that a cloud's detections are repeatable.

@@ -224,6 +224,38 @@ TEST(Detector, SlidingWindowsGiveSortedSuppressedRepeatableDetections) {
   EXPECT_EQ(detector.descriptor_dim(), 64);
 }
 
+TEST(Detector, LeanEngineOnOneThreadGivesTheTorchEnginesDetections) {
+  const LabeledScene scene = MakeBoxScene(4, 20000, 7);
+  DetectorOptions options = TinyDetectorOptions();
+  options.engine = "torch";
+  const std::vector<Detection> want = Detector(TinyModel(4), options).Detect(scene.cloud);
+  options.engine = "lean";
+  options.threads = 1;
+  const std::vector<Detection> got = Detector(TinyModel(4), options).Detect(scene.cloud);
+  ASSERT_FALSE(want.empty());
+  ASSERT_EQ(got.size(), want.size());
+  // An untrained model's scores nearly tie, so detections are paired by place, not by rank.
+  for (const Detection& w : want) {
+    const Detection* match = nullptr;
+    for (const Detection& g : got) {
+      if (g.label == w.label && (g.box.center - w.box.center).norm() < 1e-3) match = &g;
+    }
+    ASSERT_NE(match, nullptr) << "no lean detection at " << w.box.center.transpose();
+    EXPECT_NEAR(match->score, w.score, 1e-4);
+  }
+  // The engine is named when it is unknown or cannot run where the options say.
+  options.engine = "fast";
+  EXPECT_THROW(options.Check(), OptionsError);
+  options.engine = "lean";
+  options.device = "cuda";
+  try {
+    options.Check();
+    FAIL() << "lean on cuda accepted";
+  } catch (const OptionsError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("engine"));
+  }
+}
+
 TEST(Detector, ThresholdEmptyCloudAndBadPoints) {
   const LabeledScene scene = MakeBoxScene(2, 5000, 8);
   DetectorOptions options = TinyDetectorOptions();

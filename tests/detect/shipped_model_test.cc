@@ -3,6 +3,8 @@
 // generator renders both tours, the detector runs its sliding windows with the product's options
 // (configs/detector.yaml), and the objects found with their class (3D IoU >= 0.25) stay above the floors
 // set from the measurement in models/detector-homes-2026.md.
+#include <cmath>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -55,6 +57,40 @@ TEST(ShippedDetector, FindsTheObjectsOfAGeneratedTestEpisode) {
   RecordProperty("precision", std::to_string(precision));
   EXPECT_GE(recall, SHIPPED_MIN_RECALL) << found << " of " << truth << " objects found";
   EXPECT_GE(precision, SHIPPED_MIN_PRECISION) << correct << " of " << detections << " detections correct";
+}
+
+// The product's engine (lean, configs/detector.yaml) against the LibTorch reference on both tours of the
+// same episode: the same detections, each box, score and descriptor equal within float rounding.
+TEST(ShippedDetector, LeanEngineGivesTheTorchEnginesDetections) {
+  SMNET_SKIP_WITHOUT_FURNITURE_CATALOGS();
+  const sim::AssetLibrary assets(smnet::testing::HomesCatalogOptions());
+  const sim::Episode episode =
+      sim::GenerateEpisode(smnet::testing::SmallHomesEpisodeOptions(), assets, sim::Split::kTest, 777, "test-shipped");
+  DetectorOptions options = LoadOptionsFile<DetectorOptions>("configs/detector.yaml", "detector");
+  EXPECT_EQ(options.engine, "lean");
+  const Detector lean(kModel, options);
+  options.engine = "torch";
+  const Detector reference(kModel, options);
+  int compared = 0;
+  for (const LabeledScene& scene : EpisodeScenes(episode)) {
+    const std::vector<Detection> want = reference.Detect(scene.cloud);
+    const std::vector<Detection> got = lean.Detect(scene.cloud);
+    ASSERT_EQ(got.size(), want.size());
+    for (const Detection& w : want) {
+      const Detection* match = nullptr;
+      for (const Detection& g : got) {
+        if (g.label == w.label && (g.box.center - w.box.center).norm() < 0.005) match = &g;
+      }
+      ASSERT_NE(match, nullptr) << "no lean detection at the reference's " << w.box.center.transpose();
+      EXPECT_LT((match->box.size - w.box.size).cwiseAbs().maxCoeff(), 0.005);
+      EXPECT_LT(std::abs(std::remainder(match->box.yaw - w.box.yaw, 2.0 * 3.14159265358979323846)), 0.01);
+      EXPECT_NEAR(match->score, w.score, 1e-3);
+      ASSERT_EQ(match->descriptor.size(), w.descriptor.size());
+      for (size_t c = 0; c < w.descriptor.size(); ++c) EXPECT_NEAR(match->descriptor[c], w.descriptor[c], 1e-3);
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 10);
 }
 
 }  // namespace
