@@ -16,7 +16,8 @@ extern "C" void openblas_set_num_threads(int threads) __attribute__((weak));
 namespace smnet::match {
 namespace {
 
-// range(0): objects per map; range(1): 0 for "sinkhorn" (one learned dustbin), 1 for "smnet".
+// range(0): objects per map; range(1): 0 for "sinkhorn" (one learned dustbin), 1 for "smnet"; range(2): 0 for
+// LibTorch's couplings (the reference), 1 for the lean ones LearnedMatcher runs. One core either way.
 void BM_MatchMaps(benchmark::State& state) {
   torch::set_num_threads(1);
   if (openblas_set_num_threads != nullptr) openblas_set_num_threads(1);
@@ -28,14 +29,19 @@ void BM_MatchMaps(benchmark::State& state) {
   const int64_t n = state.range(0);
   const torch::Tensor a = torch::randn({n, options.descriptor_dim});
   const torch::Tensor b = torch::randn({n, options.descriptor_dim});
+  const bool lean = state.range(2) == 1;
+  const LeanMatcherNet engine = MakeLeanMatcherNet(net);
   torch::NoGradGuard no_grad;
   for (auto _ : state) {
-    const std::vector<std::pair<int, int>> pairs = DecodeMutualBest(InferLogAssignment(net, a, b), 0.2);
+    const Eigen::MatrixXd log_p =
+        lean ? InferLogAssignment(engine, a.data_ptr<float>(), static_cast<int>(n), b.data_ptr<float>(), static_cast<int>(n))
+             : InferLogAssignment(net, a, b);
+    const std::vector<std::pair<int, int>> pairs = DecodeMutualBest(log_p, 0.2);
     benchmark::DoNotOptimize(pairs.data());
   }
-  state.SetLabel(options.kind);
+  state.SetLabel(options.kind + (lean ? " lean" : " torch"));
 }
-BENCHMARK(BM_MatchMaps)->Args({10, 1})->Args({40, 0})->Args({40, 1})->Args({100, 1})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MatchMaps)->ArgsProduct({{10, 40, 100}, {0, 1}, {0, 1}})->Unit(benchmark::kMillisecond);
 
 // The Sinkhorn iterations and decoding alone on n x n scores, the part this project wrote outside LibTorch.
 void BM_Sinkhorn(benchmark::State& state) {

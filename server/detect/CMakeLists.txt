@@ -7,10 +7,14 @@ smnet_add_library(smnet_detect_metrics
   LINKS smnet_common)
 target_link_libraries(smnet_detect_metrics PRIVATE nlohmann_json::nlohmann_json)
 
+# The fused dense-layer kernels of the lean inference engines (detector and matcher), torch-free.
+smnet_add_library(smnet_dense
+  SOURCES dense_kernels.cc
+  LINKS smnet_common)
+
 smnet_add_library(smnet_detect
   SOURCES
     cpu_allocator.cc
-    dense_kernels.cc
     detector.cc
     detector_model.cc
     detector_trainer.cc
@@ -22,7 +26,7 @@ smnet_add_library(smnet_detect
     votenet_loss.cc
     votenet_model.cc
     votenet_options.cc
-  LINKS smnet_common smnet_detect_metrics smnet_torch_io ${TORCH_LIBRARIES}
+  LINKS smnet_common smnet_dense smnet_detect_metrics smnet_torch_io ${TORCH_LIBRARIES}
   PRIVATE_LINKS TBB::tbb spdlog::spdlog)
 
 # Dataset episodes as labelled scenes, for the tools only (the library itself does not read episodes).

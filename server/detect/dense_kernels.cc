@@ -69,20 +69,22 @@ __attribute__((target("avx2,fma"))) inline void DenseBlockAvx2(const DenseLayer&
   }
 }
 
-// Six rows at a time (12 accumulators, 2 weight registers, 1 broadcast: 15 of the 16 AVX2 registers).
+// Six rows at a time (12 accumulators, 2 weight registers, 1 broadcast: 15 of the 16 AVX2 registers), the
+// last rows in one block of their count.
 __attribute__((target("avx2,fma"))) void DenseAvx2(const DenseLayer& layer, const float* in, int rows, float* out) {
   constexpr int kRows = 6;
-  int r = 0;
-  for (; r + kRows <= rows; r += kRows) {
+  for (int r = 0; r < rows; r += kRows) {
+    const float* x = in + static_cast<size_t>(r) * layer.in_width;
+    float* y = out + static_cast<size_t>(r) * layer.out_width;
     for (int j0 = 0; j0 < layer.out_width; j0 += 16) {
-      DenseBlockAvx2<kRows>(layer, in + static_cast<size_t>(r) * layer.in_width, j0,
-                            out + static_cast<size_t>(r) * layer.out_width);
-    }
-  }
-  for (; r < rows; ++r) {
-    for (int j0 = 0; j0 < layer.out_width; j0 += 16) {
-      DenseBlockAvx2<1>(layer, in + static_cast<size_t>(r) * layer.in_width, j0,
-                        out + static_cast<size_t>(r) * layer.out_width);
+      switch (std::min(kRows, rows - r)) {
+        case 6: DenseBlockAvx2<6>(layer, x, j0, y); break;
+        case 5: DenseBlockAvx2<5>(layer, x, j0, y); break;
+        case 4: DenseBlockAvx2<4>(layer, x, j0, y); break;
+        case 3: DenseBlockAvx2<3>(layer, x, j0, y); break;
+        case 2: DenseBlockAvx2<2>(layer, x, j0, y); break;
+        default: DenseBlockAvx2<1>(layer, x, j0, y); break;
+      }
     }
   }
 }
@@ -119,20 +121,28 @@ __attribute__((target("avx512f"))) inline void DenseBlockAvx512(const DenseLayer
   }
 }
 
-// Twelve rows at a time (24 accumulators, 2 weight registers, 1 broadcast of the 32 AVX-512 registers).
+// Twelve rows at a time (24 accumulators, 2 weight registers, 1 broadcast of the 32 AVX-512 registers), the
+// last rows in one block of their count.
 __attribute__((target("avx512f"))) void DenseAvx512(const DenseLayer& layer, const float* in, int rows, float* out) {
   constexpr int kRows = 12;
-  int r = 0;
-  for (; r + kRows <= rows; r += kRows) {
+  for (int r = 0; r < rows; r += kRows) {
+    const float* x = in + static_cast<size_t>(r) * layer.in_width;
+    float* y = out + static_cast<size_t>(r) * layer.out_width;
     for (int j0 = 0; j0 < layer.out_width; j0 += 32) {
-      DenseBlockAvx512<kRows>(layer, in + static_cast<size_t>(r) * layer.in_width, j0,
-                              out + static_cast<size_t>(r) * layer.out_width);
-    }
-  }
-  for (; r < rows; ++r) {
-    for (int j0 = 0; j0 < layer.out_width; j0 += 32) {
-      DenseBlockAvx512<1>(layer, in + static_cast<size_t>(r) * layer.in_width, j0,
-                          out + static_cast<size_t>(r) * layer.out_width);
+      switch (std::min(kRows, rows - r)) {
+        case 12: DenseBlockAvx512<12>(layer, x, j0, y); break;
+        case 11: DenseBlockAvx512<11>(layer, x, j0, y); break;
+        case 10: DenseBlockAvx512<10>(layer, x, j0, y); break;
+        case 9: DenseBlockAvx512<9>(layer, x, j0, y); break;
+        case 8: DenseBlockAvx512<8>(layer, x, j0, y); break;
+        case 7: DenseBlockAvx512<7>(layer, x, j0, y); break;
+        case 6: DenseBlockAvx512<6>(layer, x, j0, y); break;
+        case 5: DenseBlockAvx512<5>(layer, x, j0, y); break;
+        case 4: DenseBlockAvx512<4>(layer, x, j0, y); break;
+        case 3: DenseBlockAvx512<3>(layer, x, j0, y); break;
+        case 2: DenseBlockAvx512<2>(layer, x, j0, y); break;
+        default: DenseBlockAvx512<1>(layer, x, j0, y); break;
+      }
     }
   }
 }

@@ -7,6 +7,7 @@
 // following layer built with in_width = that padded width ignores them (zero weights).
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <vector>
 
@@ -21,6 +22,12 @@ enum class DenseKernel { kPortable, kAvx2, kAvx512 };
 
 // The kernels this CPU runs, slowest first; ApplyDense uses the last.
 const std::vector<DenseKernel>& SupportedDenseKernels();
+
+// A tensor of a model file, flattened row-major, with its shape: what lean engines build their layers from.
+struct NamedTensor {
+  std::vector<int64_t> shape;
+  std::vector<float> values;
+};
 
 // Eval-mode batch norm of one layer's outputs: y = gamma (x - mean) / sqrt(var + eps) + beta.
 struct BatchNormParams {

@@ -16,12 +16,6 @@
 
 namespace smnet::detect {
 
-// A tensor of the model file, flattened row-major, with its shape.
-struct NamedTensor {
-  std::vector<int64_t> shape;
-  std::vector<float> values;
-};
-
 // One crop's outputs; S seeds of F channels, P proposals, K votes grouped per proposal.
 struct LeanVoteNetOutput {
   std::vector<float> seed_xyz;                 // [S][3] metres

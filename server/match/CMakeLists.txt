@@ -6,13 +6,14 @@ smnet_add_library(smnet_match_core
     alignment.cc
     change_states.cc
     hungarian_matchers.cc
+    lean_matcher_net.cc
     matching.cc
     object_evidence.cc
     optimal_transport.cc
     reid_metrics.cc
     tour_geometry.cc
     tour_registration.cc
-  LINKS smnet_common smnet_detect_metrics
+  LINKS smnet_common smnet_dense smnet_detect_metrics
   PRIVATE_LINKS nlohmann_json::nlohmann_json)
 
 # The learned matchers in LibTorch (Sinkhorn, 3D-SMNet): optimal transport with dustbins and its loss.

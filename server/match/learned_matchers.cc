@@ -308,6 +308,8 @@ MatcherTrainingSummary TrainMatcher(const std::vector<MatchEpisode>& train, cons
 struct LearnedMatcher::Impl {
   explicit Impl(const LearnedMatcherOptions& options) : nets(options) {}
   Networks nets;
+  // The optimal-transport net's couplings on the lean kernels, built once its weights are loaded.
+  std::unique_ptr<LeanMatcherNet> lean;
 };
 
 LearnedMatcher::LearnedMatcher(const std::string& path) {
@@ -331,6 +333,7 @@ LearnedMatcher::LearnedMatcher(const std::string& path) {
     throw InputError(path + ": weights do not fit the matcher options: " + e.what_without_backtrace());
   }
   impl_->nets.module().eval();
+  if (impl_->nets.net) impl_->lean = std::make_unique<LeanMatcherNet>(MakeLeanMatcherNet(impl_->nets.net));
 }
 
 LearnedMatcher::~LearnedMatcher() = default;
@@ -368,8 +371,8 @@ MatchResult LearnedMatcher::MatchWithThreshold(const std::vector<Detection>& a, 
       if (assignment[i] >= 0) pairs.emplace_back(static_cast<int>(i), assignment[i]);
     }
   } else {
-    MatcherNet net = impl_->nets.net;
-    const Eigen::MatrixXd log_p = InferLogAssignment(net, da, db);
+    const Eigen::MatrixXd log_p =
+        InferLogAssignment(*impl_->lean, da.data_ptr<float>(), static_cast<int>(m), db.data_ptr<float>(), static_cast<int>(n));
     scores = log_p.topLeftCorner(m, n).array().exp().matrix();
     pairs = DecodeMutualBest(log_p, threshold);
   }

@@ -1,6 +1,8 @@
 #include "server/match/matcher_nets.h"
 
 #include <cmath>
+#include <map>
+#include <string>
 
 #include "common/error.h"
 #include "common/options.h"
@@ -163,6 +165,24 @@ Eigen::MatrixXd InferLogAssignment(MatcherNet& net, const torch::Tensor& descrip
                                                                                             s.size(0), s.size(1));
   return SinkhornLogAssignment(scores, ToVector(c.dustbin_a), ToVector(c.dustbin_b), c.corner.item<double>(),
                                net->options().sinkhorn_iterations);
+}
+
+LeanMatcherNet MakeLeanMatcherNet(const MatcherNet& net) {
+  torch::NoGradGuard no_grad;
+  std::map<std::string, detect::NamedTensor> tensors;
+  for (const auto& p : net->named_parameters()) {
+    const torch::Tensor cpu = p.value().detach().to(torch::kCPU, torch::kFloat).contiguous();
+    detect::NamedTensor& named = tensors[p.key()];
+    named.shape.assign(cpu.sizes().begin(), cpu.sizes().end());
+    named.values.assign(cpu.data_ptr<float>(), cpu.data_ptr<float>() + cpu.numel());
+  }
+  return LeanMatcherNet(net->options(), tensors);
+}
+
+Eigen::MatrixXd InferLogAssignment(const LeanMatcherNet& net, const float* descriptors_a, int m,
+                                   const float* descriptors_b, int n) {
+  const LeanMatcherNet::Couplings c = net.Score(descriptors_a, m, descriptors_b, n);
+  return SinkhornLogAssignment(c.scores, c.dustbin_a, c.dustbin_b, c.corner, net.options().sinkhorn_iterations);
 }
 
 }  // namespace smnet::match

@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <torch/torch.h>
 
+#include "server/match/lean_matcher_net.h"
 #include "server/match/matcher_net_options.h"
 
 namespace smnet::match {
@@ -69,5 +70,11 @@ TORCH_MODULE(MatcherNet);
 // precision. Call under torch::NoGradGuard.
 Eigen::MatrixXd InferLogAssignment(MatcherNet& net, const torch::Tensor& descriptors_a,
                                    const torch::Tensor& descriptors_b);
+
+// The lean couplings (lean_matcher_net.h) with `net`'s weights: what LearnedMatcher runs at inference.
+LeanMatcherNet MakeLeanMatcherNet(const MatcherNet& net);
+// InferLogAssignment on the lean couplings: descriptors [m][D] and [n][D] row-major, log P [m + 1, n + 1].
+Eigen::MatrixXd InferLogAssignment(const LeanMatcherNet& net, const float* descriptors_a, int m,
+                                   const float* descriptors_b, int n);
 
 }  // namespace smnet::match

@@ -142,6 +142,47 @@ TEST(InferLogAssignment, AgreesWithTheNetworksForwardPass) {
   }
 }
 
+TEST(LeanMatcherNet, GivesTheCouplingsAndAssignmentOfTheTorchNet) {
+  // Odd widths need the kernels' padding; an empty map needs none of the attention.
+  MatcherNetOptions odd;
+  odd.descriptor_dim = 70;
+  odd.projection_dim = 45;
+  odd.attention_mlp = {37, 9, 1};
+  odd.dustbin_mlp = {21, 1};
+  for (const MatcherNetOptions& base : {MatcherNetOptions(), odd}) {
+    for (const char* kind : {"sinkhorn", "smnet"}) {
+      MatcherNetOptions options = base;
+      options.kind = kind;
+      torch::manual_seed(10);
+      MatcherNet net(options);
+      net->eval();
+      const LeanMatcherNet lean = MakeLeanMatcherNet(net);
+      torch::NoGradGuard no_grad;
+      for (const auto& [m, n] : {std::pair<int, int>{40, 37}, {300, 5}, {0, 6}}) {
+        const torch::Tensor a = torch::randn({m, options.descriptor_dim}).contiguous();
+        const torch::Tensor b = torch::randn({n, options.descriptor_dim}).contiguous();
+        const MatcherNetImpl::Couplings want = net->Score(a, b);
+        const LeanMatcherNet::Couplings got = lean.Score(a.data_ptr<float>(), m, b.data_ptr<float>(), n);
+        const std::string what = std::string(kind) + " " + std::to_string(m) + " x " + std::to_string(n) +
+                                 " projection " + std::to_string(options.projection_dim);
+        ASSERT_EQ(got.scores.rows(), m);
+        ASSERT_EQ(got.scores.cols(), n);
+        if (m > 0 && n > 0) {
+          const double scale = std::max(1.0, want.scores.abs().max().item<double>());
+          EXPECT_LT((got.scores - ToEigen(want.scores)).cwiseAbs().maxCoeff() / scale, 1e-5) << what;
+        }
+        for (int i = 0; i < m; ++i) EXPECT_NEAR(got.dustbin_a(i), want.dustbin_a[i].item<double>(), 1e-4) << what;
+        for (int j = 0; j < n; ++j) EXPECT_NEAR(got.dustbin_b(j), want.dustbin_b[j].item<double>(), 1e-4) << what;
+        EXPECT_NEAR(got.corner, want.corner.item<double>(), 1e-7) << what;
+        const Eigen::MatrixXd fast = InferLogAssignment(lean, a.data_ptr<float>(), m, b.data_ptr<float>(), n);
+        const Eigen::MatrixXd reference = InferLogAssignment(net, a, b);
+        EXPECT_LT((fast.array().exp() - reference.array().exp()).abs().maxCoeff(), 1e-5) << what;
+        EXPECT_EQ(DecodeMutualBest(fast, 0.2), DecodeMutualBest(reference, 0.2)) << what;
+      }
+    }
+  }
+}
+
 // Toy episodes: B holds noisy copies of some of A's descriptors, shuffled, plus new objects.
 struct ToyEpisode {
   torch::Tensor a, b;
