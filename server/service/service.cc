@@ -1,11 +1,13 @@
 #include "server/service/service.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <set>
@@ -41,6 +43,9 @@ struct Tour {
   float progress = 0.0f;
   std::string reason;
   std::map<uint32_t, ChunkRecord> chunks;
+  // The points of chunks[i] as intake decoded them, kept (within held_decoded_points) until the tour is
+  // processed so that detection does not decode them again; a chunk missing here is decoded from disk.
+  std::map<uint32_t, std::shared_ptr<const PointCloud>> decoded;
   // Chunks dropped for a CRC mismatch and not received intact since.
   std::set<uint32_t> dropped;
   // A commit received but not accepted yet: it waits for missing chunks until `deadline`.
@@ -111,6 +116,9 @@ struct Service::Impl {
   std::vector<std::string> class_names;
   std::vector<std::string> model_versions;
   uint64_t started_ns = proto::NowNs();
+
+  // Points held in Tour::decoded over all tours; each held chunk gives its count back when it is released.
+  std::shared_ptr<std::atomic<int64_t>> held_points = std::make_shared<std::atomic<int64_t>>(0);
 
   mutable std::mutex mutex;
   mutable std::condition_variable work_changed;
@@ -365,6 +373,7 @@ struct Service::Impl {
     tour.last_heard = Clock::now();
     Uncount(env, tour);
     tour.chunks.clear();
+    tour.decoded.clear();
     tour.pending_commit.reset();
     Announce(env, name, tour, pending, false);
   }
@@ -665,6 +674,7 @@ struct Service::Impl {
     tour.progress = 1.0f;
     tour.reason.clear();
     tour.chunks.clear();
+    tour.decoded.clear();
   }
 
   // The next tour a worker may take: the head of the queue of an environment no worker is busy with, the
@@ -699,13 +709,33 @@ struct Service::Impl {
     }
   }
 
-  PointCloud LoadCloud(const EnvId& env, const TourId& tour, uint32_t chunk_count) const {
+  // Keeps a chunk's decoded points for its tour's detection, or returns null when held_decoded_points would
+  // be passed.
+  std::shared_ptr<const PointCloud> Hold(PointCloud&& points) const {
+    const int64_t count = static_cast<int64_t>(points.size());
+    if (held_points->fetch_add(count) + count > options.held_decoded_points) {
+      held_points->fetch_sub(count);
+      return nullptr;
+    }
+    std::shared_ptr<std::atomic<int64_t>> counter = held_points;
+    return std::shared_ptr<const PointCloud>(new PointCloud(std::move(points)), [counter, count](const PointCloud* p) {
+      counter->fetch_sub(count);
+      delete p;
+    });
+  }
+
+  // A tour's cloud: its chunks in order, each from `held` when there, else read from disk and decoded.
+  PointCloud LoadCloud(const EnvId& env, const TourId& tour, uint32_t chunk_count,
+                       const std::map<uint32_t, std::shared_ptr<const PointCloud>>& held = {}) const {
     PointCloud cloud;
     for (uint32_t index = 0; index < chunk_count; ++index) {
+      if (const auto it = held.find(index); it != held.end()) {
+        cloud.Append(*it->second);
+        continue;
+      }
       const std::vector<uint8_t> payload = store.ReadChunk(env, tour, index);
-      const PointCloud part = DecodePointCloud(payload.data(), payload.size(), options.decode,
-                                               env.str() + "/" + tour.str() + " chunk " + std::to_string(index));
-      cloud.Append(part);
+      cloud.Append(DecodePointCloud(payload.data(), payload.size(), options.decode,
+                                    env.str() + "/" + tour.str() + " chunk " + std::to_string(index)));
     }
     return cloud;
   }
@@ -729,12 +759,14 @@ struct Service::Impl {
     try {
       bool has_detections;
       uint32_t chunk_count, checksum;
+      std::map<uint32_t, std::shared_ptr<const PointCloud>> held;
       {
         std::lock_guard<std::mutex> guard(mutex);
-        const Tour& tour = environments[env_name].tours[name];
+        Tour& tour = environments[env_name].tours[name];
         has_detections = tour.has_detections;
         chunk_count = tour.commit->commit.chunk_count;
         checksum = tour.commit->commit.checksum;
+        held.swap(tour.decoded);  // released once the cloud is built
       }
       ObjectMap detections;
       std::optional<PointCloud> cloud;
@@ -742,7 +774,8 @@ struct Service::Impl {
         detections = store.ReadDetections(env_id, tour_id);
       } else {
         SetState(env_name, name, TourState::kDetecting, 0.0f, false);
-        cloud = LoadCloud(env_id, tour_id, chunk_count);
+        cloud = LoadCloud(env_id, tour_id, chunk_count, held);
+        held.clear();
         const auto start = Clock::now();
         const std::vector<detect::Detection> found = worker_stages.Detect(*cloud, [&](double fraction) {
           {
@@ -781,9 +814,10 @@ struct Service::Impl {
       if (previous) {
         const match::TourGeometryOptions& geometry = options.change_step.geometry;
         geometry_a.emplace(LoadCloud(env_id, previous->tour, previous_chunks), geometry);
-        geometry_b.emplace(cloud ? std::move(*cloud) : LoadCloud(env_id, tour_id, chunk_count), geometry);
+        geometry_b.emplace(cloud ? std::move(*cloud) : LoadCloud(env_id, tour_id, chunk_count, held), geometry);
       }
       cloud.reset();
+      held.clear();
       const match::Reidentifier reidentify = [&](const std::vector<detect::Detection>& a,
                                                  const std::vector<detect::Detection>& b) {
         return worker_stages.Match(a, b);
@@ -932,6 +966,11 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
       } else {
         env.stored_bytes += added;
         tour.chunks[chunk.index] = {chunk.crc32, chunk.payload.size(), points.size()};
+        if (std::shared_ptr<const PointCloud> kept = s.Hold(std::move(points))) {
+          tour.decoded[chunk.index] = std::move(kept);
+        } else {
+          tour.decoded.erase(chunk.index);
+        }
         tour.dropped.erase(chunk.index);
         tour.reason.clear();
         bool complete = tour.pending_commit.has_value();

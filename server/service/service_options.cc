@@ -47,6 +47,7 @@ void ServiceOptions::Check() const {
   CheckOptionRange("ServiceOptions", "tour_workers", tour_workers, 1, 64);
   CheckOptionRange("ServiceOptions", "detector_threads", detector_threads, 0, 1024);
   CheckOptionRange("ServiceOptions", "queue_capacity", queue_capacity, 1, 1 << 16);
+  CheckOptionRange<int64_t>("ServiceOptions", "held_decoded_points", held_decoded_points, 0, int64_t{1} << 32);
   CheckOptionPositive("ServiceOptions", "health_period_s", health_period_s);
   CheckOptionRange("ServiceOptions", "status_period_s", status_period_s, 0.0, 60.0);
   limits.Check();
@@ -64,6 +65,7 @@ void ReadOptions(const OptionsNode& node, ServiceOptions* options) {
   node.Get("tour_workers", &options->tour_workers);
   node.Get("detector_threads", &options->detector_threads);
   node.Get("queue_capacity", &options->queue_capacity);
+  node.Get("held_decoded_points", &options->held_decoded_points);
   node.Get("health_period_s", &options->health_period_s);
   node.Get("status_period_s", &options->status_period_s);
   if (node.Has("limits")) LoadOptions(node.Child("limits"), &options->limits);

@@ -62,8 +62,12 @@ struct ServiceOptions {
   std::string matcher = "models/matcher-smnet.pt";
   // Tours processed at once (each of another environment), each with its own detector.
   int tour_workers = 1;
-  // LibTorch intra-op threads that run a tour's detection windows in parallel (0: every core).
+  // Threads that run a tour's detection windows in parallel, LibTorch's and the lean engine's (0: every core).
   int detector_threads = 0;
+  // Points of received chunks kept decoded in memory until their tour is processed, over all tours, so that
+  // detection does not decode them again (15 bytes a point: 4M points hold 57 MiB; 0 keeps none). Chunks
+  // beyond it, and every chunk after a restart, are decoded again from disk.
+  int64_t held_decoded_points = 4'000'000;
   // Committed tours waiting or in progress, over all environments, beyond which a commit is refused as busy.
   int queue_capacity = 16;
   // Period of the health sample, seconds.

@@ -82,6 +82,7 @@ class BlobStages : public TourStages {
  public:
   std::vector<detect::Detection> Detect(const PointCloud& cloud, const std::function<void(double)>& progress) override {
     ++calls;
+    last_cloud = cloud;
     if (rendezvous != nullptr) rendezvous->Meet();
     for (int step = 0; step < detect_steps; ++step) {
       if (progress) progress(static_cast<double>(step) / detect_steps);
@@ -122,6 +123,7 @@ class BlobStages : public TourStages {
   }
 
   std::atomic<int> calls{0};
+  PointCloud last_cloud;  // what the latest Detect call got
   int detect_steps = 1;
   int step_ms = 0;
   Rendezvous* rendezvous = nullptr;  // shared by the stages of every worker
@@ -243,6 +245,29 @@ std::map<uint64_t, proto::ObjectChange> ByUid(const proto::ChangeReport& report)
   std::map<uint64_t, proto::ObjectChange> changes;
   for (const proto::ObjectChange& c : report.objects) changes[c.uid] = c;
   return changes;
+}
+
+// Detection gets the same cloud whether intake kept every chunk decoded, some of them (the rest decoded
+// again from disk) or none.
+TEST_F(ServiceTest, DetectionGetsTheSameCloudFromHeldAndStoredChunks) {
+  const proto::EncodedTour tour = Encode("lab", "a", RoomCloud(CentresA(), Yaw3d(), 1));
+  ASSERT_GT(tour.chunks.size(), 3u);
+  std::vector<PointCloud> clouds;
+  for (const int64_t held : {int64_t{4'000'000}, int64_t{700}, int64_t{0}}) {
+    options_.data_dir = (dir_ / std::to_string(held)).string();
+    options_.held_decoded_points = held;
+    auto service = Start();
+    Upload(*service, tour);
+    ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+    ASSERT_EQ(outbox_.Latest("lab", "a").state, proto::TourState::kDone) << held;
+    clouds.push_back(last_stages_->last_cloud);
+  }
+  for (size_t i = 1; i < clouds.size(); ++i) {
+    ASSERT_EQ(clouds[i].size(), clouds[0].size());
+    EXPECT_EQ(clouds[i].positions, clouds[0].positions);
+    EXPECT_EQ(clouds[i].colors, clouds[0].colors);
+  }
+  EXPECT_GT(clouds[0].size(), 1000u);
 }
 
 TEST_F(ServiceTest, TwoToursGiveTheChangesIdentitiesAndAnswers) {
