@@ -107,7 +107,7 @@ detector:
   max_rest_gap: 0.3             # metres
   descriptor: seeds         # seeds (paper 4.1), proposal (appendix) or none
   # The lean CPU engine (server/detect/lean_votenet.h): the same detections as LibTorch's forward
-  # (ShippedDetector.LeanEngineGivesTheTorchEnginesDetections) at 4.5x its windows per second on 2 cores
+  # (ShippedDetector.LeanEngineGivesTheTorchEnginesDetections) at 4.1x its windows per second on 2 cores
   # (detector_bench BM_WindowForward); torch is the reference and the only engine for a GPU.
   engine: lean
   device: cpu

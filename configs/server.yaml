@@ -20,7 +20,7 @@ service:
     max_tours_per_environment: 100000      # of one environment, fail naming the limit
     commit_timeout_s: 60                   # a commit whose chunks have not all arrived then fails
     upload_idle_s: 300                     # a receiving tour's upload silent this long gives its name up
-    max_detection_s: 60                    # a tour still detecting after this fails (a 2M-point tour: 12-14 s)
+    max_detection_s: 60                    # a tour still detecting after this fails (a 2M-point tour: 3.6 s)
     abandoned_upload_s: 3600               # a never-committed tour silent this long is deleted, and its empty environment
     max_stored_bytes: 0                    # budget of all environments' files, bytes (0: none)
     max_environment_bytes: 0               # budget of one environment's files, bytes (0: none)

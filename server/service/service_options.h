@@ -24,7 +24,7 @@ struct UploadLimits {
   int max_environments = 1024;
   int max_tours_per_environment = 100'000;
   // Most time one tour may spend in detection, seconds: a tour still detecting then fails with a reason,
-  // so that no content occupies a worker for longer (a 2M-point tour takes 12-14 s on 2 cores).
+  // so that no content occupies a worker for longer (a 2M-point tour takes 3.6 s on 2 cores with the lean engine, 10 s with LibTorch).
   double max_detection_s = 60.0;
   // A commit whose chunks have not all arrived after this fails, seconds.
   double commit_timeout_s = 60.0;
