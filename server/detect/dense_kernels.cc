@@ -69,6 +69,16 @@ __attribute__((target("avx2,fma"))) inline void DenseBlockAvx2(const DenseLayer&
   }
 }
 
+// DenseBlockAvx2<rows> for 1 <= rows <= R: a block's last rows run in one block of their count.
+template <int R>
+__attribute__((target("avx2,fma"))) inline void DenseRowsAvx2(int rows, const DenseLayer& layer, const float* x, int j0,
+                                                              float* y) {
+  if constexpr (R > 1) {
+    if (rows < R) return DenseRowsAvx2<R - 1>(rows, layer, x, j0, y);
+  }
+  DenseBlockAvx2<R>(layer, x, j0, y);
+}
+
 // Six rows at a time (12 accumulators, 2 weight registers, 1 broadcast: 15 of the 16 AVX2 registers), the
 // last rows in one block of their count.
 __attribute__((target("avx2,fma"))) void DenseAvx2(const DenseLayer& layer, const float* in, int rows, float* out) {
@@ -77,14 +87,7 @@ __attribute__((target("avx2,fma"))) void DenseAvx2(const DenseLayer& layer, cons
     const float* x = in + static_cast<size_t>(r) * layer.in_width;
     float* y = out + static_cast<size_t>(r) * layer.out_width;
     for (int j0 = 0; j0 < layer.out_width; j0 += 16) {
-      switch (std::min(kRows, rows - r)) {
-        case 6: DenseBlockAvx2<6>(layer, x, j0, y); break;
-        case 5: DenseBlockAvx2<5>(layer, x, j0, y); break;
-        case 4: DenseBlockAvx2<4>(layer, x, j0, y); break;
-        case 3: DenseBlockAvx2<3>(layer, x, j0, y); break;
-        case 2: DenseBlockAvx2<2>(layer, x, j0, y); break;
-        default: DenseBlockAvx2<1>(layer, x, j0, y); break;
-      }
+      DenseRowsAvx2<kRows>(std::min(kRows, rows - r), layer, x, j0, y);
     }
   }
 }
@@ -121,6 +124,16 @@ __attribute__((target("avx512f"))) inline void DenseBlockAvx512(const DenseLayer
   }
 }
 
+// DenseBlockAvx512<rows> for 1 <= rows <= R.
+template <int R>
+__attribute__((target("avx512f"))) inline void DenseRowsAvx512(int rows, const DenseLayer& layer, const float* x,
+                                                               int j0, float* y) {
+  if constexpr (R > 1) {
+    if (rows < R) return DenseRowsAvx512<R - 1>(rows, layer, x, j0, y);
+  }
+  DenseBlockAvx512<R>(layer, x, j0, y);
+}
+
 // Twelve rows at a time (24 accumulators, 2 weight registers, 1 broadcast of the 32 AVX-512 registers), the
 // last rows in one block of their count.
 __attribute__((target("avx512f"))) void DenseAvx512(const DenseLayer& layer, const float* in, int rows, float* out) {
@@ -129,20 +142,7 @@ __attribute__((target("avx512f"))) void DenseAvx512(const DenseLayer& layer, con
     const float* x = in + static_cast<size_t>(r) * layer.in_width;
     float* y = out + static_cast<size_t>(r) * layer.out_width;
     for (int j0 = 0; j0 < layer.out_width; j0 += 32) {
-      switch (std::min(kRows, rows - r)) {
-        case 12: DenseBlockAvx512<12>(layer, x, j0, y); break;
-        case 11: DenseBlockAvx512<11>(layer, x, j0, y); break;
-        case 10: DenseBlockAvx512<10>(layer, x, j0, y); break;
-        case 9: DenseBlockAvx512<9>(layer, x, j0, y); break;
-        case 8: DenseBlockAvx512<8>(layer, x, j0, y); break;
-        case 7: DenseBlockAvx512<7>(layer, x, j0, y); break;
-        case 6: DenseBlockAvx512<6>(layer, x, j0, y); break;
-        case 5: DenseBlockAvx512<5>(layer, x, j0, y); break;
-        case 4: DenseBlockAvx512<4>(layer, x, j0, y); break;
-        case 3: DenseBlockAvx512<3>(layer, x, j0, y); break;
-        case 2: DenseBlockAvx512<2>(layer, x, j0, y); break;
-        default: DenseBlockAvx512<1>(layer, x, j0, y); break;
-      }
+      DenseRowsAvx512<kRows>(std::min(kRows, rows - r), layer, x, j0, y);
     }
   }
 }
@@ -162,7 +162,9 @@ const std::vector<DenseKernel>& SupportedDenseKernels() {
   return kernels;
 }
 
-int PaddedWidth(int channels) { return (channels + kDenseLanes - 1) / kDenseLanes * kDenseLanes; }
+int PaddedWidth(int channels) {
+  return (channels + kDenseLanes - 1) / kDenseLanes * kDenseLanes;
+}
 
 DenseLayer MakeDenseLayer(const float* weight, int out_channels, int in_channels, int in_width, const float* bias,
                           const BatchNormParams* batch_norm, bool relu) {
@@ -198,13 +200,20 @@ void ApplyDense(const DenseLayer& layer, const float* in, int rows, float* out) 
 void ApplyDense(const DenseLayer& layer, const float* in, int rows, float* out, DenseKernel kernel) {
   switch (kernel) {
 #ifdef SMNET_DENSE_X86
-    case DenseKernel::kAvx2: DenseAvx2(layer, in, rows, out); return;
-    case DenseKernel::kAvx512: DenseAvx512(layer, in, rows, out); return;
+    case DenseKernel::kAvx2:
+      DenseAvx2(layer, in, rows, out);
+      return;
+    case DenseKernel::kAvx512:
+      DenseAvx512(layer, in, rows, out);
+      return;
 #else
     case DenseKernel::kAvx2:
-    case DenseKernel::kAvx512: break;
+    case DenseKernel::kAvx512:
+      break;
 #endif
-    case DenseKernel::kPortable: DensePortable(layer, in, rows, out); return;
+    case DenseKernel::kPortable:
+      DensePortable(layer, in, rows, out);
+      return;
   }
   throw Error("ApplyDense: this CPU or build has no such kernel");
 }

@@ -7,6 +7,7 @@
 #include <random>
 #include <sstream>
 
+#include <spdlog/spdlog.h>
 #include <tbb/task_arena.h>
 #include <torch/torch.h>
 
@@ -14,6 +15,7 @@
 #include "common/options.h"
 #include "common/random.h"
 #include "server/detect/cpu_allocator.h"
+#include "server/detect/dense_kernels.h"
 #include "server/detect/detector_model.h"
 #include "server/detect/training_crops.h"
 #include "server/detect/votenet_decode.h"
@@ -106,6 +108,14 @@ void CheckCloud(const PointCloud& cloud) {
   cloud.CheckConsistent();
   for (size_t i = 0; i < cloud.size(); ++i) {
     if (!cloud.positions[i].allFinite()) throw InputError("detector input: point " + std::to_string(i) + " is not finite");
+  }
+}
+
+// The lean engine on a CPU without AVX2 runs its portable kernel, several times slower than LibTorch.
+void WarnWithoutFastKernels(const DetectorOptions& options) {
+  if (options.engine == "lean" && SupportedDenseKernels().back() == DenseKernel::kPortable) {
+    spdlog::warn("detector: this CPU has no AVX2 + FMA, so the lean engine runs its portable kernel; "
+                 "engine: torch is faster here");
   }
 }
 
@@ -293,6 +303,7 @@ Detector::Detector(const std::string& model_path, const DetectorOptions& options
   impl_->ResolveFloorClasses();
   if (options.engine == "lean") impl_->lean = std::make_unique<LeanVoteNet>(MakeLeanVoteNet(impl_->model.net));
   if (options.threads > 0) impl_->arena = std::make_unique<tbb::task_arena>(options.threads);
+  WarnWithoutFastKernels(options);
 }
 
 Detector::Detector(const DetectorModel& model, const DetectorOptions& options) : impl_(std::make_unique<Impl>()) {
@@ -304,10 +315,13 @@ Detector::Detector(const DetectorModel& model, const DetectorOptions& options) :
   impl_->device = model.net->parameters().front().device();
   impl_->ResolveFloorClasses();
   if (options.engine == "lean") {
-    if (!impl_->device.is_cpu()) throw OptionsError("DetectorOptions.engine lean runs on the CPU only, the model is on " + impl_->device.str());
+    if (!impl_->device.is_cpu()) {
+      throw OptionsError("DetectorOptions.engine lean runs on the CPU only, the model is on " + impl_->device.str());
+    }
     impl_->lean = std::make_unique<LeanVoteNet>(MakeLeanVoteNet(impl_->model.net));
   }
   if (options.threads > 0) impl_->arena = std::make_unique<tbb::task_arena>(options.threads);
+  WarnWithoutFastKernels(options);
 }
 
 Detector::~Detector() = default;

@@ -21,7 +21,8 @@ const NamedTensor& Get(const std::map<std::string, NamedTensor>& tensors, const 
   return it->second;
 }
 
-BatchNormParams ReadBatchNorm(const std::map<std::string, NamedTensor>& tensors, const std::string& prefix, int channels) {
+BatchNormParams ReadBatchNorm(const std::map<std::string, NamedTensor>& tensors, const std::string& prefix,
+                              int channels) {
   const size_t n = static_cast<size_t>(channels);
   BatchNormParams bn;
   bn.gamma = Get(tensors, prefix + ".weight", n).values;
@@ -53,7 +54,8 @@ DenseLayer ReadConv1d(const std::map<std::string, NamedTensor>& tensors, const s
                       int in_channels, int in_width, const std::string& norm) {
   const NamedTensor& w = Get(tensors, prefix + ".weight", static_cast<size_t>(out_channels) * in_channels);
   const NamedTensor& b = Get(tensors, prefix + ".bias", static_cast<size_t>(out_channels));
-  if (norm.empty()) return MakeDenseLayer(w.values.data(), out_channels, in_channels, in_width, b.values.data(), nullptr, false);
+  if (norm.empty())
+    return MakeDenseLayer(w.values.data(), out_channels, in_channels, in_width, b.values.data(), nullptr, false);
   const BatchNormParams bn = ReadBatchNorm(tensors, norm, out_channels);
   return MakeDenseLayer(w.values.data(), out_channels, in_channels, in_width, b.values.data(), &bn, true);
 }
@@ -68,16 +70,18 @@ LeanVoteNet::LeanVoteNet(const VoteNetOptions& options, const std::map<std::stri
   for (const SetAbstractionOptions& o : options_.sa) passed.push_back(o.mlp.back());
   for (int width : passed) {
     if (width % kDenseLanes != 0) {
-      throw InputError("lean detector: feature widths of the set abstractions and feature propagations must be "
-                       "multiples of " + std::to_string(kDenseLanes) + ", got " + std::to_string(width) +
-                       " (use engine: torch)");
+      throw InputError(
+          "lean detector: feature widths of the set abstractions and feature propagations must be "
+          "multiples of " +
+          std::to_string(kDenseLanes) + ", got " + std::to_string(width) + " (use engine: torch)");
     }
   }
   int channels = options_.use_color ? 4 : 1;
   std::vector<int> sa_channels;
   for (size_t i = 0; i < options_.sa.size(); ++i) {
     const SetAbstractionOptions& o = options_.sa[i];
-    sa_.push_back({o, ReadSharedMlp(tensors, "sa" + std::to_string(i + 1) + ".mlp", 3 + channels, 3 + channels, o.mlp)});
+    sa_.push_back(
+        {o, ReadSharedMlp(tensors, "sa" + std::to_string(i + 1) + ".mlp", 3 + channels, 3 + channels, o.mlp)});
     channels = o.mlp.back();
     sa_channels.push_back(channels);
   }
@@ -96,7 +100,8 @@ LeanVoteNet::LeanVoteNet(const VoteNetOptions& options, const std::map<std::stri
   aggregation_.options.normalize_xyz = true;
   aggregation_.mlp = ReadSharedMlp(tensors, "proposal.aggregation.mlp", 3 + f, 3 + f, options_.proposal_mlp);
   const int width = options_.proposal_mlp.back();
-  proposal_.push_back(ReadConv1d(tensors, "proposal.conv1", width, width, aggregation_.mlp.back().out_width, "proposal.bn1"));
+  proposal_.push_back(
+      ReadConv1d(tensors, "proposal.conv1", width, width, aggregation_.mlp.back().out_width, "proposal.bn1"));
   proposal_.push_back(ReadConv1d(tensors, "proposal.conv2", width, width, proposal_.back().out_width, "proposal.bn2"));
   proposal_.push_back(ReadConv1d(tensors, "proposal.conv3", NumHeadOutputs(), width, proposal_.back().out_width, ""));
 }
@@ -173,16 +178,16 @@ LeanVoteNetOutput LeanVoteNet::Forward(const float* points, int n) const {
   const SetAbstractionResult l4 =
       RunSetAbstraction(sa_[3], l3.xyz.data(), options_.sa[2].num_centroids, l3.features.data(), w3);
   const int s = options_.NumSeeds(), f = options_.SeedFeatureDim();
-  const std::vector<float> f3 =
-      RunFeaturePropagation(fp1_, l3.xyz.data(), options_.sa[2].num_centroids, l4.xyz.data(),
-                            options_.sa[3].num_centroids, l3.features.data(), w3, l4.features.data(),
-                            sa_[3].mlp.back().out_width);
+  const std::vector<float> f3 = RunFeaturePropagation(fp1_, l3.xyz.data(), options_.sa[2].num_centroids, l4.xyz.data(),
+                                                      options_.sa[3].num_centroids, l3.features.data(), w3,
+                                                      l4.features.data(), sa_[3].mlp.back().out_width);
   LeanVoteNetOutput out;
   out.seed_xyz = l2.xyz;
   out.seed_features = RunFeaturePropagation(fp2_, l2.xyz.data(), s, l3.xyz.data(), options_.sa[2].num_centroids,
                                             l2.features.data(), w2, f3.data(), fp1_.back().out_width);
   out.seed_indices.resize(static_cast<size_t>(s));
-  for (int i = 0; i < s; ++i) out.seed_indices[static_cast<size_t>(i)] = l1.indices[static_cast<size_t>(l2.indices[static_cast<size_t>(i)])];
+  for (int i = 0; i < s; ++i)
+    out.seed_indices[static_cast<size_t>(i)] = l1.indices[static_cast<size_t>(l2.indices[static_cast<size_t>(i)])];
 
   // Votes: an offset and a feature residual per seed; features L2-normalised with a 1e-6 floor.
   const std::vector<float> residual = ApplyMlp(voting_, out.seed_features.data(), s);
@@ -191,7 +196,8 @@ LeanVoteNetOutput LeanVoteNet::Forward(const float* points, int n) const {
   out.vote_features.resize(static_cast<size_t>(s) * f);
   for (int i = 0; i < s; ++i) {
     const float* r = residual.data() + static_cast<size_t>(i) * rw;
-    for (int a = 0; a < 3; ++a) out.vote_xyz[3 * static_cast<size_t>(i) + a] = out.seed_xyz[3 * static_cast<size_t>(i) + a] + r[a];
+    for (int a = 0; a < 3; ++a)
+      out.vote_xyz[3 * static_cast<size_t>(i) + a] = out.seed_xyz[3 * static_cast<size_t>(i) + a] + r[a];
     float* v = out.vote_features.data() + static_cast<size_t>(i) * f;
     const float* seed = out.seed_features.data() + static_cast<size_t>(i) * f;
     double norm2 = 0.0;
@@ -204,22 +210,27 @@ LeanVoteNetOutput LeanVoteNet::Forward(const float* points, int n) const {
   }
 
   // Proposals: vote clusters, their pooled features, two layers and the heads.
-  const SetAbstractionResult clusters = RunSetAbstraction(aggregation_, out.vote_xyz.data(), s, out.vote_features.data(), f);
+  const SetAbstractionResult clusters =
+      RunSetAbstraction(aggregation_, out.vote_xyz.data(), s, out.vote_features.data(), f);
   out.proposal_xyz = clusters.xyz;
   out.proposal_seed_indices = clusters.grouped;
   const int p = options_.num_proposals;
   const DenseLayer& last = proposal_.back();
-  std::vector<float> x(static_cast<size_t>(p) * proposal_[0].out_width), y(static_cast<size_t>(p) * proposal_[1].out_width);
+  std::vector<float> x(static_cast<size_t>(p) * proposal_[0].out_width),
+      y(static_cast<size_t>(p) * proposal_[1].out_width);
   ApplyDense(proposal_[0], clusters.features.data(), p, x.data());
   ApplyDense(proposal_[1], x.data(), p, y.data());
   const int d = options_.proposal_mlp.back(), dw = proposal_[1].out_width;
   out.proposal_features.resize(static_cast<size_t>(p) * d);
-  for (int i = 0; i < p; ++i) std::copy_n(y.data() + static_cast<size_t>(i) * dw, d, out.proposal_features.data() + static_cast<size_t>(i) * d);
+  for (int i = 0; i < p; ++i)
+    std::copy_n(y.data() + static_cast<size_t>(i) * dw, d, out.proposal_features.data() + static_cast<size_t>(i) * d);
   std::vector<float> heads(static_cast<size_t>(p) * last.out_width);
   ApplyDense(last, y.data(), p, heads.data());
   const int h = NumHeadOutputs();
   out.heads.resize(static_cast<size_t>(p) * h);
-  for (int i = 0; i < p; ++i) std::copy_n(heads.data() + static_cast<size_t>(i) * last.out_width, h, out.heads.data() + static_cast<size_t>(i) * h);
+  for (int i = 0; i < p; ++i)
+    std::copy_n(heads.data() + static_cast<size_t>(i) * last.out_width, h,
+                out.heads.data() + static_cast<size_t>(i) * h);
   return out;
 }
 

@@ -387,9 +387,11 @@ VoteNetOutput LeanForward(const LeanVoteNet& lean, const torch::Tensor& points, 
   out.proposal_xyz = StackFloats(&crops, &LeanVoteNetOutput::proposal_xyz, {p, 3}, false);
   out.proposal_seed_indices = StackIndices(&crops, &LeanVoteNetOutput::proposal_seed_indices, {p, k});
   out.proposal_seed_mask = SeedMask(out.proposal_seed_indices);
-  out.proposal_features = StackFloats(&crops, &LeanVoteNetOutput::proposal_features, {p, options.proposal_mlp.back()}, true);
+  out.proposal_features =
+      StackFloats(&crops, &LeanVoteNetOutput::proposal_features, {p, options.proposal_mlp.back()}, true);
   const torch::Tensor heads = StackFloats(&crops, &LeanVoteNetOutput::heads, {p, lean.NumHeadOutputs()}, false);
-  DecodeHeads(heads, out.proposal_xyz, mean_sizes.to(torch::kCPU), options.num_heading_bins, options.NumClasses(), &out);
+  DecodeHeads(heads, out.proposal_xyz, mean_sizes.to(torch::kCPU), options.num_heading_bins, options.NumClasses(),
+              &out);
   return out;
 }
 

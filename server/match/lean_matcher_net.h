@@ -7,11 +7,10 @@
 // Shapes: descriptors of map A [m][D] and of map B [n][D], row-major float.
 #pragma once
 
+#include <Eigen/Core>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "server/detect/dense_kernels.h"
 #include "server/match/matcher_net_options.h"

@@ -371,8 +371,8 @@ MatchResult LearnedMatcher::MatchWithThreshold(const std::vector<Detection>& a, 
       if (assignment[i] >= 0) pairs.emplace_back(static_cast<int>(i), assignment[i]);
     }
   } else {
-    const Eigen::MatrixXd log_p =
-        InferLogAssignment(*impl_->lean, da.data_ptr<float>(), static_cast<int>(m), db.data_ptr<float>(), static_cast<int>(n));
+    const Eigen::MatrixXd log_p = InferLogAssignment(*impl_->lean, da.data_ptr<float>(), static_cast<int>(m),
+                                                     db.data_ptr<float>(), static_cast<int>(n));
     scores = log_p.topLeftCorner(m, n).array().exp().matrix();
     pairs = DecodeMutualBest(log_p, threshold);
   }

@@ -1,11 +1,11 @@
 #include "server/detect/dense_kernels.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace smnet::detect {
 namespace {
@@ -42,7 +42,8 @@ std::vector<double> Reference(const Conv& conv, const float* x) {
   std::vector<double> y(static_cast<size_t>(conv.out));
   for (int o = 0; o < conv.out; ++o) {
     double v = conv.bias[static_cast<size_t>(o)];
-    for (int c = 0; c < conv.in; ++c) v += static_cast<double>(conv.weight[static_cast<size_t>(o * conv.in + c)]) * x[c];
+    for (int c = 0; c < conv.in; ++c)
+      v += static_cast<double>(conv.weight[static_cast<size_t>(o * conv.in + c)]) * x[c];
     v = conv.bn.gamma[static_cast<size_t>(o)] * (v - conv.bn.mean[static_cast<size_t>(o)]) /
             std::sqrt(static_cast<double>(conv.bn.var[static_cast<size_t>(o)]) + conv.bn.eps) +
         conv.bn.beta[static_cast<size_t>(o)];
@@ -60,7 +61,8 @@ TEST(DenseKernels, FoldedLayerMatchesConvolutionBatchNormAndReluOnEveryKernel) {
   ASSERT_EQ(layer.out_width, 64);
   std::vector<float> in = Random(static_cast<size_t>(rows) * in_width, &rng);
   // What lies in the padding columns must not matter.
-  for (int r = 0; r < rows; ++r) in[static_cast<size_t>(r * in_width + 19)] = in[static_cast<size_t>(r * in_width + 20)] = 1e6f;
+  for (int r = 0; r < rows; ++r)
+    in[static_cast<size_t>(r * in_width + 19)] = in[static_cast<size_t>(r * in_width + 20)] = 1e6f;
   for (const DenseKernel kernel : SupportedDenseKernels()) {
     std::vector<float> out(static_cast<size_t>(rows) * layer.out_width, -1.0f);
     ApplyDense(layer, in.data(), rows, out.data(), kernel);
@@ -85,7 +87,8 @@ TEST(DenseKernels, LayerWithoutBatchNormOrReluKeepsNegativeOutputs) {
   int negative = 0;
   for (int o = 0; o < 16; ++o) {
     double want = bias[static_cast<size_t>(o)];
-    for (int c = 0; c < 5; ++c) want += static_cast<double>(weight[static_cast<size_t>(o * 5 + c)]) * in[static_cast<size_t>(c)];
+    for (int c = 0; c < 5; ++c)
+      want += static_cast<double>(weight[static_cast<size_t>(o * 5 + c)]) * in[static_cast<size_t>(c)];
     EXPECT_NEAR(out[static_cast<size_t>(o)], want, 1e-5);
     negative += out[static_cast<size_t>(o)] < 0.0f;
   }
@@ -103,19 +106,21 @@ TEST(DenseKernels, MlpMaxPoolEqualsTheMaxOfTheMlpOverEachGroup) {
   const std::vector<float> all = ApplyMlp(mlp, in.data(), groups * group_size);
   std::vector<float> pooled(static_cast<size_t>(groups) * mlp.back().out_width);
   int gathered = 0;
-  ApplyMlpMaxPool(mlp, groups, group_size,
-                  [&](int first, int count, float* rows) {
-                    gathered += count;
-                    std::copy_n(in.data() + static_cast<size_t>(first) * group_size * a.in,
-                                static_cast<size_t>(count) * group_size * a.in, rows);
-                  },
-                  pooled.data());
+  ApplyMlpMaxPool(
+      mlp, groups, group_size,
+      [&](int first, int count, float* rows) {
+        gathered += count;
+        std::copy_n(in.data() + static_cast<size_t>(first) * group_size * a.in,
+                    static_cast<size_t>(count) * group_size * a.in, rows);
+      },
+      pooled.data());
   EXPECT_EQ(gathered, groups);
   const int width = mlp.back().out_width;
   for (int g = 0; g < groups; ++g) {
     for (int o = 0; o < width; ++o) {
       float want = 0.0f;
-      for (int k = 0; k < group_size; ++k) want = std::max(want, all[static_cast<size_t>((g * group_size + k) * width + o)]);
+      for (int k = 0; k < group_size; ++k)
+        want = std::max(want, all[static_cast<size_t>((g * group_size + k) * width + o)]);
       ASSERT_EQ(pooled[static_cast<size_t>(g * width + o)], want) << "group " << g << " output " << o;
     }
   }
