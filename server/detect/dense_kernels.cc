@@ -162,6 +162,17 @@ const std::vector<DenseKernel>& SupportedDenseKernels() {
   return kernels;
 }
 
+const NamedTensor& FindTensor(const NamedTensors& tensors, const std::string& name, size_t count,
+                              const std::string& engine) {
+  const auto it = tensors.find(name);
+  if (it == tensors.end()) throw InputError(engine + ": the model has no tensor '" + name + "'");
+  if (it->second.values.size() != count) {
+    throw InputError(engine + ": tensor '" + name + "' has " + std::to_string(it->second.values.size()) +
+                     " values, its options need " + std::to_string(count));
+  }
+  return it->second;
+}
+
 int PaddedWidth(int channels) {
   return (channels + kDenseLanes - 1) / kDenseLanes * kDenseLanes;
 }

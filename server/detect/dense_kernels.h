@@ -7,8 +7,11 @@
 // following layer built with in_width = that padded width ignores them (zero weights).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <map>
+#include <string>
 #include <vector>
 
 namespace smnet::detect {
@@ -28,6 +31,12 @@ struct NamedTensor {
   std::vector<int64_t> shape;
   std::vector<float> values;
 };
+// A model's tensors by module name ("sa1.mlp.layers.0.weight").
+using NamedTensors = std::map<std::string, NamedTensor>;
+
+// The tensor `name` of `count` values; InputError "ENGINE: ..." naming a missing tensor or a wrong size.
+const NamedTensor& FindTensor(const NamedTensors& tensors, const std::string& name, size_t count,
+                              const std::string& engine);
 
 // Eval-mode batch norm of one layer's outputs: y = gamma (x - mean) / sqrt(var + eps) + beta.
 struct BatchNormParams {

@@ -10,37 +10,28 @@
 namespace smnet::detect {
 namespace {
 
-// The tensor `name` with `count` values, or InputError naming it.
-const NamedTensor& Get(const std::map<std::string, NamedTensor>& tensors, const std::string& name, size_t count) {
-  const auto it = tensors.find(name);
-  if (it == tensors.end()) throw InputError("lean detector: the model has no tensor '" + name + "'");
-  if (it->second.values.size() != count) {
-    throw InputError("lean detector: tensor '" + name + "' has " + std::to_string(it->second.values.size()) +
-                     " values, the model options need " + std::to_string(count));
-  }
-  return it->second;
-}
+// Names the engine in the errors of a model file that does not fit.
+constexpr const char* kEngine = "lean detector";
 
-BatchNormParams ReadBatchNorm(const std::map<std::string, NamedTensor>& tensors, const std::string& prefix,
-                              int channels) {
+BatchNormParams ReadBatchNorm(const NamedTensors& tensors, const std::string& prefix, int channels) {
   const size_t n = static_cast<size_t>(channels);
   BatchNormParams bn;
-  bn.gamma = Get(tensors, prefix + ".weight", n).values;
-  bn.beta = Get(tensors, prefix + ".bias", n).values;
-  bn.mean = Get(tensors, prefix + ".running_mean", n).values;
-  bn.var = Get(tensors, prefix + ".running_var", n).values;
+  bn.gamma = FindTensor(tensors, prefix + ".weight", n, kEngine).values;
+  bn.beta = FindTensor(tensors, prefix + ".bias", n, kEngine).values;
+  bn.mean = FindTensor(tensors, prefix + ".running_mean", n, kEngine).values;
+  bn.var = FindTensor(tensors, prefix + ".running_var", n, kEngine).values;
   return bn;  // eps: LibTorch's default, which VoteNetImpl's batch norms use
 }
 
 // A SharedMlp2d ("PREFIX.layers.{3i}" convolution, "PREFIX.layers.{3i+1}" batch norm, ReLU) over rows whose
 // first in_channels of in_width floats are real.
-std::vector<DenseLayer> ReadSharedMlp(const std::map<std::string, NamedTensor>& tensors, const std::string& prefix,
-                                      int in_channels, int in_width, const std::vector<int>& widths) {
+std::vector<DenseLayer> ReadSharedMlp(const NamedTensors& tensors, const std::string& prefix, int in_channels,
+                                      int in_width, const std::vector<int>& widths) {
   std::vector<DenseLayer> layers;
   for (size_t i = 0; i < widths.size(); ++i) {
     const std::string conv = prefix + ".layers." + std::to_string(3 * i);
     const std::string norm = prefix + ".layers." + std::to_string(3 * i + 1);
-    const NamedTensor& w = Get(tensors, conv + ".weight", static_cast<size_t>(widths[i]) * in_channels);
+    const NamedTensor& w = FindTensor(tensors, conv + ".weight", static_cast<size_t>(widths[i]) * in_channels, kEngine);
     const BatchNormParams bn = ReadBatchNorm(tensors, norm, widths[i]);
     layers.push_back(MakeDenseLayer(w.values.data(), widths[i], in_channels, in_width, nullptr, &bn, true));
     in_channels = widths[i];
@@ -50,10 +41,11 @@ std::vector<DenseLayer> ReadSharedMlp(const std::map<std::string, NamedTensor>& 
 }
 
 // A Conv1d with bias ("PREFIX.weight", "PREFIX.bias"), optionally followed by the batch norm `norm` and ReLU.
-DenseLayer ReadConv1d(const std::map<std::string, NamedTensor>& tensors, const std::string& prefix, int out_channels,
-                      int in_channels, int in_width, const std::string& norm) {
-  const NamedTensor& w = Get(tensors, prefix + ".weight", static_cast<size_t>(out_channels) * in_channels);
-  const NamedTensor& b = Get(tensors, prefix + ".bias", static_cast<size_t>(out_channels));
+DenseLayer ReadConv1d(const NamedTensors& tensors, const std::string& prefix, int out_channels, int in_channels,
+                      int in_width, const std::string& norm) {
+  const NamedTensor& w =
+      FindTensor(tensors, prefix + ".weight", static_cast<size_t>(out_channels) * in_channels, kEngine);
+  const NamedTensor& b = FindTensor(tensors, prefix + ".bias", static_cast<size_t>(out_channels), kEngine);
   if (norm.empty())
     return MakeDenseLayer(w.values.data(), out_channels, in_channels, in_width, b.values.data(), nullptr, false);
   const BatchNormParams bn = ReadBatchNorm(tensors, norm, out_channels);
@@ -62,8 +54,7 @@ DenseLayer ReadConv1d(const std::map<std::string, NamedTensor>& tensors, const s
 
 }  // namespace
 
-LeanVoteNet::LeanVoteNet(const VoteNetOptions& options, const std::map<std::string, NamedTensor>& tensors)
-    : options_(options) {
+LeanVoteNet::LeanVoteNet(const VoteNetOptions& options, const NamedTensors& tensors) : options_(options) {
   options_.Check();
   // Features pass between layers in padded rows; widths that need no padding keep the concatenations simple.
   std::vector<int> passed = {options_.fp1_mlp.back(), options_.fp2_mlp.back()};

@@ -34,7 +34,7 @@ class LeanVoteNet {
   // Builds the layers from VoteNet's parameters and buffers by their module names ("sa1.mlp.layers.0.weight",
   // "voting.bn1.running_mean", ...), as VoteNetImpl::named_parameters() and named_buffers() name them.
   // Throws InputError naming a missing tensor or one whose shape does not fit `options`.
-  LeanVoteNet(const VoteNetOptions& options, const std::map<std::string, NamedTensor>& tensors);
+  LeanVoteNet(const VoteNetOptions& options, const NamedTensors& tensors);
 
   const VoteNetOptions& options() const { return options_; }
   // Outputs of the heads per proposal: objectness 2, centre 3, heading 2 NH, size 4 NS, classes NC.

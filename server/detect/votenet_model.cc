@@ -12,6 +12,7 @@
 #include "common/error.h"
 #include "common/options.h"
 #include "server/detect/pointnet_ops.h"
+#include "server/torch_io/model_archive.h"
 
 namespace smnet::detect {
 namespace {
@@ -350,21 +351,7 @@ torch::Tensor StackIndices(std::vector<LeanVoteNetOutput>* crops, std::vector<in
 
 }  // namespace
 
-LeanVoteNet MakeLeanVoteNet(const VoteNet& net) {
-  torch::NoGradGuard no_grad;
-  std::map<std::string, NamedTensor> tensors;
-  const auto add = [&](const std::string& name, const torch::Tensor& t) {
-    const torch::Tensor cpu = t.detach().to(torch::kCPU, torch::kFloat).contiguous();
-    NamedTensor& named = tensors[name];
-    named.shape.assign(cpu.sizes().begin(), cpu.sizes().end());
-    named.values.assign(cpu.data_ptr<float>(), cpu.data_ptr<float>() + cpu.numel());
-  };
-  for (const auto& p : net->named_parameters()) add(p.key(), p.value());
-  for (const auto& b : net->named_buffers()) {
-    if (b.value().is_floating_point()) add(b.key(), b.value());
-  }
-  return LeanVoteNet(net->options(), tensors);
-}
+LeanVoteNet MakeLeanVoteNet(const VoteNet& net) { return LeanVoteNet(net->options(), torch_io::ModuleTensors(*net)); }
 
 VoteNetOutput LeanForward(const LeanVoteNet& lean, const torch::Tensor& points, const torch::Tensor& mean_sizes) {
   const VoteNetOptions& options = lean.options();

@@ -9,32 +9,27 @@
 namespace smnet::match {
 namespace {
 
+// Names the engine in the errors of a model file that does not fit.
+constexpr const char* kEngine = "lean matcher";
+
 using detect::DenseLayer;
 using detect::NamedTensor;
+using detect::NamedTensors;
 
 // Pairs of the attention MLP per block: 384 rows of 256 floats stay within the L2 cache.
 constexpr int kPairBlock = 384;
 
-const NamedTensor& Get(const std::map<std::string, NamedTensor>& tensors, const std::string& name, size_t count) {
-  const auto it = tensors.find(name);
-  if (it == tensors.end()) throw InputError("lean matcher: the model has no tensor '" + name + "'");
-  if (it->second.values.size() != count) {
-    throw InputError("lean matcher: tensor '" + name + "' has " + std::to_string(it->second.values.size()) +
-                     " values, the matcher options need " + std::to_string(count));
-  }
-  return it->second;
-}
-
 // Linear layers "PREFIX.{2k}" of `widths` from `in` channels over rows of `in_width` floats, ReLU after
 // every layer but the last, as matcher_nets.cc's Mlp builds them.
-std::vector<DenseLayer> ReadMlp(const std::map<std::string, NamedTensor>& tensors, const std::string& prefix, int in,
-                                int in_width, const std::vector<int>& widths, size_t first = 0) {
+std::vector<DenseLayer> ReadMlp(const NamedTensors& tensors, const std::string& prefix, int in, int in_width,
+                                const std::vector<int>& widths, size_t first = 0) {
   std::vector<DenseLayer> layers;
   for (size_t k = first; k < widths.size(); ++k) {
     const int from = k == 0 ? in : widths[k - 1];
     const std::string name = prefix + "." + std::to_string(2 * k);
-    const NamedTensor& w = Get(tensors, name + ".weight", static_cast<size_t>(widths[k]) * from);
-    const NamedTensor& b = Get(tensors, name + ".bias", static_cast<size_t>(widths[k]));
+    const NamedTensor& w =
+        detect::FindTensor(tensors, name + ".weight", static_cast<size_t>(widths[k]) * from, kEngine);
+    const NamedTensor& b = detect::FindTensor(tensors, name + ".bias", static_cast<size_t>(widths[k]), kEngine);
     layers.push_back(detect::MakeDenseLayer(w.values.data(), widths[k], from, in_width, b.values.data(), nullptr,
                                             k + 1 < widths.size()));
     in_width = layers.back().out_width;
@@ -44,21 +39,20 @@ std::vector<DenseLayer> ReadMlp(const std::map<std::string, NamedTensor>& tensor
 
 }  // namespace
 
-LeanMatcherNet::LeanMatcherNet(const MatcherNetOptions& options, const std::map<std::string, NamedTensor>& tensors)
-    : options_(options) {
+LeanMatcherNet::LeanMatcherNet(const MatcherNetOptions& options, const NamedTensors& tensors) : options_(options) {
   options_.Check();
   const int dim = options_.descriptor_dim, d = options_.projection_dim;
-  const NamedTensor& pw = Get(tensors, "projection.weight", static_cast<size_t>(d) * dim);
-  const NamedTensor& pb = Get(tensors, "projection.bias", static_cast<size_t>(d));
+  const NamedTensor& pw = detect::FindTensor(tensors, "projection.weight", static_cast<size_t>(d) * dim, kEngine);
+  const NamedTensor& pb = detect::FindTensor(tensors, "projection.bias", static_cast<size_t>(d), kEngine);
   projection_ = detect::MakeDenseLayer(pw.values.data(), d, dim, dim, pb.values.data(), nullptr, false);
-  dustbin_score_ = Get(tensors, "dustbin_score", 1).values[0];
+  dustbin_score_ = detect::FindTensor(tensors, "dustbin_score", 1, kEngine).values[0];
   if (options_.kind != "smnet") return;
 
   // The first attention layer over [h_i; h_j] is W_own h_i + W_other h_j + b: two layers over the objects.
   const std::vector<int>& widths = options_.attention_mlp;
   const int w1 = widths[0];
-  const NamedTensor& aw = Get(tensors, "attention.0.weight", static_cast<size_t>(w1) * 2 * d);
-  const NamedTensor& ab = Get(tensors, "attention.0.bias", static_cast<size_t>(w1));
+  const NamedTensor& aw = detect::FindTensor(tensors, "attention.0.weight", static_cast<size_t>(w1) * 2 * d, kEngine);
+  const NamedTensor& ab = detect::FindTensor(tensors, "attention.0.bias", static_cast<size_t>(w1), kEngine);
   std::vector<float> own(static_cast<size_t>(w1) * d), other(own.size());
   for (int o = 0; o < w1; ++o) {
     const float* row = aw.values.data() + static_cast<size_t>(o) * 2 * d;

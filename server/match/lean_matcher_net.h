@@ -29,7 +29,7 @@ class LeanMatcherNet {
 
   // Builds the layers from MatcherNetImpl's parameters by name ("projection.weight", "attention.0.weight",
   // "dustbin.4.bias", "dustbin_score"). Throws InputError naming a missing tensor or one of the wrong size.
-  LeanMatcherNet(const MatcherNetOptions& options, const std::map<std::string, detect::NamedTensor>& tensors);
+  LeanMatcherNet(const MatcherNetOptions& options, const detect::NamedTensors& tensors);
 
   const MatcherNetOptions& options() const { return options_; }
 

@@ -1,12 +1,11 @@
 #include "server/match/matcher_nets.h"
 
 #include <cmath>
-#include <map>
-#include <string>
 
 #include "common/error.h"
 #include "common/options.h"
 #include "server/match/optimal_transport.h"
+#include "server/torch_io/model_archive.h"
 
 namespace smnet::match {
 namespace {
@@ -168,15 +167,7 @@ Eigen::MatrixXd InferLogAssignment(MatcherNet& net, const torch::Tensor& descrip
 }
 
 LeanMatcherNet MakeLeanMatcherNet(const MatcherNet& net) {
-  torch::NoGradGuard no_grad;
-  std::map<std::string, detect::NamedTensor> tensors;
-  for (const auto& p : net->named_parameters()) {
-    const torch::Tensor cpu = p.value().detach().to(torch::kCPU, torch::kFloat).contiguous();
-    detect::NamedTensor& named = tensors[p.key()];
-    named.shape.assign(cpu.sizes().begin(), cpu.sizes().end());
-    named.values.assign(cpu.data_ptr<float>(), cpu.data_ptr<float>() + cpu.numel());
-  }
-  return LeanMatcherNet(net->options(), tensors);
+  return LeanMatcherNet(net->options(), torch_io::ModuleTensors(*net));
 }
 
 Eigen::MatrixXd InferLogAssignment(const LeanMatcherNet& net, const float* descriptors_a, int m,

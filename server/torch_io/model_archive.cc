@@ -78,4 +78,20 @@ void ReadArchive(torch::serialize::InputArchive* archive, const std::string& key
   if (!archive->try_read(key, *nested)) Missing("archive", key, what, source);
 }
 
+detect::NamedTensors ModuleTensors(const torch::nn::Module& module) {
+  torch::NoGradGuard no_grad;
+  detect::NamedTensors tensors;
+  const auto add = [&](const std::string& name, const torch::Tensor& t) {
+    const torch::Tensor cpu = t.detach().to(torch::kCPU, torch::kFloat).contiguous();
+    detect::NamedTensor& named = tensors[name];
+    named.shape.assign(cpu.sizes().begin(), cpu.sizes().end());
+    named.values.assign(cpu.data_ptr<float>(), cpu.data_ptr<float>() + cpu.numel());
+  };
+  for (const auto& p : module.named_parameters()) add(p.key(), p.value());
+  for (const auto& b : module.named_buffers()) {
+    if (b.value().is_floating_point()) add(b.key(), b.value());
+  }
+  return tensors;
+}
+
 }  // namespace smnet::torch_io

@@ -6,7 +6,10 @@
 #include <cstdint>
 #include <string>
 
+#include <torch/nn/module.h>
 #include <torch/serialize/archive.h>
+
+#include "server/detect/dense_kernels.h"
 
 namespace smnet::torch_io {
 
@@ -33,5 +36,9 @@ double ReadDouble(torch::serialize::InputArchive* archive, const std::string& ke
 // The nested archive at `key`, with the same error as above when it is missing.
 void ReadArchive(torch::serialize::InputArchive* archive, const std::string& key, const std::string& what,
                  const std::string& source, torch::serialize::InputArchive* nested);
+
+// A module's parameters and floating-point buffers by name, as float on the CPU: what the lean inference
+// engines (detector and matchers) build their layers from.
+detect::NamedTensors ModuleTensors(const torch::nn::Module& module);
 
 }  // namespace smnet::torch_io
