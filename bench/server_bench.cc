@@ -1,8 +1,10 @@
 // The server end to end over loopback DDS, in one process: a ~2M-point tour of 24 x 18 m (a 3 x 3 grid
-// of the seeded synthetic room) is uploaded in 100k-point chunks, and the benchmark measures the upload
-// (first chunk written to the commit accepted: transport, checks, decoding and fsynced storage, in MiB/s
-// and points/s), the commit-to-report latency with the shipped detector and matcher (configs/server.yaml),
-// and the resident memory the process holds per processed environment.
+// of the seeded synthetic room, room after room as it is walked) is uploaded in 100k-point chunks, all at
+// once or paced at 1M points per second as a device streams its walk, and the benchmark measures the
+// upload (first chunk written to the commit accepted: transport, checks, decoding and fsynced storage, in
+// MiB/s and points/s), the commit-to-report latency with the shipped detector and matcher
+// (configs/server.yaml; the detector runs while the tour arrives), and the resident memory the process
+// holds per processed environment.
 // Run: ./build/bin/server_bench   (SMNET_SERVER_CONFIG overrides configs/server.yaml)
 #include <benchmark/benchmark.h>
 
@@ -62,8 +64,11 @@ struct Server {
   std::thread serving;
 };
 
+// range(0): environments, each uploading one tour; range(1): 0 all chunks at once, 1 paced at 1M points/s.
 void BM_UploadAndProcessTour(benchmark::State& state) {
   const int environments = static_cast<int>(state.range(0));
+  const bool paced = state.range(1) == 1;
+  state.SetLabel(paced ? "paced at 1M points/s" : "all at once");
   const PointCloud cloud = testing::MakeGridTourCloud(222222, 5);
   Server server;
   // Each environment's uploads go in its partition, as a client sends them.
@@ -87,7 +92,14 @@ void BM_UploadAndProcessTour(benchmark::State& state) {
       const proto::EncodedTour tour = proto::EncodeTour(env, "a", cloud, proto::ChunkingOptions());
       for (const proto::TourChunk& chunk : tour.chunks) bytes += static_cast<double>(chunk.payload.size());
       const Clock::time_point start = Clock::now();
-      for (const proto::TourChunk& chunk : tour.chunks) chunk_writers[e]->Write(chunk);
+      double sent_points = 0.0;
+      for (const proto::TourChunk& chunk : tour.chunks) {
+        chunk_writers[e]->Write(chunk);
+        sent_points = std::min<double>(static_cast<double>(cloud.size()),
+                                       static_cast<double>(chunk.index + 1) * proto::ChunkingOptions().max_points_per_chunk);
+        if (paced) std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
+                                                              std::chrono::duration<double>(sent_points / 1e6)));
+      }
       const Clock::time_point committed = Clock::now();
       commit_writers[e]->Write(tour.commit);
       bool queued = false, reported = false;
@@ -117,7 +129,13 @@ void BM_UploadAndProcessTour(benchmark::State& state) {
   state.counters["points"] = static_cast<double>(cloud.size());
   state.counters["resident_MiB_per_env"] = (ResidentBytes() - resident_before) / (1 << 20) / environments;
 }
-BENCHMARK(BM_UploadAndProcessTour)->Arg(1)->Arg(4)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_UploadAndProcessTour)
+    ->Args({1, 0})
+    ->Args({1, 1})
+    ->Args({4, 0})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace smnet::service

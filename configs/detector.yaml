@@ -101,6 +101,11 @@ detector:
     max_height: 3.0             # metres: one row of 3 m windows, the only one the network was trained on
     outlier_radius: 0.08        # metres
     min_neighbours: 3
+    cell_size: 2.0              # metres: points are prepared cell by cell, each from the points near it
+  # Detection while a tour arrives (DetectionStream in server/detect/detector.h): the floor is taken from
+  # the first frame_points points and kept unless the whole tour's floor is more than floor_tolerance off;
+  # a window runs once no point has arrived in its cells for settle_points points.
+  stream: {frame_points: 300000, floor_tolerance: 0.02, settle_points: 300000}
   # Boxes rest where objects rest: these classes stand on the floor (the generator's floor_only list in
   # configs/categories.yaml); any other box needs points under it within max_rest_gap of its bottom.
   floor_classes: [chair, bed, toilet, couch, potted_plant, bag, puzzle_toy, vehicle_toy, cartridge, shoe]

@@ -10,6 +10,7 @@ service:
   detector_threads: 0                      # detector threads (LibTorch and the lean engine; 0: every core)
   queue_capacity: 16                       # committed tours waiting or in progress before commits are refused
   held_decoded_points: 4000000             # received chunks kept decoded until detection (57 MiB; 0: none)
+  stream_detection: true                   # detect windows while a tour's chunks arrive (needs them held)
   health_period_s: 2.0
   status_period_s: 0.25                    # least time between two progress statuses of a tour
   limits:

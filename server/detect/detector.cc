@@ -5,9 +5,14 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <set>
 #include <sstream>
 
 #include <spdlog/spdlog.h>
+#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <torch/torch.h>
 
@@ -23,54 +28,126 @@
 namespace smnet::detect {
 namespace {
 
-// One sliding window: its centre (x, y) and the z of its bottom face, metres, tour frame.
+// One lattice window: its lattice key, its centre (x, y) and the z of its bottom face, metres, levelled frame.
 struct Window {
+  int32_t kx = 0, ky = 0, kz = 0;
   Eigen::Vector2d center = Eigen::Vector2d::Zero();
   double bottom_z = 0.0;
   int64_t num_points = 0;
+
+  uint64_t Key() const {
+    return (static_cast<uint64_t>(static_cast<uint32_t>(kx) & 0x1fffffu) << 42) |
+           (static_cast<uint64_t>(static_cast<uint32_t>(ky) & 0x1fffffu) << 21) |
+           (static_cast<uint64_t>(static_cast<uint32_t>(kz) & 0x1fffffu));
+  }
 };
 
-// Window centres along one axis covering [lo, hi]: the first window starts at lo, the last ends at or past hi.
-std::vector<double> AxisStarts(double lo, double hi, double size, double stride) {
-  const int count = std::max(1, static_cast<int>(std::ceil((hi - lo - size) / stride - 1e-9)) + 1);
-  std::vector<double> starts(static_cast<size_t>(count));
-  for (int i = 0; i < count; ++i) starts[static_cast<size_t>(i)] = lo + i * stride;
-  return starts;
+// Prepared cells by key: what windows read.
+using CellMap = std::map<CellKey, PreparedCell>;
+
+Window MakeWindow(int32_t kx, int32_t ky, int32_t kz, double floor_z, const DetectorOptions& options) {
+  const Eigen::Vector3d size = options.window_size, stride = options.window_stride;
+  return {kx, ky, kz, Eigen::Vector2d(kx * stride.x() + 0.5 * size.x(), ky * stride.y() + 0.5 * size.y()),
+          floor_z + kz * stride.z(), 0};
 }
 
-// The non-empty windows over `cloud`, with their point counts (row-major over z, y, x).
-std::vector<Window> PlanWindows(const PointCloud& cloud, double floor_z, const DetectorOptions& options,
-                                int* planned) {
+// The cells under window `w` (its extent taken half-open, so that a window on the cell grid reads no cell
+// beyond its edge), in CellKey order.
+std::vector<CellKey> WindowCells(const Window& w, const DetectorOptions& options) {
+  const double cell = options.scan.cell_size;
+  const Eigen::Vector2d half = 0.5 * options.window_size.head<2>();
+  const auto first = [&](double v) { return static_cast<int32_t>(std::floor(v / cell)); };
+  const auto last = [&](double v) { return static_cast<int32_t>(std::ceil(v / cell)) - 1; };
+  std::vector<CellKey> keys;
+  for (int32_t j = first(w.center.y() - half.y()); j <= last(w.center.y() + half.y()); ++j) {
+    for (int32_t i = first(w.center.x() - half.x()); i <= last(w.center.x() + half.x()); ++i) keys.push_back({i, j});
+  }
+  return keys;
+}
+
+bool InWindow(const Eigen::Vector3f& p, const Window& w, const DetectorOptions& options) {
+  return std::abs(p.x() - w.center.x()) <= 0.5 * options.window_size.x() &&
+         std::abs(p.y() - w.center.y()) <= 0.5 * options.window_size.y() && p.z() >= w.bottom_z &&
+         p.z() <= w.bottom_z + options.window_size.z();
+}
+
+// What window `w` reads: its cells' points in CellKey order (the crop keeps those inside the window).
+PointCloud WindowCloud(const CellMap& cells, const Window& w, const DetectorOptions& options) {
+  PointCloud cloud;
+  for (const CellKey& key : WindowCells(w, options)) {
+    if (const auto it = cells.find(key); it != cells.end()) cloud.Append(it->second.cloud);
+  }
+  return cloud;
+}
+
+int64_t CountWindowPoints(const CellMap& cells, const Window& w, const DetectorOptions& options) {
+  int64_t count = 0;
+  for (const CellKey& key : WindowCells(w, options)) {
+    const auto it = cells.find(key);
+    if (it == cells.end()) continue;
+    for (const Eigen::Vector3f& p : it->second.cloud.positions) count += InWindow(p, w, options) ? 1 : 0;
+  }
+  return count;
+}
+
+// The lattice windows along one axis whose kept regions [k stride + margin, k stride + size - margin]
+// cover [lo + margin, hi - margin], fewest first to last: from the last window starting at or before lo to
+// the first ending at or past hi.
+std::pair<int32_t, int32_t> LatticeRange(double lo, double hi, double size, double stride) {
+  const int32_t first = static_cast<int32_t>(std::floor(lo / stride));
+  const int32_t last = static_cast<int32_t>(std::ceil((hi - size) / stride));
+  return {first, std::max(first, last)};
+}
+
+// The number of window rows from the floor up to `top` (levelled frame): the last row ends at or past it.
+int32_t WindowRows(double floor_z, double top, const DetectorOptions& options) {
+  const double height = std::max(top, floor_z) - floor_z;
+  return std::max(1, static_cast<int>(std::ceil((height - options.window_size.z()) / options.window_stride.z() - 1e-9)) + 1);
+}
+
+// The lattice windows covering `cells` that hold at least min_window_points points, with their counts
+// (row-major over z, y, x); `planned` gets the number of lattice windows before that cut.
+std::vector<Window> PlanWindows(const CellMap& cells, double floor_z, const DetectorOptions& options, int* planned) {
   Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity());
   Eigen::Vector3f hi = -lo;
-  for (const Eigen::Vector3f& p : cloud.positions) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
+  for (const auto& [key, cell] : cells) {
+    for (const Eigen::Vector3f& p : cell.cloud.positions) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
   }
+  *planned = 0;
+  if (!(lo.x() <= hi.x())) return {};
   const Eigen::Vector3d size = options.window_size, stride = options.window_stride;
-  const std::vector<double> xs = AxisStarts(lo.x(), hi.x(), size.x(), stride.x());
-  const std::vector<double> ys = AxisStarts(lo.y(), hi.y(), size.y(), stride.y());
-  const std::vector<double> zs = AxisStarts(floor_z, std::max<double>(hi.z(), floor_z), size.z(), stride.z());
+  const auto [x0, x1] = LatticeRange(lo.x(), hi.x(), size.x(), stride.x());
+  const auto [y0, y1] = LatticeRange(lo.y(), hi.y(), size.y(), stride.y());
+  const int32_t rows = WindowRows(floor_z, hi.z(), options);
   std::vector<Window> windows;
-  for (double z : zs) {
-    for (double y : ys) {
-      for (double x : xs) windows.push_back({Eigen::Vector2d(x + 0.5 * size.x(), y + 0.5 * size.y()), z, 0});
+  for (int32_t kz = 0; kz < rows; ++kz) {
+    for (int32_t ky = y0; ky <= y1; ++ky) {
+      for (int32_t kx = x0; kx <= x1; ++kx) windows.push_back(MakeWindow(kx, ky, kz, floor_z, options));
     }
   }
   *planned = static_cast<int>(windows.size());
-  // Count the points of every window; a window holding too few is not worth a forward pass.
-  for (const Eigen::Vector3f& p : cloud.positions) {
-    for (Window& w : windows) {
-      if (std::abs(p.x() - w.center.x()) <= 0.5 * size.x() && std::abs(p.y() - w.center.y()) <= 0.5 * size.y() &&
-          p.z() >= w.bottom_z && p.z() <= w.bottom_z + size.z()) {
-        ++w.num_points;
-      }
-    }
-  }
+  // A window holding too few points is not worth a forward pass.
+  for (Window& w : windows) w.num_points = CountWindowPoints(cells, w, options);
   windows.erase(std::remove_if(windows.begin(), windows.end(),
                                [&](const Window& w) { return w.num_points < options.min_window_points; }),
                 windows.end());
   return windows;
+}
+
+// Prepares cells `keys` of `scan_cells` into `cells`, in parallel.
+void PrepareCells(const ScanCells& scan_cells, const std::vector<CellKey>& keys, const DetectorOptions& options,
+                  CellMap* cells) {
+  std::vector<PreparedCell> prepared(keys.size());
+  tbb::parallel_for(size_t{0}, keys.size(), [&](size_t k) {
+    prepared[k] = PrepareCell(scan_cells.Region(keys[k]), keys[k], scan_cells.frame(), options.scan);
+  });
+  for (PreparedCell& cell : prepared) {
+    const CellKey key = cell.key;
+    (*cells)[key] = std::move(cell);
+  }
 }
 
 DescriptorSource ParseDescriptorSource(const std::string& name) {
@@ -101,8 +178,8 @@ void UnmirrorBox(int view, Box3* box) {
   box->yaw = WrapAngle(box->yaw);
 }
 
-// The sampling seed of window `index`: its own stream of the detector's seed.
-uint64_t WindowSeed(uint64_t seed, size_t index) { return Mix64(seed + kGoldenGamma * index); }
+// The sampling seed of a lattice window: its own stream of the detector's seed.
+uint64_t WindowSeed(uint64_t seed, const Window& w) { return Mix64(seed + kGoldenGamma * w.Key()); }
 
 void CheckCloud(const PointCloud& cloud) {
   cloud.CheckConsistent();
@@ -120,6 +197,12 @@ void WarnWithoutFastKernels(const DetectorOptions& options) {
 }
 
 }  // namespace
+
+void StreamOptions::Check() const {
+  CheckOptionRange("StreamOptions", "frame_points", frame_points, int64_t{1000}, int64_t{1} << 40);
+  CheckOptionRange("StreamOptions", "floor_tolerance", floor_tolerance, 0.0, 1.0);
+  CheckOptionRange("StreamOptions", "settle_points", settle_points, int64_t{0}, int64_t{1} << 40);
+}
 
 void DetectorOptions::Check() const {
   for (int c = 0; c < 3; ++c) {
@@ -141,6 +224,7 @@ void DetectorOptions::Check() const {
   nms.Check();
   CheckOptionRange("DetectorOptions", "fusion_iou", fusion_iou, 0.0, 1.0);
   scan.Check();
+  stream.Check();
   for (const std::string& name : floor_classes) {
     if (name.empty()) throw OptionsError("DetectorOptions.floor_classes: an empty class name");
   }
@@ -175,6 +259,13 @@ void ReadOptions(const OptionsNode& node, DetectorOptions* options) {
   if (node.Has("nms")) ReadOptions(node.Child("nms"), &options->nms);
   node.Get("fusion_iou", &options->fusion_iou);
   if (node.Has("scan")) ReadOptions(node.Child("scan"), &options->scan);
+  if (node.Has("stream")) {
+    const OptionsNode stream = node.Child("stream");
+    stream.Get("frame_points", &options->stream.frame_points);
+    stream.Get("floor_tolerance", &options->stream.floor_tolerance);
+    stream.Get("settle_points", &options->stream.settle_points);
+    stream.CheckNoUnknownKeys();
+  }
   node.Get("floor_classes", &options->floor_classes);
   node.Get("max_rest_gap", &options->max_rest_gap);
   node.Get("descriptor", &options->descriptor);
@@ -192,11 +283,18 @@ std::string DetectionSummary::BriefReport() const {
   std::ostringstream out;
   out.precision(3);
   out << "detector: " << input_points << " points, " << windows_run << " of " << windows_planned
-      << " windows run, " << proposals << " proposals, " << above_threshold << " above threshold, "
+      << " windows run (" << windows_reused << " while the cloud arrived), " << proposals << " proposals, " << above_threshold << " above threshold, "
       << detections + dropped_floating << " after NMS, " << dropped_floating << " dropped as resting on nothing, "
       << seconds << " s; " << scan.BriefReport();
   return out.str();
 }
+
+// What one window gave: its proposals above the threshold and inside its kept region (levelled frame),
+// and how many it proposed.
+struct WindowResult {
+  std::vector<Detection> kept;
+  int proposals = 0;
+};
 
 struct Detector::Impl {
   DetectorModel model;
@@ -227,21 +325,20 @@ struct Detector::Impl {
     return label >= 0 && static_cast<size_t>(label) < on_floor.size() && on_floor[static_cast<size_t>(label)];
   }
 
-  // Window crops of `cloud`: points in each window's frame (origin at its centre and bottom), sampled.
-  std::vector<TrainingCrop> MakeCrops(const PointCloud& cloud, const std::vector<Window>& windows,
-                                      const std::vector<size_t>& which) const {
+  // Window crops: each window's points (`cloud_of(i)` for windows[i]) in its frame (origin at its centre
+  // and bottom), sampled with the window's own seed.
+  std::vector<TrainingCrop> MakeCrops(const std::vector<Window>& windows,
+                                      const std::function<PointCloud(size_t)>& cloud_of) const {
     CropOptions crop;
     crop.size = options.window_size;
     crop.num_points = options.window_points;
     crop.flip = false;
     crop.rotate = false;
-    std::vector<TrainingCrop> crops(which.size());
-    at::parallel_for(0, static_cast<int64_t>(which.size()), 1, [&](int64_t begin, int64_t end) {
-      for (int64_t i = begin; i < end; ++i) {
-        const Window& w = windows[which[static_cast<size_t>(i)]];
-        std::mt19937_64 rng(WindowSeed(options.seed, which[static_cast<size_t>(i)]));
-        crops[static_cast<size_t>(i)] = MakeWindowCrop(cloud, w.bottom_z, {}, w.center, crop, &rng);
-      }
+    std::vector<TrainingCrop> crops(windows.size());
+    tbb::parallel_for(size_t{0}, windows.size(), [&](size_t i) {
+      const Window& w = windows[i];
+      std::mt19937_64 rng(WindowSeed(options.seed, w));
+      crops[i] = MakeWindowCrop(cloud_of(i), w.bottom_z, {}, w.center, crop, &rng);
     });
     return crops;
   }
@@ -262,17 +359,18 @@ struct Detector::Impl {
     return net->forward(input.to(device));
   }
 
-  // Runs `fn(i, view, output, b)` for every window which[i] and each of its `views` mirrored views
-  // (see MirrorCrop), with the view's network output at batch row b; about batch_size views per pass.
-  void RunWindows(const PointCloud& cloud, const std::vector<Window>& windows, const std::vector<size_t>& which,
-                  int views, const std::function<void(size_t, int, const VoteNetOutput&, int64_t)>& fn,
+  // Runs `fn(i, view, output, b)` for every window i and each of its `views` mirrored views (see
+  // MirrorCrop), with the view's network output at batch row b; about batch_size views per pass.
+  void RunWindows(const std::vector<Window>& windows, const std::function<PointCloud(size_t)>& cloud_of, int views,
+                  const std::function<void(size_t, int, const VoteNetOutput&, int64_t)>& fn,
                   const std::function<void(double)>& progress) const {
     torch::NoGradGuard no_grad;
     const size_t batch = static_cast<size_t>(std::max(1, options.batch_size / views));
-    for (size_t start = 0; start < which.size(); start += batch) {
-      const std::vector<size_t> part(which.begin() + static_cast<std::ptrdiff_t>(start),
-                                     which.begin() + static_cast<std::ptrdiff_t>(std::min(start + batch, which.size())));
-      const std::vector<TrainingCrop> crops = MakeCrops(cloud, windows, part);
+    for (size_t start = 0; start < windows.size(); start += batch) {
+      const size_t end = std::min(start + batch, windows.size());
+      const std::vector<Window> part(windows.begin() + static_cast<std::ptrdiff_t>(start),
+                                     windows.begin() + static_cast<std::ptrdiff_t>(end));
+      const std::vector<TrainingCrop> crops = MakeCrops(part, [&](size_t i) { return cloud_of(start + i); });
       std::vector<TrainingCrop> viewed;
       viewed.reserve(crops.size() * static_cast<size_t>(views));
       for (const TrainingCrop& crop : crops) {
@@ -283,12 +381,76 @@ struct Detector::Impl {
       }
       const VoteNetOutput output = Forward(viewed);
       for (size_t i = 0; i < part.size(); ++i) {
-        for (int view = 0; view < views; ++view) {
-          fn(start + i, view, output, static_cast<int64_t>(i) * views + view);
-        }
+        for (int view = 0; view < views; ++view) fn(start + i, view, output, static_cast<int64_t>(i) * views + view);
       }
-      if (progress) progress(static_cast<double>(start + part.size()) / static_cast<double>(which.size()));
+      if (progress) progress(static_cast<double>(end) / static_cast<double>(windows.size()));
     }
+  }
+
+  // The above-threshold proposals of each of `windows`, centred inside their window's kept region, in the
+  // levelled frame, with the number of proposals before the threshold.
+  std::vector<WindowResult> DetectWindows(const CellMap& cells, const std::vector<Window>& windows,
+                                          const std::function<void(double)>& progress) const {
+    std::vector<WindowResult> results(windows.size());
+    const DescriptorSource source = ParseDescriptorSource(options.descriptor);
+    const torch::Tensor mean_sizes = model.net->mean_sizes();
+    RunWindows(
+        windows, [&](size_t i) { return WindowCloud(cells, windows[i], options); }, options.mirror_views,
+        [&](size_t i, int view, const VoteNetOutput& output, int64_t b) {
+          const Window& w = windows[i];
+          for (Detection& d : DecodeProposals(output, mean_sizes, b, source)) {
+            ++results[i].proposals;
+            if (d.score < options.score_threshold) continue;
+            UnmirrorBox(view, &d.box);
+            if (std::abs(d.box.center.x()) > 0.5 * options.window_size.x() - options.proposal_margin ||
+                std::abs(d.box.center.y()) > 0.5 * options.window_size.y() - options.proposal_margin) {
+              continue;
+            }
+            d.box.center += Eigen::Vector3d(w.center.x(), w.center.y(), w.bottom_z);
+            results[i].kept.push_back(std::move(d));
+          }
+        },
+        progress);
+    return results;
+  }
+
+  // The detections of a prepared scan from its windows' proposals (in window order): NMS, box fusion, the
+  // rest check, and back to the scan's frame.
+  std::vector<Detection> Merge(const PreparedScan& scan, const std::vector<const WindowResult*>& results,
+                               DetectionSummary* stats) const {
+    std::vector<Detection> kept;
+    for (const WindowResult* r : results) {
+      stats->proposals += r->proposals;
+      kept.insert(kept.end(), r->kept.begin(), r->kept.end());
+    }
+    stats->above_threshold = static_cast<int>(kept.size());
+    std::vector<Box3> boxes;
+    std::vector<double> scores;
+    std::vector<int> labels;
+    for (const Detection& d : kept) {
+      boxes.push_back(d.box);
+      scores.push_back(d.score);
+      labels.push_back(d.label);
+    }
+    const std::vector<size_t> survivors = NonMaxSuppression3D(boxes, scores, options.nms, &labels);
+    std::vector<Detection> result;
+    result.reserve(survivors.size());
+    for (size_t i : survivors) result.push_back(std::move(kept[i]));
+    if (options.fusion_iou > 0.0) {
+      const std::vector<std::vector<size_t>> groups =
+          FusionGroups(boxes, survivors, options.fusion_iou, options.nms.class_aware ? &labels : nullptr);
+      for (size_t r = 0; r < result.size(); ++r) result[r].box = FuseBoxes(boxes, scores, groups[r]);
+    }
+    std::vector<Detection> resting;
+    for (Detection& d : result) {
+      if (!RestsOnSupport(scan.cloud, scan.frame.floor_z, d.box, OnFloor(d.label), options.max_rest_gap)) {
+        ++stats->dropped_floating;
+        continue;
+      }
+      d.box = ToScanFrame(scan.frame, d.box);
+      resting.push_back(std::move(d));
+    }
+    return resting;
   }
 };
 
@@ -342,71 +504,10 @@ int Detector::descriptor_dim() const {
 
 std::vector<Detection> Detector::Detect(const PointCloud& cloud, DetectionSummary* summary,
                                         const std::function<void(double)>& progress) const {
-  const auto start = std::chrono::steady_clock::now();
-  CheckCloud(cloud);
-  DetectionSummary stats;
-  stats.input_points = static_cast<int64_t>(cloud.size());
-  std::vector<Detection> kept;
-  if (!cloud.empty()) {
-    const DetectorOptions& options = impl_->options;
-    stats.scan = PrepareScan(cloud, options.scan, options.seed);
-    const PreparedScan& scan = stats.scan;
-    const std::vector<Window> windows = PlanWindows(scan.cloud, scan.floor_z, options, &stats.windows_planned);
-    stats.windows_run = static_cast<int>(windows.size());
-    std::vector<size_t> all(windows.size());
-    for (size_t i = 0; i < all.size(); ++i) all[i] = i;
-    const DescriptorSource source = ParseDescriptorSource(options.descriptor);
-    const torch::Tensor mean_sizes = impl_->model.net->mean_sizes();
-    impl_->RunWindows(
-        scan.cloud, windows, all, options.mirror_views,
-        [&](size_t i, int view, const VoteNetOutput& output, int64_t b) {
-          const Window& w = windows[all[i]];
-          for (Detection& d : DecodeProposals(output, mean_sizes, b, source)) {
-            ++stats.proposals;
-            if (d.score < options.score_threshold) continue;
-            UnmirrorBox(view, &d.box);
-            if (std::abs(d.box.center.x()) > 0.5 * options.window_size.x() - options.proposal_margin ||
-                std::abs(d.box.center.y()) > 0.5 * options.window_size.y() - options.proposal_margin) {
-              continue;
-            }
-            d.box.center += Eigen::Vector3d(w.center.x(), w.center.y(), w.bottom_z);
-            kept.push_back(std::move(d));
-          }
-        },
-        progress);
-    stats.above_threshold = static_cast<int>(kept.size());
-    std::vector<Box3> boxes;
-    std::vector<double> scores;
-    std::vector<int> labels;
-    for (const Detection& d : kept) {
-      boxes.push_back(d.box);
-      scores.push_back(d.score);
-      labels.push_back(d.label);
-    }
-    const std::vector<size_t> survivors = NonMaxSuppression3D(boxes, scores, options.nms, &labels);
-    std::vector<Detection> result;
-    result.reserve(survivors.size());
-    for (size_t i : survivors) result.push_back(std::move(kept[i]));
-    if (options.fusion_iou > 0.0) {
-      const std::vector<std::vector<size_t>> groups =
-          FusionGroups(boxes, survivors, options.fusion_iou, options.nms.class_aware ? &labels : nullptr);
-      for (size_t r = 0; r < result.size(); ++r) result[r].box = FuseBoxes(boxes, scores, groups[r]);
-    }
-    kept.clear();
-    for (Detection& d : result) {
-      if (!RestsOnSupport(scan.cloud, scan.floor_z, d.box, impl_->OnFloor(d.label), options.max_rest_gap)) {
-        ++stats.dropped_floating;
-        continue;
-      }
-      d.box = ToScanFrame(scan, d.box);
-      kept.push_back(std::move(d));
-    }
-    stats.scan.cloud = PointCloud();
-  }
-  stats.detections = static_cast<int>(kept.size());
-  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (summary != nullptr) *summary = stats;
-  return kept;
+  DetectionStream stream(*this);
+  // The stream reads the caller's cloud in place: it ends before the call returns.
+  stream.Add(0, std::shared_ptr<const PointCloud>(std::shared_ptr<const PointCloud>(), &cloud));
+  return stream.Finish(summary, progress);
 }
 
 std::vector<std::vector<float>> Detector::DescribeBoxes(const PointCloud& cloud, const std::vector<Box3>& boxes) const {
@@ -418,12 +519,16 @@ std::vector<std::vector<float>> Detector::DescribeBoxes(const PointCloud& cloud,
   std::vector<std::vector<float>> descriptors(boxes.size(), std::vector<float>(static_cast<size_t>(dim), 0.0f));
   if (boxes.empty() || cloud.empty()) return descriptors;
   const DetectorOptions& options = impl_->options;
-  const PreparedScan scan = PrepareScan(cloud, options.scan, options.seed);
+  const ScanFrame frame = EstimateScanFrame(cloud, options.scan, options.seed);
+  ScanCells scan_cells(frame, options.scan);
+  scan_cells.Add(0, cloud);
+  CellMap cells;
+  PrepareCells(scan_cells, scan_cells.Keys(), options, &cells);
   int planned = 0;
-  const std::vector<Window> windows = PlanWindows(scan.cloud, scan.floor_z, options, &planned);
+  const std::vector<Window> windows = PlanWindows(cells, frame.floor_z, options, &planned);
   if (windows.empty()) return descriptors;
   std::vector<Box3> levelled(boxes.size());
-  for (size_t i = 0; i < boxes.size(); ++i) levelled[i] = ToLevelledFrame(scan, boxes[i]);
+  for (size_t i = 0; i < boxes.size(); ++i) levelled[i] = ToLevelledFrame(frame, boxes[i]);
   // The window nearest each box's centre (bird's eye, then vertically).
   std::vector<size_t> nearest(boxes.size());
   std::vector<size_t> which;
@@ -441,10 +546,12 @@ std::vector<std::vector<float>> Detector::DescribeBoxes(const PointCloud& cloud,
   }
   std::sort(which.begin(), which.end());
   which.erase(std::unique(which.begin(), which.end()), which.end());
+  std::vector<Window> run;
+  for (size_t w : which) run.push_back(windows[w]);
   impl_->RunWindows(
-      scan.cloud, windows, which, 1,
+      run, [&](size_t i) { return WindowCloud(cells, run[i], options); }, 1,
       [&](size_t i, int, const VoteNetOutput& output, int64_t b) {
-        const Window& w = windows[which[i]];
+        const Window& w = run[i];
         const torch::Tensor xyz = output.seed_xyz[b].to(torch::kCPU, torch::kDouble).contiguous();
         const torch::Tensor features = output.seed_features[b].t().to(torch::kCPU, torch::kFloat).contiguous();
         const int64_t num_seeds = xyz.size(0);
@@ -474,6 +581,339 @@ std::vector<std::vector<float>> Detector::DescribeBoxes(const PointCloud& cloud,
       },
       nullptr);
   return descriptors;
+}
+
+// The stream's state. Cells carry a version that grows with every change of their region's points; a
+// prepared cell and a window's result remember the versions they were made from, and are reused only
+// while those still hold.
+struct DetectionStream::Impl {
+  const Detector::Impl& detector;
+  const DetectorOptions& options;
+  mutable std::mutex mutex;
+  std::map<uint32_t, std::shared_ptr<const PointCloud>> parts;
+  int64_t total_points = 0;
+  // Points added so far, replaced parts included: the clock of settle_points.
+  int64_t arrived = 0;
+  // The frame the cells are binned in: the frame procedure's choice so far (FinalFrame), once frame_points
+  // have arrived.
+  std::optional<ScanFrame> frame;
+  // The next prefix length the procedure checks, and whether a part inside a checked prefix was replaced
+  // since (then Finish runs the procedure again from the start).
+  int64_t next_check = 0;
+  bool steps_stale = false;
+  // Grows with every Rebin, so that cells prepared in an older frame are not kept.
+  uint64_t generation = 0;
+  // The highest point added (scan frame), metres.
+  double top_z = -std::numeric_limits<double>::infinity();
+  std::unique_ptr<ScanCells> scan_cells;
+  struct CellState {
+    uint64_t version = 0;
+    int64_t changed_at = 0;  // `arrived` at its last change
+  };
+  std::map<CellKey, CellState> cell_states;
+  std::map<CellKey, std::pair<uint64_t, PreparedCell>> prepared;
+  struct CachedWindow {
+    std::vector<std::pair<CellKey, uint64_t>> versions;
+    WindowResult result;
+  };
+  std::map<uint64_t, CachedWindow> windows;
+  int windows_run_early = 0;
+
+  explicit Impl(const Detector::Impl& d) : detector(d), options(d.options) {}
+
+  void Touch(const std::vector<CellKey>& keys) {
+    for (const CellKey& key : keys) {
+      CellState& state = cell_states[key];
+      ++state.version;
+      state.changed_at = arrived;
+    }
+  }
+
+  // Points in parts 0, 1, 2, ... up to the first missing index.
+  int64_t Contiguous() const {
+    int64_t count = 0;
+    uint32_t expected = 0;
+    for (const auto& [index, part] : parts) {
+      if (index != expected++) break;
+      count += static_cast<int64_t>(part->size());
+    }
+    return count;
+  }
+
+  // One step of the frame procedure: the frame of the first `count` points replaces `current` when there is
+  // none or it moves the floor by more than floor_tolerance over those points.
+  ScanFrame Step(const std::optional<ScanFrame>& current, int64_t count) const {
+    std::vector<const PointCloud*> list;
+    for (const auto& [index, part] : parts) list.push_back(part.get());
+    Eigen::Vector2d lo = Eigen::Vector2d::Zero(), hi = Eigen::Vector2d::Zero();
+    const ScanFrame next = EstimateScanFrame(list, static_cast<size_t>(count), options.scan, options.seed, &lo, &hi);
+    if (current && current->FloorGap(next, lo, hi) <= options.stream.floor_tolerance) return *current;
+    return next;
+  }
+
+  // The frame procedure on the whole cloud (the frame Detect uses): the frame of the first frame_points
+  // points, checked on the first 2, 4, ... times as many and at last on all of them, each check keeping
+  // the frame unless the floor moved. A function of the cloud alone, so that a stream's windows and
+  // Detect's are the same to the last bit, while the first points already fix the frame of most tours.
+  ScanFrame FinalFrame() const {
+    std::optional<ScanFrame> chosen;
+    for (int64_t count = options.stream.frame_points; count < total_points; count *= 2) chosen = Step(chosen, count);
+    return Step(chosen, total_points);
+  }
+
+  // Bins every part in `frame_value` anew: every cell and window result made before is dropped.
+  void Rebin(const ScanFrame& frame_value) {
+    frame = frame_value;
+    ++generation;
+    scan_cells = std::make_unique<ScanCells>(frame_value, options.scan);
+    cell_states.clear();
+    prepared.clear();
+    windows.clear();
+    for (const auto& [index, part] : parts) Touch(scan_cells->Add(index, *part));
+  }
+
+  uint64_t Version(const CellKey& key) const {
+    const auto it = cell_states.find(key);
+    return it == cell_states.end() ? 0 : it->second.version;
+  }
+
+  std::vector<std::pair<CellKey, uint64_t>> Versions(const Window& w) const {
+    std::vector<std::pair<CellKey, uint64_t>> versions;
+    for (const CellKey& key : WindowCells(w, options)) versions.emplace_back(key, Version(key));
+    return versions;
+  }
+
+  bool Current(const CachedWindow& cached, const Window& w) const { return cached.versions == Versions(w); }
+
+  // Whether no point has arrived in the cells of window `w` (or within their margins) for settle_points
+  // points.
+  bool Settled(const Window& w) const {
+    for (const CellKey& key : WindowCells(w, options)) {
+      const auto it = cell_states.find(key);
+      if (it != cell_states.end() && arrived - it->second.changed_at < options.stream.settle_points) return false;
+    }
+    return true;
+  }
+
+  // The cells of `keys` not prepared at their current version, with their regions, to prepare unlocked.
+  std::vector<std::pair<CellKey, uint64_t>> Stale(const std::vector<CellKey>& keys) const {
+    std::vector<std::pair<CellKey, uint64_t>> stale;
+    for (const CellKey& key : keys) {
+      const uint64_t version = Version(key);
+      if (version == 0) continue;  // no point near it
+      const auto it = prepared.find(key);
+      if (it == prepared.end() || it->second.first != version) stale.emplace_back(key, version);
+    }
+    return stale;
+  }
+
+  // Prepares `stale` cells (regions read under the lock, prepared without it) and keeps those still current.
+  void Prepare(const std::vector<std::pair<CellKey, uint64_t>>& stale, std::unique_lock<std::mutex>& lock) {
+    if (stale.empty()) return;
+    std::vector<PointCloud> regions;
+    for (const auto& [key, version] : stale) regions.push_back(scan_cells->Region(key));
+    const ScanFrame frame_value = *frame;
+    const uint64_t prepared_generation = generation;
+    lock.unlock();
+    std::vector<PreparedCell> cells(stale.size());
+    tbb::parallel_for(size_t{0}, stale.size(), [&](size_t k) {
+      cells[k] = PrepareCell(regions[k], stale[k].first, frame_value, options.scan);
+    });
+    lock.lock();
+    if (generation != prepared_generation) return;
+    for (size_t k = 0; k < stale.size(); ++k) {
+      if (Version(stale[k].first) == stale[k].second) prepared[stale[k].first] = {stale[k].second, std::move(cells[k])};
+    }
+  }
+
+  // The prepared cells of `keys` that are current: copies, or moved out when `take` (at Finish).
+  CellMap Cells(const std::vector<CellKey>& keys, bool take = false) {
+    CellMap cells;
+    for (const CellKey& key : keys) {
+      const auto it = prepared.find(key);
+      if (it == prepared.end() || it->second.first != Version(key)) continue;
+      cells.emplace(key, take ? std::move(it->second.second) : it->second.second);
+      if (take) prepared.erase(it);
+    }
+    return cells;
+  }
+};
+
+DetectionStream::DetectionStream(const Detector& detector) : impl_(std::make_unique<Impl>(*detector.impl_)) {}
+DetectionStream::~DetectionStream() = default;
+
+void DetectionStream::Add(uint32_t index, std::shared_ptr<const PointCloud> part) {
+  SMNET_CHECK(part != nullptr);
+  CheckCloud(*part);
+  Impl& s = *impl_;
+  std::lock_guard<std::mutex> guard(s.mutex);
+  if (const auto it = s.parts.find(index); it != s.parts.end()) {
+    s.total_points -= static_cast<int64_t>(it->second->size());
+    s.steps_stale = true;
+  }
+  s.total_points += static_cast<int64_t>(part->size());
+  s.arrived += static_cast<int64_t>(part->size());
+  s.parts[index] = part;
+  if (!part->empty()) s.top_z = std::max(s.top_z, static_cast<double>(part->MaxBound().z()));
+  if (s.frame) s.Touch(s.scan_cells->Add(index, *part));
+  // The steps of the frame procedure the points allow now; a step that changes the frame costs the windows
+  // run before it.
+  if (s.next_check == 0) s.next_check = s.options.stream.frame_points;
+  while (s.next_check < s.total_points && s.Contiguous() >= s.next_check) {
+    const ScanFrame chosen = s.Step(s.frame, s.next_check);
+    s.next_check *= 2;
+    if (!s.frame || !(chosen == *s.frame)) {
+      if (s.frame) spdlog::info("detection stream: the floor moved at {} points; the windows run so far run again", s.total_points);
+      s.Rebin(chosen);
+    }
+  }
+}
+
+int DetectionStream::RunReady(int max_windows) {
+  Impl& s = *impl_;
+  std::unique_lock<std::mutex> lock(s.mutex);
+  if (!s.frame || max_windows <= 0) return 0;
+  // The lattice windows over the cells so far whose neighbourhood has settled and that have no current result.
+  std::set<uint64_t> seen;
+  std::vector<Window> ready;
+  const Eigen::Vector3d size = s.options.window_size, stride = s.options.window_stride;
+  const double cell = s.options.scan.cell_size;
+  // Rows up to the ceiling cut or a little over the highest point so far, whichever is lower.
+  const int32_t rows = WindowRows(
+      s.frame->floor_z, std::min(s.frame->floor_z + s.options.scan.max_height, s.top_z + 0.5), s.options);
+  for (const auto& [key, state] : s.cell_states) {
+    const int32_t x0 = static_cast<int32_t>(std::floor((key.i * cell - size.x()) / stride.x())) + 1;
+    const int32_t x1 = static_cast<int32_t>(std::floor((key.i + 1) * cell / stride.x()));
+    const int32_t y0 = static_cast<int32_t>(std::floor((key.j * cell - size.y()) / stride.y())) + 1;
+    const int32_t y1 = static_cast<int32_t>(std::floor((key.j + 1) * cell / stride.y()));
+    for (int32_t kz = 0; kz < rows; ++kz) {
+      for (int32_t ky = y0; ky <= y1; ++ky) {
+        for (int32_t kx = x0; kx <= x1; ++kx) {
+          const Window w = MakeWindow(kx, ky, kz, s.frame->floor_z, s.options);
+          if (!seen.insert(w.Key()).second || !s.Settled(w)) continue;
+          const auto cached = s.windows.find(w.Key());
+          if (cached != s.windows.end() && s.Current(cached->second, w)) continue;
+          ready.push_back(w);
+        }
+      }
+    }
+  }
+  if (ready.empty()) return 0;
+  // The windows that settled first go first (the walk left them longest ago), and only their cells are
+  // prepared now.
+  const auto last_change = [&](const Window& w) {
+    int64_t latest = 0;
+    for (const CellKey& key : WindowCells(w, s.options)) {
+      const auto it = s.cell_states.find(key);
+      if (it != s.cell_states.end()) latest = std::max(latest, it->second.changed_at);
+    }
+    return latest;
+  };
+  std::stable_sort(ready.begin(), ready.end(),
+                   [&](const Window& a, const Window& b) { return last_change(a) < last_change(b); });
+  if (static_cast<int>(ready.size()) > max_windows) ready.resize(static_cast<size_t>(max_windows));
+  std::set<CellKey> needed;
+  for (const Window& w : ready) {
+    for (const CellKey& c : WindowCells(w, s.options)) needed.insert(c);
+  }
+  s.Prepare(s.Stale(std::vector<CellKey>(needed.begin(), needed.end())), lock);
+  // Of the ready windows whose cells are prepared, those holding too few points are recorded as empty.
+  std::vector<Window> run;
+  std::vector<std::vector<std::pair<CellKey, uint64_t>>> versions;
+  CellMap cells;
+  for (Window& w : ready) {
+    const std::vector<CellKey> keys = WindowCells(w, s.options);
+    if (!s.Stale(keys).empty()) continue;
+    CellMap window_cells = s.Cells(keys);
+    w.num_points = CountWindowPoints(window_cells, w, s.options);
+    if (w.num_points < s.options.min_window_points) {
+      s.windows[w.Key()] = {s.Versions(w), WindowResult()};
+      continue;
+    }
+    run.push_back(w);
+    versions.push_back(s.Versions(w));
+    cells.insert(window_cells.begin(), window_cells.end());
+  }
+  const int settled = static_cast<int>(ready.size());
+  if (run.empty()) return settled;
+  lock.unlock();
+  std::vector<WindowResult> results = s.detector.DetectWindows(cells, run, nullptr);
+  lock.lock();
+  for (size_t k = 0; k < run.size(); ++k) {
+    if (s.Versions(run[k]) == versions[k]) s.windows[run[k].Key()] = {versions[k], std::move(results[k])};
+  }
+  s.windows_run_early += static_cast<int>(run.size());
+  return settled;
+}
+
+std::vector<Detection> DetectionStream::Finish(DetectionSummary* summary, const std::function<void(double)>& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  Impl& s = *impl_;
+  std::unique_lock<std::mutex> lock(s.mutex);
+  DetectionSummary stats;
+  stats.input_points = s.total_points;
+  std::vector<Detection> detections;
+  if (s.total_points > 0) {
+    // The frame procedure's last steps (all of it again when a checked part was replaced).
+    ScanFrame final_frame;
+    if (s.steps_stale) {
+      final_frame = s.FinalFrame();
+    } else {
+      std::optional<ScanFrame> chosen = s.frame;
+      for (; s.next_check < s.total_points; s.next_check *= 2) chosen = s.Step(chosen, s.next_check);
+      final_frame = s.Step(chosen, s.total_points);
+    }
+    if (!s.frame || !(final_frame == *s.frame)) {
+      if (s.frame) spdlog::info("detection stream: the whole cloud moved the floor; every window runs again");
+      s.Rebin(final_frame);
+    }
+    const std::vector<CellKey> keys = s.scan_cells->Keys();
+    const ScanFrame frame = *s.frame;
+    s.Prepare(s.Stale(keys), lock);
+    const CellMap cells = s.Cells(keys, true);
+    s.scan_cells.reset();  // the stream is done: its raw regions go
+    s.frame.reset();
+    std::vector<const PreparedCell*> order;
+    for (const auto& [key, cell] : cells) order.push_back(&cell);
+    stats.scan = MergeCells(order, frame, s.total_points);
+    const std::vector<Window> windows = PlanWindows(cells, frame.floor_z, s.options, &stats.windows_planned);
+    stats.windows_run = static_cast<int>(windows.size());
+    std::vector<Window> run;
+    for (const Window& w : windows) {
+      const auto cached = s.windows.find(w.Key());
+      if (cached != s.windows.end() && s.Current(cached->second, w)) {
+        ++stats.windows_reused;
+      } else {
+        run.push_back(w);
+      }
+    }
+    lock.unlock();
+    std::vector<WindowResult> results = s.detector.DetectWindows(cells, run, progress);
+    lock.lock();
+    std::vector<const WindowResult*> in_order;
+    size_t next = 0;
+    for (const Window& w : windows) {
+      const auto cached = s.windows.find(w.Key());
+      const bool reused = next == run.size() || run[next].Key() != w.Key();
+      in_order.push_back(reused ? &cached->second.result : &results[next++]);
+    }
+    detections = s.detector.Merge(stats.scan, in_order, &stats);
+    stats.scan.cloud = PointCloud();
+  }
+  stats.detections = static_cast<int>(detections.size());
+  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (summary != nullptr) *summary = stats;
+  return detections;
+}
+
+int64_t DetectionStream::points() const {
+  std::lock_guard<std::mutex> guard(impl_->mutex);
+  return impl_->total_points;
+}
+
+int DetectionStream::windows_run_early() const {
+  std::lock_guard<std::mutex> guard(impl_->mutex);
+  return impl_->windows_run_early;
 }
 
 }  // namespace smnet::detect

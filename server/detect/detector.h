@@ -27,9 +27,26 @@ namespace smnet::detect {
 
 struct DetectorModel;
 
+// How a cloud that arrives in parts is detected while it arrives (DetectionStream).
+struct StreamOptions {
+  // The floor is estimated once this many points have arrived and kept for the windows run early, unless
+  // the whole cloud's floor lies more than floor_tolerance (metres) from it somewhere over the cloud's
+  // extent: then Finish runs every window again in the whole cloud's frame.
+  int64_t frame_points = 300000;
+  double floor_tolerance = 0.02;
+  // A window runs early once no point has arrived in its preparation cells (or within their margins) for
+  // this many points: a walked tour has moved on. Lower runs windows sooner and more of them again.
+  int64_t settle_points = 300000;
+
+  void Check() const;
+};
+
 struct DetectorOptions {
   // Window extent along x, y and z (up), metres (paper: 4 x 3 x 4 with y up), and the stride between
-  // window origins, metres (paper: 2 / 1.5 / 2 with y up).
+  // window origins, metres (paper: 2 / 1.5 / 2 with y up). Windows lie on a lattice anchored at the
+  // levelled frame's origin in x and y (x = k stride.x) and at the floor in z, so that a window's place
+  // does not depend on the rest of the cloud; the fewest lattice windows whose kept regions (see
+  // proposal_margin) cover the cloud run.
   Eigen::Vector3d window_size{4.0, 4.0, 3.0};
   Eigen::Vector3d window_stride{2.0, 2.0, 1.5};
   // Points fed to the network per window (resampled with replacement when a window holds fewer), and the
@@ -74,8 +91,10 @@ struct DetectorOptions {
   // lean engine's (a TBB arena of that many, so that it shares the cores by configuration); 0: every core.
   std::string device = "cpu";
   int threads = 0;
-  // Seed of the per-window point sampling, so that a cloud's detections are repeatable.
+  // Seed of the per-window point sampling (each lattice window its own stream), so that a cloud's
+  // detections are repeatable.
   uint64_t seed = 2024;
+  StreamOptions stream;
 
   void Check() const;
 };
@@ -89,6 +108,7 @@ struct DetectionSummary {
   int64_t input_points = 0;
   int windows_planned = 0;
   int windows_run = 0;      // non-empty windows
+  int windows_reused = 0;   // of those, run early by a DetectionStream on the points they hold now
   int proposals = 0;        // over all windows, before the threshold
   int above_threshold = 0;  // after the threshold, before NMS
   int detections = 0;
@@ -117,8 +137,8 @@ class Detector {
   int descriptor_dim() const;
 
   // Detections of a whole cloud, sorted by decreasing score. `progress`, when set, gets the fraction of
-  // windows done. Throws InputError for an inconsistent cloud or a non-finite point. Thread-compatible:
-  // one call at a time per Detector.
+  // windows done. Throws InputError for an inconsistent cloud or a non-finite point. Calls (and
+  // DetectionStreams) may run at once on one Detector: they only read it.
   std::vector<Detection> Detect(const PointCloud& cloud, DetectionSummary* summary = nullptr,
                                 const std::function<void(double)>& progress = nullptr) const;
 
@@ -126,6 +146,43 @@ class Detector {
   // the window whose centre is nearest the box's (GTbox oracle). A box with no seed inside gets the mean
   // of the 8 seeds nearest its centre. Always seed features, whatever options.descriptor says.
   std::vector<std::vector<float>> DescribeBoxes(const PointCloud& cloud, const std::vector<Box3>& boxes) const;
+
+ private:
+  friend class DetectionStream;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Detection of a cloud that arrives in parts, such as a tour while it is uploaded. The parts' points are
+// binned into preparation cells as they come; a window whose cells have had no new point for
+// options.stream.settle_points points runs early, and Finish runs only the windows still open or whose
+// points changed since. Finish's detections are Detect's on the parts in index order when the floor
+// estimated from the first options.stream.frame_points points holds (within floor_tolerance: then its
+// frame is kept), and Detect's exactly otherwise.
+//
+// Thread-safe: Add may be called while RunReady runs on another thread; one RunReady or Finish at a time.
+// The Detector must outlive the stream.
+class DetectionStream {
+ public:
+  explicit DetectionStream(const Detector& detector);
+  ~DetectionStream();
+  DetectionStream(const DetectionStream&) = delete;
+  DetectionStream& operator=(const DetectionStream&) = delete;
+
+  // Adds part `index` of the cloud (its points come after those of lower indices), replacing a part of
+  // that index. Throws InputError for an inconsistent part or a non-finite point.
+  void Add(uint32_t index, std::shared_ptr<const PointCloud> part);
+  // Runs up to `max_windows` windows that are ready and have not run on the points they hold (a window
+  // holding fewer than min_window_points is only noted); returns how many it ran or noted, 0 when none is
+  // ready until the next Add.
+  int RunReady(int max_windows);
+  // The detections of the whole cloud (as Detector::Detect), reusing the windows run early whose points
+  // have not changed. `progress` gets the fraction of the remaining windows done.
+  std::vector<Detection> Finish(DetectionSummary* summary = nullptr,
+                                const std::function<void(double)>& progress = nullptr);
+  // Points added so far, and windows RunReady has run.
+  int64_t points() const;
+  int windows_run_early() const;
 
  private:
   struct Impl;

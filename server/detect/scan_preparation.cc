@@ -9,6 +9,8 @@
 #include <utility>
 #include <vector>
 
+#include <tbb/parallel_for.h>
+
 #include "common/angles.h"
 #include "common/error.h"
 #include "common/options.h"
@@ -79,9 +81,16 @@ struct Plane {
   double HeightAt(double x, double y) const { return (d - normal.x() * x - normal.y() * y) / normal.z(); }
 };
 
-int64_t CountSupport(const std::vector<Eigen::Vector3d>& sample, const Eigen::Vector3d& n, double d, double tolerance) {
+int64_t CountSupport(const std::vector<Eigen::Vector3d>& sample, const Eigen::Vector3d& n, double d, double tolerance,
+                     double* mean_z = nullptr) {
   int64_t support = 0;
-  for (const Eigen::Vector3d& p : sample) support += std::abs(n.dot(p) - d) <= tolerance ? 1 : 0;
+  double sum_z = 0.0;
+  for (const Eigen::Vector3d& p : sample) {
+    if (std::abs(n.dot(p) - d) > tolerance) continue;
+    ++support;
+    sum_z += p.z();
+  }
+  if (mean_z != nullptr) *mean_z = support > 0 ? sum_z / static_cast<double>(support) : 0.0;
   return support;
 }
 
@@ -104,24 +113,22 @@ Plane Refine(const std::vector<Eigen::Vector3d>& sample, const Plane& plane, dou
   refined.normal = n.normalized();
   refined.d = abc.z() / n.norm();
   refined.support = CountSupport(sample, refined.normal, refined.d, tolerance);
-  return refined.support >= plane.support ? refined : plane;
+  // The fit may lose a few inliers at the band's edge (an object's base it no longer leans towards), not many.
+  const int64_t before = CountSupport(sample, plane.normal, plane.d, tolerance);
+  return refined.support >= 0.9 * static_cast<double>(before) ? refined : plane;
 }
 
-// The floor: of the near-horizontal RANSAC planes with enough support, the lowest under the sample's centre.
-// Returns false when no plane within the tilt limit is found.
-bool FindFloor(const PointCloud& cloud, const ScanPreparationOptions& options, uint64_t seed, Plane* floor) {
-  const size_t stride = std::max<size_t>(1, cloud.size() / static_cast<size_t>(options.ransac_points));
-  std::vector<Eigen::Vector3d> sample;
-  for (size_t i = 0; i < cloud.size(); i += stride) sample.push_back(cloud.positions[i].cast<double>());
+// The floor: of the near-horizontal RANSAC planes with enough support, those whose points lie lowest (the
+// mean height of their inliers within two inlier distances of the lowest), and of these the best supported:
+// a plane tilted through part of the floor lies as low as the floor but holds fewer of its points, and a
+// table top or a ceiling lies higher. Returns false when no plane within the tilt limit is found.
+bool FindFloor(const std::vector<Eigen::Vector3d>& sample, const ScanPreparationOptions& options, uint64_t seed,
+               Plane* floor) {
   if (sample.size() < 3) return false;
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-  for (const Eigen::Vector3d& p : sample) centre += p;
-  centre /= static_cast<double>(sample.size());
-
   std::mt19937_64 rng(Mix64(seed ^ 0x5ca9f100ULL));
   std::uniform_int_distribution<size_t> pick(0, sample.size() - 1);
   const double min_normal_z = std::cos(options.max_tilt_degrees * kDegToRad);
-  std::vector<Plane> planes;
+  std::vector<std::pair<Plane, double>> planes;  // with the mean height of their inliers
   for (int it = 0; it < options.ransac_iterations; ++it) {
     const Eigen::Vector3d& a = sample[pick(rng)];
     const Eigen::Vector3d& b = sample[pick(rng)];
@@ -135,29 +142,45 @@ bool FindFloor(const PointCloud& cloud, const ScanPreparationOptions& options, u
     Plane plane;
     plane.normal = n;
     plane.d = n.dot(a);
-    plane.support = CountSupport(sample, n, plane.d, options.plane_inlier_distance);
-    planes.push_back(plane);
+    double level = 0.0;
+    plane.support = CountSupport(sample, n, plane.d, options.plane_inlier_distance, &level);
+    planes.emplace_back(plane, level);
   }
   if (planes.empty()) return false;
   int64_t best = 0;
-  for (const Plane& p : planes) best = std::max(best, p.support);
-  const Plane* lowest = nullptr;
-  for (const Plane& p : planes) {
-    if (static_cast<double>(p.support) < options.min_floor_support * static_cast<double>(best)) continue;
-    if (lowest == nullptr || p.HeightAt(centre.x(), centre.y()) < lowest->HeightAt(centre.x(), centre.y())) lowest = &p;
+  for (const auto& [p, level] : planes) best = std::max(best, p.support);
+  const auto eligible = [&](const Plane& p) {
+    return static_cast<double>(p.support) >= options.min_floor_support * static_cast<double>(best);
+  };
+  double lowest = std::numeric_limits<double>::infinity();
+  for (const auto& [p, level] : planes) {
+    if (eligible(p)) lowest = std::min(lowest, level);
   }
-  *floor = Refine(sample, Refine(sample, *lowest, options.plane_inlier_distance), options.plane_inlier_distance);
+  const Plane* chosen = nullptr;
+  for (const auto& [p, level] : planes) {
+    if (eligible(p) && level <= lowest + 2.0 * options.plane_inlier_distance &&
+        (chosen == nullptr || p.support > chosen->support)) {
+      chosen = &p;
+    }
+  }
+  // Least squares over the inliers, then over those within half the distance: the bases of objects standing
+  // on the floor, inliers at first, no longer pull it up.
+  const double d = options.plane_inlier_distance;
+  *floor = Refine(sample, Refine(sample, Refine(sample, Refine(sample, *chosen, d), d), 0.5 * d), 0.5 * d);
   return true;
 }
 
-// Keeps the points with at least `min_neighbours` others within `radius` metres.
-PointCloud DropIsolated(const PointCloud& cloud, double radius, int min_neighbours, int64_t* dropped) {
+// Indices of the points of `cloud` that `test` selects and that have at least `min_neighbours` others of
+// `cloud` within `radius` metres, in cloud order.
+template <typename Test>
+std::vector<size_t> KeepConnected(const PointCloud& cloud, double radius, int min_neighbours, Test&& test) {
   const CellIndex index(cloud.positions, radius);
   const float r2 = static_cast<float>(radius * radius);
   std::vector<size_t> keep;
   keep.reserve(cloud.size());
   for (size_t i = 0; i < cloud.size(); ++i) {
     const Eigen::Vector3f& p = cloud.positions[i];
+    if (!test(p)) continue;
     int found = 0;
     index.ForNeighbourCells(p, [&](uint32_t j) {
       if (j != i && (cloud.positions[j] - p).squaredNorm() <= r2) ++found;
@@ -165,8 +188,24 @@ PointCloud DropIsolated(const PointCloud& cloud, double radius, int min_neighbou
     });
     if (found >= min_neighbours) keep.push_back(i);
   }
-  *dropped = static_cast<int64_t>(cloud.size() - keep.size());
-  return keep.size() == cloud.size() ? cloud : cloud.Select(keep);
+  return keep;
+}
+
+// The isolation radius of a cell whose raw points are `spacing` apart, metres; 0 when isolation is off.
+double IsolationRadius(const ScanPreparationOptions& options, double spacing) {
+  if (options.outlier_radius <= 0.0 || options.min_neighbours <= 0) return 0.0;
+  return std::max(options.outlier_radius,
+                  2.0 * std::max(std::min(spacing, kMaxPreparationSpacing), options.voxel_size));
+}
+
+// Height of the plane normal . p = offset above (x, y).
+double PlaneHeight(const Eigen::Vector3d& normal, double offset, double x, double y) {
+  return (offset - normal.x() * x - normal.y() * y) / normal.z();
+}
+
+// Packs a cell key for hashing.
+uint64_t PackCell(const CellKey& key) {
+  return (static_cast<uint64_t>(static_cast<uint32_t>(key.i)) << 32) | static_cast<uint32_t>(key.j);
 }
 
 }  // namespace
@@ -183,6 +222,7 @@ void ScanPreparationOptions::Check() const {
   CheckOptionRange("ScanPreparationOptions", "max_height", max_height, 0.1, 1000.0);
   CheckOptionRange("ScanPreparationOptions", "outlier_radius", outlier_radius, 0.0, 1.0);
   CheckOptionRange("ScanPreparationOptions", "min_neighbours", min_neighbours, 0, 1000);
+  CheckOptionRange("ScanPreparationOptions", "cell_size", cell_size, 0.25, 100.0);
 }
 
 void ReadOptions(const OptionsNode& node, ScanPreparationOptions* options) {
@@ -197,6 +237,7 @@ void ReadOptions(const OptionsNode& node, ScanPreparationOptions* options) {
   node.Get("max_height", &options->max_height);
   node.Get("outlier_radius", &options->outlier_radius);
   node.Get("min_neighbours", &options->min_neighbours);
+  node.Get("cell_size", &options->cell_size);
   node.CheckNoUnknownKeys();
   options->Check();
 }
@@ -204,8 +245,8 @@ void ReadOptions(const OptionsNode& node, ScanPreparationOptions* options) {
 std::string PreparedScan::BriefReport() const {
   std::ostringstream out;
   out.precision(3);
-  out << "scan: " << input_points << " points, spacing " << input_spacing * 100.0 << " cm, floor z " << floor_z
-      << " m, tilt " << tilt_degrees << " deg" << (levelled ? " (levelled)" : "") << ", dropped " << dropped_isolated << " isolated, " << dropped_below_floor
+  out << "scan: " << input_points << " points, spacing " << input_spacing * 100.0 << " cm, floor z " << frame.floor_z
+      << " m, tilt " << frame.tilt_degrees << " deg" << (frame.levelled ? " (levelled)" : "") << ", dropped " << dropped_isolated << " isolated, " << dropped_below_floor
       << " below the floor, " << dropped_above_ceiling << " above; " << prepared_points << " points prepared";
   return out.str();
 }
@@ -230,59 +271,250 @@ double MedianSpacing(const PointCloud& cloud, int samples, double max_distance) 
   return nearest[nearest.size() / 2];
 }
 
-PreparedScan PrepareScan(const PointCloud& cloud, const ScanPreparationOptions& options, uint64_t seed) {
+double PreparationMargin(const ScanPreparationOptions& options) {
+  return options.voxel_size + IsolationRadius(options, kMaxPreparationSpacing) + 1e-3;
+}
+
+double ScanFrame::FloorGap(const ScanFrame& other, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) const {
+  if (levelled != other.levelled) return std::numeric_limits<double>::infinity();
+  if (!levelled) return std::abs(floor_z - other.floor_z);
+  double gap = 0.0;
+  for (const double x : {lo.x(), hi.x()}) {
+    for (const double y : {lo.y(), hi.y()}) {
+      gap = std::max(gap, std::abs(PlaneHeight(floor_normal, floor_offset, x, y) -
+                                   PlaneHeight(other.floor_normal, other.floor_offset, x, y)));
+    }
+  }
+  return gap;
+}
+
+ScanFrame EstimateScanFrame(const std::vector<const PointCloud*>& parts, size_t count,
+                            const ScanPreparationOptions& options, uint64_t seed, Eigen::Vector2d* lo_xy,
+                            Eigen::Vector2d* hi_xy) {
   options.Check();
-  PreparedScan scan;
-  scan.input_points = static_cast<int64_t>(cloud.size());
-  if (cloud.empty()) return scan;
-  scan.input_spacing = MedianSpacing(cloud, 2000, 0.25);
-
-  Plane floor;
-  const Eigen::Vector3f lo = cloud.MinBound(), hi = cloud.MaxBound();
+  ScanFrame frame;
+  // The bounds of the points and a sample of every stride-th one (by its index among the first `count`).
+  const size_t stride = std::max<size_t>(1, count / static_cast<size_t>(options.ransac_points));
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity()), hi = -lo;
+  std::vector<Eigen::Vector3d> sample;
+  size_t index = 0;
+  for (const PointCloud* part : parts) {
+    for (size_t i = 0; i < part->size() && index < count; ++i, ++index) {
+      const Eigen::Vector3f& p = part->positions[i];
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+      if (index % stride == 0) sample.push_back(p.cast<double>());
+    }
+  }
+  if (index == 0) return frame;
+  if (lo_xy != nullptr) *lo_xy = lo.head<2>().cast<double>();
+  if (hi_xy != nullptr) *hi_xy = hi.head<2>().cast<double>();
   const Eigen::Vector3d centre = (0.5f * (lo + hi)).cast<double>();
-  if (FindFloor(cloud, options, seed, &floor)) {
-    const double tilt = std::acos(std::clamp(floor.normal.z(), -1.0, 1.0)) / kDegToRad;
-    const Eigen::Vector3d pivot(centre.x(), centre.y(), floor.HeightAt(centre.x(), centre.y()));
-    scan.floor_z = pivot.z();
-    if (tilt >= options.min_level_degrees) {
-      const Eigen::Quaterniond rotation = Eigen::Quaterniond::FromTwoVectors(floor.normal, Eigen::Vector3d::UnitZ());
-      scan.levelled_from_scan = Rigid3d(rotation, pivot - rotation * pivot);
-      scan.levelled = true;
-      scan.tilt_degrees = tilt;
-    }
-  } else {
-    scan.floor_z = lo.z();
+  Plane floor;
+  if (!FindFloor(sample, options, seed, &floor)) {
+    frame.floor_z = lo.z();
+    frame.floor_offset = lo.z();
+    return frame;
   }
+  frame.floor_normal = floor.normal;
+  frame.floor_offset = floor.d;
+  const double tilt = std::acos(std::clamp(floor.normal.z(), -1.0, 1.0)) / kDegToRad;
+  const Eigen::Vector3d pivot(centre.x(), centre.y(), floor.HeightAt(centre.x(), centre.y()));
+  frame.floor_z = pivot.z();
+  if (tilt >= options.min_level_degrees) {
+    const Eigen::Quaterniond rotation = Eigen::Quaterniond::FromTwoVectors(floor.normal, Eigen::Vector3d::UnitZ());
+    frame.levelled_from_scan = Rigid3d(rotation, pivot - rotation * pivot);
+    frame.levelled = true;
+    frame.tilt_degrees = tilt;
+  }
+  return frame;
+}
 
-  // Level, then keep what lies between the floor and the ceiling.
-  PointCloud kept;
-  kept.Reserve(cloud.size(), cloud.HasColors());
-  const Eigen::Matrix3f rotation = scan.levelled_from_scan.rotation.toRotationMatrix().cast<float>();
-  const Eigen::Vector3f translation = scan.levelled_from_scan.translation.cast<float>();
-  const float z_lo = static_cast<float>(scan.floor_z - options.max_below_floor);
-  const float z_hi = static_cast<float>(scan.floor_z + options.max_height);
-  for (size_t i = 0; i < cloud.size(); ++i) {
-    const Eigen::Vector3f p = scan.levelled ? Eigen::Vector3f(rotation * cloud.positions[i] + translation) : cloud.positions[i];
-    if (p.z() < z_lo) {
-      ++scan.dropped_below_floor;
-    } else if (p.z() > z_hi) {
-      ++scan.dropped_above_ceiling;
-    } else {
-      kept.Add(p, cloud.HasColors() ? cloud.colors[i] : Rgb(0, 0, 0));
+ScanFrame EstimateScanFrame(const PointCloud& cloud, const ScanPreparationOptions& options, uint64_t seed) {
+  return EstimateScanFrame({&cloud}, cloud.size(), options, seed);
+}
+
+bool ScanFrame::operator==(const ScanFrame& o) const {
+  return levelled_from_scan.rotation.coeffs() == o.levelled_from_scan.rotation.coeffs() &&
+         levelled_from_scan.translation == o.levelled_from_scan.translation && floor_normal == o.floor_normal &&
+         floor_offset == o.floor_offset && floor_z == o.floor_z && tilt_degrees == o.tilt_degrees &&
+         levelled == o.levelled;
+}
+
+CellKey CellOf(const Eigen::Vector3f& p, double cell_size) {
+  return {static_cast<int32_t>(std::floor(static_cast<double>(p.x()) / cell_size)),
+          static_cast<int32_t>(std::floor(static_cast<double>(p.y()) / cell_size))};
+}
+
+ScanCells::ScanCells(const ScanFrame& frame, const ScanPreparationOptions& options)
+    : frame_(frame), options_(options), margin_(PreparationMargin(options)) {
+  options.Check();
+}
+
+std::vector<CellKey> ScanCells::Add(uint32_t part, const PointCloud& points) {
+  std::vector<CellKey> changed;
+  for (auto& [key, region] : regions_) {
+    if (const auto it = region.parts.find(part); it != region.parts.end()) {
+      region.owned -= it->second.owned;
+      region.parts.erase(it);
+      changed.push_back(key);
     }
   }
-  if (!cloud.HasColors()) kept.colors.clear();
+  const Eigen::Matrix3f rotation = frame_.levelled_from_scan.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f translation = frame_.levelled_from_scan.translation.cast<float>();
+  const double cell = options_.cell_size;
+  // This part's segment of each cell it reaches, found through a hash of the cell key.
+  std::unordered_map<uint64_t, Segment*> segments;
+  const auto segment = [&](const CellKey& key) -> Segment& {
+    Segment*& s = segments[PackCell(key)];
+    if (s == nullptr) {
+      s = &regions_[key].parts[part];
+      s->points.Reserve(0, points.HasColors());
+    }
+    return *s;
+  };
+  const Rgb black(0, 0, 0);
+  for (size_t n = 0; n < points.size(); ++n) {
+    const Eigen::Vector3f p = frame_.levelled ? Eigen::Vector3f(rotation * points.positions[n] + translation)
+                                              : points.positions[n];
+    const Rgb& color = points.HasColors() ? points.colors[n] : black;
+    const CellKey owner = CellOf(p, cell);
+    const int32_t i0 = static_cast<int32_t>(std::floor((p.x() - margin_) / cell));
+    const int32_t i1 = static_cast<int32_t>(std::floor((p.x() + margin_) / cell));
+    const int32_t j0 = static_cast<int32_t>(std::floor((p.y() - margin_) / cell));
+    const int32_t j1 = static_cast<int32_t>(std::floor((p.y() + margin_) / cell));
+    for (int32_t j = j0; j <= j1; ++j) {
+      for (int32_t i = i0; i <= i1; ++i) {
+        Segment& s = segment({i, j});
+        s.points.positions.push_back(p);
+        if (points.HasColors()) s.points.colors.push_back(color);
+        if (owner.i == i && owner.j == j) ++s.owned;
+      }
+    }
+  }
+  for (const auto& [packed, s] : segments) {
+    const CellKey key{static_cast<int32_t>(packed >> 32), static_cast<int32_t>(packed & 0xffffffffu)};
+    regions_[key].owned += s->owned;
+    changed.push_back(key);
+  }
+  std::sort(changed.begin(), changed.end());
+  changed.erase(std::unique(changed.begin(), changed.end()), changed.end());
+  return changed;
+}
 
+PointCloud ScanCells::Region(const CellKey& key) const {
+  PointCloud cloud;
+  const auto it = regions_.find(key);
+  if (it == regions_.end()) return cloud;
+  size_t total = 0;
+  bool colored = false;
+  for (const auto& [part, s] : it->second.parts) {
+    total += s.points.size();
+    colored |= s.points.HasColors();
+  }
+  cloud.Reserve(total, colored);
+  for (const auto& [part, s] : it->second.parts) cloud.Append(s.points);
+  return cloud;
+}
+
+std::vector<CellKey> ScanCells::Keys() const {
+  std::vector<CellKey> keys;
+  for (const auto& [key, region] : regions_) {
+    if (region.owned > 0) keys.push_back(key);
+  }
+  return keys;
+}
+
+PreparedCell PrepareCell(const PointCloud& region, const CellKey& key, const ScanFrame& frame,
+                         const ScanPreparationOptions& options) {
+  PreparedCell cell;
+  cell.key = key;
+  const auto owned = [&](const Eigen::Vector3f& p) { return CellOf(p, options.cell_size) == key; };
+  std::vector<size_t> own;
+  for (size_t n = 0; n < region.size(); ++n) {
+    if (owned(region.positions[n])) own.push_back(n);
+  }
+  cell.raw_points = static_cast<int64_t>(own.size());
+  if (own.empty()) return cell;
+  cell.spacing = MedianSpacing(region.Select(own), 2000, 0.25);
+  // Keep what lies between the floor and the ceiling.
+  const float z_lo = static_cast<float>(frame.floor_z - options.max_below_floor);
+  const float z_hi = static_cast<float>(frame.floor_z + options.max_height);
+  std::vector<size_t> band;
+  band.reserve(region.size());
+  for (size_t n = 0; n < region.size(); ++n) {
+    const Eigen::Vector3f& p = region.positions[n];
+    const bool in_band = p.z() >= z_lo && p.z() <= z_hi;
+    if (in_band) band.push_back(n);
+    if (!in_band && owned(p)) ++(p.z() < z_lo ? cell.dropped_below_floor : cell.dropped_above_ceiling);
+  }
+  PointCloud kept = band.size() == region.size() ? region : region.Select(band);
   VoxelGridOptions grid;
   grid.voxel_size = options.voxel_size;
-  if (options.voxel_size > 0.0) kept = VoxelDownsample(kept, grid);
-  if (options.outlier_radius > 0.0 && options.min_neighbours > 0 && !kept.empty()) {
-    const double radius = std::max(options.outlier_radius, 2.0 * std::max(scan.input_spacing, options.voxel_size));
-    kept = DropIsolated(kept, radius, options.min_neighbours, &scan.dropped_isolated);
+  if (options.voxel_size > 0.0 && !kept.empty()) kept = VoxelDownsample(kept, grid);
+  const double radius = IsolationRadius(options, cell.spacing);
+  std::vector<size_t> keep;
+  if (radius > 0.0 && !kept.empty()) {
+    keep = KeepConnected(kept, radius, options.min_neighbours, owned);
+    int64_t candidates = 0;
+    for (const Eigen::Vector3f& p : kept.positions) candidates += owned(p) ? 1 : 0;
+    cell.dropped_isolated = candidates - static_cast<int64_t>(keep.size());
+  } else {
+    for (size_t n = 0; n < kept.size(); ++n) {
+      if (owned(kept.positions[n])) keep.push_back(n);
+    }
   }
-  scan.prepared_points = static_cast<int64_t>(kept.size());
-  scan.cloud = std::move(kept);
+  cell.cloud = kept.Select(keep);
+  return cell;
+}
+
+PreparedScan MergeCells(const std::vector<const PreparedCell*>& cells, const ScanFrame& frame, int64_t input_points) {
+  PreparedScan scan;
+  scan.frame = frame;
+  scan.input_points = input_points;
+  size_t total = 0;
+  bool colored = false;
+  std::vector<double> spacings;
+  for (const PreparedCell* cell : cells) {
+    total += cell->cloud.size();
+    colored |= cell->cloud.HasColors();
+    if (cell->raw_points >= 2) spacings.push_back(cell->spacing);
+    scan.dropped_isolated += cell->dropped_isolated;
+    scan.dropped_below_floor += cell->dropped_below_floor;
+    scan.dropped_above_ceiling += cell->dropped_above_ceiling;
+  }
+  scan.cloud.Reserve(total, colored);
+  for (const PreparedCell* cell : cells) scan.cloud.Append(cell->cloud);
+  if (!spacings.empty()) {
+    std::nth_element(spacings.begin(), spacings.begin() + static_cast<std::ptrdiff_t>(spacings.size() / 2),
+                     spacings.end());
+    scan.input_spacing = spacings[spacings.size() / 2];
+  }
+  scan.prepared_points = static_cast<int64_t>(scan.cloud.size());
   return scan;
+}
+
+PreparedScan PrepareScan(const PointCloud& cloud, const ScanFrame& frame, const ScanPreparationOptions& options) {
+  options.Check();
+  if (cloud.empty()) {
+    PreparedScan scan;
+    scan.frame = frame;
+    return scan;
+  }
+  ScanCells cells(frame, options);
+  cells.Add(0, cloud);
+  const std::vector<CellKey> keys = cells.Keys();
+  std::vector<PreparedCell> prepared(keys.size());
+  tbb::parallel_for(size_t{0}, keys.size(), [&](size_t k) {
+    prepared[k] = PrepareCell(cells.Region(keys[k]), keys[k], frame, options);
+  });
+  std::vector<const PreparedCell*> order;
+  for (const PreparedCell& cell : prepared) order.push_back(&cell);
+  return MergeCells(order, frame, static_cast<int64_t>(cloud.size()));
+}
+
+PreparedScan PrepareScan(const PointCloud& cloud, const ScanPreparationOptions& options, uint64_t seed) {
+  return PrepareScan(cloud, EstimateScanFrame(cloud, options, seed), options);
 }
 
 bool RestsOnSupport(const PointCloud& cloud, double floor_z, const Box3& box, bool on_floor, double max_gap) {
@@ -299,9 +531,9 @@ bool RestsOnSupport(const PointCloud& cloud, double floor_z, const Box3& box, bo
   return false;
 }
 
-Box3 ToScanFrame(const PreparedScan& scan, const Box3& levelled_box) {
-  if (!scan.levelled) return levelled_box;
-  const Rigid3d scan_from_levelled = scan.levelled_from_scan.Inverse();
+Box3 ToScanFrame(const ScanFrame& frame, const Box3& levelled_box) {
+  if (!frame.levelled) return levelled_box;
+  const Rigid3d scan_from_levelled = frame.levelled_from_scan.Inverse();
   Box3 box = levelled_box;
   box.center = scan_from_levelled * levelled_box.center;
   const Eigen::Vector3d heading =
@@ -310,12 +542,12 @@ Box3 ToScanFrame(const PreparedScan& scan, const Box3& levelled_box) {
   return box;
 }
 
-Box3 ToLevelledFrame(const PreparedScan& scan, const Box3& scan_box) {
-  if (!scan.levelled) return scan_box;
+Box3 ToLevelledFrame(const ScanFrame& frame, const Box3& scan_box) {
+  if (!frame.levelled) return scan_box;
   Box3 box = scan_box;
-  box.center = scan.levelled_from_scan * scan_box.center;
+  box.center = frame.levelled_from_scan * scan_box.center;
   const Eigen::Vector3d heading =
-      scan.levelled_from_scan.rotation * Eigen::Vector3d(std::cos(scan_box.yaw), std::sin(scan_box.yaw), 0.0);
+      frame.levelled_from_scan.rotation * Eigen::Vector3d(std::cos(scan_box.yaw), std::sin(scan_box.yaw), 0.0);
   box.yaw = WrapAngle(std::atan2(heading.y(), heading.x()));
   return box;
 }

@@ -46,6 +46,10 @@ struct Tour {
   // The points of chunks[i] as intake decoded them, kept (within held_decoded_points) until the tour is
   // processed so that detection does not decode them again; a chunk missing here is decoded from disk.
   std::map<uint32_t, std::shared_ptr<const PointCloud>> decoded;
+  // Detects the tour while its chunks arrive (ServiceOptions::stream_detection): started with its first
+  // chunk, dropped when a chunk is not held decoded; `stream_ready` while RunReady may have work.
+  std::shared_ptr<TourStream> stream;
+  bool stream_ready = false;
   // Chunks dropped for a CRC mismatch and not received intact since.
   std::set<uint32_t> dropped;
   // A commit received but not accepted yet: it waits for missing chunks until `deadline`.
@@ -374,6 +378,7 @@ struct Service::Impl {
     Uncount(env, tour);
     tour.chunks.clear();
     tour.decoded.clear();
+    tour.stream.reset();
     tour.pending_commit.reset();
     Announce(env, name, tour, pending, false);
   }
@@ -675,6 +680,7 @@ struct Service::Impl {
     tour.reason.clear();
     tour.chunks.clear();
     tour.decoded.clear();
+    tour.stream.reset();
   }
 
   // The next tour a worker may take: the head of the queue of an environment no worker is busy with, the
@@ -694,17 +700,66 @@ struct Service::Impl {
     return std::nullopt;
   }
 
+  // A tour whose detection stream may have windows ready, of an environment no worker is busy with: the
+  // work of a worker with no committed tour to take.
+  std::optional<std::pair<std::string, std::string>> NextStreamJob() {
+    for (auto& [env_name, env] : environments) {
+      if (env.running) continue;
+      for (const auto& [name, tour] : env.tours) {
+        if (tour.stream && tour.stream_ready) {
+          env.running = true;
+          return std::make_pair(env_name, name);
+        }
+      }
+    }
+    return std::nullopt;
+  }
+
+  // Runs some of the ready windows of the stream of tour `name` (its environment marked running).
+  void AdvanceStream(const std::string& env_name, const std::string& name, std::unique_lock<std::mutex>& lock) {
+    const std::shared_ptr<TourStream> stream = environments[env_name].tours[name].stream;
+    lock.unlock();
+    bool more = false;
+    std::string failure;
+    try {
+      more = stream->RunReady();
+    } catch (const std::exception& e) {
+      failure = e.what();
+    }
+    lock.lock();
+    Environment& env = environments[env_name];
+    const auto it = env.tours.find(name);
+    if (it != env.tours.end() && it->second.stream == stream) {
+      if (!failure.empty()) {
+        spdlog::warn("{}/{}: detection while receiving stopped ({}); the tour is detected whole at its commit",
+                     env_name, name, failure);
+        it->second.stream.reset();
+      }
+      it->second.stream_ready = more;
+    }
+  }
+
   void WorkerLoop(TourStages* worker_stages) {
     std::unique_lock<std::mutex> lock(mutex);
     while (true) {
-      std::optional<std::pair<std::string, std::string>> job;
-      work_changed.wait(lock, [&] { return stopping || (job = NextJob()).has_value(); });
-      if (!job) return;
-      const auto [env_name, name] = *job;
-      lock.unlock();
-      Process(env_name, name, *worker_stages);
-      lock.lock();
-      environments[env_name].running = false;
+      std::optional<std::pair<std::string, std::string>> job, stream_job;
+      work_changed.wait(lock, [&] {
+        return stopping || (job = NextJob()).has_value() || (stream_job = NextStreamJob()).has_value();
+      });
+      if (stopping) {
+        if (job || stream_job) environments[job ? job->first : stream_job->first].running = false;
+        return;
+      }
+      if (job) {
+        const auto [env_name, name] = *job;
+        lock.unlock();
+        Process(env_name, name, *worker_stages);
+        lock.lock();
+        environments[env_name].running = false;
+      } else {
+        AdvanceStream(stream_job->first, stream_job->second, lock);
+        environments[stream_job->first].running = false;
+      }
       work_changed.notify_all();
     }
   }
@@ -760,6 +815,8 @@ struct Service::Impl {
       bool has_detections;
       uint32_t chunk_count, checksum;
       std::map<uint32_t, std::shared_ptr<const PointCloud>> held;
+      std::shared_ptr<TourStream> stream;
+      int64_t tour_points = 0;
       {
         std::lock_guard<std::mutex> guard(mutex);
         Tour& tour = environments[env_name].tours[name];
@@ -767,17 +824,24 @@ struct Service::Impl {
         chunk_count = tour.commit->commit.chunk_count;
         checksum = tour.commit->commit.checksum;
         held.swap(tour.decoded);  // released once the cloud is built
+        stream = std::move(tour.stream);
+        tour.stream_ready = false;
+        for (const auto& [index, record] : tour.chunks) tour_points += static_cast<int64_t>(record.points);
       }
+      // The stream saw every chunk when each was held decoded and it holds their points.
+      if (stream && (held.size() != chunk_count || stream->points() != tour_points)) stream.reset();
       ObjectMap detections;
       std::optional<PointCloud> cloud;
       if (has_detections) {
         detections = store.ReadDetections(env_id, tour_id);
       } else {
         SetState(env_name, name, TourState::kDetecting, 0.0f, false);
-        cloud = LoadCloud(env_id, tour_id, chunk_count, held);
-        held.clear();
+        if (!stream) {
+          cloud = LoadCloud(env_id, tour_id, chunk_count, held);
+          held.clear();
+        }
         const auto start = Clock::now();
-        const std::vector<detect::Detection> found = worker_stages.Detect(*cloud, [&](double fraction) {
+        const std::function<void(double)> progress = [&](double fraction) {
           {
             std::lock_guard<std::mutex> guard(mutex);
             if (stopping) throw Cancelled{};
@@ -786,16 +850,19 @@ struct Service::Impl {
           if (spent > options.limits.max_detection_s) {
             std::ostringstream why;
             why << "detection ran past limits.max_detection_s (" << options.limits.max_detection_s << " s) with "
-                << static_cast<int>(100.0 * fraction) << "% of the windows of " << cloud->size()
+                << static_cast<int>(100.0 * fraction) << "% of the windows of " << tour_points
                 << " points done; split the tour into smaller ones";
             throw InputError(why.str());
           }
           SetState(env_name, name, TourState::kDetecting, static_cast<float>(fraction), true);
-        });
+        };
+        const std::vector<detect::Detection> found =
+            stream ? stream->Finish(progress) : worker_stages.Detect(*cloud, progress);
+        stream.reset();
         detections = DetectionsToMap(env_id, tour_id, found, worker_stages.class_names());
         store.WriteDetections(env_id, tour_id, detections);
-        spdlog::info("{}/{}: {} objects detected in {} points ({:.1f} s)", env_name, name, detections.objects.size(),
-                     cloud->size(), std::chrono::duration<double>(Clock::now() - start).count());
+        spdlog::info("{}/{}: {} objects detected in {} points ({:.1f} s after the commit)", env_name, name,
+                     detections.objects.size(), tour_points, std::chrono::duration<double>(Clock::now() - start).count());
       }
       SetState(env_name, name, TourState::kMatching, 0.0f, false);
       std::optional<ObjectMap> previous;
@@ -894,10 +961,17 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
   const std::string& name = chunk.tour;
   const std::string what = env_name + "/" + name + " chunk " + std::to_string(chunk.index);
   bool taken = false;
+  std::shared_ptr<TourStream> stream;
   {
     std::lock_guard<std::mutex> guard(s.mutex);
     Tour* tour = s.FindOrAdmit(env_name, name, chunk.upload, pending);
     taken = tour != nullptr && s.TakesChunk(env_name, name, chunk, *tour, pending);
+    // A tour streams from its first chunk on: a stream started later would miss the chunks before.
+    if (taken && s.options.stream_detection && !tour->stream && tour->chunks.empty() &&
+        tour->state == TourState::kReceiving) {
+      tour->stream = s.stages.front()->StartStream();
+    }
+    if (taken) stream = tour->stream;
   }
   if (!taken) {  // refused (a limit, another upload, other content) or not needed; the statuses say why
     s.Send(pending);
@@ -906,6 +980,8 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
   // Checks that need no lock: limits, checksum, and the points themselves.
   std::string failure;
   PointCloud points;
+  std::shared_ptr<const PointCloud> kept;
+  uint64_t point_count = 0;
   const uint32_t crc = Crc32(chunk.payload.data(), chunk.payload.size());
   if (chunk.index >= static_cast<uint32_t>(s.options.limits.max_chunks_per_tour)) {
     failure = what + ": index over the limit of " + std::to_string(s.options.limits.max_chunks_per_tour) +
@@ -920,6 +996,18 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
       if (bad >= 0) failure = what + ": point " + std::to_string(bad) + " is not finite";
     } catch (const Error& e) {
       failure = e.what();
+    }
+    point_count = points.size();
+    // Held for detection, and given to the tour's stream before the chunk can complete the tour, so that
+    // the stream holds every chunk of a tour that starts processing.
+    if (failure.empty()) kept = s.Hold(std::move(points));
+    if (kept && stream) {
+      try {
+        stream->Add(chunk.index, kept);
+      } catch (const Error& e) {
+        spdlog::warn("{}: not streamed ({}); the tour is detected whole at its commit", what, e.what());
+        stream.reset();
+      }
     }
   }
   {
@@ -939,7 +1027,7 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
         for (const auto& [index, record] : tour.chunks) {
           if (index != chunk.index) points_before += record.points;
         }
-        if (static_cast<int64_t>(points_before + points.size()) > s.options.limits.max_tour_points) {
+        if (static_cast<int64_t>(points_before + point_count) > s.options.limits.max_tour_points) {
           failure = env_name + "/" + name + ": more than " + std::to_string(s.options.limits.max_tour_points) +
                     " points (limits.max_tour_points)";
         }
@@ -965,11 +1053,18 @@ void Service::OnChunk(const proto::TourChunk& chunk) {
         s.Fail(env_name, name, tour, failure, pending);
       } else {
         env.stored_bytes += added;
-        tour.chunks[chunk.index] = {chunk.crc32, chunk.payload.size(), points.size()};
-        if (std::shared_ptr<const PointCloud> kept = s.Hold(std::move(points))) {
+        tour.chunks[chunk.index] = {chunk.crc32, chunk.payload.size(), point_count};
+        if (kept) {
           tour.decoded[chunk.index] = std::move(kept);
         } else {
           tour.decoded.erase(chunk.index);
+        }
+        // A stream that missed this chunk (not held, or the tour restarted meanwhile) cannot finish the tour.
+        if (!stream || tour.stream != stream) {
+          tour.stream.reset();
+        } else {
+          tour.stream_ready = true;
+          s.work_changed.notify_all();
         }
         tour.dropped.erase(chunk.index);
         tour.reason.clear();

@@ -66,6 +66,7 @@ void ReadOptions(const OptionsNode& node, ServiceOptions* options) {
   node.Get("detector_threads", &options->detector_threads);
   node.Get("queue_capacity", &options->queue_capacity);
   node.Get("held_decoded_points", &options->held_decoded_points);
+  node.Get("stream_detection", &options->stream_detection);
   node.Get("health_period_s", &options->health_period_s);
   node.Get("status_period_s", &options->status_period_s);
   if (node.Has("limits")) LoadOptions(node.Child("limits"), &options->limits);

@@ -68,6 +68,11 @@ struct ServiceOptions {
   // detection does not decode them again (15 bytes a point: 4M points hold 57 MiB; 0 keeps none). Chunks
   // beyond it, and every chunk after a restart, are decoded again from disk.
   int64_t held_decoded_points = 4'000'000;
+  // Detect a tour while its chunks arrive (detect::DetectionStream): windows whose points are complete run
+  // before the commit, and at the commit only the rest run. A tour with a chunk not held decoded (see
+  // held_decoded_points) is detected whole at its commit. The stream's points are binned once more (about
+  // 25 bytes a point while the tour is received).
+  bool stream_detection = true;
   // Committed tours waiting or in progress, over all environments, beyond which a commit is refused as busy.
   int queue_capacity = 16;
   // Period of the health sample, seconds.

@@ -15,10 +15,34 @@
 namespace smnet::service {
 namespace {
 
+// The detector's DetectionStream, a few windows per RunReady so that a worker can turn to a committed tour
+// soon.
+class ModelStream : public TourStream {
+ public:
+  explicit ModelStream(const detect::Detector& detector) : stream_(detector) {}
+
+  void Add(uint32_t index, std::shared_ptr<const PointCloud> points) override { stream_.Add(index, std::move(points)); }
+  bool RunReady() override { return stream_.RunReady(kWindowsPerRun) > 0; }
+  int64_t points() const override { return stream_.points(); }
+  std::vector<detect::Detection> Finish(const std::function<void(double)>& progress) override {
+    detect::DetectionSummary summary;
+    std::vector<detect::Detection> detections = stream_.Finish(&summary, progress);
+    spdlog::info("{}; {} windows run while the tour arrived", summary.BriefReport(), stream_.windows_run_early());
+    return detections;
+  }
+
+ private:
+  // About a quarter of a second of the lean engine on two cores, so that a committed tour waits little.
+  static constexpr int kWindowsPerRun = 8;
+  detect::DetectionStream stream_;
+};
+
 class ModelStages : public TourStages {
  public:
   ModelStages(detect::Detector detector, std::unique_ptr<match::Matcher> matcher)
       : detector_(std::move(detector)), matcher_(std::move(matcher)) {}
+
+  std::unique_ptr<TourStream> StartStream() override { return std::make_unique<ModelStream>(detector_); }
 
   std::vector<detect::Detection> Detect(const PointCloud& cloud,
                                         const std::function<void(double)>& progress) override {

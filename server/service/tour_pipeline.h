@@ -21,10 +21,29 @@
 
 namespace smnet::service {
 
+// Detection of one tour's cloud while its chunks arrive (detect::DetectionStream behind the model stages).
+// Add may run on one thread while RunReady runs on another; one RunReady or Finish at a time.
+class TourStream {
+ public:
+  virtual ~TourStream() = default;
+  // Adds the decoded points of chunk `index` (replacing a chunk of that index).
+  virtual void Add(uint32_t index, std::shared_ptr<const PointCloud> points) = 0;
+  // Does some of the work that is ready (a few windows); false when none is, until the next Add.
+  virtual bool RunReady() = 0;
+  // Points added so far.
+  virtual int64_t points() const = 0;
+  // The detections of the chunks in index order, as TourStages::Detect gives them for that cloud;
+  // `progress` as there. The stream is spent after it.
+  virtual std::vector<detect::Detection> Finish(const std::function<void(double)>& progress) = 0;
+};
+
 // The two learned stages as the service calls them; tests substitute doubles.
 class TourStages {
  public:
   virtual ~TourStages() = default;
+  // A stream that detects a tour while its chunks arrive, or null when these stages cannot (then Detect
+  // runs once the tour is committed). The stream may use these stages until it is destroyed.
+  virtual std::unique_ptr<TourStream> StartStream() { return nullptr; }
   // Detections of a whole tour cloud (tour frame), each with its descriptor; `progress` gets the fraction
   // of the work done and may throw to abandon it.
   virtual std::vector<detect::Detection> Detect(const PointCloud& cloud,

@@ -1,5 +1,7 @@
 // The detector around VoteNet: caching allocator, proposal decoding against a slow reference, the model
 // file, sliding-window detection and box descriptors, and training with checkpoints and resumption.
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -205,7 +207,7 @@ TEST(Detector, SlidingWindowsGiveSortedSuppressedRepeatableDetections) {
   EXPECT_EQ(summary.windows_planned, 6);
   EXPECT_EQ(summary.windows_run, 6);
   EXPECT_EQ(summary.proposals, 6 * 32);
-  EXPECT_NEAR(summary.scan.floor_z, 0.0, 0.01);
+  EXPECT_NEAR(summary.scan.frame.floor_z, 0.0, 0.01);
   ASSERT_FALSE(detections.empty());
   EXPECT_EQ(summary.detections, static_cast<int>(detections.size()));
   EXPECT_LE(summary.detections + summary.dropped_floating, summary.above_threshold);
@@ -288,7 +290,7 @@ TEST(Detector, FloorClassesRestOnTheFloorAndUnknownOnesAreNamed) {
   // The untrained model's boxes float at random heights: some are dropped, and every one kept stands on the floor.
   EXPECT_GT(summary.dropped_floating, 0);
   EXPECT_EQ(resting.size() + static_cast<size_t>(summary.dropped_floating), unfiltered);
-  for (const Detection& d : resting) EXPECT_LE(std::abs(d.box.ZMin() - summary.scan.floor_z), options.max_rest_gap + 1e-9);
+  for (const Detection& d : resting) EXPECT_LE(std::abs(d.box.ZMin() - summary.scan.frame.floor_z), options.max_rest_gap + 1e-9);
   options.floor_classes = {"sofa"};
   try {
     Detector detector(model, options);
@@ -375,9 +377,10 @@ TEST(Detector, MirroredViewsAddTheDetectionsOfTheMirroredWindowMappedBack) {
   const LabeledScene scene = MakeBoxScene(4, 20000, 7);
   DetectorOptions options = TinyDetectorOptions();
   options.nms.iou_threshold = 1.0;  // keep every proposal, to compare the two sets one to one
-  // Mirrored, the cloud must stay the same points: no voxels (their grid is not symmetric about x = 2), no
-  // dropped corners, no resting rule.
+  // Mirrored, the cloud must stay the same points in the same order: no voxels (their grid is not
+  // symmetric about x = 2), one preparation cell (two would swap), no dropped corners, no resting rule.
   options.scan.voxel_size = 0.0;
+  options.scan.cell_size = 8.0;
   options.scan.min_neighbours = 0;
   options.max_rest_gap = 10.0;
   const DetectorModel model = TinyModel(4);
@@ -413,6 +416,148 @@ TEST(Detector, MirroredViewsAddTheDetectionsOfTheMirroredWindowMappedBack) {
     FAIL() << "three views were accepted";
   } catch (const OptionsError& e) {
     EXPECT_THAT(e.what(), HasSubstr("mirror_views"));
+  }
+}
+
+// The box scene with a perfectly flat floor (z = 0 exactly) and no box point within 30 cm of it, so that
+// any part of it holding floor points finds the whole scene's floor plane to the last bit (no plane
+// within the tilt limit through a box point holds enough floor points to compete, and the floor's
+// inliers are all at z = 0), split into `parts` strips along x (a walk).
+std::vector<std::shared_ptr<const PointCloud>> WalkedParts(const PointCloud& scene, int parts) {
+  std::vector<std::pair<float, size_t>> by_x;
+  for (size_t i = 0; i < scene.size(); ++i) by_x.emplace_back(scene.positions[i].x(), i);
+  std::sort(by_x.begin(), by_x.end());
+  std::vector<std::shared_ptr<const PointCloud>> out;
+  for (int k = 0; k < parts; ++k) {
+    auto part = std::make_shared<PointCloud>();
+    for (size_t n = by_x.size() * k / parts; n < by_x.size() * (k + 1) / parts; ++n) {
+      Eigen::Vector3f p = scene.positions[by_x[n].second];
+      if (std::abs(p.z()) < 0.002f) p.z() = 0.0f;
+      if (p.z() > 0.0f && p.z() < 0.3f) continue;
+      part->Add(p, scene.colors[by_x[n].second]);
+    }
+    out.push_back(part);
+  }
+  return out;
+}
+
+PointCloud Concatenate(const std::vector<std::shared_ptr<const PointCloud>>& parts) {
+  PointCloud cloud;
+  for (const auto& part : parts) cloud.Append(*part);
+  return cloud;
+}
+
+void ExpectSameDetections(const std::vector<Detection>& got, const std::vector<Detection>& want) {
+  ASSERT_EQ(got.size(), want.size());
+  for (size_t i = 0; i < want.size(); ++i) {
+    EXPECT_EQ(got[i].label, want[i].label) << i;
+    EXPECT_EQ(got[i].score, want[i].score) << i;
+    EXPECT_EQ(got[i].box.center, want[i].box.center) << i;
+    EXPECT_EQ(got[i].box.size, want[i].box.size) << i;
+    EXPECT_EQ(got[i].box.yaw, want[i].box.yaw) << i;
+    EXPECT_EQ(got[i].descriptor, want[i].descriptor) << i;
+  }
+}
+
+// Streaming with the lean engine, whose windows are computed each on its own: a window's outputs do not
+// depend on which others share its batch, so the stream's detections are Detect's to the last bit.
+DetectorOptions StreamedOptions() {
+  DetectorOptions options = TinyDetectorOptions();
+  options.engine = "lean";
+  options.stream.frame_points = 15000;
+  options.stream.settle_points = 3000;
+  return options;
+}
+
+TEST(DetectionStream, WindowsRunWhileTheCloudArrivesAndFinishGivesDetectsDetections) {
+  const LabeledScene scene = MakeBoxScene(6, 40000, 11);
+  const std::vector<std::shared_ptr<const PointCloud>> parts = WalkedParts(scene.cloud, 12);
+  const Detector detector(TinyModel(4), StreamedOptions());
+  DetectionSummary whole_summary;
+  const std::vector<Detection> want = detector.Detect(Concatenate(parts), &whole_summary);
+  ASSERT_FALSE(want.empty());
+  DetectionStream stream(detector);
+  int early = 0;
+  for (uint32_t k = 0; k < parts.size(); ++k) {
+    stream.Add(k, parts[k]);
+    early += stream.RunReady(100);
+  }
+  EXPECT_GT(stream.windows_run_early(), 0);
+  EXPECT_GE(early, stream.windows_run_early());  // and the windows too empty to run
+  DetectionSummary summary;
+  const std::vector<Detection> got = stream.Finish(&summary);
+  // Walked along x, the windows behind the walker were run early on their final points and reused.
+  EXPECT_GT(summary.windows_reused, 0);
+  EXPECT_LT(summary.windows_reused, summary.windows_run);
+  EXPECT_EQ(summary.windows_run, whole_summary.windows_run);
+  EXPECT_EQ(summary.proposals, whole_summary.proposals);
+  ExpectSameDetections(got, want);
+}
+
+TEST(DetectionStream, PartsInAnyOrderGiveTheSameDetections) {
+  const LabeledScene scene = MakeBoxScene(6, 40000, 11);
+  const std::vector<std::shared_ptr<const PointCloud>> parts = WalkedParts(scene.cloud, 12);
+  const Detector detector(TinyModel(4), StreamedOptions());
+  const std::vector<Detection> want = detector.Detect(Concatenate(parts));
+  std::vector<uint32_t> order(parts.size());
+  for (uint32_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::shuffle(order.begin(), order.end(), std::mt19937(5));
+  DetectionStream stream(detector);
+  for (uint32_t k : order) {
+    stream.Add(k, parts[k]);
+    stream.RunReady(2);
+  }
+  // A part sent again with the same points changes nothing.
+  stream.Add(order.front(), parts[order.front()]);
+  EXPECT_EQ(stream.points(), static_cast<int64_t>(Concatenate(parts).size()));
+  DetectionSummary summary;
+  const std::vector<Detection> got = stream.Finish(&summary);
+  EXPECT_EQ(summary.scan.frame.floor_z, 0.0);
+  ExpectSameDetections(got, want);
+}
+
+TEST(DetectionStream, AFloorThatMovesRunsEveryWindowAgainInTheWholeCloudsFrame) {
+  const LabeledScene scene = MakeBoxScene(6, 40000, 11);
+  std::vector<std::shared_ptr<const PointCloud>> parts = WalkedParts(scene.cloud, 12);
+  // The last part is a larger floor 10 cm lower (the first parts' floor was a platform): the floor the
+  // stream estimated early is 10 cm off.
+  auto lower = std::make_shared<PointCloud>();
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (int i = 0; i < 60000; ++i) lower->Add(Eigen::Vector3f(8.0f * u(rng), 6.0f * u(rng), -0.1f), Rgb(90, 90, 90));
+  parts.push_back(lower);
+  const Detector detector(TinyModel(4), StreamedOptions());
+  DetectionSummary whole_summary;
+  const std::vector<Detection> want = detector.Detect(Concatenate(parts), &whole_summary);
+  EXPECT_LT(whole_summary.scan.frame.floor_z, -0.05);
+  DetectionStream stream(detector);
+  for (uint32_t k = 0; k < parts.size(); ++k) {
+    stream.Add(k, parts[k]);
+    stream.RunReady(100);
+  }
+  EXPECT_GT(stream.windows_run_early(), 0);
+  DetectionSummary summary;
+  const std::vector<Detection> got = stream.Finish(&summary);
+  EXPECT_EQ(summary.windows_reused, 0);
+  EXPECT_EQ(summary.scan.frame.floor_z, whole_summary.scan.frame.floor_z);
+  ExpectSameDetections(got, want);
+}
+
+TEST(DetectionStream, RejectsBadPartsAndOptions) {
+  const Detector detector(TinyModel(4), StreamedOptions());
+  DetectionStream stream(detector);
+  auto bad = std::make_shared<PointCloud>();
+  bad->Add(Eigen::Vector3f(0.0f, std::nanf(""), 0.0f), Rgb(1, 2, 3));
+  EXPECT_THROW(stream.Add(0, bad), InputError);
+  EXPECT_EQ(stream.points(), 0);
+  EXPECT_TRUE(stream.Finish().empty());
+  DetectorOptions options = StreamedOptions();
+  options.stream.floor_tolerance = -1.0;
+  try {
+    options.Check();
+    FAIL() << "a negative floor tolerance was accepted";
+  } catch (const OptionsError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("floor_tolerance"));
   }
 }
 

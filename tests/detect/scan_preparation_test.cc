@@ -1,5 +1,7 @@
 #include "server/detect/scan_preparation.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 
@@ -43,6 +45,18 @@ double BruteMedianSpacing(const PointCloud& cloud) {
   return nearest[nearest.size() / 2];
 }
 
+// The points of `cloud` (position and colour) in lexicographic order, to compare clouds as sets.
+std::vector<std::array<float, 6>> SortedPoints(const PointCloud& cloud) {
+  std::vector<std::array<float, 6>> points;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.positions[i];
+    const Rgb c = cloud.HasColors() ? cloud.colors[i] : Rgb(0, 0, 0);
+    points.push_back({p.x(), p.y(), p.z(), static_cast<float>(c[0]), static_cast<float>(c[1]), static_cast<float>(c[2])});
+  }
+  std::sort(points.begin(), points.end());
+  return points;
+}
+
 TEST(ScanPreparation, MedianSpacingMatchesBruteForce) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
@@ -51,15 +65,114 @@ TEST(ScanPreparation, MedianSpacingMatchesBruteForce) {
   EXPECT_NEAR(MedianSpacing(cloud, 1000, 0.5), BruteMedianSpacing(cloud), 1e-6);
 }
 
+// Brute force: the whole cloud at once, as the preparation is defined: keep the points between the floor
+// and the ceiling, average voxels, then keep the points with min_neighbours others within `radius`.
+PointCloud ReferencePreparation(const PointCloud& cloud, double floor_z, const ScanPreparationOptions& options,
+                                double radius) {
+  PointCloud band;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const float z = cloud.positions[i].z();
+    if (z >= static_cast<float>(floor_z - options.max_below_floor) && z <= static_cast<float>(floor_z + options.max_height)) {
+      band.Add(cloud.positions[i], cloud.colors[i]);
+    }
+  }
+  VoxelGridOptions grid;
+  grid.voxel_size = options.voxel_size;
+  const PointCloud voxels = VoxelDownsample(band, grid);
+  const float r2 = static_cast<float>(radius * radius);
+  std::vector<size_t> keep;
+  for (size_t i = 0; i < voxels.size(); ++i) {
+    int found = 0;
+    for (size_t j = 0; j < voxels.size(); ++j) {
+      if (j != i && (voxels.positions[j] - voxels.positions[i]).squaredNorm() <= r2) ++found;
+    }
+    if (found >= options.min_neighbours) keep.push_back(i);
+  }
+  return voxels.Select(keep);
+}
+
+// A flat floor at z = 0, a dense clump straddling a cell border (several points per voxel), sparse points
+// in the air (some isolated), and points below the floor and above the ceiling.
+PointCloud MakeClutter() {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  PointCloud cloud;
+  for (int i = 0; i < 2500; ++i) cloud.Add(Eigen::Vector3f(4.5f * u(rng), 3.5f * u(rng), 0.0f), Rgb(100, 100, 100));
+  for (int i = 0; i < 1200; ++i) {
+    cloud.Add(Eigen::Vector3f(1.85f + 0.3f * u(rng), 0.9f + 0.3f * u(rng), 0.4f + 0.3f * u(rng)),
+              Rgb(static_cast<uint8_t>(255 * u(rng)), 20, 30));
+  }
+  for (int i = 0; i < 60; ++i) cloud.Add(Eigen::Vector3f(4.5f * u(rng), 3.5f * u(rng), 2.5f * u(rng)), Rgb(0, 0, 200));
+  for (int i = 0; i < 10; ++i) cloud.Add(Eigen::Vector3f(4.5f * u(rng), 3.5f * u(rng), -0.5f), Rgb(0, 200, 0));
+  for (int i = 0; i < 10; ++i) cloud.Add(Eigen::Vector3f(4.5f * u(rng), 3.5f * u(rng), 3.5f), Rgb(0, 200, 0));
+  return cloud;
+}
+
+TEST(ScanPreparation, CellByCellEqualsTheWholeCloudAtOnceWhateverTheCellsAndPartOrder) {
+  const PointCloud cloud = MakeClutter();
+  ScanPreparationOptions options;
+  // An isolation radius above twice the largest spacing, so that it is one radius for every cell.
+  options.outlier_radius = 0.25;
+  const ScanFrame frame = EstimateScanFrame(cloud, options, 1);
+  ASSERT_FALSE(frame.levelled);
+  const auto want = SortedPoints(ReferencePreparation(cloud, frame.floor_z, options, 0.25));
+  ASSERT_GT(want.size(), 2000u);
+  for (double cell : {0.5, 1.0, 2.0, 10.0}) {
+    SCOPED_TRACE(cell);
+    options.cell_size = cell;
+    const PreparedScan scan = PrepareScan(cloud, frame, options);
+    EXPECT_EQ(SortedPoints(scan.cloud), want);
+    EXPECT_EQ(scan.dropped_below_floor, 10);
+    EXPECT_EQ(scan.dropped_above_ceiling, 10);
+    EXPECT_GT(scan.dropped_isolated, 0);
+  }
+  // Parts added in any order: each cell's points follow the parts' order, so the cells come out the same.
+  options.cell_size = 1.0;
+  ScanCells whole(frame, options), shuffled(frame, options);
+  whole.Add(0, cloud);
+  std::vector<std::vector<size_t>> parts(5);
+  for (size_t i = 0; i < cloud.size(); ++i) parts[i * parts.size() / cloud.size()].push_back(i);
+  for (uint32_t k : {3u, 0u, 4u, 1u, 2u}) shuffled.Add(k, cloud.Select(parts[k]));
+  ASSERT_EQ(shuffled.Keys().size(), whole.Keys().size());
+  for (const CellKey& key : whole.Keys()) {
+    const PreparedCell a = PrepareCell(whole.Region(key), key, frame, options);
+    const PreparedCell b = PrepareCell(shuffled.Region(key), key, frame, options);
+    ASSERT_EQ(a.cloud.size(), b.cloud.size());
+    for (size_t i = 0; i < a.cloud.size(); ++i) {
+      EXPECT_EQ(a.cloud.positions[i], b.cloud.positions[i]);
+      EXPECT_EQ(a.cloud.colors[i], b.cloud.colors[i]);
+    }
+  }
+  // Replacing a part by an empty one takes its points out of every cell.
+  const std::vector<CellKey> changed = shuffled.Add(4, PointCloud());
+  EXPECT_FALSE(changed.empty());
+}
+
+TEST(ScanPreparation, FloorGapComparesFloorsOverAnExtent) {
+  ScanFrame a, b;
+  a.floor_z = 0.0;
+  b.floor_z = 0.015;
+  EXPECT_NEAR(a.FloorGap(b, {0.0, 0.0}, {10.0, 10.0}), 0.015, 1e-12);
+  // Two tilted floors that cross: equal in the middle, apart at the corners.
+  a.levelled = b.levelled = true;
+  a.floor_normal = Eigen::Vector3d(0.05, 0.0, 1.0).normalized();
+  a.floor_offset = a.floor_normal.dot(Eigen::Vector3d(5.0, 0.0, 0.0));
+  b.floor_normal = Eigen::Vector3d(0.04, 0.0, 1.0).normalized();
+  b.floor_offset = b.floor_normal.dot(Eigen::Vector3d(5.0, 0.0, 0.0));
+  EXPECT_NEAR(a.FloorGap(b, {0.0, 0.0}, {10.0, 10.0}), 0.05, 1e-3);
+  b.levelled = false;
+  EXPECT_TRUE(std::isinf(a.FloorGap(b, {0.0, 0.0}, {10.0, 10.0})));
+}
+
 TEST(ScanPreparation, FindsTheFloorAndKeepsATourAsItIs) {
   VoxelGridOptions grid;
   const PointCloud tour = VoxelDownsample(MakeRoom(0.02), grid);
   const PreparedScan scan = PrepareScan(tour, {}, 1);
-  EXPECT_FALSE(scan.levelled);
-  EXPECT_NEAR(scan.floor_z, 0.0, 0.015);
+  EXPECT_FALSE(scan.frame.levelled);
+  EXPECT_NEAR(scan.frame.floor_z, 0.0, 0.015);
   EXPECT_EQ(scan.dropped_isolated, 0);
-  ASSERT_EQ(scan.cloud.size(), tour.size());
-  for (size_t i = 0; i < tour.size(); ++i) ASSERT_EQ(scan.cloud.positions[i], tour.positions[i]) << i;
+  // The same points, cell by cell.
+  EXPECT_EQ(SortedPoints(scan.cloud), SortedPoints(tour));
 }
 
 TEST(ScanPreparation, TheFloorIsTheLowestLargePlaneNotTheLargest) {
@@ -72,7 +185,7 @@ TEST(ScanPreparation, TheFloorIsTheLowestLargePlaneNotTheLargest) {
     }
   }
   const PreparedScan scan = PrepareScan(cloud, {}, 1);
-  EXPECT_NEAR(scan.floor_z, 0.0, 0.01);
+  EXPECT_NEAR(scan.frame.floor_z, 0.0, 0.01);
 }
 
 TEST(ScanPreparation, LevelsATiltedScanAndMapsBoxesBack) {
@@ -80,14 +193,14 @@ TEST(ScanPreparation, LevelsATiltedScanAndMapsBoxesBack) {
   const PointCloud room = VoxelDownsample(MakeRoom(0.02), grid);
   const Rigid3d tilted_from_room = Tilt(4.0, Eigen::Vector3d(1.0, 0.5, 0.0));
   const PreparedScan scan = PrepareScan(tilted_from_room.Apply(room), {}, 1);
-  ASSERT_TRUE(scan.levelled);
-  EXPECT_NEAR(scan.tilt_degrees, 4.0, 0.2);
+  ASSERT_TRUE(scan.frame.levelled);
+  EXPECT_NEAR(scan.frame.tilt_degrees, 4.0, 0.2);
   // Levelled, the floor is flat: the table top (0.75 m above it) is level too.
-  const Eigen::Vector3d table = scan.levelled_from_scan * (tilted_from_room * Eigen::Vector3d(3.0, 2.5, 0.75));
+  const Eigen::Vector3d table = scan.frame.levelled_from_scan * (tilted_from_room * Eigen::Vector3d(3.0, 2.5, 0.75));
   int top = 0;
   for (const Eigen::Vector3f& p : scan.cloud.positions) {
-    if (std::abs(p.x() - table.x()) < 0.8 && std::abs(p.y() - table.y()) < 0.3 && p.z() > scan.floor_z + 0.5) {
-      EXPECT_NEAR(p.z() - scan.floor_z, 0.75, 0.04);
+    if (std::abs(p.x() - table.x()) < 0.8 && std::abs(p.y() - table.y()) < 0.3 && p.z() > scan.frame.floor_z + 0.5) {
+      EXPECT_NEAR(p.z() - scan.frame.floor_z, 0.75, 0.04);
       ++top;
     }
   }
@@ -98,9 +211,9 @@ TEST(ScanPreparation, LevelsATiltedScanAndMapsBoxesBack) {
   box.center = tilted_from_room * Eigen::Vector3d(2.0, 1.0, 0.4);
   box.size = Eigen::Vector3d(0.5, 0.6, 0.8);
   box.yaw = 0.7;
-  const Box3 levelled = ToLevelledFrame(scan, box);
-  EXPECT_NEAR(levelled.center.z() - scan.floor_z, 0.4, 0.03);
-  const Box3 back = ToScanFrame(scan, levelled);
+  const Box3 levelled = ToLevelledFrame(scan.frame, box);
+  EXPECT_NEAR(levelled.center.z() - scan.frame.floor_z, 0.4, 0.03);
+  const Box3 back = ToScanFrame(scan.frame, levelled);
   EXPECT_LT((back.center - box.center).norm(), 1e-6);
   EXPECT_NEAR(back.yaw, box.yaw, 0.005);
 }

@@ -3,6 +3,7 @@
 // generator renders both tours, the detector runs its sliding windows with the product's options
 // (configs/detector.yaml), and the objects found with their class (3D IoU >= 0.25) stay above the floors
 // set from the measurement in models/detector-homes-2026.md.
+#include <algorithm>
 #include <cmath>
 
 #include <gmock/gmock.h>
@@ -61,6 +62,48 @@ TEST(ShippedDetector, FindsTheObjectsOfAGeneratedTestEpisode) {
 
 // The product's engine (lean, configs/detector.yaml) against the LibTorch reference on both tours of the
 // same episode: the same detections, each box, score and descriptor equal within float rounding.
+// Streamed in 20 parts swept along x (as a device walking from one end of the home to the other sends
+// it: a small home's rendered frames each see most of it), a generated tour's windows run while it
+// arrives, and its detections are those of the whole tour, in the same point order, to the last bit.
+TEST(ShippedDetector, AStreamedTourGivesTheWholeToursDetections) {
+  SMNET_SKIP_WITHOUT_FURNITURE_CATALOGS();
+  const sim::AssetLibrary assets(smnet::testing::HomesCatalogOptions());
+  const sim::Episode episode =
+      sim::GenerateEpisode(smnet::testing::SmallHomesEpisodeOptions(), assets, sim::Split::kTest, 777, "test-stream");
+  DetectorOptions options = LoadOptionsFile<DetectorOptions>("configs/detector.yaml", "detector");
+  LabeledScene scene = EpisodeScenes(episode).front();
+  std::vector<size_t> by_x(scene.cloud.size());
+  for (size_t i = 0; i < by_x.size(); ++i) by_x[i] = i;
+  std::stable_sort(by_x.begin(), by_x.end(), [&](size_t a, size_t b) {
+    return scene.cloud.positions[a].x() < scene.cloud.positions[b].x();
+  });
+  scene.cloud = scene.cloud.Select(by_x);
+  options.stream.frame_points = static_cast<int64_t>(scene.cloud.size() / 4);
+  options.stream.settle_points = static_cast<int64_t>(scene.cloud.size() / 10);
+  const Detector detector(kModel, options);
+  const std::vector<Detection> want = detector.Detect(scene.cloud);
+  ASSERT_FALSE(want.empty());
+  DetectionStream stream(detector);
+  const size_t parts = 20;
+  for (size_t k = 0; k < parts; ++k) {
+    std::vector<size_t> rows;
+    for (size_t i = scene.cloud.size() * k / parts; i < scene.cloud.size() * (k + 1) / parts; ++i) rows.push_back(i);
+    stream.Add(static_cast<uint32_t>(k), std::make_shared<const PointCloud>(scene.cloud.Select(rows)));
+    while (stream.RunReady(8) > 0) {
+    }
+  }
+  DetectionSummary summary;
+  const std::vector<Detection> got = stream.Finish(&summary);
+  EXPECT_GT(summary.windows_reused, 0) << summary.BriefReport() << "; " << stream.windows_run_early() << " run early";
+  ASSERT_EQ(got.size(), want.size());
+  for (size_t i = 0; i < want.size(); ++i) {
+    EXPECT_EQ(got[i].label, want[i].label);
+    EXPECT_EQ(got[i].score, want[i].score);
+    EXPECT_EQ(got[i].box.center, want[i].box.center);
+    EXPECT_EQ(got[i].descriptor, want[i].descriptor);
+  }
+}
+
 TEST(ShippedDetector, LeanEngineGivesTheTorchEnginesDetections) {
   SMNET_SKIP_WITHOUT_FURNITURE_CATALOGS();
   const sim::AssetLibrary assets(smnet::testing::HomesCatalogOptions());

@@ -78,6 +78,79 @@ class Rendezvous {
 };
 
 // Finds one object per red value of the points with no green (the room has some): its centre is the mean of its points, its descriptor encodes the value.
+// One detection per coloured blob of the room (its points with green 0), labelled and described by
+// its red value.
+std::vector<detect::Detection> DetectBlobs(const PointCloud& cloud) {
+  std::map<int, std::pair<Eigen::Vector3d, int>> sums;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    if (cloud.colors[i].y() != 0) continue;  // the room
+    auto [it, inserted] = sums.try_emplace(cloud.colors[i].x(), Eigen::Vector3d::Zero(), 0);
+    auto& [sum, n] = it->second;
+    sum += cloud.positions[i].cast<double>();
+    ++n;
+  }
+  std::vector<detect::Detection> detections;
+  for (const auto& [k, sum_n] : sums) {
+    detect::Detection d;
+    d.box.center = sum_n.first / sum_n.second;
+    d.box.size = Eigen::Vector3d::Constant(0.5);
+    d.label = k % 2;
+    d.score = 0.99;
+    d.descriptor = {static_cast<float>(k), 1.0f, 0.0f};
+    detections.push_back(d);
+  }
+  return detections;
+}
+
+// What the stages' streams did, over every stream.
+struct StreamCounts {
+  std::atomic<int> adds{0};
+  std::atomic<int> runs{0};
+  std::atomic<int> finishes{0};
+};
+
+// A stream double: holds the chunks it is given and detects their blobs at Finish; RunReady has work
+// once after each Add.
+class BlobStream : public TourStream {
+ public:
+  explicit BlobStream(StreamCounts* counts) : counts_(counts) {}
+  void Add(uint32_t index, std::shared_ptr<const PointCloud> points) override {
+    std::lock_guard<std::mutex> guard(mutex_);
+    parts_[index] = std::move(points);
+    fresh_ = true;
+    ++counts_->adds;
+  }
+  bool RunReady() override {
+    std::lock_guard<std::mutex> guard(mutex_);
+    if (!fresh_) return false;
+    fresh_ = false;
+    ++counts_->runs;
+    return true;
+  }
+  int64_t points() const override {
+    std::lock_guard<std::mutex> guard(mutex_);
+    int64_t total = 0;
+    for (const auto& [index, part] : parts_) total += static_cast<int64_t>(part->size());
+    return total;
+  }
+  std::vector<detect::Detection> Finish(const std::function<void(double)>& progress) override {
+    PointCloud cloud;
+    {
+      std::lock_guard<std::mutex> guard(mutex_);
+      for (const auto& [index, part] : parts_) cloud.Append(*part);
+    }
+    if (progress) progress(0.5);
+    ++counts_->finishes;
+    return DetectBlobs(cloud);
+  }
+
+ private:
+  StreamCounts* counts_;
+  mutable std::mutex mutex_;
+  std::map<uint32_t, std::shared_ptr<const PointCloud>> parts_;
+  bool fresh_ = false;
+};
+
 class BlobStages : public TourStages {
  public:
   std::vector<detect::Detection> Detect(const PointCloud& cloud, const std::function<void(double)>& progress) override {
@@ -88,25 +161,10 @@ class BlobStages : public TourStages {
       if (progress) progress(static_cast<double>(step) / detect_steps);
       std::this_thread::sleep_for(milliseconds(step_ms));
     }
-    std::map<int, std::pair<Eigen::Vector3d, int>> sums;
-    for (size_t i = 0; i < cloud.size(); ++i) {
-      if (cloud.colors[i].y() != 0) continue;  // the room
-      auto [it, inserted] = sums.try_emplace(cloud.colors[i].x(), Eigen::Vector3d::Zero(), 0);
-      auto& [sum, n] = it->second;
-      sum += cloud.positions[i].cast<double>();
-      ++n;
-    }
-    std::vector<detect::Detection> detections;
-    for (const auto& [k, sum_n] : sums) {
-      detect::Detection d;
-      d.box.center = sum_n.first / sum_n.second;
-      d.box.size = Eigen::Vector3d::Constant(0.5);
-      d.label = k % 2;
-      d.score = 0.99;
-      d.descriptor = {static_cast<float>(k), 1.0f, 0.0f};
-      detections.push_back(d);
-    }
-    return detections;
+    return DetectBlobs(cloud);
+  }
+  std::unique_ptr<TourStream> StartStream() override {
+    return stream_counts != nullptr ? std::make_unique<BlobStream>(stream_counts) : nullptr;
   }
   const std::vector<std::string>& class_names() const override { return names_; }
   match::MatchResult Match(const std::vector<detect::Detection>& a, const std::vector<detect::Detection>& b) const override {
@@ -127,6 +185,7 @@ class BlobStages : public TourStages {
   int detect_steps = 1;
   int step_ms = 0;
   Rendezvous* rendezvous = nullptr;  // shared by the stages of every worker
+  StreamCounts* stream_counts = nullptr;  // streams when set
 
  private:
   std::vector<std::string> names_{"chair", "table"};
@@ -196,6 +255,7 @@ class ServiceTest : public ::testing::Test {
       stages->detect_steps = detect_steps_;
       stages->step_ms = step_ms_;
       stages->rendezvous = rendezvous_.get();
+      stages->stream_counts = stream_counts_.get();
       last_stages_ = stages.get();
       return stages;
     }, &outbox_);
@@ -239,6 +299,7 @@ class ServiceTest : public ::testing::Test {
   int detect_steps_ = 1;
   int step_ms_ = 0;
   std::unique_ptr<Rendezvous> rendezvous_;
+  std::unique_ptr<StreamCounts> stream_counts_;
 };
 
 std::map<uint64_t, proto::ObjectChange> ByUid(const proto::ChangeReport& report) {
@@ -268,6 +329,53 @@ TEST_F(ServiceTest, DetectionGetsTheSameCloudFromHeldAndStoredChunks) {
     EXPECT_EQ(clouds[i].colors, clouds[0].colors);
   }
   EXPECT_GT(clouds[0].size(), 1000u);
+}
+
+// A tour streamed into the detector while its chunks arrive gives the report of one detected whole at its
+// commit; a tour whose chunks are not all held decoded is detected whole.
+TEST_F(ServiceTest, ToursDetectedWhileTheyArriveGiveTheReportsOfWholeDetection) {
+  auto whole = Start();
+  UploadBothTours(*whole);
+  const std::vector<proto::ChangeReport> want = outbox_.reports();
+  ASSERT_EQ(want.size(), 2u);
+  whole.reset();
+  for (const int64_t held : {int64_t{4'000'000}, int64_t{700}}) {
+    SCOPED_TRACE(held);
+    options_.data_dir = (dir_ / ("streamed-" + std::to_string(held))).string();
+    options_.held_decoded_points = held;
+    stream_counts_ = std::make_unique<StreamCounts>();
+    const size_t reports_before = outbox_.reports().size();
+    auto service = Start();
+    const proto::EncodedTour a = Encode("lab", "a", RoomCloud(CentresA(), Yaw3d(), 1));
+    for (const proto::TourChunk& chunk : a.chunks) service->OnChunk(chunk);
+    // An idle worker takes the stream's ready work before the commit.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (held > 700 && stream_counts_->runs == 0 && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(milliseconds(5));
+    }
+    service->OnCommit(a.commit);
+    Upload(*service, Encode("lab", "b", RoomCloud(CentresB(), BFromWorld(), 2)));
+    ASSERT_TRUE(service->WaitIdle(milliseconds(20000)));
+    const std::vector<proto::ChangeReport> all = outbox_.reports();
+    const std::vector<proto::ChangeReport> got(all.begin() + static_cast<std::ptrdiff_t>(reports_before), all.end());
+    ASSERT_EQ(got.size(), want.size());
+    for (size_t r = 0; r < got.size(); ++r) {
+      ASSERT_EQ(got[r].objects.size(), want[r].objects.size());
+      for (size_t i = 0; i < got[r].objects.size(); ++i) {
+        EXPECT_EQ(got[r].objects[i].uid, want[r].objects[i].uid);
+        EXPECT_EQ(got[r].objects[i].state, want[r].objects[i].state);
+        EXPECT_EQ(got[r].objects[i].after.center, want[r].objects[i].after.center);
+      }
+    }
+    if (held > 700) {
+      EXPECT_GT(stream_counts_->runs, 0);
+      EXPECT_EQ(stream_counts_->finishes, 2);
+      EXPECT_EQ(last_stages_->calls, 0);
+    } else {
+      EXPECT_EQ(stream_counts_->finishes, 0);
+      EXPECT_EQ(last_stages_->calls, 2);
+    }
+  }
 }
 
 TEST_F(ServiceTest, TwoToursGiveTheChangesIdentitiesAndAnswers) {
