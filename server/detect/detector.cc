@@ -763,7 +763,9 @@ void DetectionStream::Add(uint32_t index, std::shared_ptr<const PointCloud> part
     const ScanFrame chosen = s.Step(s.frame, s.next_check);
     s.next_check *= 2;
     if (!s.frame || !(chosen == *s.frame)) {
-      if (s.frame) spdlog::info("detection stream: the floor moved at {} points; the windows run so far run again", s.total_points);
+      if (!s.windows.empty()) {
+        spdlog::info("detection stream: the floor moved at {} points; the windows run so far run again", s.total_points);
+      }
       s.Rebin(chosen);
     }
   }
@@ -864,7 +866,7 @@ std::vector<Detection> DetectionStream::Finish(DetectionSummary* summary, const 
       final_frame = s.Step(chosen, s.total_points);
     }
     if (!s.frame || !(final_frame == *s.frame)) {
-      if (s.frame) spdlog::info("detection stream: the whole cloud moved the floor; every window runs again");
+      if (!s.windows.empty()) spdlog::info("detection stream: the whole cloud moved the floor; every window runs again");
       s.Rebin(final_frame);
     }
     const std::vector<CellKey> keys = s.scan_cells->Keys();
