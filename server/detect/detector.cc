@@ -695,7 +695,7 @@ struct DetectionStream::Impl {
     return true;
   }
 
-  // The cells of `keys` not prepared at their current version, with their regions, to prepare unlocked.
+  // The cells of `keys` not prepared at their current version, with that version.
   std::vector<std::pair<CellKey, uint64_t>> Stale(const std::vector<CellKey>& keys) const {
     std::vector<std::pair<CellKey, uint64_t>> stale;
     for (const CellKey& key : keys) {
@@ -775,6 +775,8 @@ int DetectionStream::RunReady(int max_windows) {
   Impl& s = *impl_;
   std::unique_lock<std::mutex> lock(s.mutex);
   if (!s.frame || max_windows <= 0) return 0;
+  // Work done while unlocked is kept only while the frame it was done in holds.
+  const uint64_t generation = s.generation;
   // The lattice windows over the cells so far whose neighbourhood has settled and that have no current result.
   std::set<uint64_t> seen;
   std::vector<Window> ready;
@@ -819,6 +821,7 @@ int DetectionStream::RunReady(int max_windows) {
     for (const CellKey& c : WindowCells(w, s.options)) needed.insert(c);
   }
   s.Prepare(s.Stale(std::vector<CellKey>(needed.begin(), needed.end())), lock);
+  if (s.generation != generation) return 0;  // rebinned meanwhile: no cell has settled in the new frame
   // Of the ready windows whose cells are prepared, those holding too few points are recorded as empty.
   std::vector<Window> run;
   std::vector<std::vector<std::pair<CellKey, uint64_t>>> versions;
@@ -841,7 +844,7 @@ int DetectionStream::RunReady(int max_windows) {
   lock.unlock();
   std::vector<WindowResult> results = s.detector.DetectWindows(cells, run, nullptr);
   lock.lock();
-  for (size_t k = 0; k < run.size(); ++k) {
+  for (size_t k = 0; k < run.size() && s.generation == generation; ++k) {
     if (s.Versions(run[k]) == versions[k]) s.windows[run[k].Key()] = {versions[k], std::move(results[k])};
   }
   s.windows_run_early += static_cast<int>(run.size());

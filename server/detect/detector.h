@@ -177,7 +177,8 @@ class DetectionStream {
   // ready until the next Add.
   int RunReady(int max_windows);
   // The detections of the whole cloud (as Detector::Detect), reusing the windows run early whose points
-  // have not changed. `progress` gets the fraction of the remaining windows done.
+  // have not changed. `progress` gets the fraction of the remaining windows done. Call it once: the
+  // stream is spent after it.
   std::vector<Detection> Finish(DetectionSummary* summary = nullptr,
                                 const std::function<void(double)>& progress = nullptr);
   // Points added so far, and windows RunReady has run.

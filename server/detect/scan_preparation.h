@@ -65,6 +65,9 @@ struct ScanPreparationOptions {
   void Check() const;
 };
 
+// Reads the fields above from the detector's `scan` mapping.
+void ReadOptions(const OptionsNode& node, ScanPreparationOptions* options);
+
 // The spacing used for the isolation radius is capped here, metres: the sparsest clouds the detector
 // takes are 10 cm apart.
 constexpr double kMaxPreparationSpacing = 0.1;
@@ -160,9 +163,6 @@ struct PreparedCell {
 // voxel)), the spacing capped at kMaxPreparationSpacing) and keeps the points of the cell.
 PreparedCell PrepareCell(const PointCloud& region, const CellKey& key, const ScanFrame& frame,
                          const ScanPreparationOptions& options);
-
-// Reads the fields above from the detector's `scan` mapping.
-void ReadOptions(const OptionsNode& node, ScanPreparationOptions* options);
 
 struct PreparedScan {
   // The cleaned, levelled, resampled cloud, levelled frame: cell after cell in CellKey order.
