@@ -755,19 +755,21 @@ void DetectionStream::Add(uint32_t index, std::shared_ptr<const PointCloud> part
   s.arrived += static_cast<int64_t>(part->size());
   s.parts[index] = part;
   if (!part->empty()) s.top_z = std::max(s.top_z, static_cast<double>(part->MaxBound().z()));
-  if (s.frame) s.Touch(s.scan_cells->Add(index, *part));
-  // The steps of the frame procedure the points allow now; a step that changes the frame costs the windows
-  // run before it.
+  // The steps of the frame procedure the points allow now, then one binning: the new part into the cells,
+  // or every part anew when the frame changed (costing the windows run before).
   if (s.next_check == 0) s.next_check = s.options.stream.frame_points;
+  std::optional<ScanFrame> chosen = s.frame;
   while (s.next_check < s.total_points && s.Contiguous() >= s.next_check) {
-    const ScanFrame chosen = s.Step(s.frame, s.next_check);
+    chosen = s.Step(chosen, s.next_check);
     s.next_check *= 2;
-    if (!s.frame || !(chosen == *s.frame)) {
-      if (!s.windows.empty()) {
-        spdlog::info("detection stream: the floor moved at {} points; the windows run so far run again", s.total_points);
-      }
-      s.Rebin(chosen);
+  }
+  if (chosen && (!s.frame || !(*chosen == *s.frame))) {
+    if (!s.windows.empty()) {
+      spdlog::info("detection stream: the floor moved at {} points; the windows run so far run again", s.total_points);
     }
+    s.Rebin(*chosen);
+  } else if (s.frame) {
+    s.Touch(s.scan_cells->Add(index, *part));
   }
 }
 
