@@ -62,9 +62,10 @@ service:
     static_pair_iou: 0.25                  # detections at the same place after alignment are unchanged
     in_place_distance_m: 0.3
     reid_same_label: true
-    reid_min_score: 0.1                    # what left against what appeared: matcher score (3D-SMNet: probability),
-    reid_max_size_ratio: 1.3               #   box extents within this ratio, mean colours within this
-    reid_max_color_distance: 40            #   distance (0-255 RGB); measured in models/matchers.md
+    reid_min_score: 0                      # what left against what appeared: matcher score (3D-SMNet: probability),
+    reid_max_size_ratio: 1.3               #   box extents within this ratio, mean colours' chromaticities
+    reid_max_chroma_distance: 0.06         #   within this distance and brightnesses within this ratio
+    reid_max_brightness_ratio: 1.6         #   (exposure drifts); measured in models/matchers.md
     drop_single_static: true               # one tour's detection on structure both tours hold: a false detection
     evidence:                              # server/match/object_evidence.h
       box_margin_m: 0.05
@@ -85,7 +86,6 @@ service:
       gone: [0.315, 0.587]                 #   tour was, not_seen's
       appeared: [0.327, 0.532]
       unaligned: [0.136, 0.136]
-      unaligned: 0.297
 
 bus:
   domain_id: 0

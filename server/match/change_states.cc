@@ -35,9 +35,21 @@ ObjectLook LookOf(const Box3& box, const TourGeometry& own, const EvidenceOption
   return look;
 }
 
+// Whether two looks' mean colours agree in chromaticity and brightness (ChangeOptions); true when either
+// has no colour. The brightness is floored at 30 (0-765), so that the chromaticity of a near-black
+// object is not its sensor noise.
+bool ColorsAgree(const ObjectLook& x, const ObjectLook& y, const ChangeOptions& options) {
+  if (!x.has_color || !y.has_color) return true;
+  constexpr double kMinBrightness = 30.0;
+  const double bx = std::max(x.mean_rgb.sum(), kMinBrightness), by = std::max(y.mean_rgb.sum(), kMinBrightness);
+  const double chroma_distance = (x.mean_rgb / bx - y.mean_rgb / by).norm();
+  return chroma_distance <= options.reid_max_chroma_distance &&
+         std::max(bx / by, by / bx) <= options.reid_max_brightness_ratio;
+}
+
 // Step 5's second pass: what left A and what appeared in B, one to one by the matcher's scores (the
 // Hungarian method on their sum) among the pairs of one label whose sizes and colours agree
-// (ChangeOptions::reid_max_size_ratio, reid_max_color_distance) and whose score reaches reid_min_score.
+// (ChangeOptions::reid_max_size_ratio, ColorsAgree) and whose score reaches reid_min_score.
 std::vector<std::pair<int, int>> AssignLeftToAppeared(const std::vector<Detection>& left, const std::vector<ObjectLook>& left_looks,
                                                       const std::vector<Detection>& appeared,
                                                       const std::vector<ObjectLook>& appeared_looks,
@@ -50,8 +62,8 @@ std::vector<std::pair<int, int>> AssignLeftToAppeared(const std::vector<Detectio
     const ObjectLook& x = left_looks[static_cast<size_t>(i)];
     const ObjectLook& y = appeared_looks[static_cast<size_t>(j)];
     const double size_ratio = (x.size.array() / y.size.array()).max(y.size.array() / x.size.array()).maxCoeff();
-    const bool colors_agree = !x.has_color || !y.has_color || (x.mean_rgb - y.mean_rgb).norm() <= options.reid_max_color_distance;
-    return match.scores(i, j) >= options.reid_min_score && size_ratio <= options.reid_max_size_ratio && colors_agree &&
+    return match.scores(i, j) >= options.reid_min_score && size_ratio <= options.reid_max_size_ratio &&
+           ColorsAgree(x, y, options) &&
            (!options.reid_same_label || left[static_cast<size_t>(i)].label == appeared[static_cast<size_t>(j)].label);
   };
   // A pair that is not allowed costs more than every allowed pair together gains, so the assignment takes
@@ -136,7 +148,8 @@ void ChangeOptions::Check() const {
   CheckOptionRange("ChangeOptions", "in_place_distance_m", in_place_distance_m, 0.0, 5.0);
   CheckOptionRange("ChangeOptions", "reid_min_score", reid_min_score, -1e6, 1e6);
   CheckOptionRange("ChangeOptions", "reid_max_size_ratio", reid_max_size_ratio, 1.0, 100.0);
-  CheckOptionPositive("ChangeOptions", "reid_max_color_distance", reid_max_color_distance);
+  CheckOptionRange("ChangeOptions", "reid_max_chroma_distance", reid_max_chroma_distance, 0.0, 2.0);
+  CheckOptionRange("ChangeOptions", "reid_max_brightness_ratio", reid_max_brightness_ratio, 1.0, 100.0);
   evidence.Check();
   confidence.Check();
 }
@@ -148,7 +161,8 @@ void ReadOptions(const OptionsNode& node, ChangeOptions* options) {
   node.Get("reid_same_label", &options->reid_same_label);
   node.Get("reid_min_score", &options->reid_min_score);
   node.Get("reid_max_size_ratio", &options->reid_max_size_ratio);
-  node.Get("reid_max_color_distance", &options->reid_max_color_distance);
+  node.Get("reid_max_chroma_distance", &options->reid_max_chroma_distance);
+  node.Get("reid_max_brightness_ratio", &options->reid_max_brightness_ratio);
   node.Get("drop_single_static", &options->drop_single_static);
   if (node.Has("evidence")) LoadOptions(node.Child("evidence"), &options->evidence);
   if (node.Has("confidence")) LoadOptions(node.Child("confidence"), &options->confidence);

@@ -96,14 +96,19 @@ struct ChangeOptions {
   // is paired one to one (the Hungarian method on the matcher's scores) where a pair's score reaches
   // reid_min_score, in the matcher's scale (3D-SMNet and Sinkhorn: the assignment probability, 0 to 1;
   // H-L2: minus the descriptor distance), no extent of one box (footprint sides sorted, height) is more
-  // than reid_max_size_ratio times the other's, and the mean colours of their points differ by at most
-  // reid_max_color_distance (0-255 RGB).
-  // Measured on a fresh homes val split (models/matchers.md): with the shipped detector and 3D-SMNet, 0.1,
-  // 1.3 and 40 lift the object-level accuracy from 0.469 to 0.492, and with the true boxes from 0.778 to 0.820.
+  // than reid_max_size_ratio times the other's, and the mean colours of their points agree (ColorsAgree).
+  // Colours are compared as chromaticity and brightness, because a tour's exposure drifts by up to
+  // +-0.35 stops and its white balance by 6% (the realistic sensor, sim/sensor.h), which moves a mean RGB
+  // by 40 units and more but keeps its chromaticity: the chromaticities (RGB over its sum) differ by at
+  // most reid_max_chroma_distance, and neither brightness (the sum) exceeds the other by more than
+  // reid_max_brightness_ratio. Measured on a fresh homes val split (models/matchers.md): with the true
+  // boxes 0 / 1.3 / 0.06 / 1.6 give an object-level accuracy of 0.887 where an RGB distance of 40 gave
+  // 0.862 (0.820 with reid_min_score 0.1); with the shipped detector 0.630 where it gave 0.621 (0.608).
   // With H-L2, whose scores are negative, give a negative reid_min_score.
-  double reid_min_score = 0.1;
+  double reid_min_score = 0.0;
   double reid_max_size_ratio = 1.3;
-  double reid_max_color_distance = 40.0;
+  double reid_max_chroma_distance = 0.06;
+  double reid_max_brightness_ratio = 1.6;
   // A detection of one tour only whose surface the other tour holds is dropped (neither reported nor kept in
   // the map) rather than called unchanged: on val 73 of 95 such detections were false detections on static
   // furniture and walls, 10 were objects the other tour's detector missed (models/matchers.md).

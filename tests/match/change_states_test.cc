@@ -210,7 +210,8 @@ TEST(DetectChangesTest, AlignsLooksThenReidentifiesWhatIsLeft) {
 
 // Two objects of one label leave their places and two of that label appear elsewhere, and the matcher tells
 // none of them apart (equal scores, no pairs of its own): the sizes and colours of their points pair each
-// with itself. A third that leaves is replaced by one of its size in another colour: removed and added.
+// with itself, the second although tour B saw it 0.3 stops darker (an RGB distance of 42). A third that
+// leaves is replaced by one of its size in another colour: removed and added.
 TEST(DetectChangesTest, PairsWhatLeftWithWhatAppearedByLabelSizeAndColour) {
   const Yaw3d b_from_a(0.6, Eigen::Vector3d(2.0, -1.0, 0.0));
   auto box = [](double x, double y, double edge) {
@@ -224,7 +225,7 @@ TEST(DetectChangesTest, PairsWhatLeftWithWhatAppearedByLabelSizeAndColour) {
     Rgb color_from, color_to;
   };
   const std::vector<Move> moves = {{box(2.0, 3.0, 0.4), box(7.0, 1.2, 0.4), Rgb(220, 30, 30), Rgb(220, 30, 30)},
-                                   {box(6.5, 3.0, 0.8), box(4.5, 1.5, 0.8), Rgb(30, 200, 60), Rgb(30, 200, 60)},
+                                   {box(6.5, 3.0, 0.8), box(4.5, 1.5, 0.8), Rgb(30, 200, 60), Rgb(24, 160, 48)},
                                    {box(1.0, 1.5, 0.5), box(6.0, 1.0, 0.5), Rgb(200, 200, 200), Rgb(20, 20, 200)}};
   PointCloud cloud_a = testing::MakeFlatCloud(true), b = testing::MakeFlatCloud(false);
   std::vector<Detection> a_objects, b_objects;
@@ -257,13 +258,17 @@ TEST(DetectChangesTest, PairsWhatLeftWithWhatAppearedByLabelSizeAndColour) {
   EXPECT_EQ(of_b[2].state, ObjectState::kAdded);
   // Without the gates the blind matcher's equal scores pair all three, the repainted one too.
   options.change.reid_max_size_ratio = 100.0;
-  options.change.reid_max_color_distance = 1000.0;
+  options.change.reid_max_chroma_distance = 2.0;
+  options.change.reid_max_brightness_ratio = 100.0;
   int moved = 0;
   for (const ObjectChange& c : DetectChanges(a_objects, b_objects, blind, &geometry_a, &geometry_b, options).changes) {
     moved += c.state == ObjectState::kMoved;
   }
   EXPECT_EQ(moved, 3);
   options.change.reid_max_size_ratio = 0.5;
+  EXPECT_THROW(options.Check(), OptionsError);
+  options.change.reid_max_size_ratio = 1.3;
+  options.change.reid_max_brightness_ratio = 0.9;
   EXPECT_THROW(options.Check(), OptionsError);
 }
 
