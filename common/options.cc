@@ -13,6 +13,26 @@ struct OptionsNode::Impl {
   mutable std::set<std::string> asked;
 };
 
+namespace {
+
+// YAML takes the first of two equal keys of a mapping without a word, so a key pasted twice (the second
+// value the one meant) is an error here; `path` is "a.b" of `node` inside `source`.
+void CheckNoDuplicateKeys(const YAML::Node& node, const std::string& source, const std::string& path) {
+  if (node.IsSequence()) {
+    for (size_t k = 0; k < node.size(); ++k) CheckNoDuplicateKeys(node[k], source, path);
+  }
+  if (!node.IsMap()) return;
+  std::set<std::string> keys;
+  for (const auto& entry : node) {
+    const std::string key = entry.first.Scalar();
+    const std::string full = path.empty() ? key : path + "." + key;
+    if (!keys.insert(key).second) throw OptionsError(source + ": key '" + full + "' appears twice");
+    CheckNoDuplicateKeys(entry.second, source, full);
+  }
+}
+
+}  // namespace
+
 OptionsNode::OptionsNode(std::shared_ptr<Impl> impl) : impl_(std::move(impl)) {}
 OptionsNode::OptionsNode(const OptionsNode& other) = default;
 OptionsNode& OptionsNode::operator=(const OptionsNode& other) = default;
@@ -28,6 +48,7 @@ OptionsNode OptionsNode::Parse(const std::string& yaml, const std::string& sourc
   }
   if (impl->node.IsNull()) impl->node = YAML::Node(YAML::NodeType::Map);
   if (!impl->node.IsMap()) throw OptionsError(source + ": the top level must be a mapping of keys to values");
+  CheckNoDuplicateKeys(impl->node, source, "");
   return OptionsNode(impl);
 }
 
@@ -44,6 +65,7 @@ OptionsNode OptionsNode::LoadFile(const std::string& path) {
   impl->source = path;
   impl->node = node.IsNull() ? YAML::Node(YAML::NodeType::Map) : node;
   if (!impl->node.IsMap()) throw OptionsError(path + ": the top level must be a mapping of keys to values");
+  CheckNoDuplicateKeys(impl->node, path, "");
   return OptionsNode(impl);
 }
 

@@ -80,6 +80,13 @@ TEST(Options, WrongTypesAreNamed) {
   EXPECT_THAT(ErrorOf("example: {count: 1"), HasSubstr("not valid YAML"));
 }
 
+// YAML itself would read the first of two equal keys and ignore the second.
+TEST(Options, KeyGivenTwiceIsNamed) {
+  EXPECT_THAT(ErrorOf("example:\n  count: 2\n  count: 3\n"), HasSubstr("key 'example.count' appears twice"));
+  EXPECT_THAT(ErrorOf("example: {count: 2}\nexample: {count: 3}\n"), HasSubstr("key 'example' appears twice"));
+  EXPECT_THAT(ErrorOf("example: {list: [{a: 1, a: 2}]}"), HasSubstr("key 'example.list.a' appears twice"));
+}
+
 TEST(Options, MissingFileIsNamed) {
   try {
     OptionsNode::LoadFile("/nonexistent/smnet.yaml");
