@@ -3,12 +3,16 @@
 smnet_add_library(smnet_service
   SOURCES
     dds_front_end.cc
+    environment_state.cc
     http_endpoint.cc
     metrics.cc
     object_history.cc
+    recovery.cc
     service.cc
     service_options.cc
+    tour_intake.cc
     tour_pipeline.cc
+    tour_scheduler.cc
     tour_store.cc
     viewer_points.cc
     viewer_routes.cc

@@ -1,5 +1,5 @@
 smnet_add_test(smnet_service_test
-  SOURCES object_history_test.cc service_test.cc viewer_points_test.cc
+  SOURCES object_history_test.cc service_parts_test.cc service_test.cc viewer_points_test.cc
   LINKS smnet_service smnet_testing)
 
 # The metrics and the HTTP endpoint, with cpp-httplib's client, and the DDS outbox; apart from

@@ -1,0 +1,241 @@
+// The service's parts on their own, without its threads: the intake state machine on a real data
+// directory, recovery from what the intake stored, and the scheduler's order of work.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/draco_codec.h"
+#include "proto/tour_chunks.h"
+#include "server/service/environment_state.h"
+#include "server/service/recovery.h"
+#include "server/service/tour_intake.h"
+#include "server/service/tour_scheduler.h"
+#include "server/service/tour_store.h"
+
+namespace smnet::service {
+namespace {
+
+namespace fs = std::filesystem;
+using proto::TourState;
+using ::testing::ElementsAre;
+using ::testing::HasSubstr;
+
+// A stream that does nothing: the scheduler only asks whether a tour has one.
+class IdleStream : public TourStream {
+ public:
+  void Add(uint32_t, std::shared_ptr<const PointCloud>) override {}
+  bool RunReady() override { return false; }
+  int64_t points() const override { return 0; }
+  std::vector<detect::Detection> Finish(const std::function<void(double)>&) override { return {}; }
+};
+
+// 1,500 points on a grid, cut into three chunks of 500.
+proto::EncodedTour ThreeChunks(const std::string& env, const std::string& tour) {
+  PointCloud cloud;
+  for (int i = 0; i < 1500; ++i) {
+    cloud.Add(Eigen::Vector3f(0.01f * static_cast<float>(i % 40), 0.01f * static_cast<float>(i / 40), 0.0f),
+              Rgb(9, 9, 9));
+  }
+  proto::ChunkingOptions chunking;
+  chunking.max_points_per_chunk = 500;
+  return proto::EncodeTour(env, tour, cloud, chunking);
+}
+
+class TourIntakeTest : public ::testing::Test {
+ protected:
+  TourIntakeTest()
+      : dir_(fs::temp_directory_path() / ("smnet-intake-" + std::to_string(::getpid()) + "-" +
+                                          ::testing::UnitTest::GetInstance()->current_test_info()->name())),
+        store_(dir_.string()),
+        intake_(ServiceOptions(), &store_, &environments_, {nullptr, [this] { ++work_added_; }}) {}
+  ~TourIntakeTest() override { fs::remove_all(dir_); }
+
+  // Open, Decode and File, as the service runs them; whether the tour took the chunk.
+  bool Receive(const proto::TourChunk& chunk) {
+    std::shared_ptr<TourStream> stream;
+    if (!intake_.Open(chunk, &stream, pending_)) return false;
+    intake_.File(chunk, intake_.Decode(chunk, stream), pending_);
+    return true;
+  }
+  const proto::TourStatus& LastStatus() const { return pending_.statuses.back(); }
+
+  fs::path dir_;
+  TourStore store_;
+  Environments environments_;
+  int work_added_ = 0;
+  TourIntake intake_;
+  Pending pending_;
+};
+
+TEST_F(TourIntakeTest, ACommitWaitsForItsMissingChunkThenQueuesTheTour) {
+  const proto::EncodedTour tour = ThreeChunks("e", "t");
+  ASSERT_EQ(tour.chunks.size(), 3u);
+  EXPECT_TRUE(Receive(tour.chunks[0]));
+  EXPECT_TRUE(Receive(tour.chunks[2]));
+  intake_.OnCommit(tour.commit, pending_);
+  const Tour& t = environments_.at("e").tours.at("t");
+  EXPECT_EQ(t.state, TourState::kReceiving);
+  EXPECT_THAT(LastStatus().missing_chunks, ElementsAre(1u));
+  EXPECT_THAT(LastStatus().reason, HasSubstr("waiting for 1 missing chunks"));
+  EXPECT_EQ(work_added_, 0);
+
+  EXPECT_TRUE(Receive(tour.chunks[1]));
+  EXPECT_EQ(t.state, TourState::kQueued);
+  EXPECT_THAT(environments_.at("e").queue, ElementsAre("t"));
+  EXPECT_EQ(work_added_, 1);
+  // Accepted means stored: the commit is on disk with its place in the environment.
+  const std::optional<StoredCommit> stored = store_.ReadCommit(EnvId("e"), TourId("t"));
+  ASSERT_TRUE(stored.has_value());
+  EXPECT_EQ(stored->order, 1);
+  EXPECT_EQ(stored->commit.checksum, tour.commit.checksum);
+  // Each chunk was decoded once, by Decode, and is held for detection.
+  EXPECT_EQ(t.decoded.size(), 3u);
+  EXPECT_EQ(ActiveTours(environments_), 1);
+}
+
+TEST_F(TourIntakeTest, AnotherUploadIsRefusedWhileTheFirstIsHeardFrom) {
+  const proto::EncodedTour tour = ThreeChunks("e", "t");
+  EXPECT_TRUE(Receive(tour.chunks[0]));
+  proto::TourChunk other = tour.chunks[1];
+  other.upload = tour.chunks[1].upload + 1;
+  EXPECT_FALSE(Receive(other));
+  EXPECT_THAT(LastStatus().reason, HasSubstr("is being uploaded by another client"));
+  EXPECT_EQ(environments_.at("e").tours.at("t").chunks.size(), 1u);
+}
+
+TEST_F(TourIntakeTest, AChunkThatDoesNotDecodeFailsItsTourNamingIt) {
+  proto::TourChunk garbage = ThreeChunks("e", "t").chunks[0];
+  garbage.payload.assign(64, 0x5a);
+  garbage.crc32 = Crc32(garbage.payload.data(), garbage.payload.size());
+  std::shared_ptr<TourStream> stream;
+  ASSERT_TRUE(intake_.Open(garbage, &stream, pending_));
+  TourIntake::Decoded decoded = intake_.Decode(garbage, stream);
+  EXPECT_THAT(decoded.failure, HasSubstr("e/t chunk 0"));
+  EXPECT_EQ(decoded.held, nullptr);
+  intake_.File(garbage, std::move(decoded), pending_);
+  EXPECT_EQ(environments_.at("e").tours.at("t").state, TourState::kFailed);
+  EXPECT_EQ(LastStatus().state, TourState::kFailed);
+  // The failure is stored, so a restart does not bring the tour back.
+  const Environments reloaded = LoadEnvironments(&store_, DecodeLimits());
+  EXPECT_EQ(reloaded.at("e").tours.at("t").state, TourState::kFailed);
+}
+
+TEST_F(TourIntakeTest, ACorruptedChunkIsDroppedAndTheTourGoesOn) {
+  proto::TourChunk corrupt = ThreeChunks("e", "t").chunks[0];
+  corrupt.crc32 ^= 1u;
+  EXPECT_TRUE(Receive(corrupt));
+  const Tour& t = environments_.at("e").tours.at("t");
+  EXPECT_EQ(t.state, TourState::kReceiving);
+  EXPECT_TRUE(t.chunks.empty());
+  EXPECT_THAT(LastStatus().reason, HasSubstr("CRC mismatch"));
+  EXPECT_THAT(LastStatus().missing_chunks, ElementsAre(0u));
+}
+
+// Recovery on the data directories the intake wrote.
+class RecoveryTest : public TourIntakeTest {};
+
+// Recovery rebuilds from the data directory what the intake accepted: a queued tour with its chunk
+// records, and a tour still receiving.
+TEST_F(RecoveryTest, QueuesAcceptedToursAgainAndKeepsReceivingOnes) {
+  const proto::EncodedTour done = ThreeChunks("e", "a"), receiving = ThreeChunks("e", "b");
+  for (const proto::TourChunk& chunk : done.chunks) Receive(chunk);
+  intake_.OnCommit(done.commit, pending_);
+  Receive(receiving.chunks[0]);
+
+  const Environments reloaded = LoadEnvironments(&store_, DecodeLimits());
+  const Environment& env = reloaded.at("e");
+  EXPECT_THAT(env.queue, ElementsAre("a"));
+  EXPECT_EQ(env.last_order, 1);
+  const Tour& a = env.tours.at("a");
+  EXPECT_EQ(a.state, TourState::kQueued);
+  EXPECT_THAT(a.reason, HasSubstr("detection starts over"));
+  ASSERT_EQ(a.chunks.size(), 3u);
+  for (uint32_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(a.chunks.at(i).crc32, done.chunks[i].crc32);
+    EXPECT_EQ(a.chunks.at(i).points, 500u);
+  }
+  EXPECT_TRUE(a.decoded.empty());  // decoded again from disk when processed
+  const Tour& b = env.tours.at("b");
+  EXPECT_EQ(b.state, TourState::kReceiving);
+  EXPECT_EQ(b.chunks.size(), 1u);
+  EXPECT_EQ(b.upload, receiving.chunks[0].upload);
+  EXPECT_EQ(env.stored_bytes, store_.EnvironmentBytes(EnvId("e")));
+}
+
+// A done tour's stored result becomes the environment's reference again, its uids known.
+TEST_F(RecoveryTest, MakesADoneTourTheReferenceAgainWithItsUids) {
+  const proto::EncodedTour tour = ThreeChunks("e", "a");
+  for (const proto::TourChunk& chunk : tour.chunks) Receive(chunk);
+  intake_.OnCommit(tour.commit, pending_);
+  ObjectMap map;
+  map.env = EnvId("e");
+  map.tour = TourId("a");
+  map.descriptor_dim = 0;
+  MapObject chair;
+  chair.uid = ObjectUid(7);
+  chair.box.center = Eigen::Vector3d(1.0, 2.0, 0.4);
+  chair.box.size = Eigen::Vector3d(0.5, 0.5, 0.8);
+  chair.label = "chair";
+  map.objects.push_back(chair);
+  proto::ChangeReport report;
+  report.environment = "e";
+  report.tour_b = "a";
+  proto::ObjectChange added;
+  added.uid = 7;
+  added.label = "chair";
+  added.state = ObjectState::kAdded;
+  added.has_after = true;
+  added.after = chair.box;
+  report.objects.push_back(added);
+  store_.WriteResult(EnvId("e"), TourId("a"), map, report);
+
+  const Environments reloaded = LoadEnvironments(&store_, DecodeLimits());
+  const Environment& env = reloaded.at("e");
+  EXPECT_TRUE(env.queue.empty());
+  EXPECT_THAT(env.done_tours, ElementsAre("a"));
+  ASSERT_TRUE(env.latest_map.has_value());
+  EXPECT_EQ(env.latest_map->objects.size(), 1u);
+  EXPECT_EQ(env.max_uid(), 7u);
+  EXPECT_TRUE(env.history.Has(7));
+  EXPECT_EQ(env.tours.at("a").state, TourState::kDone);
+}
+
+TEST(TourSchedulerTest, TakesEnvironmentsInTurnOneTourEachThenStreams) {
+  Environments environments;
+  environments["e1"].queue = {"t1", "t2"};
+  environments["e2"].queue = {"u1"};
+  Tour& streaming = environments["e3"].tours["s"];
+  streaming.stream = std::make_shared<IdleStream>();
+  streaming.stream_ready = true;
+  TourScheduler scheduler;
+
+  auto next = [&] {
+    const std::optional<TourScheduler::Job> job = scheduler.Next(&environments);
+    return job ? job->environment + "/" + job->tour + (job->stream ? " stream" : "") : std::string("none");
+  };
+  EXPECT_EQ(next(), "e1/t1");
+  EXPECT_TRUE(environments["e1"].running);
+  EXPECT_EQ(next(), "e2/u1");
+  EXPECT_EQ(next(), "e3/s stream");
+  EXPECT_EQ(next(), "none");  // every environment is busy
+
+  // e1's tour ends; e2's too: e2 was served after e1, so e1 comes next although both have work.
+  environments["e1"].queue.pop_front();
+  environments["e1"].running = false;
+  environments["e2"].queue = {"u2"};
+  environments["e2"].running = false;
+  environments["e3"].running = false;
+  EXPECT_EQ(next(), "e1/t2");
+  EXPECT_EQ(next(), "e2/u2");
+  // A stream with no ready work is not a job.
+  streaming.stream_ready = false;
+  EXPECT_EQ(next(), "none");
+}
+
+}  // namespace
+}  // namespace smnet::service
