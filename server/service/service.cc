@@ -161,10 +161,12 @@ struct Service::Impl {
       }
       // The stream saw every chunk when each was held decoded and it holds their points.
       if (stream && (held.size() != chunk_count || stream->points() != tour_points)) stream.reset();
-      ObjectMap detections;
+      // The detector's detections go to the change step as they are; the stored copy (the checkpoint of
+      // the slow stage) is read back only after a restart.
+      std::vector<detect::Detection> detections;
       std::optional<PointCloud> cloud;
       if (has_detections) {
-        detections = store.ReadDetections(env_id, tour_id);
+        detections = MapToDetections(store.ReadDetections(env_id, tour_id), worker_stages.class_names());
       } else {
         SetState(env_name, name, TourState::kDetecting, 0.0f, false);
         if (!stream) {
@@ -187,13 +189,12 @@ struct Service::Impl {
           }
           SetState(env_name, name, TourState::kDetecting, static_cast<float>(fraction), true);
         };
-        const std::vector<detect::Detection> found =
-            stream ? stream->Finish(progress) : worker_stages.Detect(*cloud, progress);
+        detections = stream ? stream->Finish(progress) : worker_stages.Detect(*cloud, progress);
         stream.reset();
-        detections = DetectionsToMap(env_id, tour_id, found, worker_stages.class_names());
-        store.WriteDetections(env_id, tour_id, detections);
+        store.WriteDetections(env_id, tour_id,
+                              DetectionsToMap(env_id, tour_id, detections, worker_stages.class_names()));
         spdlog::info("{}/{}: {} objects detected in {} points ({:.1f} s after the commit)", env_name, name,
-                     detections.objects.size(), tour_points, std::chrono::duration<double>(Clock::now() - start).count());
+                     detections.size(), tour_points, std::chrono::duration<double>(Clock::now() - start).count());
       }
       SetState(env_name, name, TourState::kMatching, 0.0f, false);
       std::optional<ObjectMap> previous;
@@ -220,8 +221,8 @@ struct Service::Impl {
                                                  const std::vector<detect::Detection>& b) {
         return worker_stages.Match(a, b);
       };
-      MatchedTour matched = MatchTour(previous ? &*previous : nullptr, detections, worker_stages.class_names(),
-                                      reidentify, options.change_step,
+      MatchedTour matched = MatchTour(previous ? &*previous : nullptr, env_id, tour_id, detections,
+                                      worker_stages.class_names(), reidentify, options.change_step,
                                       geometry_a ? &*geometry_a : nullptr, geometry_b ? &*geometry_b : nullptr,
                                       max_uid, proto::NowNs());
       spdlog::info("{}/{}: change step in {:.2f} s", env_name, name,

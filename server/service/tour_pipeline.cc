@@ -59,21 +59,6 @@ class ModelStages : public TourStages {
   std::unique_ptr<match::Matcher> matcher_;
 };
 
-std::vector<detect::Detection> MapToDetections(const ObjectMap& map, const std::vector<std::string>& class_names) {
-  std::vector<detect::Detection> detections;
-  detections.reserve(map.objects.size());
-  for (const MapObject& object : map.objects) {
-    detect::Detection d;
-    d.box = object.box;
-    const auto it = std::find(class_names.begin(), class_names.end(), object.label);
-    d.label = it == class_names.end() ? 0 : static_cast<int>(it - class_names.begin());
-    d.score = object.score;
-    d.descriptor = object.descriptor;
-    detections.push_back(std::move(d));
-  }
-  return detections;
-}
-
 }  // namespace
 
 std::unique_ptr<TourStages> MakeModelStages(const ServiceOptions& options) {
@@ -99,6 +84,25 @@ std::vector<std::string> ModelVersions(const ServiceOptions& options) {
   return versions;
 }
 
+std::vector<detect::Detection> MapToDetections(const ObjectMap& map, const std::vector<std::string>& class_names) {
+  std::vector<detect::Detection> detections;
+  detections.reserve(map.objects.size());
+  for (const MapObject& object : map.objects) {
+    const auto it = std::find(class_names.begin(), class_names.end(), object.label);
+    if (it == class_names.end()) {
+      throw InputError("object map of " + map.env.str() + "/" + map.tour.str() + ": label '" + object.label +
+                       "' is not one of the detector's " + std::to_string(class_names.size()) + " classes");
+    }
+    detect::Detection d;
+    d.box = object.box;
+    d.label = static_cast<int>(it - class_names.begin());
+    d.score = object.score;
+    d.descriptor = object.descriptor;
+    detections.push_back(std::move(d));
+  }
+  return detections;
+}
+
 ObjectMap DetectionsToMap(const EnvId& env, const TourId& tour, const std::vector<detect::Detection>& detections,
                           const std::vector<std::string>& class_names) {
   ObjectMap map;
@@ -121,19 +125,19 @@ ObjectMap DetectionsToMap(const EnvId& env, const TourId& tour, const std::vecto
   return map;
 }
 
-MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b,
-                      const std::vector<std::string>& class_names, const match::Reidentifier& reidentify,
-                      const match::ChangeStepOptions& step, const match::TourGeometry* geometry_a,
-                      const match::TourGeometry* geometry_b, uint64_t max_uid, uint64_t stamp_ns) {
+MatchedTour MatchTour(const ObjectMap* map_a, const EnvId& env, const TourId& tour_b,
+                      const std::vector<detect::Detection>& detections_b, const std::vector<std::string>& class_names,
+                      const match::Reidentifier& reidentify, const match::ChangeStepOptions& step,
+                      const match::TourGeometry* geometry_a, const match::TourGeometry* geometry_b, uint64_t max_uid,
+                      uint64_t stamp_ns) {
   MatchedTour out;
-  out.map = detections_b;
+  out.map = DetectionsToMap(env, tour_b, detections_b, class_names);
   proto::ChangeReport& report = out.report;
-  report.environment = detections_b.env.str();
-  report.tour_b = detections_b.tour.str();
+  report.environment = env.str();
+  report.tour_b = tour_b.str();
   report.stamp_ns = stamp_ns;
   uint64_t next_uid = max_uid;
 
-  const std::vector<match::Detection> objects_b = MapToDetections(detections_b, class_names);
   std::vector<match::Detection> objects_a;
   if (map_a != nullptr) {
     report.tour_a = map_a->tour.str();
@@ -141,15 +145,15 @@ MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b,
   }
   match::TourChanges detected;
   if (map_a != nullptr) {
-    detected = match::DetectChanges(objects_a, objects_b, reidentify, geometry_a, geometry_b, step);
+    detected = match::DetectChanges(objects_a, detections_b, reidentify, geometry_a, geometry_b, step);
     spdlog::info("{}: {}", report.tour_b, detected.registration.BriefReport());
   } else {
-    for (int j = 0; j < static_cast<int>(objects_b.size()); ++j) {
+    for (int j = 0; j < static_cast<int>(detections_b.size()); ++j) {
       match::ObjectChange c;
       c.index_b = j;
       c.state = ObjectState::kAdded;
       c.basis = match::ChangeBasis::kAppeared;
-      c.score = objects_b[static_cast<size_t>(j)].score;
+      c.score = detections_b[static_cast<size_t>(j)].score;
       c.confidence = 1.0;
       detected.changes.push_back(c);
     }

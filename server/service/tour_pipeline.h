@@ -62,9 +62,13 @@ std::unique_ptr<TourStages> MakeModelStages(const ServiceOptions& options);
 // "file-name crc32" of each model `options` names, for the health topic.
 std::vector<std::string> ModelVersions(const ServiceOptions& options);
 
-// The object map of detections (uids unassigned); labels by `class_names`.
+// The object map of detections (uids unassigned); labels by `class_names`. Throws InputError for a label
+// that is not one of them.
 ObjectMap DetectionsToMap(const EnvId& env, const TourId& tour, const std::vector<detect::Detection>& detections,
                           const std::vector<std::string>& class_names);
+// The detections of an object map (a stored one), labels by their index in `class_names`. Throws InputError
+// for a label that is not one of them (a map written by another detector).
+std::vector<detect::Detection> MapToDetections(const ObjectMap& map, const std::vector<std::string>& class_names);
 
 struct MatchedTour {
   // Tour B's objects with their uids.
@@ -78,17 +82,18 @@ struct MatchedTour {
   Yaw3d b_from_a;
 };
 
-// The outcome of tour B (`detections_b`, uids unassigned) given the environment's previous done tour A
-// (`map_a` with uids; nullptr for a first tour, whose objects are all added): the change step
-// (match::DetectChanges) on the tours' geometries (nullptr when a cloud is unknown: then the tours are not
-// aligned). An object of B keeps the uid of the A object it was paired with; every other object of B gets
-// the next uid after `max_uid`. Objects of A that B did not detect but are still there, or whose place B
-// never saw, are carried into B's map at their place in B's frame. Report confidences are the change
-// step's calibrated ones. `class_names` name the detector's labels and `reidentify` is the matcher
-// (TourStages::Match). Throws InputError when the matcher rejects the maps.
-MatchedTour MatchTour(const ObjectMap* map_a, const ObjectMap& detections_b,
-                      const std::vector<std::string>& class_names, const match::Reidentifier& reidentify,
-                      const match::ChangeStepOptions& step, const match::TourGeometry* geometry_a,
-                      const match::TourGeometry* geometry_b, uint64_t max_uid, uint64_t stamp_ns);
+// The outcome of tour `tour_b` of `env` whose detector found `detections_b`, given the environment's
+// previous done tour A (`map_a` with uids; nullptr for a first tour, whose objects are all added): the
+// change step (match::DetectChanges) on the tours' geometries (nullptr when a cloud is unknown: then the
+// tours are not aligned). An object of B keeps the uid of the A object it was paired with; every other
+// object of B gets the next uid after `max_uid`. Objects of A that B did not detect but are still there, or
+// whose place B never saw, are carried into B's map at their place in B's frame. Report confidences are
+// the change step's calibrated ones. `class_names` name the detector's labels and `reidentify` is the
+// matcher (TourStages::Match). Throws InputError when the matcher rejects the maps or a label is unknown.
+MatchedTour MatchTour(const ObjectMap* map_a, const EnvId& env, const TourId& tour_b,
+                      const std::vector<detect::Detection>& detections_b, const std::vector<std::string>& class_names,
+                      const match::Reidentifier& reidentify, const match::ChangeStepOptions& step,
+                      const match::TourGeometry* geometry_a, const match::TourGeometry* geometry_b, uint64_t max_uid,
+                      uint64_t stamp_ns);
 
 }  // namespace smnet::service

@@ -372,14 +372,14 @@ int EvalChanges(const ChangesArgs& args) {
       }
       return kept;
     };
-    ObjectMap map_a = service::MatchTour(nullptr, service::DetectionsToMap(env, TourId("a"), confident(a->second->detections), maps.classes),
-                                         maps.classes, reidentify, options.change_step, nullptr, nullptr, 0, 0)
+    ObjectMap map_a = service::MatchTour(nullptr, env, TourId("a"), confident(a->second->detections), maps.classes,
+                                         reidentify, options.change_step, nullptr, nullptr, 0, 0)
                           .map;
-    const ObjectMap map_b = service::DetectionsToMap(env, TourId("b"), confident(b->second->detections), maps.classes);
     const auto start = std::chrono::steady_clock::now();
     const match::TourGeometry geometry_a(episode.a.cloud, options.change_step.geometry);
     const match::TourGeometry geometry_b(episode.b.cloud, options.change_step.geometry);
-    const service::MatchedTour matched = service::MatchTour(&map_a, map_b, maps.classes, reidentify, options.change_step,
+    const service::MatchedTour matched = service::MatchTour(&map_a, env, TourId("b"), confident(b->second->detections),
+                                                            maps.classes, reidentify, options.change_step,
                                                             &geometry_a, &geometry_b, map_a.objects.size(), 0);
     step_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const match::ReportAgreement agreement = match::CompareReportWithTruth(matched.report, episode);

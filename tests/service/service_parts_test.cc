@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "common/draco_codec.h"
+#include "common/error.h"
 #include "proto/tour_chunks.h"
 #include "server/service/environment_state.h"
 #include "server/service/recovery.h"
@@ -203,6 +204,33 @@ TEST_F(RecoveryTest, MakesADoneTourTheReferenceAgainWithItsUids) {
   EXPECT_EQ(env.max_uid(), 7u);
   EXPECT_TRUE(env.history.Has(7));
   EXPECT_EQ(env.tours.at("a").state, TourState::kDone);
+}
+
+// What the detector found and what the store keeps of it convert both ways; a stored map of another
+// detector's classes is refused by name.
+TEST(TourPipelineTest, DetectionsAndTheirStoredMapConvertBothWays) {
+  const std::vector<std::string> classes = {"chair", "bed"};
+  detect::Detection bed;
+  bed.box.center = Eigen::Vector3d(1.0, -2.0, 0.3);
+  bed.box.size = Eigen::Vector3d(2.0, 1.6, 0.6);
+  bed.label = 1;
+  bed.score = 0.97;
+  bed.descriptor = {0.5f, -1.0f, 2.0f};
+  const ObjectMap map = DetectionsToMap(EnvId("e"), TourId("t"), {bed}, classes);
+  ASSERT_EQ(map.objects.size(), 1u);
+  EXPECT_EQ(map.objects[0].label, "bed");
+  const std::vector<detect::Detection> back = MapToDetections(map, classes);
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_EQ(back[0].label, 1);
+  EXPECT_EQ(back[0].box.center, bed.box.center);
+  EXPECT_EQ(back[0].descriptor, bed.descriptor);
+  EXPECT_DOUBLE_EQ(back[0].score, bed.score);
+  try {
+    MapToDetections(map, {"chair", "couch"});
+    FAIL() << "a label the detector does not know was taken";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("label 'bed' is not one of the detector's 2 classes"));
+  }
 }
 
 TEST(TourSchedulerTest, TakesEnvironmentsInTurnOneTourEachThenStreams) {
