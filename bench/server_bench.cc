@@ -4,7 +4,7 @@
 // upload (first chunk written to the commit accepted: transport, checks, decoding and fsynced storage, in
 // MiB/s and points/s), the commit-to-report latency with the shipped detector and matcher
 // (configs/server.yaml; the detector runs while the tour arrives), and the resident memory the process
-// holds per processed environment.
+// holds for the first environment (with the buffers every environment shares) and for each next one once idle.
 // Run: ./build/bin/server_bench   (SMNET_SERVER_CONFIG overrides configs/server.yaml)
 #include <benchmark/benchmark.h>
 
@@ -86,6 +86,9 @@ void BM_UploadAndProcessTour(benchmark::State& state) {
   const double resident_before = ResidentBytes();
 
   double upload_s = 0.0, latency_s = 0.0, bytes = 0.0;
+  // Resident after the first environment's tour: what the next environments add to it is what each holds
+  // once idle (the first also pays for the detector's and DDS's buffers, shared by all).
+  double resident_after_first = -1.0;
   for (auto _ : state) {
     for (int e = 0; e < environments; ++e) {
       const std::string env = "bench" + std::to_string(e);
@@ -120,6 +123,7 @@ void BM_UploadAndProcessTour(benchmark::State& state) {
         }
       }
       latency_s += std::chrono::duration<double>(Clock::now() - committed).count();
+      if (e == 0 && resident_after_first < 0.0) resident_after_first = ResidentBytes();
     }
   }
   const double tours = static_cast<double>(state.iterations()) * environments;
@@ -127,7 +131,11 @@ void BM_UploadAndProcessTour(benchmark::State& state) {
   state.counters["upload_Mpoints_per_s"] = tours * static_cast<double>(cloud.size()) / 1e6 / upload_s;
   state.counters["commit_to_report_s"] = latency_s / tours;
   state.counters["points"] = static_cast<double>(cloud.size());
-  state.counters["resident_MiB_per_env"] = (ResidentBytes() - resident_before) / (1 << 20) / environments;
+  state.counters["resident_MiB_first_env"] = (resident_after_first - resident_before) / (1 << 20);
+  if (environments > 1) {
+    state.counters["resident_MiB_per_idle_env"] =
+        (ResidentBytes() - resident_after_first) / (1 << 20) / static_cast<double>(environments - 1);
+  }
 }
 BENCHMARK(BM_UploadAndProcessTour)
     ->Args({1, 0})

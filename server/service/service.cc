@@ -11,6 +11,10 @@
 
 #include <spdlog/spdlog.h>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include "common/draco_codec.h"
 #include "common/error.h"
 #include "common/ids.h"
@@ -250,6 +254,11 @@ struct Service::Impl {
       intake.Fail(env_name, name, env.tours[name], e.what(), pending);
     }
     Send(pending);
+#if defined(__GLIBC__)
+    // The tour's clouds, windows and geometry (hundreds of MiB for 2M points) were freed; glibc keeps freed
+    // heap pages resident until told, so an idle environment would hold what its last tour needed.
+    malloc_trim(0);
+#endif
   }
 };
 
