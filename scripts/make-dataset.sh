@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # The dataset recipes, resumable (re-running skips the episodes already on disk):
-#   homes       (the default) data/smnet-homes-2026: train 64, val 8, test 16 episodes, seed 2024, preset
+#   homes       (the default) data/smnet-homes-2026: train 112, val 8, test 16 episodes, seed 2024, preset
 #               homes (medium houses with door frames, skirting and room-kind materials), the Sweet Home 3D
 #               furniture catalogues
 #               (configs/furniture.yaml, models split by file), the realistic capture for three quarters of
-#               each split and the reconstructed capture (TSDF mesh vertices) for the last quarter; the
-#               shipped models were fine-tuned and trained on it (models/detector-homes-2026.md).
+#               each split's first episodes (train: of its first 64) and the reconstructed capture (TSDF
+#               mesh vertices) for the last quarter of them, then train episodes 64-111 with the realistic
+#               capture; the shipped models were fine-tuned and trained on it (models/detector-homes-2026.md).
 #   procedural  data/smnet-medium-2024: train 300, val 40, test 80 medium episodes, seed 2024, procedural
 #               objects, ideal capture; the base detector models/detector-cpu-2024.pt was trained on it.
 # Usage: scripts/make-dataset.sh [RECIPE] [OUT_DIR] [TRAIN VAL TEST]
@@ -23,7 +24,7 @@ case "$recipe" in
     ;;
   homes)
     out=${2:-data/smnet-homes-2026}
-    counts=("${3:-64}" "${4:-8}" "${5:-16}")
+    counts=("${3:-112}" "${4:-8}" "${5:-16}")
     preset=homes
     . scripts/furniture-catalogs.sh
     extra=("${furniture_catalogs[@]}")
@@ -40,12 +41,19 @@ for k in 2 1 0; do
   if [ "$recipe" = procedural ]; then
     "$sim" generate --split "$split" --episodes "$n" --seed 2024 --preset "$preset" --out "$out"
   else
-    realistic=$(( (3 * n + 3) / 4 ))
+    # Train episodes past the first 64 were added later (the detector's third stage), all realistic.
+    first=$n
+    [ "$split" = train ] && [ "$n" -gt 64 ] && first=64
+    realistic=$(( (3 * first + 3) / 4 ))
     "$sim" generate --split "$split" --episodes "$realistic" --seed 2024 --preset "$preset" --capture realistic \
       "${extra[@]}" --out "$out"
-    if [ "$n" -gt "$realistic" ]; then
-      "$sim" generate --split "$split" --first "$realistic" --episodes $(( n - realistic )) --seed 2024 \
+    if [ "$first" -gt "$realistic" ]; then
+      "$sim" generate --split "$split" --first "$realistic" --episodes $(( first - realistic )) --seed 2024 \
         --preset "$preset" --capture reconstructed "${extra[@]}" --out "$out"
+    fi
+    if [ "$n" -gt "$first" ]; then
+      "$sim" generate --split "$split" --first "$first" --episodes $(( n - first )) --seed 2024 \
+        --preset "$preset" --capture realistic "${extra[@]}" --out "$out"
     fi
   fi
 done

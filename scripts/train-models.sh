@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Trains the models smnet ships, step by step, each step resumable or skipped when its output exists:
 # the detector (models/detector-homes-2026.pt: models/detector-cpu-2024.pt, trained on the procedural dataset
-# as its card says, fine-tuned on the homes dataset with configs/detector-homes.yaml and then
-# configs/detector-homes-continue.yaml), the object maps of the
+# as its card says, fine-tuned on the homes dataset's first 64 train episodes with configs/detector-homes.yaml
+# and then configs/detector-homes-continue.yaml, then on all 112 with configs/detector-homes-stage3.yaml),
+# the object maps of the
 # train and test splits and the ground-truth-box maps of the test split, H-M's metric and the learned
 # matchers (models/matcher-*.pt), then the detector's and the matchers' evaluation on the test split into
 # runs/eval/. Run it again after an interruption.
-# Usage: scripts/train-models.sh [DATASET]   (the default dataset: scripts/make-dataset.sh homes 64 8 16)
+# Usage: scripts/train-models.sh [DATASET]   (the default dataset: scripts/make-dataset.sh homes 112 8 16)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 dataset=${1:-data/smnet-homes-2026}
@@ -15,12 +16,14 @@ runs=runs
 detector=models/detector-homes-2026.pt
 mkdir -p models "$runs/eval"
 
-if [[ ! -f $detector ]]; then  # two stages: 4 epochs at 1e-3, then 6 more on a lower cosine cycle
+if [[ ! -f $detector ]]; then  # 4 epochs at 1e-3 and 6 on a lower cosine cycle (64 episodes), then 4 on 112
   "$bin/smnet-train" detector --dataset "$dataset" --out "$runs/detector-homes" --config configs/detector.yaml \
-    --config configs/detector-homes.yaml --init models/detector-cpu-2024.pt
+    --config configs/detector-homes.yaml --init models/detector-cpu-2024.pt --max-train-episodes 64
   "$bin/smnet-train" detector --dataset "$dataset" --out "$runs/detector-homes-continue" --config configs/detector.yaml \
-    --config configs/detector-homes-continue.yaml --init "$runs/detector-homes/model.pt"
-  cp "$runs/detector-homes-continue/model.pt" "$detector"
+    --config configs/detector-homes-continue.yaml --init "$runs/detector-homes/model.pt" --max-train-episodes 64
+  "$bin/smnet-train" detector --dataset "$dataset" --out "$runs/detector-homes-stage3" --config configs/detector.yaml \
+    --config configs/detector-homes-stage3.yaml --init "$runs/detector-homes-continue/model.pt"
+  cp "$runs/detector-homes-stage3/model.pt" "$detector"
 fi
 
 for split in train test; do  # the matchers train on train maps and are scored on test maps
