@@ -52,7 +52,6 @@ struct Service::Impl {
   Environments environments;
   TourIntake intake;
   TourScheduler scheduler;
-  bool stopping = false;
   std::vector<std::thread> workers;
 
   Impl(const ServiceOptions& o, Outbox* box)
@@ -97,8 +96,10 @@ struct Service::Impl {
     std::unique_lock<std::mutex> lock(mutex);
     while (true) {
       std::optional<TourScheduler::Job> job;
-      work_changed.wait(lock, [&] { return stopping || (job = scheduler.Next(&environments)).has_value(); });
-      if (stopping) {
+      work_changed.wait(lock, [&] {
+        return intake.stopping() || (job = scheduler.Next(&environments)).has_value();
+      });
+      if (intake.stopping()) {
         if (job) environments[job->environment].running = false;
         return;
       }
@@ -181,7 +182,7 @@ struct Service::Impl {
         const std::function<void(double)> progress = [&](double fraction) {
           {
             std::lock_guard<std::mutex> guard(mutex);
-            if (stopping) throw Cancelled{};
+            if (intake.stopping()) throw Cancelled{};
           }
           const double spent = SecondsSince(start);
           if (spent > options.limits.max_detection_s) {
@@ -282,7 +283,6 @@ Service::~Service() { Stop(); }
 void Service::Stop() {
   {
     std::lock_guard<std::mutex> guard(impl_->mutex);
-    impl_->stopping = true;
     impl_->intake.Stop();
   }
   impl_->work_changed.notify_all();

@@ -61,8 +61,9 @@ class TourIntake {
   // Fails commits whose chunks did not arrive in time, sends statuses held back by status_period_s, and
   // forgets abandoned uploads. Locked.
   void Tick(Pending& pending);
-  // From now on a complete commit is answered busy. Locked.
+  // From now on a complete commit is answered busy; the service's workers stop too. Locked.
   void Stop() { stopping_ = true; }
+  bool stopping() const { return stopping_; }
 
   // The tour's status now; notes that it went out.
   proto::TourStatus MakeStatus(const std::string& env, const std::string& name, Tour& tour) const;
