@@ -1,11 +1,13 @@
 // 3D-SMNet matching speed on one core, as LearnedMatcher::Match runs it: the matcher network (projection,
-// attention dustbins in both directions) in LibTorch, then 100 double-precision Sinkhorn iterations and the
-// mutual-best decoding, for two maps of n objects with 256-d descriptors (random weights: speed does not
-// depend on them). Run: ./build/bin/matcher_bench   (issue target: 40 x 40 in at most 2 ms)
+// attention dustbins in both directions), then 100 double-precision Sinkhorn iterations and the mutual-best
+// decoding, for two maps of n objects with 256-d descriptors (random weights: speed does not depend on
+// them), with the paper's network sizes and with those of the shipped models/matcher-smnet.pt.
+// Run: ./build/bin/matcher_bench   (issue 21's targets: 40 x 40 in at most 0.5 ms, 100 x 100 in 3 ms)
 #include <benchmark/benchmark.h>
 
 #include <torch/torch.h>
 
+#include "server/match/learned_matchers.h"
 #include "server/match/matcher_nets.h"
 #include "server/match/optimal_transport.h"
 
@@ -16,14 +18,16 @@ extern "C" void openblas_set_num_threads(int threads) __attribute__((weak));
 namespace smnet::match {
 namespace {
 
-// range(0): objects per map; range(1): 0 for "sinkhorn" (one learned dustbin), 1 for "smnet"; range(2): 0 for
-// LibTorch's couplings (the reference), 1 for the lean ones LearnedMatcher runs. One core either way.
+// range(0): objects per map; range(1): 0 for "sinkhorn" (one learned dustbin), 1 for "smnet" with the paper's
+// sizes, 2 for "smnet" with the shipped model's; range(2): 0 for LibTorch's couplings (the reference), 1 for
+// the lean ones LearnedMatcher runs. One core either way.
 void BM_MatchMaps(benchmark::State& state) {
   torch::set_num_threads(1);
   if (openblas_set_num_threads != nullptr) openblas_set_num_threads(1);
   torch::manual_seed(1);
   MatcherNetOptions options;
-  options.kind = state.range(1) == 1 ? "smnet" : "sinkhorn";
+  if (state.range(1) == 2) options = LearnedMatcher("models/matcher-smnet.pt").options().net;
+  options.kind = state.range(1) >= 1 ? "smnet" : "sinkhorn";
   MatcherNet net(options);
   net->eval();
   const int64_t n = state.range(0);
@@ -39,9 +43,10 @@ void BM_MatchMaps(benchmark::State& state) {
     const std::vector<std::pair<int, int>> pairs = DecodeMutualBest(log_p, 0.2);
     benchmark::DoNotOptimize(pairs.data());
   }
-  state.SetLabel(options.kind + (lean ? " lean" : " torch"));
+  const std::string sizes = state.range(1) == 2 ? " shipped sizes" : state.range(1) == 1 ? " paper sizes" : "";
+  state.SetLabel(options.kind + sizes + (lean ? " lean" : " torch"));
 }
-BENCHMARK(BM_MatchMaps)->ArgsProduct({{10, 40, 100}, {0, 1}, {0, 1}})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MatchMaps)->ArgsProduct({{10, 40, 100}, {0, 1, 2}, {0, 1}})->Unit(benchmark::kMillisecond);
 
 // The Sinkhorn iterations and decoding alone on n x n scores, the part this project wrote outside LibTorch.
 void BM_Sinkhorn(benchmark::State& state) {

@@ -4,7 +4,8 @@
 # environment (named after the episode), each change report taken with `smnet watch --json`, then every
 # report scored object by object against its episode (smnet-eval changes --reports).
 # Usage: scripts/score_end_to_end.sh DATASET SPLIT [OUT_DIR] [MAX_EPISODES]
-#   (env: SMNET_BIN for another build folder than build/bin, MIN_AGREEMENT to fail below it)
+#   (env: SMNET_BIN for another build folder than build/bin, SMNET_SERVER_CONFIG for another server config
+#   than configs/server.yaml, MIN_AGREEMENT to fail below it)
 # Writes OUT_DIR (default runs/end-to-end-SPLIT): reports/EPISODE.json, changes.md, changes.json,
 # reliability.png, server.log.
 set -euo pipefail
@@ -12,6 +13,7 @@ cd "$(dirname "$0")/.."
 [ $# -ge 2 ] || { sed -n '2,8p' "$0" >&2; exit 2; }
 dataset=$1 split=$2 out=${3:-runs/end-to-end-$2} max=${4:-0}
 bin=${SMNET_BIN:-build/bin}
+config=${SMNET_SERVER_CONFIG:-configs/server.yaml}
 [ -d "$dataset" ] || { echo "score_end_to_end: no dataset folder $dataset" >&2; exit 2; }
 . scripts/dds-domain.sh
 claim_dds_domain
@@ -25,7 +27,7 @@ done
 rm -rf "$out"
 mkdir -p "$out/reports"
 
-"$bin/smnet-server" --config configs/server.yaml --data-dir "$out/server" --domain "$domain" > "$out/server.log" 2>&1 &
+"$bin/smnet-server" --config "$config" --data-dir "$out/server" --domain "$domain" > "$out/server.log" 2>&1 &
 server=$!
 stop_server() { kill -TERM "$server" 2>/dev/null && wait "$server" 2>/dev/null || true; }
 trap stop_server EXIT

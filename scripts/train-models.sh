@@ -38,9 +38,12 @@ fi
 
 [[ -f models/mahalanobis.json ]] ||
   "$bin/smnet-train" matcher --kind mahalanobis --dataset "$dataset" --maps "$runs/maps-train.json" --out models/mahalanobis.json
-for kind in h1l h2l h3l sinkhorn smnet; do
+for kind in h1l h2l h3l sinkhorn smnet; do  # configs/matcher-KIND.yaml, where there is one, sizes the network
+  sizes=()
+  [[ -f configs/matcher-$kind.yaml ]] && sizes=(--config "configs/matcher-$kind.yaml")
   [[ -f models/matcher-$kind.pt ]] ||
-    "$bin/smnet-train" matcher --kind "$kind" --dataset "$dataset" --maps "$runs/maps-train.json" --out "models/matcher-$kind.pt"
+    "$bin/smnet-train" matcher --kind "$kind" --dataset "$dataset" --maps "$runs/maps-train.json" "${sizes[@]}" \
+      --out "models/matcher-$kind.pt"
 done
 
 # mAP with the val_detector options (low threshold), ranking each prediction by its label (detector-test.txt)

@@ -128,26 +128,42 @@ Eigen::VectorXd LeanMatcherNet::AttentionDustbins(const std::vector<float>& h, i
       for (int k = 0; k < count; ++k) logits[p0 + static_cast<size_t>(k)] = pairs[static_cast<size_t>(k) * w1];
     }
   }
-  // Rows of the dustbin MLP: [h_i; a_i], a_i = softmax over the other map's j (in double) of the logits, times h_j.
+  // Rows of the dustbin MLP: [h_i; a_i], a_i = softmax over the other map's j (in double) of the logits, times
+  // h_j; per map, its [rows][cols] softmax weights times the other map's h [cols][width] on the dense kernels.
   const int dustbin_width = dustbin_.front().in_width;
   std::vector<float> rows(static_cast<size_t>(total) * dustbin_width, 0.0f);
-  std::vector<double> weight;
-  size_t at = 0;
   for (int r = 0; r < total; ++r) {
-    float* row = rows.data() + static_cast<size_t>(r) * dustbin_width;
-    std::copy_n(h.data() + static_cast<size_t>(r) * width, d, row);
-    const auto [to, cols] = other_of(r);
-    if (cols == 0) continue;  // nothing to attend to: a_i = 0
-    const float* logit = logits.data() + at;
-    at += static_cast<size_t>(cols);
-    const double top = *std::max_element(logit, logit + cols);
-    weight.resize(static_cast<size_t>(cols));
-    double sum = 0.0;
-    for (int c = 0; c < cols; ++c) sum += weight[static_cast<size_t>(c)] = std::exp(logit[c] - top);
-    for (int c = 0; c < cols; ++c) {
-      const float w = static_cast<float>(weight[static_cast<size_t>(c)] / sum);
-      const float* h_j = h.data() + static_cast<size_t>(to + c) * width;
-      for (int e = 0; e < d; ++e) row[d + e] += w * h_j[e];
+    std::copy_n(h.data() + static_cast<size_t>(r) * width, d, rows.data() + static_cast<size_t>(r) * dustbin_width);
+  }
+  // Map A's objects attend over B's, then B's over A's; `logits` holds A's m x n, then B's n x m.
+  struct Side {
+    size_t first, count, other_first, cols, logits_at;
+  };
+  const size_t um = static_cast<size_t>(m), un = static_cast<size_t>(n);
+  std::vector<double> weight;
+  for (const Side& side : {Side{0, um, um, un, 0}, Side{um, un, 0, um, um * un}}) {
+    if (side.count == 0 || side.cols == 0) continue;  // nothing to attend to: a_i = 0
+    const size_t cols = side.cols;
+    detect::DenseLayer mean;  // weights: the other map's h, one input per object
+    mean.in_width = detect::PaddedWidth(static_cast<int>(cols));
+    mean.out_channels = d;
+    mean.out_width = width;
+    mean.weight.assign(static_cast<size_t>(mean.in_width) * width, 0.0f);
+    std::copy_n(h.data() + side.other_first * width, cols * width, mean.weight.data());
+    mean.bias.assign(static_cast<size_t>(width), 0.0f);
+    std::vector<float> softmax(side.count * mean.in_width, 0.0f);
+    weight.resize(cols);
+    for (size_t k = 0; k < side.count; ++k) {
+      const float* logit = logits.data() + side.logits_at + k * cols;
+      const double top = *std::max_element(logit, logit + cols);
+      double sum = 0.0;
+      for (size_t c = 0; c < cols; ++c) sum += weight[c] = std::exp(logit[c] - top);
+      for (size_t c = 0; c < cols; ++c) softmax[k * mean.in_width + c] = static_cast<float>(weight[c] / sum);
+    }
+    std::vector<float> means(side.count * width);
+    detect::ApplyDense(mean, softmax.data(), static_cast<int>(side.count), means.data());
+    for (size_t k = 0; k < side.count; ++k) {
+      std::copy_n(means.data() + k * width, d, rows.data() + (side.first + k) * dustbin_width + d);
     }
   }
   Eigen::VectorXd z(total);

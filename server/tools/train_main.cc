@@ -13,6 +13,7 @@
 #include "server/detect/detector_trainer.h"
 #include "server/detect/tools/episode_scenes.h"
 #include "server/match/hungarian_matchers.h"
+#include "server/match/learned_matchers.h"
 #include "server/match/tools/match_data.h"
 
 namespace smnet::detect {
@@ -78,6 +79,7 @@ struct MatcherArgs {
   std::string dataset;
   std::string maps;
   std::string out;
+  std::vector<std::string> configs;
   int max_episodes = 0;
   int epochs = 0;
   int threads = 0;
@@ -100,6 +102,15 @@ int TrainMatcherCommand(const MatcherArgs& args) {
     return 0;
   }
   match::MatcherTrainerOptions options = match::MatcherTrainerOptions::ForKind(args.kind);
+  // Each file's `matcher` section overrides the paper's settings in the keys it sets.
+  for (const std::string& config : args.configs) {
+    const OptionsNode root = OptionsNode::LoadFile(config);
+    const OptionsNode section = root.Child("matcher");
+    match::ReadOptions(section, &options);
+    if (options.matcher.kind != args.kind) {
+      throw OptionsError(section.Where("kind") + "'" + options.matcher.kind + "' contradicts --kind " + args.kind);
+    }
+  }
   // The descriptors are as long as the detector that made the maps says.
   size_t dim = 0;
   for (const match::MatchEpisode& e : data.episodes) {
@@ -154,6 +165,7 @@ int main(int argc, char** argv) {
   mcmd->add_option("--dataset", matcher.dataset, "dataset directory")->required()->check(CLI::ExistingDirectory);
   mcmd->add_option("--maps", matcher.maps, "the train split's object maps (smnet-detect --dataset)")->required()->check(CLI::ExistingFile);
   mcmd->add_option("--out", matcher.out, "model file to write")->required();
+  mcmd->add_option("--config", matcher.configs, "a YAML file whose `matcher` section overrides the kind's settings (net sizes, epochs, learning rate); several are read in order")->check(CLI::ExistingFile);
   mcmd->add_option("--max-episodes", matcher.max_episodes, "the first N train episodes (0: all)")->check(CLI::NonNegativeNumber);
   mcmd->add_option("--epochs", matcher.epochs, "override the kind's epochs")->check(CLI::PositiveNumber);
   mcmd->add_option("--threads", matcher.threads, "LibTorch threads (0: its default)")->check(CLI::NonNegativeNumber);

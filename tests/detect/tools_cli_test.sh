@@ -4,6 +4,7 @@
 # smnet-eval detect (dataset and JSON files), smnet-train matcher, smnet-eval match and tables, bad input.
 set -euo pipefail
 bin=$1
+configs=$(cd "$(dirname "$0")/../../configs" && pwd)
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
@@ -86,10 +87,14 @@ done
 mkdir "$work/models"
 "$bin/smnet-train" matcher --kind mahalanobis --dataset "$data" --maps "$work/gtbox-train.json" \
   --out "$work/models/mahalanobis.json" 2>/dev/null
-for kind in h1l sinkhorn smnet; do
-  "$bin/smnet-train" matcher --kind "$kind" --dataset "$data" --maps "$work/gtbox-train.json" --epochs 2 \
+for kind in h1l sinkhorn smnet; do  # 3D-SMNet with the shipped sizes
+  sizes=()
+  [ "$kind" = smnet ] && sizes=(--config "$configs/matcher-smnet.yaml")
+  "$bin/smnet-train" matcher --kind "$kind" --dataset "$data" --maps "$work/gtbox-train.json" --epochs 2 "${sizes[@]}" \
     --out "$work/models/matcher-$kind.pt" 2>"$work/matcher-$kind.log" || fail "smnet-train matcher $kind: $(tail -2 "$work/matcher-$kind.log")"
 done
+grep -aq "attention_mlp: \[64, 32, 1\]" "$work/models/matcher-smnet.pt" ||
+  fail "the attention_mlp of configs/matcher-smnet.yaml is not in the model file"
 "$bin/smnet-eval" match --dataset "$data" --maps "$work/maps-test.json" --matcher h-l2 --matcher gt-match \
   --matcher "$work/models/matcher-smnet.pt" --csv "$work/match.csv" >"$work/match" 2>/dev/null
 grep -q "| 3D-SMNet |" "$work/match" || fail "no 3D-SMNet row in: $(cat "$work/match")"
@@ -121,6 +126,8 @@ expect_error "mahalanobis.json: missing" "$bin/smnet-eval" tables --dataset "$da
 sed 's/score_threshold: 0.0,/score_threshold: 1.0,/' "$work/tiny.yaml" >"$work/silent.yaml"
 "$bin/smnet-detect" --dataset "$data" --split train --model "$model" --config "$work/silent.yaml" \
   --out "$work/maps-silent.json" 2>/dev/null
+expect_error "contradicts --kind" "$bin/smnet-train" matcher --kind sinkhorn --dataset "$data" \
+  --maps "$work/gtbox-train.json" --config "$configs/matcher-smnet.yaml" --out "$work/x.pt"
 expect_error "hold no descriptors" "$bin/smnet-train" matcher --kind h1l --dataset "$data" --maps "$work/maps-silent.json" --out "$work/x.pt"
 # The server's change step over the split, scored object by object (H-L2: the tiny model's descriptors are
 # not the shipped matcher's).
