@@ -10,10 +10,7 @@
 #include "server/match/learned_matchers.h"
 #include "server/match/matcher_nets.h"
 #include "server/match/optimal_transport.h"
-
-// OpenBLAS, which LibTorch's matrix products call, keeps its own thread pool that torch::set_num_threads
-// does not size; weak, so that the bench also links against another BLAS.
-extern "C" void openblas_set_num_threads(int threads) __attribute__((weak));
+#include "server/torch_io/cpu_threads.h"
 
 namespace smnet::match {
 namespace {
@@ -22,8 +19,7 @@ namespace {
 // sizes, 2 for "smnet" with the shipped model's; range(2): 0 for LibTorch's couplings (the reference), 1 for
 // the lean ones LearnedMatcher runs. One core either way.
 void BM_MatchMaps(benchmark::State& state) {
-  torch::set_num_threads(1);
-  if (openblas_set_num_threads != nullptr) openblas_set_num_threads(1);
+  torch_io::SetCpuThreads(1);
   torch::manual_seed(1);
   MatcherNetOptions options;
   if (state.range(1) == 2) options = LearnedMatcher("models/matcher-smnet.pt").options().net;

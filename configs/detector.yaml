@@ -40,7 +40,7 @@ training:
   log_every_steps: 20
   val_scenes: 8             # val tours scored after every epoch
   device: cpu               # cpu, cuda, cuda:N
-  threads: 0                # LibTorch intra-op threads, 0: its default
+  threads: 0                # LibTorch's intra-op and OpenBLAS's threads, 0: every core
   seed: 2024
 
 # Detection for mAP (validation and smnet-eval detect): a low threshold so that AP sees the whole

@@ -7,7 +7,7 @@ service:
   detector_section: detector               # the product options: threshold, window margin, 3D NMS at IoU 0.05
   matcher: models/matcher-smnet.pt         # or h-l2
   tour_workers: 1                          # tours processed at once, each of another environment
-  detector_threads: 0                      # detector threads (LibTorch and the lean engine; 0: every core)
+  detector_threads: 0                      # detector threads (LibTorch, OpenBLAS, the lean engine; 0: every core)
   queue_capacity: 16                       # committed tours waiting or in progress before commits are refused
   held_decoded_points: 4000000             # received chunks kept decoded until detection (57 MiB; 0: none)
   stream_detection: true                   # detect windows while a tour's chunks arrive (needs them held)

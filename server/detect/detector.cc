@@ -24,6 +24,7 @@
 #include "server/detect/detector_model.h"
 #include "server/detect/training_crops.h"
 #include "server/detect/votenet_decode.h"
+#include "server/torch_io/cpu_threads.h"
 
 namespace smnet::detect {
 namespace {
@@ -459,7 +460,7 @@ Detector::Detector(const std::string& model_path, const DetectorOptions& options
   InstallCachingCpuAllocator();
   impl_->options = options;
   impl_->device = ParseDevice(options.device);
-  if (options.threads > 0) torch::set_num_threads(options.threads);
+  torch_io::SetCpuThreads(options.threads);
   impl_->model = LoadDetectorModel(model_path, impl_->device);
   if (options.num_proposals > 0) impl_->model = WithNumProposals(impl_->model, options.num_proposals);
   impl_->ResolveFloorClasses();

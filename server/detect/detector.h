@@ -87,8 +87,9 @@ struct DetectorOptions {
   // (lean_votenet.h: batch norm folded, fused AVX2 kernels, CPU only; same outputs within float rounding,
   // about 3x the windows per second on 2 cores, measured by detector_bench).
   std::string engine = "torch";
-  // LibTorch device ("cpu", "cuda", "cuda:0") and the threads on CPU: LibTorch's intra-op threads and the
-  // lean engine's (a TBB arena of that many, so that it shares the cores by configuration); 0: every core.
+  // LibTorch device ("cpu", "cuda", "cuda:0") and the threads on CPU: LibTorch's intra-op threads, OpenBLAS's
+  // (torch_io::SetCpuThreads, process-wide) and the lean engine's (a TBB arena of that many), so that they
+  // share the cores by configuration; 0: every core.
   std::string device = "cpu";
   int threads = 0;
   // Seed of the per-window point sampling (each lattice window its own stream), so that a cloud's

@@ -26,6 +26,7 @@
 #include "server/detect/detector_model.h"
 #include "server/detect/votenet_loss.h"
 #include "server/torch_io/model_archive.h"
+#include "server/torch_io/cpu_threads.h"
 
 namespace smnet::detect {
 namespace {
@@ -414,7 +415,7 @@ DetectorTrainingSummary TrainDetector(const std::vector<LabeledScene>& train, co
   CheckScenes(train, num_classes, "train");
   CheckScenes(val, num_classes, "val");
   InstallCachingCpuAllocator();
-  if (options.threads > 0) torch::set_num_threads(options.threads);
+  torch_io::SetCpuThreads(options.threads);
   const torch::Device device = ParseDevice(options.device);
   DetectorModel initial;
   if (!options.init_model.empty()) {

@@ -16,6 +16,7 @@
 #include "server/match/matcher_nets.h"
 #include "server/match/optimal_transport.h"
 #include "server/torch_io/model_archive.h"
+#include "server/torch_io/cpu_threads.h"
 
 namespace smnet::match {
 namespace {
@@ -233,7 +234,7 @@ MatcherTrainingSummary TrainMatcher(const std::vector<MatchEpisode>& train, cons
   options.Check();
   const int dim = options.matcher.descriptor_dim;
   for (const MatchEpisode& e : train) CheckEpisode(e, dim);
-  if (options.threads > 0) torch::set_num_threads(options.threads);
+  torch_io::SetCpuThreads(options.threads);
   const auto start = std::chrono::steady_clock::now();
   torch::manual_seed(options.seed);
   std::mt19937_64 rng(options.seed);

@@ -62,7 +62,8 @@ struct ServiceOptions {
   std::string matcher = "models/matcher-smnet.pt";
   // Tours processed at once (each of another environment), each with its own detector.
   int tour_workers = 1;
-  // Threads that run a tour's detection windows in parallel, LibTorch's and the lean engine's (0: every core).
+  // Threads that run a tour's detection windows in parallel: LibTorch's, OpenBLAS's and the lean engine's TBB
+  // arena, sized together (0: every core).
   int detector_threads = 0;
   // Points of received chunks kept decoded in memory until their tour is processed, over all tours, so that
   // detection does not decode them again (15 bytes a point: 4M points hold 57 MiB; 0 keeps none). Chunks
