@@ -25,8 +25,8 @@
 #include "server/detect/detection_metrics.h"
 #include "server/detect/detector_model.h"
 #include "server/detect/votenet_loss.h"
-#include "server/torch_io/model_archive.h"
 #include "server/torch_io/cpu_threads.h"
+#include "server/torch_io/model_archive.h"
 
 namespace smnet::detect {
 namespace {

@@ -15,8 +15,8 @@
 #include "server/match/hungarian_matchers.h"
 #include "server/match/matcher_nets.h"
 #include "server/match/optimal_transport.h"
-#include "server/torch_io/model_archive.h"
 #include "server/torch_io/cpu_threads.h"
+#include "server/torch_io/model_archive.h"
 
 namespace smnet::match {
 namespace {
