@@ -1,8 +1,9 @@
 // Detector speed on CPU: one VoteNet forward over 20k-point windows for the CPU and reference presets
 // (latency per window at batch 1 and 4, random weights: speed does not depend on them) on LibTorch and on
-// the lean engine, and the shipped model's sliding-window detection with the product's options over a
-// whole ~2M-point tour of 24 x 18 m (a 3 x 3 grid of the seeded synthetic room) with its peak memory, on
-// each engine. Compare the engines' windows per second within one run.
+// the lean engine, the lean engine on a window's mirrored views (which share their sampling), and the
+// shipped model's sliding-window detection with the product's options over a whole ~2M-point tour of
+// 24 x 18 m (a 3 x 3 grid of the seeded synthetic room) with its peak memory, on each engine. Compare the
+// engines' windows per second within one run.
 // Run from the repository root: ./build/bin/detector_bench --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
@@ -69,6 +70,30 @@ BENCHMARK(BM_WindowForward)
     ->ArgsProduct({{0, 1}, {1, 4}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+// The lean engine on four crops of the CPU preset at once: range(0) 0, four windows; 1, two windows and the
+// x-mirror of each, as the detector batches a window's views, which share their sampling and grouping.
+void BM_MirroredViews(benchmark::State& state) {
+  InstallCachingCpuAllocator();
+  DetectorModel model = RandomModel(false);
+  const bool mirrored = state.range(0) == 1;
+  torch::Tensor input = Windows(4);
+  if (mirrored) {
+    for (const int64_t b : {0, 2}) {
+      input[b + 1].copy_(input[b]);
+      input[b + 1].select(1, 0).neg_();
+    }
+  }
+  const LeanVoteNet engine = MakeLeanVoteNet(model.net);
+  for (auto _ : state) {
+    VoteNetOutput out = LeanForward(engine, input, model.net->mean_sizes());
+    benchmark::DoNotOptimize(out.center.data_ptr());
+  }
+  state.counters["s_per_view"] =
+      benchmark::Counter(4.0, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.SetLabel(mirrored ? "2 windows x 2 views" : "4 windows");
+}
+BENCHMARK(BM_MirroredViews)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // A 24 x 18 m tour of about 2M points (nine copies of the 8 x 6 m synthetic room side by side) through
 // models/detector-homes-2026.pt with the `detector` section of configs/detector.yaml, as the server runs it;

@@ -52,6 +52,48 @@ DenseLayer ReadConv1d(const NamedTensors& tensors, const std::string& prefix, in
   return MakeDenseLayer(w.values.data(), out_channels, in_channels, in_width, b.values.data(), &bn, true);
 }
 
+// The rows `indices` of xyz[][3].
+std::vector<float> GatherPositions(const float* xyz, const std::vector<int32_t>& indices) {
+  std::vector<float> out(indices.size() * 3);
+  for (size_t i = 0; i < indices.size(); ++i) std::copy_n(xyz + 3 * static_cast<size_t>(indices[i]), 3, &out[3 * i]);
+  return out;
+}
+
+// A set abstraction's grouping of xyz[n][3]: FPS centroids, their ball-query neighbours; returns the
+// centroids' positions.
+std::vector<float> Group(const SetAbstractionOptions& o, const float* xyz, int n, std::vector<int32_t>* centroids,
+                         std::vector<int32_t>* grouped) {
+  *centroids = FurthestPointSample(xyz, n, o.num_centroids);
+  std::vector<float> centres = GatherPositions(xyz, *centroids);
+  grouped->resize(static_cast<size_t>(o.num_centroids) * o.num_samples);
+  BallQuery(xyz, n, centres.data(), o.num_centroids, static_cast<float>(o.radius), o.num_samples, grouped->data());
+  return centres;
+}
+
+// The three nearest of known[m][3] to each of unknown[n][3] and their interpolation weights.
+void Interpolation(const std::vector<float>& unknown, const std::vector<float>& known, std::vector<int32_t>* nearest,
+                   std::vector<float>* weights) {
+  const int n = static_cast<int>(unknown.size() / 3), m = static_cast<int>(known.size() / 3);
+  nearest->resize(static_cast<size_t>(n) * 3);
+  weights->resize(nearest->size());
+  std::vector<float> dist2(nearest->size());
+  ThreeNearest(unknown.data(), n, known.data(), m, nearest->data(), dist2.data());
+  ThreeInterpolationWeights(dist2.data(), n, weights->data());
+}
+
+// The positions (xyz[n][3]) of a crop's points and, when `features` is set, their last `channels` columns.
+void SplitPoints(const float* points, int n, int channels, std::vector<float>* xyz, std::vector<float>* features) {
+  xyz->resize(static_cast<size_t>(n) * 3);
+  if (features != nullptr) features->resize(static_cast<size_t>(n) * channels);
+  for (int i = 0; i < n; ++i) {
+    const float* p = points + static_cast<size_t>(i) * kVoteNetInputColumns;
+    std::copy_n(p, 3, xyz->data() + 3 * static_cast<size_t>(i));
+    if (features != nullptr) {
+      std::copy_n(p + kVoteNetInputColumns - channels, channels, features->data() + static_cast<size_t>(i) * channels);
+    }
+  }
+}
+
 }  // namespace
 
 LeanVoteNet::LeanVoteNet(const VoteNetOptions& options, const NamedTensors& tensors) : options_(options) {
@@ -101,15 +143,54 @@ int LeanVoteNet::NumHeadOutputs() const {
   return 2 + 3 + 2 * options_.num_heading_bins + 4 * options_.NumClasses() + options_.NumClasses();
 }
 
-LeanVoteNet::SetAbstractionResult LeanVoteNet::RunSetAbstraction(const SetAbstraction& sa, const float* xyz, int n,
-                                                                 const float* features, int feature_width) const {
+bool IsMirrorImage(const float* a, const float* b, int n) {
+  // Each of x and y is negated or kept for every row alike, as the first row where it is not zero says.
+  bool negated[2] = {false, false};
+  for (int c = 0; c < 2; ++c) {
+    for (int i = 0; i < n; ++i) {
+      const size_t at = static_cast<size_t>(i) * kVoteNetInputColumns + c;
+      if (a[at] != 0.0f) {
+        negated[c] = b[at] != a[at];
+        break;
+      }
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    const float* p = a + static_cast<size_t>(i) * kVoteNetInputColumns;
+    const float* q = b + static_cast<size_t>(i) * kVoteNetInputColumns;
+    for (int c = 0; c < 2; ++c) {
+      if (q[c] != (negated[c] ? -p[c] : p[c])) return false;
+    }
+    for (int c = 2; c < kVoteNetInputColumns; ++c) {
+      if (q[c] != p[c]) return false;
+    }
+  }
+  return true;
+}
+
+LeanVoteNetGeometry LeanVoteNet::Geometry(const float* points, int n) const {
+  SMNET_CHECK(n >= options_.sa[0].num_centroids);
+  std::vector<float> xyz;
+  SplitPoints(points, n, 0, &xyz, nullptr);
+  LeanVoteNetGeometry g;
+  g.centroids.resize(sa_.size());
+  g.grouped.resize(sa_.size());
+  std::vector<std::vector<float>> centres(sa_.size());
+  for (size_t l = 0; l < sa_.size(); ++l) {
+    const std::vector<float>& in = l == 0 ? xyz : centres[l - 1];
+    centres[l] = Group(sa_[l].options, in.data(), static_cast<int>(in.size() / 3), &g.centroids[l], &g.grouped[l]);
+  }
+  Interpolation(centres[2], centres[3], &g.fp1_nearest, &g.fp1_weights);
+  Interpolation(centres[1], centres[2], &g.fp2_nearest, &g.fp2_weights);
+  return g;
+}
+
+LeanVoteNet::SetAbstractionResult LeanVoteNet::RunSetAbstraction(const SetAbstraction& sa, const Grouping& grouping,
+                                                                 const float* xyz, const float* features,
+                                                                 int feature_width) const {
   const int m = sa.options.num_centroids, k = sa.options.num_samples;
   SetAbstractionResult out;
-  out.indices = FurthestPointSample(xyz, n, m);
-  out.xyz.resize(static_cast<size_t>(m) * 3);
-  for (int i = 0; i < m; ++i) std::copy_n(xyz + 3 * static_cast<size_t>(out.indices[i]), 3, out.xyz.data() + 3 * i);
-  out.grouped.resize(static_cast<size_t>(m) * k);
-  BallQuery(xyz, n, out.xyz.data(), m, static_cast<float>(sa.options.radius), k, out.grouped.data());
+  out.xyz = GatherPositions(xyz, grouping.indices);
   const int in_width = sa.mlp.front().in_width;
   const float scale = sa.options.normalize_xyz ? static_cast<float>(sa.options.radius) : 1.0f;
   // A row per (centroid, neighbour): the neighbour's offset to its centroid (over the radius), then its features.
@@ -117,7 +198,7 @@ LeanVoteNet::SetAbstractionResult LeanVoteNet::RunSetAbstraction(const SetAbstra
     for (int g = first; g < first + count; ++g) {
       const float* c = out.xyz.data() + 3 * static_cast<size_t>(g);
       for (int j = 0; j < k; ++j) {
-        const int32_t p = out.grouped[static_cast<size_t>(g) * k + j];
+        const int32_t p = grouping.grouped[static_cast<size_t>(g) * k + j];
         float* row = rows + (static_cast<size_t>(g - first) * k + j) * in_width;
         for (int a = 0; a < 3; ++a) row[a] = (xyz[3 * static_cast<size_t>(p) + a] - c[a]) / scale;
         std::copy_n(features + static_cast<size_t>(p) * feature_width, in_width - 3, row + 3);
@@ -129,21 +210,17 @@ LeanVoteNet::SetAbstractionResult LeanVoteNet::RunSetAbstraction(const SetAbstra
   return out;
 }
 
-std::vector<float> LeanVoteNet::RunFeaturePropagation(const std::vector<DenseLayer>& mlp, const float* unknown_xyz,
-                                                      int n, const float* known_xyz, int m, const float* skip,
-                                                      int skip_width, const float* known, int known_width) const {
-  std::vector<int32_t> idx(static_cast<size_t>(n) * 3);
-  std::vector<float> dist2(idx.size()), weight(idx.size());
-  ThreeNearest(unknown_xyz, n, known_xyz, m, idx.data(), dist2.data());
-  ThreeInterpolationWeights(dist2.data(), n, weight.data());
+std::vector<float> LeanVoteNet::RunFeaturePropagation(const std::vector<DenseLayer>& mlp, int n, const int32_t* nearest,
+                                                      const float* weights, const float* skip, int skip_width,
+                                                      const float* known, int known_width) const {
   // Rows of the interpolated known features, then the skip features, as VoteNet concatenates them.
   const int in_width = mlp.front().in_width;
   std::vector<float> rows(static_cast<size_t>(n) * in_width, 0.0f);
   for (int i = 0; i < n; ++i) {
     float* row = rows.data() + static_cast<size_t>(i) * in_width;
     for (int t = 0; t < 3; ++t) {
-      const float w = weight[3 * static_cast<size_t>(i) + t];
-      const float* f = known + static_cast<size_t>(idx[3 * static_cast<size_t>(i) + t]) * known_width;
+      const float w = weights[3 * static_cast<size_t>(i) + t];
+      const float* f = known + static_cast<size_t>(nearest[3 * static_cast<size_t>(i) + t]) * known_width;
       for (int c = 0; c < known_width; ++c) row[c] += w * f[c];
     }
     std::copy_n(skip + static_cast<size_t>(i) * skip_width, in_width - known_width, row + known_width);
@@ -151,34 +228,31 @@ std::vector<float> LeanVoteNet::RunFeaturePropagation(const std::vector<DenseLay
   return ApplyMlp(mlp, rows.data(), n);
 }
 
-LeanVoteNetOutput LeanVoteNet::Forward(const float* points, int n) const {
+LeanVoteNetOutput LeanVoteNet::Forward(const float* points, int n, const LeanVoteNetGeometry& geometry) const {
   SMNET_CHECK(n >= options_.sa[0].num_centroids);
+  SMNET_CHECK(geometry.centroids.size() == sa_.size() && geometry.grouped.size() == sa_.size());
   const int channels = options_.use_color ? 4 : 1;
-  std::vector<float> xyz(static_cast<size_t>(n) * 3), features(static_cast<size_t>(n) * channels);
-  for (int i = 0; i < n; ++i) {
-    const float* p = points + static_cast<size_t>(i) * kVoteNetInputColumns;
-    std::copy_n(p, 3, xyz.data() + 3 * static_cast<size_t>(i));
-    std::copy_n(p + kVoteNetInputColumns - channels, channels, features.data() + static_cast<size_t>(i) * channels);
-  }
-  const SetAbstractionResult l1 = RunSetAbstraction(sa_[0], xyz.data(), n, features.data(), channels);
+  std::vector<float> xyz, features;
+  SplitPoints(points, n, channels, &xyz, &features);
+  const auto grouping = [&](int l) { return Grouping{geometry.centroids[l], geometry.grouped[l]}; };
   const int w1 = sa_[0].mlp.back().out_width, w2 = sa_[1].mlp.back().out_width, w3 = sa_[2].mlp.back().out_width;
-  const SetAbstractionResult l2 =
-      RunSetAbstraction(sa_[1], l1.xyz.data(), options_.sa[0].num_centroids, l1.features.data(), w1);
-  const SetAbstractionResult l3 =
-      RunSetAbstraction(sa_[2], l2.xyz.data(), options_.sa[1].num_centroids, l2.features.data(), w2);
-  const SetAbstractionResult l4 =
-      RunSetAbstraction(sa_[3], l3.xyz.data(), options_.sa[2].num_centroids, l3.features.data(), w3);
+  const SetAbstractionResult l1 = RunSetAbstraction(sa_[0], grouping(0), xyz.data(), features.data(), channels);
+  const SetAbstractionResult l2 = RunSetAbstraction(sa_[1], grouping(1), l1.xyz.data(), l1.features.data(), w1);
+  const SetAbstractionResult l3 = RunSetAbstraction(sa_[2], grouping(2), l2.xyz.data(), l2.features.data(), w2);
+  const SetAbstractionResult l4 = RunSetAbstraction(sa_[3], grouping(3), l3.xyz.data(), l3.features.data(), w3);
   const int s = options_.NumSeeds(), f = options_.SeedFeatureDim();
-  const std::vector<float> f3 = RunFeaturePropagation(fp1_, l3.xyz.data(), options_.sa[2].num_centroids, l4.xyz.data(),
-                                                      options_.sa[3].num_centroids, l3.features.data(), w3,
+  const std::vector<float> f3 = RunFeaturePropagation(fp1_, options_.sa[2].num_centroids, geometry.fp1_nearest.data(),
+                                                      geometry.fp1_weights.data(), l3.features.data(), w3,
                                                       l4.features.data(), sa_[3].mlp.back().out_width);
   LeanVoteNetOutput out;
   out.seed_xyz = l2.xyz;
-  out.seed_features = RunFeaturePropagation(fp2_, l2.xyz.data(), s, l3.xyz.data(), options_.sa[2].num_centroids,
+  out.seed_features = RunFeaturePropagation(fp2_, s, geometry.fp2_nearest.data(), geometry.fp2_weights.data(),
                                             l2.features.data(), w2, f3.data(), fp1_.back().out_width);
   out.seed_indices.resize(static_cast<size_t>(s));
-  for (int i = 0; i < s; ++i)
-    out.seed_indices[static_cast<size_t>(i)] = l1.indices[static_cast<size_t>(l2.indices[static_cast<size_t>(i)])];
+  for (int i = 0; i < s; ++i) {
+    out.seed_indices[static_cast<size_t>(i)] =
+        geometry.centroids[0][static_cast<size_t>(geometry.centroids[1][static_cast<size_t>(i)])];
+  }
 
   // Votes: an offset and a feature residual per seed; features L2-normalised with a 1e-6 floor.
   const std::vector<float> residual = ApplyMlp(voting_, out.seed_features.data(), s);
@@ -201,10 +275,11 @@ LeanVoteNetOutput LeanVoteNet::Forward(const float* points, int n) const {
   }
 
   // Proposals: vote clusters, their pooled features, two layers and the heads.
-  const SetAbstractionResult clusters =
-      RunSetAbstraction(aggregation_, out.vote_xyz.data(), s, out.vote_features.data(), f);
+  std::vector<int32_t> cluster_centres;
+  Group(aggregation_.options, out.vote_xyz.data(), s, &cluster_centres, &out.proposal_seed_indices);
+  const SetAbstractionResult clusters = RunSetAbstraction(aggregation_, {cluster_centres, out.proposal_seed_indices},
+                                                          out.vote_xyz.data(), out.vote_features.data(), f);
   out.proposal_xyz = clusters.xyz;
-  out.proposal_seed_indices = clusters.grouped;
   const int p = options_.num_proposals;
   const DenseLayer& last = proposal_.back();
   std::vector<float> x(static_cast<size_t>(p) * proposal_[0].out_width),

@@ -358,10 +358,23 @@ VoteNetOutput LeanForward(const LeanVoteNet& lean, const torch::Tensor& points, 
   CheckVoteNetInput(points, options);
   const torch::Tensor input = points.to(torch::kCPU).contiguous();
   const int64_t b = input.size(0), n = input.size(1);
-  std::vector<LeanVoteNetOutput> crops(static_cast<size_t>(b));
-  tbb::parallel_for(int64_t{0}, b, [&](int64_t i) {
-    crops[static_cast<size_t>(i)] =
-        lean.Forward(input.data_ptr<float>() + i * n * kVoteNetInputColumns, static_cast<int>(n));
+  const auto crop = [&](int64_t i) { return input.data_ptr<float>() + i * n * kVoteNetInputColumns; };
+  // A crop that is a mirror image of the crop the previous one took its geometry from (a window's views, as
+  // the detector batches them) takes it too.
+  std::vector<size_t> source(static_cast<size_t>(b));
+  for (size_t i = 0; i < source.size(); ++i) {
+    const size_t previous = i == 0 ? 0 : source[i - 1];
+    const bool mirrored = i > 0 && IsMirrorImage(crop(static_cast<int64_t>(previous)), crop(static_cast<int64_t>(i)),
+                                                 static_cast<int>(n));
+    source[i] = mirrored ? previous : i;
+  }
+  std::vector<LeanVoteNetGeometry> geometry(source.size());
+  tbb::parallel_for(size_t{0}, source.size(), [&](size_t i) {
+    if (source[i] == i) geometry[i] = lean.Geometry(crop(static_cast<int64_t>(i)), static_cast<int>(n));
+  });
+  std::vector<LeanVoteNetOutput> crops(source.size());
+  tbb::parallel_for(size_t{0}, source.size(), [&](size_t i) {
+    crops[i] = lean.Forward(crop(static_cast<int64_t>(i)), static_cast<int>(n), geometry[source[i]]);
   });
   const int64_t s = options.NumSeeds(), f = options.SeedFeatureDim(), p = options.num_proposals;
   const int64_t k = options.proposal_num_samples;

@@ -179,7 +179,8 @@ void CheckVoteNetInput(const torch::Tensor& points, const VoteNetOptions& option
 // The lean CPU engine (lean_votenet.h) with `net`'s weights, batch norm folded in.
 LeanVoteNet MakeLeanVoteNet(const VoteNet& net);
 // What net->forward(points) computes in eval mode, from the lean engine: crops in parallel on TBB's
-// threads, results on the CPU. mean_sizes [NS, 3] as VoteNet::mean_sizes(). Throws as CheckVoteNetInput.
+// threads, results on the CPU, a crop that mirrors the one before it (IsMirrorImage) reusing its sampling
+// and grouping. mean_sizes [NS, 3] as VoteNet::mean_sizes(). Throws as CheckVoteNetInput.
 VoteNetOutput LeanForward(const LeanVoteNet& lean, const torch::Tensor& points, const torch::Tensor& mean_sizes);
 
 }  // namespace smnet::detect

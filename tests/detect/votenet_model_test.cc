@@ -326,6 +326,58 @@ TEST(VoteNetModel, LeanEngineComputesWhatTheTorchForwardComputes) {
   }
 }
 
+TEST(VoteNetModel, IsMirrorImageAcceptsOnlyWholeColumnsOfXAndYNegated) {
+  const torch::Tensor a = RandomPoints(1, 600, 21)[0];
+  const int n = static_cast<int>(a.size(0));
+  const auto mirrored = [&](const torch::Tensor& b) {
+    return IsMirrorImage(a.data_ptr<float>(), b.data_ptr<float>(), n);
+  };
+  EXPECT_TRUE(mirrored(a.clone()));
+  for (const std::vector<int64_t>& columns : std::vector<std::vector<int64_t>>{{0}, {1}, {0, 1}}) {
+    torch::Tensor b = a.clone();
+    for (const int64_t c : columns) b.select(1, c).neg_();
+    EXPECT_TRUE(mirrored(b)) << columns.size();
+  }
+  torch::Tensor half = a.clone();
+  half.slice(0, 0, n / 2).select(1, 0).neg_();  // only some rows: distances change
+  EXPECT_FALSE(mirrored(half));
+  for (const int64_t c : {2, 3, 6}) {
+    torch::Tensor b = a.clone();
+    b.select(1, c).neg_();
+    EXPECT_FALSE(mirrored(b)) << "column " << c;
+  }
+  torch::Tensor one = a.clone();
+  one[n - 1][4] = one[n - 1][4].item<float>() + 0.5f;
+  EXPECT_FALSE(mirrored(one));
+}
+
+TEST(VoteNetModel, LeanEngineGivesAMirroredViewWhatItGivesItAlone) {
+  torch::manual_seed(8);
+  VoteNet model(TinyVoteNetOptions());
+  model->eval();
+  const LeanVoteNet lean = MakeLeanVoteNet(model);
+  // A crop, its x mirror, its x and y mirror, and another crop: the mirrors reuse the first's geometry.
+  const torch::Tensor first = RandomPoints(1, 512, 22), other = RandomPoints(1, 512, 23);
+  torch::Tensor x = first.clone(), xy = first.clone();
+  x.select(2, 0).neg_();
+  xy.select(2, 0).neg_();
+  xy.select(2, 1).neg_();
+  const torch::Tensor batch = torch::cat({first, x, xy, other});
+  const VoteNetOutput together = LeanForward(lean, batch, model->mean_sizes());
+  for (int64_t b = 0; b < batch.size(0); ++b) {
+    const VoteNetOutput alone = LeanForward(lean, batch.slice(0, b, b + 1), model->mean_sizes());
+    EXPECT_TRUE(torch::equal(together.seed_indices[b], alone.seed_indices[0])) << b;
+    EXPECT_TRUE(torch::equal(together.seed_xyz[b], alone.seed_xyz[0])) << b;
+    EXPECT_TRUE(torch::equal(together.seed_features[b], alone.seed_features[0])) << b;
+    EXPECT_TRUE(torch::equal(together.proposal_seed_indices[b], alone.proposal_seed_indices[0])) << b;
+    EXPECT_TRUE(torch::equal(together.center[b], alone.center[0])) << b;
+    EXPECT_TRUE(torch::equal(together.objectness_logits[b], alone.objectness_logits[0])) << b;
+  }
+  // A mirror image samples the same points: its seeds are the first crop's, mirrored.
+  EXPECT_TRUE(torch::equal(together.seed_indices[1], together.seed_indices[0]));
+  EXPECT_TRUE(torch::equal(together.seed_xyz[1].select(1, 0), -together.seed_xyz[0].select(1, 0)));
+}
+
 TEST(VoteNetModel, LeanEngineRejectsWhatTheTorchForwardRejects) {
   torch::manual_seed(6);
   VoteNet model(TinyVoteNetOptions());
