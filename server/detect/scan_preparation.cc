@@ -1,6 +1,7 @@
 #include "server/detect/scan_preparation.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -22,54 +23,78 @@ namespace {
 
 constexpr double kDegToRad = M_PI / 180.0;
 
-// Points bucketed in cubic cells of edge `cell` metres, for fixed-radius neighbour queries.
+// Points bucketed in cubic cells of edge `cell` metres, for fixed-radius neighbour queries: cells hash into
+// a table of about two buckets per point, counting-sorted (O(n), index order kept within a bucket). Cells
+// that share a bucket only add candidates, which the callers reject by distance.
 class CellIndex {
  public:
-  CellIndex(const std::vector<Eigen::Vector3f>& points, double cell) : points_(points), inv_cell_(1.0 / cell) {
-    std::vector<std::pair<uint64_t, uint32_t>> keyed(points.size());
-    for (size_t i = 0; i < points.size(); ++i) keyed[i] = {Key(Cell(points[i])), static_cast<uint32_t>(i)};
-    std::sort(keyed.begin(), keyed.end());
-    order_.resize(keyed.size());
-    for (size_t i = 0; i < keyed.size(); ++i) {
-      order_[i] = keyed[i].second;
-      if (i == 0 || keyed[i].first != keyed[i - 1].first) ranges_[keyed[i].first] = {i, i};
-      ranges_[keyed[i].first].second = i + 1;
+  CellIndex(const std::vector<Eigen::Vector3f>& points, double cell) : inv_cell_(1.0 / cell) {
+    SMNET_CHECK(points.size() < (size_t{1} << 31));
+    uint32_t buckets = 1;
+    while (buckets < 2 * points.size()) buckets <<= 1;
+    mask_ = buckets - 1;
+    std::vector<uint32_t> bucket_of(points.size());
+    starts_.assign(size_t{buckets} + 1, 0);
+    for (size_t i = 0; i < points.size(); ++i) {
+      bucket_of[i] = Bucket(Cell(points[i]));
+      ++starts_[bucket_of[i] + 1];
     }
+    for (size_t b = 0; b < buckets; ++b) starts_[b + 1] += starts_[b];
+    std::vector<uint32_t> next(starts_.begin(), starts_.end() - 1);
+    order_.resize(points.size());
+    for (size_t i = 0; i < points.size(); ++i) order_[next[bucket_of[i]]++] = static_cast<uint32_t>(i);
   }
 
-  // Calls visit(index) for every point in the 27 cells around `p` until it returns false.
+  // Calls visit(index) for every point in the 27 cells around `p` (its own cell first, where a density
+  // test usually stops), each point once, until it returns false.
   template <typename Visit>
   void ForNeighbourCells(const Eigen::Vector3f& p, Visit&& visit) const {
     const Eigen::Vector3i c = Cell(p);
-    for (int dz = -1; dz <= 1; ++dz) {
-      for (int dy = -1; dy <= 1; ++dy) {
-        for (int dx = -1; dx <= 1; ++dx) {
-          const auto it = ranges_.find(Key(c + Eigen::Vector3i(dx, dy, dz)));
-          if (it == ranges_.end()) continue;
-          for (size_t k = it->second.first; k < it->second.second; ++k) {
-            if (!visit(order_[k])) return;
-          }
-        }
+    uint32_t seen[27];
+    int visited = 0;
+    for (const Eigen::Vector3i& offset : kNeighbourOffsets) {
+      const uint32_t b = Bucket(c + offset);
+      if (std::find(seen, seen + visited, b) != seen + visited) continue;
+      seen[visited++] = b;
+      for (uint32_t k = starts_[b]; k < starts_[b + 1]; ++k) {
+        if (!visit(order_[k])) return;
       }
     }
   }
 
  private:
+  // The 27 cell offsets, the centre first.
+  static inline const std::array<Eigen::Vector3i, 27> kNeighbourOffsets = [] {
+    std::array<Eigen::Vector3i, 27> offsets;
+    offsets[0] = Eigen::Vector3i::Zero();
+    int k = 1;
+    for (int dz = -1; dz <= 1; ++dz) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          if (dx != 0 || dy != 0 || dz != 0) offsets[k++] = Eigen::Vector3i(dx, dy, dz);
+        }
+      }
+    }
+    return offsets;
+  }();
+
   Eigen::Vector3i Cell(const Eigen::Vector3f& p) const {
     return Eigen::Vector3i(static_cast<int>(std::floor(p.x() * inv_cell_)), static_cast<int>(std::floor(p.y() * inv_cell_)),
                            static_cast<int>(std::floor(p.z() * inv_cell_)));
   }
-  // 21 bits per axis; cells beyond +-2^20 wrap, which only merges far-apart buckets (distances are checked).
-  static uint64_t Key(const Eigen::Vector3i& c) {
-    constexpr uint64_t kMask = (uint64_t{1} << 21) - 1;
-    return ((static_cast<uint64_t>(c.x()) & kMask) << 42) | ((static_cast<uint64_t>(c.y()) & kMask) << 21) |
-           (static_cast<uint64_t>(c.z()) & kMask);
+  uint32_t Bucket(const Eigen::Vector3i& c) const {
+    uint32_t h = (static_cast<uint32_t>(c.x()) * 73856093u) ^ (static_cast<uint32_t>(c.y()) * 19349663u) ^
+                 (static_cast<uint32_t>(c.z()) * 83492791u);
+    h ^= h >> 16;  // the high bits reach the low ones that the mask keeps
+    h *= 0x45d9f3bu;
+    h ^= h >> 16;
+    return h & mask_;
   }
 
-  const std::vector<Eigen::Vector3f>& points_;
   double inv_cell_;
-  std::vector<uint32_t> order_;
-  std::unordered_map<uint64_t, std::pair<size_t, size_t>> ranges_;
+  uint32_t mask_ = 0;
+  std::vector<uint32_t> starts_;  // [buckets + 1] into order_
+  std::vector<uint32_t> order_;   // point indices by bucket
 };
 
 // A plane n . p = d with unit normal n (n.z > 0).
@@ -253,19 +278,34 @@ std::string PreparedScan::BriefReport() const {
 
 double MedianSpacing(const PointCloud& cloud, int samples, double max_distance) {
   if (cloud.size() < 2 || samples <= 0) return max_distance;
-  const CellIndex index(cloud.positions, max_distance);
   const size_t stride = std::max<size_t>(1, cloud.size() / static_cast<size_t>(samples));
+  std::vector<size_t> pending;
+  for (size_t i = 0; i < cloud.size(); i += stride) pending.push_back(i);
   std::vector<double> nearest;
-  for (size_t i = 0; i < cloud.size(); i += stride) {
-    const Eigen::Vector3f& p = cloud.positions[i];
-    float best = static_cast<float>(max_distance * max_distance);
-    index.ForNeighbourCells(p, [&](uint32_t j) {
-      const float d2 = (cloud.positions[j] - p).squaredNorm();
-      // Duplicates (distance 0) are the same surface sample, not a spacing.
-      if (j != i && d2 > 0.0f) best = std::min(best, d2);
-      return true;
-    });
-    nearest.push_back(std::sqrt(static_cast<double>(best)));
+  nearest.reserve(pending.size());
+  // Cells of an eighth of max_distance first, coarser ones for the samples with no point that near: any point
+  // closer than a cell's edge lies in the 27 cells around, so an answer within the edge is the nearest.
+  for (double cell = max_distance / 8.0; !pending.empty(); cell = std::min(2.0 * cell, max_distance)) {
+    const bool last = cell >= max_distance;
+    const CellIndex index(cloud.positions, cell);
+    const float sure = static_cast<float>(0.99 * cell * cell);  // below the edge, away from float rounding
+    std::vector<size_t> farther;
+    for (const size_t i : pending) {
+      const Eigen::Vector3f& p = cloud.positions[i];
+      float best = static_cast<float>(max_distance * max_distance);
+      index.ForNeighbourCells(p, [&](uint32_t j) {
+        const float d2 = (cloud.positions[j] - p).squaredNorm();
+        // Duplicates (distance 0) are the same surface sample, not a spacing.
+        if (j != i && d2 > 0.0f) best = std::min(best, d2);
+        return true;
+      });
+      if (last || best <= sure) {
+        nearest.push_back(std::sqrt(static_cast<double>(best)));
+      } else {
+        farther.push_back(i);
+      }
+    }
+    pending = std::move(farther);
   }
   std::nth_element(nearest.begin(), nearest.begin() + static_cast<std::ptrdiff_t>(nearest.size() / 2), nearest.end());
   return nearest[nearest.size() / 2];

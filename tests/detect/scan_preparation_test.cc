@@ -65,6 +65,22 @@ TEST(ScanPreparation, MedianSpacingMatchesBruteForce) {
   EXPECT_NEAR(MedianSpacing(cloud, 1000, 0.5), BruteMedianSpacing(cloud), 1e-6);
 }
 
+TEST(ScanPreparation, MedianSpacingMatchesBruteForceAtEveryDensityAndCapsAtMaxDistance) {
+  // From clouds much denser than the finest search cells (max_distance / 8) to sparser than max_distance,
+  // with a dense cluster in a sparse cloud and duplicated points.
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (const float extent : {0.05f, 0.3f, 1.0f, 3.0f, 20.0f}) {
+    PointCloud cloud;
+    for (int i = 0; i < 400; ++i) cloud.Add(extent * Eigen::Vector3f(u(rng), u(rng), 0.5f * u(rng)), Rgb(1, 2, 3));
+    for (int i = 0; i < 150; ++i) cloud.Add(Eigen::Vector3f(0.01f * u(rng), 0.01f * u(rng), 0.0f), Rgb(1, 2, 3));
+    for (int i = 0; i < 50; ++i) cloud.Add(cloud.positions[static_cast<size_t>(i)], Rgb(1, 2, 3));
+    const double max_distance = 0.25;
+    EXPECT_NEAR(MedianSpacing(cloud, 1000, max_distance), std::min(BruteMedianSpacing(cloud), max_distance), 1e-6)
+        << "extent " << extent;
+  }
+}
+
 // Brute force: the whole cloud at once, as the preparation is defined: keep the points between the floor
 // and the ceiling, average voxels, then keep the points with min_neighbours others within `radius`.
 PointCloud ReferencePreparation(const PointCloud& cloud, double floor_z, const ScanPreparationOptions& options,
