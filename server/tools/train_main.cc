@@ -87,6 +87,10 @@ struct MatcherArgs {
 };
 
 int TrainMatcherCommand(const MatcherArgs& args) {
+  // H-M's metric is the descriptors' covariance: nothing of a trainer's settings applies to it.
+  if (args.kind == "mahalanobis" && (!args.configs.empty() || args.epochs > 0 || args.seed >= 0)) {
+    throw OptionsError("--config, --epochs and --seed do not apply to --kind mahalanobis (a fitted covariance)");
+  }
   const sim::Dataset dataset(args.dataset);
   const match::MatchData data =
       match::LoadMatchData(dataset, sim::Split::kTrain, ReadDetectionSet(args.maps), args.max_episodes, {});

@@ -128,6 +128,8 @@ sed 's/score_threshold: 0.0,/score_threshold: 1.0,/' "$work/tiny.yaml" >"$work/s
   --out "$work/maps-silent.json" 2>/dev/null
 expect_error "contradicts --kind" "$bin/smnet-train" matcher --kind sinkhorn --dataset "$data" \
   --maps "$work/gtbox-train.json" --config "$configs/matcher-smnet.yaml" --out "$work/x.pt"
+expect_error "do not apply to --kind mahalanobis" "$bin/smnet-train" matcher --kind mahalanobis --dataset "$data" \
+  --maps "$work/gtbox-train.json" --config "$configs/matcher-smnet.yaml" --out "$work/x.json"
 expect_error "hold no descriptors" "$bin/smnet-train" matcher --kind h1l --dataset "$data" --maps "$work/maps-silent.json" --out "$work/x.pt"
 # The server's change step over the split, scored object by object (H-L2: the tiny model's descriptors are
 # not the shipped matcher's).
