@@ -286,7 +286,7 @@ std::string DetectionSummary::BriefReport() const {
   out << "detector: " << input_points << " points, " << windows_run << " of " << windows_planned
       << " windows run (" << windows_reused << " while the cloud arrived), " << proposals << " proposals, " << above_threshold << " above threshold, "
       << detections + dropped_floating << " after NMS, " << dropped_floating << " dropped as resting on nothing, "
-      << seconds << " s; " << scan.BriefReport();
+      << seconds << " s (" << prepare_seconds << " s preparing cells); " << scan.BriefReport();
   return out.str();
 }
 
@@ -884,6 +884,7 @@ std::vector<Detection> DetectionStream::Finish(DetectionSummary* summary, const 
     std::vector<const PreparedCell*> order;
     for (const auto& [key, cell] : cells) order.push_back(&cell);
     stats.scan = MergeCells(order, frame, s.total_points);
+    stats.prepare_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const std::vector<Window> windows = PlanWindows(cells, frame.floor_z, s.options, &stats.windows_planned);
     stats.windows_run = static_cast<int>(windows.size());
     std::vector<Window> run;

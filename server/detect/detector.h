@@ -116,6 +116,8 @@ struct DetectionSummary {
   int dropped_floating = 0;  // kept by NMS, then dropped as resting on nothing
   PreparedScan scan;        // what the preparation did (its cloud released)
   double seconds = 0.0;     // wall time of the call
+  // Of seconds, the floor's last checks and the preparation of the cells not prepared yet, before any window.
+  double prepare_seconds = 0.0;
 
   std::string BriefReport() const;
 };

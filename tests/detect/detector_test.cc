@@ -208,6 +208,8 @@ TEST(Detector, SlidingWindowsGiveSortedSuppressedRepeatableDetections) {
   EXPECT_EQ(summary.windows_run, 6);
   EXPECT_EQ(summary.proposals, 6 * 32);
   EXPECT_NEAR(summary.scan.frame.floor_z, 0.0, 0.01);
+  EXPECT_GT(summary.prepare_seconds, 0.0);
+  EXPECT_LT(summary.prepare_seconds, summary.seconds);
   ASSERT_FALSE(detections.empty());
   EXPECT_EQ(summary.detections, static_cast<int>(detections.size()));
   EXPECT_LE(summary.detections + summary.dropped_floating, summary.above_threshold);
