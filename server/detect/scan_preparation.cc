@@ -29,7 +29,7 @@ constexpr double kDegToRad = M_PI / 180.0;
 class CellIndex {
  public:
   CellIndex(const std::vector<Eigen::Vector3f>& points, double cell) : inv_cell_(1.0 / cell) {
-    SMNET_CHECK(points.size() < (size_t{1} << 31));
+    SMNET_CHECK(points.size() <= (size_t{1} << 30));  // so that the bucket count fits 32 bits
     uint32_t buckets = 1;
     while (buckets < 2 * points.size()) buckets <<= 1;
     mask_ = buckets - 1;
