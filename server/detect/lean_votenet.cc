@@ -81,17 +81,23 @@ void Interpolation(const std::vector<float>& unknown, const std::vector<float>& 
   ThreeInterpolationWeights(dist2.data(), n, weights->data());
 }
 
-// The positions (xyz[n][3]) of a crop's points and, when `features` is set, their last `channels` columns.
-void SplitPoints(const float* points, int n, int channels, std::vector<float>* xyz, std::vector<float>* features) {
-  xyz->resize(static_cast<size_t>(n) * 3);
-  if (features != nullptr) features->resize(static_cast<size_t>(n) * channels);
+// The positions of a crop's points (points[n][7]), xyz[n][3].
+std::vector<float> Positions(const float* points, int n) {
+  std::vector<float> xyz(static_cast<size_t>(n) * 3);
   for (int i = 0; i < n; ++i) {
-    const float* p = points + static_cast<size_t>(i) * kVoteNetInputColumns;
-    std::copy_n(p, 3, xyz->data() + 3 * static_cast<size_t>(i));
-    if (features != nullptr) {
-      std::copy_n(p + kVoteNetInputColumns - channels, channels, features->data() + static_cast<size_t>(i) * channels);
-    }
+    std::copy_n(points + static_cast<size_t>(i) * kVoteNetInputColumns, 3, &xyz[3 * static_cast<size_t>(i)]);
   }
+  return xyz;
+}
+
+// The last `channels` columns of a crop's points, [n][channels].
+std::vector<float> Features(const float* points, int n, int channels) {
+  std::vector<float> features(static_cast<size_t>(n) * channels);
+  for (int i = 0; i < n; ++i) {
+    std::copy_n(points + static_cast<size_t>(i + 1) * kVoteNetInputColumns - channels, channels,
+                &features[static_cast<size_t>(i) * channels]);
+  }
+  return features;
 }
 
 }  // namespace
@@ -170,8 +176,7 @@ bool IsMirrorImage(const float* a, const float* b, int n) {
 
 LeanVoteNetGeometry LeanVoteNet::Geometry(const float* points, int n) const {
   SMNET_CHECK(n >= options_.sa[0].num_centroids);
-  std::vector<float> xyz;
-  SplitPoints(points, n, 0, &xyz, nullptr);
+  const std::vector<float> xyz = Positions(points, n);
   LeanVoteNetGeometry g;
   g.centroids.resize(sa_.size());
   g.grouped.resize(sa_.size());
@@ -232,8 +237,7 @@ LeanVoteNetOutput LeanVoteNet::Forward(const float* points, int n, const LeanVot
   SMNET_CHECK(n >= options_.sa[0].num_centroids);
   SMNET_CHECK(geometry.centroids.size() == sa_.size() && geometry.grouped.size() == sa_.size());
   const int channels = options_.use_color ? 4 : 1;
-  std::vector<float> xyz, features;
-  SplitPoints(points, n, channels, &xyz, &features);
+  const std::vector<float> xyz = Positions(points, n), features = Features(points, n, channels);
   const auto grouping = [&](int l) { return Grouping{geometry.centroids[l], geometry.grouped[l]}; };
   const int w1 = sa_[0].mlp.back().out_width, w2 = sa_[1].mlp.back().out_width, w3 = sa_[2].mlp.back().out_width;
   const SetAbstractionResult l1 = RunSetAbstraction(sa_[0], grouping(0), xyz.data(), features.data(), channels);
