@@ -159,6 +159,7 @@ void ReadOptions(const OptionsNode& node, ChangeOptions* options) {
   node.Get("static_pair_iou", &options->static_pair_iou);
   node.Get("in_place_distance_m", &options->in_place_distance_m);
   node.Get("reid_same_label", &options->reid_same_label);
+  node.Get("reid_not_seen", &options->reid_not_seen);
   node.Get("reid_min_score", &options->reid_min_score);
   node.Get("reid_max_size_ratio", &options->reid_max_size_ratio);
   node.Get("reid_max_chroma_distance", &options->reid_max_chroma_distance);
@@ -329,7 +330,7 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
   }
 
   // 4. Sort the rest by what the other tour shows at their place; `index` is in A when `in_a`, else in B.
-  std::vector<int> left, appeared;
+  std::vector<int> left, appeared, unseen_a, unseen_b;
   auto sort = [&](bool in_a, int index, const PlaceEvidence& evidence) {
     const int i = in_a ? index : -1, j = in_a ? -1 : index;
     switch (evidence.verdict) {
@@ -340,7 +341,7 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
           add(i, j, ObjectState::kUnchanged, ChangeBasis::kStillThere);
         }
         break;
-      case PlaceVerdict::kNotSeen: add(i, j, ObjectState::kUnobserved, ChangeBasis::kNotSeen); break;
+      case PlaceVerdict::kNotSeen: (in_a ? unseen_a : unseen_b).push_back(index); break;
       case PlaceVerdict::kSeenEmpty: (in_a ? left : appeared).push_back(index); break;
     }
   };
@@ -381,6 +382,35 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
       AssignLeftToAppeared(Subset(a, still_left), looks(a, still_left, *geometry_a), Subset(b, still_appeared),
                            looks(b, still_appeared, *geometry_b), reidentify, change);
   for (const auto& [x, y] : assigned) take(still_left[static_cast<size_t>(x)], still_appeared[static_cast<size_t>(y)]);
+  // Then what is still left against what B has where A never looked, and what A has where B never looked
+  // against what still appeared: a moved object whose one place the other tour did not see.
+  std::vector<char> open_unseen_a(static_cast<size_t>(num_a), 0), open_unseen_b(static_cast<size_t>(num_b), 0);
+  for (const int i : unseen_a) open_unseen_a[static_cast<size_t>(i)] = 1;
+  for (const int j : unseen_b) open_unseen_b[static_cast<size_t>(j)] = 1;
+  if (change.reid_not_seen) {
+    auto open_of = [](const std::vector<int>& indices, const std::vector<char>& open) {
+      std::vector<int> kept;
+      for (const int k : indices) {
+        if (open[static_cast<size_t>(k)]) kept.push_back(k);
+      }
+      return kept;
+    };
+    const std::vector<int> left_now = open_of(left, open_a);
+    for (const auto& [x, y] : AssignLeftToAppeared(Subset(a, left_now), looks(a, left_now, *geometry_a), Subset(b, unseen_b),
+                                                   looks(b, unseen_b, *geometry_b), reidentify, change)) {
+      const int i = left_now[static_cast<size_t>(x)], j = unseen_b[static_cast<size_t>(y)];
+      open_unseen_b[static_cast<size_t>(j)] = 0;
+      take(i, j);
+    }
+    const std::vector<int> appeared_now = open_of(appeared, open_b);
+    for (const auto& [x, y] : AssignLeftToAppeared(Subset(a, unseen_a), looks(a, unseen_a, *geometry_a),
+                                                   Subset(b, appeared_now), looks(b, appeared_now, *geometry_b),
+                                                   reidentify, change)) {
+      const int i = unseen_a[static_cast<size_t>(x)], j = appeared_now[static_cast<size_t>(y)];
+      open_unseen_a[static_cast<size_t>(i)] = 0;
+      take(i, j);
+    }
+  }
   for (const auto& [i, j] : reidentified) {
     const double distance = (b[static_cast<size_t>(j)].box.center - out.b_from_a * a[static_cast<size_t>(i)].box.center).norm();
     add(i, j, distance > change.moved_threshold_m ? ObjectState::kMoved : ObjectState::kUnchanged,
@@ -391,6 +421,12 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
   }
   for (const int j : appeared) {
     if (open_b[static_cast<size_t>(j)]) add(-1, j, ObjectState::kAdded, ChangeBasis::kAppeared);
+  }
+  for (const int i : unseen_a) {
+    if (open_unseen_a[static_cast<size_t>(i)]) add(i, -1, ObjectState::kUnobserved, ChangeBasis::kNotSeen);
+  }
+  for (const int j : unseen_b) {
+    if (open_unseen_b[static_cast<size_t>(j)]) add(-1, j, ObjectState::kUnobserved, ChangeBasis::kNotSeen);
   }
   return out;
 }

@@ -7,11 +7,12 @@
 //   3. pair in place: detections of A and B that overlap after the alignment (PairInPlace) are unchanged;
 //   4. sort the rest: an object whose surface the other tour still holds is unchanged (the other tour's
 //      detector missed it), or dropped as a likely false detection on static structure
-//      (ChangeOptions::drop_single_static); one whose place the other tour never saw is unobserved; the
-//      others left their place (A) or appeared (B);
+//      (ChangeOptions::drop_single_static); one whose place the other tour never saw is set aside as unobserved;
+//      the others left their place (A) or appeared (B);
 //   5. re-identify only those that left against those that appeared (the learned matcher, same label, then
-//      one to one among those whose sizes and colours agree): a pair is moved (or unchanged when it barely
-//      moved); the rest are removed (A) and added (B).
+//      one to one among those whose sizes and colours agree, then against what the other tour has where
+//      this tour never looked): a pair is moved (or unchanged when it barely moved); the rest are removed
+//      (A), added (B) or unobserved.
 // Every change carries the basis it was decided on and a confidence calibrated per basis and detection
 // score (ChangeConfidence).
 #pragma once
@@ -106,6 +107,11 @@ struct ChangeOptions {
   // 0.862 (0.820 with reid_min_score 0.1); with the shipped detector 0.630 where it gave 0.621 (0.608).
   // With H-L2, whose scores are negative, give a negative reid_min_score.
   double reid_min_score = 0.0;
+  // Then, under the same tests, what is still left of A against B's objects whose place A never saw, and
+  // A's objects whose place B never saw against what still appeared in B: an object moved into (or out of)
+  // a place that the other tour did not see. On a fresh homes val split this took 4 of the 80 moved objects
+  // from removed, added or unobserved to moved (models/matchers.md).
+  bool reid_not_seen = true;
   double reid_max_size_ratio = 1.3;
   double reid_max_chroma_distance = 0.06;
   double reid_max_brightness_ratio = 1.6;
@@ -119,8 +125,7 @@ struct ChangeOptions {
   // Throws OptionsError naming the field that is out of range.
   void Check() const;
 };
-// Reads moved_threshold_m, static_pair_iou, in_place_distance_m, reid_same_label and the mappings
-// evidence and confidence.
+// Reads each field above under its own name, and the mappings evidence and confidence.
 void ReadOptions(const OptionsNode& node, ChangeOptions* options);
 
 struct ObjectChange {

@@ -1,7 +1,9 @@
 #include "server/match/change_states.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
+#include <tuple>
 #include <vector>
 
 #include <gmock/gmock.h>
@@ -165,10 +167,12 @@ TEST(DetectChangesTest, AlignsLooksThenReidentifiesWhatIsLeft) {
   EXPECT_LT(CompareTransforms(changes.b_from_a, r.b_from_a).yaw_rad, 0.01);
   EXPECT_LT(CompareTransforms(changes.b_from_a, r.b_from_a).translation_m, 0.05);
   // The matcher saw every object once (the objects' proposal, whose pair of the moved object is kept),
-  // then only what was still left (3) and still appeared (the added object).
-  ASSERT_EQ(asked.size(), 2u);
+  // then only what was still left (3) and still appeared (the added object), then the object in the wing,
+  // which B never saw, against the added object (another label: no pair).
+  ASSERT_EQ(asked.size(), 3u);
   EXPECT_EQ(asked[0], std::make_pair(size_t{5}, size_t{3}));
   EXPECT_EQ(asked[1], std::make_pair(size_t{1}, size_t{1}));
+  EXPECT_EQ(asked[2], std::make_pair(size_t{1}, size_t{1}));
 
   std::map<int, ObjectChange> of_a, of_b;
   for (const ObjectChange& c : changes.changes) {
@@ -270,6 +274,38 @@ TEST(DetectChangesTest, PairsWhatLeftWithWhatAppearedByLabelSizeAndColour) {
   options.change.reid_max_size_ratio = 1.3;
   options.change.reid_max_brightness_ratio = 0.9;
   EXPECT_THROW(options.Check(), OptionsError);
+}
+
+// The first tour never enters the wing; between the tours one object moves from the hall into the wing,
+// where the second tour detects it. Its old place is seen empty and its new place was never seen by the
+// first tour: it is moved, and without reid_not_seen it was removed and, in the wing, unobserved.
+TEST(DetectChangesTest, PairsWhatLeftWithWhatTheOtherTourNeverSaw) {
+  const Yaw3d b_from_a(-0.4, Eigen::Vector3d(-1.0, 3.0, 0.0));
+  const Box3 from = Cube(6.5, 3.0), to = Cube(1.5, 6.0), stays = Cube(1.5, 1.0);
+  PointCloud cloud_a = testing::MakeFlatCloud(false), b = testing::MakeFlatCloud(true);
+  testing::AddBoxSurface(from, 0.03, Rgb(30, 200, 60), &cloud_a);
+  testing::AddBoxSurface(stays, 0.03, Rgb(200, 40, 40), &cloud_a);
+  testing::AddBoxSurface(to, 0.03, Rgb(30, 200, 60), &b);
+  testing::AddBoxSurface(stays, 0.03, Rgb(200, 40, 40), &b);
+  const PointCloud cloud_b = b_from_a.Apply(b);
+  const std::vector<Detection> a_objects = {Object(from, 0, 0), Object(stays, 1, 1)};
+  const std::vector<Detection> b_objects = {Object(b_from_a.Apply(stays), 1, 1), Object(b_from_a.Apply(to), 0, 0)};
+  ChangeStepOptions options;
+  const TourGeometry geometry_a(cloud_a, options.geometry), geometry_b(cloud_b, options.geometry);
+  auto states = [&](const ChangeStepOptions& o) {
+    const TourChanges changes = DetectChanges(a_objects, b_objects, L2(), &geometry_a, &geometry_b, o);
+    EXPECT_TRUE(changes.aligned) << changes.registration.BriefReport();
+    std::vector<std::tuple<int, int, ObjectState>> out;
+    for (const ObjectChange& c : changes.changes) out.emplace_back(c.index_a, c.index_b, c.state);
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  using Row = std::tuple<int, int, ObjectState>;
+  EXPECT_EQ(states(options), (std::vector<Row>{{0, 1, ObjectState::kMoved}, {1, 0, ObjectState::kUnchanged}}));
+  options.change.reid_not_seen = false;
+  EXPECT_EQ(states(options), (std::vector<Row>{{-1, 1, ObjectState::kUnobserved},
+                                               {0, -1, ObjectState::kRemoved},
+                                               {1, 0, ObjectState::kUnchanged}}));
 }
 
 TEST(DetectChangesTest, WithoutAVerifiedAlignmentEveryObjectIsUnobserved) {
