@@ -79,14 +79,14 @@ service:
       seen_below_m: 0.15
       min_seen_fraction: 0.1
     confidence:                            # right share per basis, below and above a detection score of
-      score_edges: [0.98]                  #   0.98, on val: smnet-eval changes --split val (data/fresh-homes-val:
-      in_place: [0.610, 0.806]             #   smnet-sim generate --split val --episodes 8 --seed 9302 --preset
-      still_there: [0.069, 0.089]          #   homes --capture realistic with the furniture catalogues);
-      not_seen: [0.136, 0.136]             #   still_there with drop_single_static false; a band of under 15
-      reidentified: [0.765, 0.765]         #   reports keeps its basis's share, and unaligned, which no val
-      gone: [0.315, 0.587]                 #   tour was, not_seen's
-      appeared: [0.327, 0.532]
-      unaligned: [0.136, 0.136]
+      score_edges: [0.98]                  #   0.98, on a calibration split nothing else was tuned on:
+      in_place: [0.500, 0.948]             #   smnet-eval changes --split val on data/calib-homes-val
+      still_there: [0.152, 0.222]          #   (smnet-sim generate --split val --episodes 24 --seed 9304
+      not_seen: [0.360, 0.634]             #   --preset homes --capture realistic with the furniture
+      reidentified: [0.622, 0.839]         #   catalogues; models/matchers.md); still_there with
+      gone: [0.510, 0.566]                 #   drop_single_static false; unaligned, which no tour of the
+      appeared: [0.350, 0.627]             #   split was, not_seen's
+      unaligned: [0.360, 0.634]
 
 bus:
   domain_id: 0
