@@ -109,8 +109,8 @@ struct ChangeOptions {
   double reid_min_score = 0.0;
   // Then, under the same tests, what is still left of A against B's objects whose place A never saw, and
   // A's objects whose place B never saw against what still appeared in B: an object moved into (or out of)
-  // a place that the other tour did not see. On a fresh homes val split this took 4 of the 80 moved objects
-  // from removed, added or unobserved to moved (models/matchers.md).
+  // a place that the other tour did not see. On a fresh homes val split this made 3 more of the 80 moved
+  // objects right and changed no other object's answer (models/matchers.md).
   bool reid_not_seen = true;
   double reid_max_size_ratio = 1.3;
   double reid_max_chroma_distance = 0.06;
