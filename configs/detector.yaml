@@ -84,6 +84,7 @@ detector:
   proposal_margin: 0.5      # metres, at most (window_size - window_stride) / 2
   mirror_views: 2           # 1, 2 or 4 views of each window (identity and mirrors), each a forward pass
   fusion_iou: 0.25          # 0: no box fusion
+  fusion_min_score: 0.5     # proposals from this score join the fusion, not the detections
   batch_size: 4
   score_threshold: 0.9
   nms: {iou_threshold: 0.05, class_aware: false}

@@ -80,13 +80,13 @@ service:
       min_seen_fraction: 0.1
     confidence:                            # right share per basis, below and above a detection score of
       score_edges: [0.98]                  #   0.98, on a calibration split nothing else was tuned on:
-      in_place: [0.500, 0.948]             #   smnet-eval changes --split val on data/calib-homes-val
-      still_there: [0.152, 0.222]          #   (smnet-sim generate --split val --episodes 24 --seed 9304
-      not_seen: [0.360, 0.634]             #   --preset homes --capture realistic with the furniture
-      reidentified: [0.622, 0.839]         #   catalogues; models/matchers.md); still_there with
-      gone: [0.510, 0.566]                 #   drop_single_static false; unaligned, which no tour of the
-      appeared: [0.350, 0.627]             #   split was, not_seen's
-      unaligned: [0.360, 0.634]
+      in_place: [0.494, 0.948]             #   smnet-eval changes --split val on data/calib-homes-val
+      still_there: [0.161, 0.250]          #   (smnet-sim generate --split val --episodes 24 --seed 9304
+      not_seen: [0.400, 0.659]             #   --preset homes --capture realistic with the furniture
+      reidentified: [0.622, 0.841]         #   catalogues; models/matchers.md); still_there with
+      gone: [0.539, 0.603]                 #   drop_single_static false; unaligned, which no tour of the
+      appeared: [0.359, 0.644]             #   split was, not_seen's
+      unaligned: [0.400, 0.659]
 
 bus:
   domain_id: 0

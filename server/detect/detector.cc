@@ -224,6 +224,7 @@ void DetectorOptions::Check() const {
   CheckOptionRange("DetectorOptions", "score_threshold", score_threshold, 0.0, 1.0);
   nms.Check();
   CheckOptionRange("DetectorOptions", "fusion_iou", fusion_iou, 0.0, 1.0);
+  CheckOptionRange("DetectorOptions", "fusion_min_score", fusion_min_score, 0.0, 1.0);
   scan.Check();
   stream.Check();
   for (const std::string& name : floor_classes) {
@@ -259,6 +260,7 @@ void ReadOptions(const OptionsNode& node, DetectorOptions* options) {
   node.Get("score_threshold", &options->score_threshold);
   if (node.Has("nms")) ReadOptions(node.Child("nms"), &options->nms);
   node.Get("fusion_iou", &options->fusion_iou);
+  node.Get("fusion_min_score", &options->fusion_min_score);
   if (node.Has("scan")) ReadOptions(node.Child("scan"), &options->scan);
   if (node.Has("stream")) {
     const OptionsNode stream = node.Child("stream");
@@ -401,7 +403,7 @@ struct Detector::Impl {
           const Window& w = windows[i];
           for (Detection& d : DecodeProposals(output, mean_sizes, b, source)) {
             ++results[i].proposals;
-            if (d.score < options.score_threshold) continue;
+            if (d.score < std::min(options.score_threshold, options.fusion_min_score)) continue;
             UnmirrorBox(view, &d.box);
             if (std::abs(d.box.center.x()) > 0.5 * options.window_size.x() - options.proposal_margin ||
                 std::abs(d.box.center.y()) > 0.5 * options.window_size.y() - options.proposal_margin) {
@@ -424,7 +426,6 @@ struct Detector::Impl {
       stats->proposals += r->proposals;
       kept.insert(kept.end(), r->kept.begin(), r->kept.end());
     }
-    stats->above_threshold = static_cast<int>(kept.size());
     std::vector<Box3> boxes;
     std::vector<double> scores;
     std::vector<int> labels;
@@ -432,8 +433,13 @@ struct Detector::Impl {
       boxes.push_back(d.box);
       scores.push_back(d.score);
       labels.push_back(d.label);
+      stats->above_threshold += d.score >= options.score_threshold ? 1 : 0;
     }
-    const std::vector<size_t> survivors = NonMaxSuppression3D(boxes, scores, options.nms, &labels);
+    // Greedy NMS takes the higher scores first, so a fusion-only proposal never suppresses a detection.
+    std::vector<size_t> survivors;
+    for (const size_t i : NonMaxSuppression3D(boxes, scores, options.nms, &labels)) {
+      if (scores[i] >= options.score_threshold) survivors.push_back(i);
+    }
     std::vector<Detection> result;
     result.reserve(survivors.size());
     for (size_t i : survivors) result.push_back(std::move(kept[i]));

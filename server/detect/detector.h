@@ -69,9 +69,14 @@ struct DetectorOptions {
   double score_threshold = 0.99;
   NmsOptions nms{0.05, false};
   // Weighted box fusion after NMS: each detection's box becomes the score-weighted mean of the
-  // above-threshold proposals whose 3D IoU with it is at least this (of its label when nms.class_aware),
+  // above-threshold proposals (and those of fusion_min_score) whose 3D IoU with it is at least this (of its label when nms.class_aware),
   // averaging out the noise of single proposals; its score, label and descriptor stay. 0 keeps NMS's boxes.
   double fusion_iou = 0.0;
+  // Proposals scoring at least this, when it is below score_threshold, join the fusion too (never NMS or
+  // the detections themselves): more of the votes for an object average its box. 1 keeps only the
+  // above-threshold ones. At 0.5 the change step gets 1.6-1.7 points more objects right with fewer
+  // phantoms on two fresh homes val splits (models/matchers.md); it costs the NMS of the extra proposals.
+  double fusion_min_score = 1.0;
   // How a cloud from any tool is brought to the training data's form first: floor plane, levelling,
   // isolated points, height limits and voxels (scan_preparation.h).
   ScanPreparationOptions scan;
@@ -111,7 +116,7 @@ struct DetectionSummary {
   int windows_run = 0;      // non-empty windows
   int windows_reused = 0;   // of those, run early by a DetectionStream on the points they hold now
   int proposals = 0;        // over all windows, before the threshold
-  int above_threshold = 0;  // after the threshold, before NMS
+  int above_threshold = 0;  // after the threshold, before NMS (fusion's weaker proposals not counted)
   int detections = 0;
   int dropped_floating = 0;  // kept by NMS, then dropped as resting on nothing
   PreparedScan scan;        // what the preparation did (its cloud released)

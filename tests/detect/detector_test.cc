@@ -347,6 +347,47 @@ TEST(Detector, BoxFusionMovesBoxesAndKeepsScoresLabelsAndDescriptors) {
   EXPECT_THROW(Detector(TinyModel(4), options), OptionsError);
 }
 
+// Proposals between fusion_min_score and score_threshold move the fused boxes and nothing else: the
+// detections are those above the threshold, in order, with their scores, labels and descriptors.
+TEST(Detector, FusionMinScoreLetsWeakerProposalsMoveBoxesButNotBecomeDetections) {
+  const LabeledScene scene = MakeBoxScene(4, 20000, 7);
+  DetectorOptions options = TinyDetectorOptions();
+  std::vector<double> scores;
+  for (const Detection& d : Detector(TinyModel(4), options).Detect(scene.cloud)) scores.push_back(d.score);
+  ASSERT_GE(scores.size(), 4u);
+  std::sort(scores.begin(), scores.end());
+  options.score_threshold = scores[scores.size() / 2];
+  options.fusion_iou = 0.1;
+  const std::vector<Detection> strong_only = Detector(TinyModel(4), options).Detect(scene.cloud);
+  options.fusion_min_score = 0.0;
+  DetectionSummary summary;
+  const std::vector<Detection> with_weak = Detector(TinyModel(4), options).Detect(scene.cloud, &summary);
+  ASSERT_FALSE(strong_only.empty());
+  ASSERT_EQ(with_weak.size(), strong_only.size());
+  int moved = 0;
+  for (size_t i = 0; i < with_weak.size(); ++i) {
+    EXPECT_GE(with_weak[i].score, options.score_threshold);
+    EXPECT_EQ(with_weak[i].score, strong_only[i].score);
+    EXPECT_EQ(with_weak[i].label, strong_only[i].label);
+    EXPECT_EQ(with_weak[i].descriptor, strong_only[i].descriptor);
+    if ((with_weak[i].box.center - strong_only[i].box.center).norm() > 1e-6) ++moved;
+  }
+  EXPECT_GT(moved, 0);
+  EXPECT_LT(summary.above_threshold, summary.proposals);
+  // Without fusion the weaker proposals change nothing at all.
+  options.fusion_iou = 0.0;
+  const std::vector<Detection> unfused_weak = Detector(TinyModel(4), options).Detect(scene.cloud);
+  options.fusion_min_score = 1.0;
+  const std::vector<Detection> unfused = Detector(TinyModel(4), options).Detect(scene.cloud);
+  ASSERT_EQ(unfused_weak.size(), unfused.size());
+  for (size_t i = 0; i < unfused.size(); ++i) {
+    EXPECT_EQ(unfused_weak[i].score, unfused[i].score);
+    EXPECT_NEAR((unfused_weak[i].box.center - unfused[i].box.center).norm(), 0.0, 1e-12);
+  }
+  options.fusion_min_score = -0.1;
+  EXPECT_THROW(Detector(TinyModel(4), options), OptionsError);
+}
+
 TEST(Detector, NumProposalsOverridesTheModelsVoteClusters) {
   const LabeledScene scene = MakeBoxScene(4, 20000, 7);
   DetectorOptions options = TinyDetectorOptions();
