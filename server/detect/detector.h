@@ -69,8 +69,9 @@ struct DetectorOptions {
   double score_threshold = 0.99;
   NmsOptions nms{0.05, false};
   // Weighted box fusion after NMS: each detection's box becomes the score-weighted mean of the
-  // above-threshold proposals (and those of fusion_min_score) whose 3D IoU with it is at least this (of its label when nms.class_aware),
-  // averaging out the noise of single proposals; its score, label and descriptor stay. 0 keeps NMS's boxes.
+  // above-threshold proposals (and those of fusion_min_score) whose 3D IoU with it is at least this (of its
+  // label when nms.class_aware), averaging out the noise of single proposals; its score, label and
+  // descriptor stay. 0 keeps NMS's boxes.
   double fusion_iou = 0.0;
   // Proposals scoring at least this, when it is below score_threshold, join the fusion too (never NMS or
   // the detections themselves): more of the votes for an object average its box. 1 keeps only the

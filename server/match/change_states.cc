@@ -366,13 +366,15 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
     const bool labels_agree = !change.reid_same_label || a[static_cast<size_t>(i)].label == b[static_cast<size_t>(j)].label;
     if (open_a[static_cast<size_t>(i)] && open_b[static_cast<size_t>(j)] && labels_agree) take(i, j);
   }
-  std::vector<int> still_left, still_appeared;
-  for (const int i : left) {
-    if (open_a[static_cast<size_t>(i)]) still_left.push_back(i);
-  }
-  for (const int j : appeared) {
-    if (open_b[static_cast<size_t>(j)]) still_appeared.push_back(j);
-  }
+  // The indices of `indices` still open.
+  auto open_of = [](const std::vector<int>& indices, const std::vector<char>& open) {
+    std::vector<int> kept;
+    for (const int k : indices) {
+      if (open[static_cast<size_t>(k)]) kept.push_back(k);
+    }
+    return kept;
+  };
+  const std::vector<int> still_left = open_of(left, open_a), still_appeared = open_of(appeared, open_b);
   auto looks = [&](const std::vector<Detection>& objects, const std::vector<int>& indices, const TourGeometry& own) {
     std::vector<ObjectLook> out_looks;
     for (const int k : indices) out_looks.push_back(LookOf(objects[static_cast<size_t>(k)].box, own, change.evidence));
@@ -388,16 +390,10 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
   for (const int i : unseen_a) open_unseen_a[static_cast<size_t>(i)] = 1;
   for (const int j : unseen_b) open_unseen_b[static_cast<size_t>(j)] = 1;
   if (change.reid_not_seen) {
-    auto open_of = [](const std::vector<int>& indices, const std::vector<char>& open) {
-      std::vector<int> kept;
-      for (const int k : indices) {
-        if (open[static_cast<size_t>(k)]) kept.push_back(k);
-      }
-      return kept;
-    };
     const std::vector<int> left_now = open_of(left, open_a);
-    for (const auto& [x, y] : AssignLeftToAppeared(Subset(a, left_now), looks(a, left_now, *geometry_a), Subset(b, unseen_b),
-                                                   looks(b, unseen_b, *geometry_b), reidentify, change)) {
+    for (const auto& [x, y] : AssignLeftToAppeared(Subset(a, left_now), looks(a, left_now, *geometry_a),
+                                                   Subset(b, unseen_b), looks(b, unseen_b, *geometry_b),
+                                                   reidentify, change)) {
       const int i = left_now[static_cast<size_t>(x)], j = unseen_b[static_cast<size_t>(y)];
       open_unseen_b[static_cast<size_t>(j)] = 0;
       take(i, j);
