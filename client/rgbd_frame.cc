@@ -9,15 +9,6 @@
 
 namespace smnet::client {
 
-void PinholeCamera::Check() const {
-  CheckOptionRange("PinholeCamera", "width", width, 1, 16384);
-  CheckOptionRange("PinholeCamera", "height", height, 1, 16384);
-  CheckOptionPositive("PinholeCamera", "fx", fx);
-  CheckOptionPositive("PinholeCamera", "fy", fy);
-  CheckOptionRange("PinholeCamera", "cx", cx, -1e6, 1e6);
-  CheckOptionRange("PinholeCamera", "cy", cy, -1e6, 1e6);
-}
-
 PointCloud UnprojectFrame(const RgbdFrame& frame, const PinholeCamera& camera, const Rigid3d& world_from_camera,
                           double max_height_above_camera) {
   if (frame.width != camera.width || frame.height != camera.height) {

@@ -8,24 +8,9 @@
 
 #include "common/point_cloud.h"
 #include "common/rigid_transform.h"
+#include "common/tour_views.h"
 
 namespace smnet::client {
-
-// A pinhole camera without distortion; pixel (u, v) is column u and row v, pixel centres at integers.
-struct PinholeCamera {
-  // Image size, pixels.
-  int width = 0;
-  int height = 0;
-  // Focal lengths and principal point, pixels.
-  double fx = 0.0;
-  double fy = 0.0;
-  double cx = 0.0;
-  double cy = 0.0;
-
-  // Throws OptionsError naming the field that is out of range (sizes 1-16384, focal lengths > 0, finite
-  // principal point).
-  void Check() const;
-};
 
 // One frame: row-major depth and colour of the same size.
 struct RgbdFrame {

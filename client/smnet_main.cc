@@ -170,6 +170,7 @@ int Upload(const BusFlags& flags, const std::string& environment, const std::str
       show_upload(static_cast<double>(i + 1) / source.frames.size());
     }
   } else {
+    uploader.AddViews(source.Views());
     // Fed in slices, as a device streams its points, so the bar moves with the chunks.
     constexpr size_t kSlice = 50000;
     PointCloud slice;

@@ -94,13 +94,17 @@ TourSource ReadEpisodeTour(const fs::path& dir, const std::string& tour) {
   reader.CheckSchema(doc, "smnet.episode", 1);
   const fs::path frames_dir = dir / ("frames_" + tour);
   TourSource source;
+  source.camera = ReadCamera(reader, reader.Field(doc, "$", "camera"), "$.camera");
+  // The poses the device estimated and built its cloud with; episodes written before them have only the
+  // true ones.
+  const std::string tour_path = "$.tours." + tour;
+  const json& tour_value = reader.Field(reader.Field(doc, "$", "tours"), "$.tours", tour.c_str());
+  const char* poses_key =
+      tour_value.contains("device_world_from_camera") ? "device_world_from_camera" : "world_from_camera";
+  const std::string poses_path = tour_path + "." + poses_key;
+  const json& poses = reader.Array(reader.Field(tour_value, tour_path, poses_key), poses_path);
   if (reader.Bool(reader.Field(doc, "$", "frames"), "$.frames") && IsDirectory(frames_dir)) {
     source.kind = TourSource::Kind::kEpisodeFrames;
-    source.camera = ReadCamera(reader, reader.Field(doc, "$", "camera"), "$.camera");
-    const std::string tour_path = "$.tours." + tour;
-    const json& tour_value = reader.Field(reader.Field(doc, "$", "tours"), "$.tours", tour.c_str());
-    const std::string poses_path = tour_path + ".world_from_camera";
-    const json& poses = reader.Array(reader.Field(tour_value, tour_path, "world_from_camera"), poses_path);
     for (size_t i = 0; i < poses.size(); ++i) {
       char name[32];
       FrameFiles files;
@@ -119,6 +123,9 @@ TourSource ReadEpisodeTour(const fs::path& dir, const std::string& tour) {
     return source;
   }
   source.kind = TourSource::Kind::kEpisodeCloud;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    source.cloud_world_from_camera.push_back(ReadPose(reader, poses[i], poses_path + "[" + std::to_string(i) + "]"));
+  }
   source.cloud_path = (dir / (tour + ".drc")).string();
   if (!IsFile(source.cloud_path)) throw InputError(source.cloud_path + ": no such file (the episode's tour " + tour + ")");
   source.description = "episode " + dir.string() + " tour " + tour + ": " + source.cloud_path;
@@ -360,6 +367,18 @@ TourSource ReadFramesJson(const std::string& path) {
   }
   source.description = path + ": " + std::to_string(source.frames.size()) + " RGB-D frames";
   return source;
+}
+
+TourViews TourSource::Views() const {
+  TourViews views;
+  if (!HasFrames() && cloud_world_from_camera.empty()) return views;
+  views.camera = camera;
+  if (HasFrames()) {
+    for (const FrameFiles& files : frames) views.world_from_camera.push_back(files.world_from_camera);
+  } else {
+    views.world_from_camera = cloud_world_from_camera;
+  }
+  return views;
 }
 
 TourSource ResolveTourSource(const std::string& source) {

@@ -27,6 +27,7 @@
 #include "common/point_cloud.h"
 #include "common/point_cloud_ops.h"
 #include "common/rigid_transform.h"
+#include "common/tour_views.h"
 
 namespace smnet::client {
 
@@ -54,9 +55,15 @@ struct TourSource {
   bool has_color_camera = false;
   PinholeCamera color_camera;
 
+  // kEpisodeCloud: the camera poses its cloud was fused from (the episode's device_world_from_camera).
+  std::vector<Rigid3d> cloud_world_from_camera;
+
   bool HasFrames() const {
     return kind == Kind::kEpisodeFrames || kind == Kind::kFrames || kind == Kind::kTum || kind == Kind::kScanNet;
   }
+  // The camera and poses an upload sends with the tour (common/tour_views.h): the frames' poses, an
+  // episode cloud's, none for a plain cloud file.
+  TourViews Views() const;
 };
 
 // Works out which form `source` is and checks that its files exist (every frame's PNGs included), without

@@ -305,6 +305,7 @@ struct TourUploader::Impl {
     commit.checksum = proto::ChunksChecksum(chunks);
     commit.upload = upload;
     commit.replace = options.replace;
+    commit.views = views;
     committed = true;
 
     UploadResult result;
@@ -448,6 +449,26 @@ struct TourUploader::Impl {
   const uint64_t upload = options.upload_id != 0 ? options.upload_id : DrawUploadId();
   bool committed = false;
   proto::TourCommit commit;
+  // The camera poses sent with the commit.
+  TourViews views;
+
+  // Appends `more` to the views after checking them; every pose of a tour must share one camera.
+  void AddViews(const TourViews& more) {
+    more.Check();
+    if (more.empty()) return;
+    const PinholeCamera& a = views.camera;
+    const PinholeCamera& b = more.camera;
+    if (!views.empty() && (a.width != b.width || a.height != b.height || a.fx != b.fx || a.fy != b.fy ||
+                           a.cx != b.cx || a.cy != b.cy)) {
+      throw InputError("the views of one tour must share one camera");
+    }
+    if (views.world_from_camera.size() + more.world_from_camera.size() > kMaxTourViews) {
+      throw InputError("a tour has at most " + std::to_string(kMaxTourViews) + " camera poses");
+    }
+    views.camera = b;
+    views.world_from_camera.insert(views.world_from_camera.end(), more.world_from_camera.begin(),
+                                   more.world_from_camera.end());
+  }
 
   std::set<uint32_t> resent_this_round;
   int resend_rounds = 0;
@@ -470,7 +491,10 @@ TourUploader::~TourUploader() = default;
 
 void TourUploader::AddFrame(const RgbdFrame& frame, const PinholeCamera& camera, const Rigid3d& world_from_camera) {
   impl_->Add(UnprojectFrame(frame, camera, world_from_camera, impl_->options.max_height_above_camera), true);
+  impl_->AddViews(TourViews{camera, {world_from_camera}});
 }
+
+void TourUploader::AddViews(const TourViews& views) { impl_->AddViews(views); }
 
 void TourUploader::AddPoints(const PointCloud& points) { impl_->Add(points, impl_->options.voxelize_points); }
 

@@ -128,6 +128,11 @@ class TourUploader {
   // points or a colour mode (with or without colours) other than earlier input's, Error when DDS refuses
   // a chunk.
   void AddPoints(const PointCloud& points);
+  // Adds the camera poses of points given to AddPoints (an episode's or a reconstruction's trajectory), sent
+  // with the commit so that the server knows which space the tour saw (AddFrame adds its own). Throws
+  // InputError for bad views (TourViews::Check), a camera other than earlier views', or more than
+  // kMaxTourViews poses in all.
+  void AddViews(const TourViews& views);
 
   // Publishes the last partial chunk (an empty tour is one empty chunk), commits, and follows the server's
   // status of the tour until it is final: re-sends the chunks it lists as missing (again after

@@ -20,6 +20,7 @@ set(SMNET_COMMON_SOURCES
   point_cloud.cc
   point_cloud_ops.cc
   rigid_transform.cc
+  tour_views.cc
 )
 set(SMNET_COMMON_LINKS Eigen3::Eigen spdlog::spdlog)
 set(SMNET_COMMON_PRIVATE_LINKS draco::draco ZLIB::ZLIB yaml-cpp nlohmann_json::nlohmann_json)

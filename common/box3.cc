@@ -1,5 +1,6 @@
 #include "common/box3.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace smnet {
@@ -40,6 +41,36 @@ Eigen::Vector3d Box3::ToBoxFrame(const Eigen::Vector3d& point) const {
 bool Box3::Contains(const Eigen::Vector3d& point, double margin) const {
   const Eigen::Vector3d local = ToBoxFrame(point);
   return (local.array().abs() <= (0.5 * size.array() + margin)).all();
+}
+
+std::array<Eigen::Vector3d, kNumPlaceSamples> PlaceSamplePoints(const Box3& box) {
+  const double c = std::cos(box.yaw), s = std::sin(box.yaw);
+  const auto to_frame = [&](const Eigen::Vector3d& local) {
+    return Eigen::Vector3d(box.center.x() + c * local.x() - s * local.y(),
+                           box.center.y() + s * local.x() + c * local.y(), box.center.z() + local.z());
+  };
+  std::array<Eigen::Vector3d, kNumPlaceSamples> points;
+  points[0] = box.center;
+  for (int octant = 0; octant < 8; ++octant) {
+    const Eigen::Vector3d sign((octant & 1) ? 1.0 : -1.0, (octant & 2) ? 1.0 : -1.0, (octant & 4) ? 1.0 : -1.0);
+    points[1 + octant] = to_frame(0.25 * sign.cwiseProduct(box.size));
+  }
+  points[9] = to_frame(Eigen::Vector3d(0.0, 0.0, -0.5 * box.size.z()));
+  return points;
+}
+
+double SegmentEntry(const Box3& box, const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
+  const Eigen::Vector3d a = box.ToBoxFrame(from);
+  const Eigen::Vector3d d = box.ToBoxFrame(to) - a;
+  double entry = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(d[k]) < 1e-12) continue;
+    const double half = 0.5 * box.size[k];
+    const double t0 = (-half - a[k]) / d[k];
+    const double t1 = (half - a[k]) / d[k];
+    entry = std::max(entry, std::min(t0, t1));
+  }
+  return std::min(entry, 1.0);
 }
 
 double WrapAngle(double radians) {

@@ -35,6 +35,18 @@ struct Box3 {
   Eigen::Vector3d ToBoxFrame(const Eigen::Vector3d& point) const;
 };
 
+// Number of points PlaceSamplePoints gives per place.
+constexpr int kNumPlaceSamples = 10;
+
+// The sample points by which a place `box` counts as seen (by the generator's truth and by the server's
+// sight lines), in its frame: the centre, the centres of its 8 octants (at -1/4 or +1/4 of the size along
+// each of the box's axes, yaw included; x fastest, then y, then z), and the centre of its bottom face.
+std::array<Eigen::Vector3d, kNumPlaceSamples> PlaceSamplePoints(const Box3& box);
+
+// The parameter in [0, 1] at which the segment from `from` to `to` (a point inside or on `box`) enters
+// the box; 0 when `from` is inside it.
+double SegmentEntry(const Box3& box, const Eigen::Vector3d& from, const Eigen::Vector3d& to);
+
 // Wraps an angle to [-pi, pi), radians.
 double WrapAngle(double radians);
 

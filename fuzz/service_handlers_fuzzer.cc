@@ -183,6 +183,18 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         if (how & 2) commit.point_count = in.U32();
         if (how & 4) commit.checksum = in.U32();
         if (how & 8) commit.upload = in.Byte();
+        if (how & 16) {  // camera poses: a real camera or a fuzzed one, poses of any rotation and position
+          commit.views.camera = (how & 32) ? PinholeCamera{static_cast<int>(in.Byte()), 240, in.Byte() - 8.0, 160.0,
+                                                           159.5, 119.5}
+                                           : PinholeCamera{320, 240, 160.0, 160.0, 159.5, 119.5};
+          for (int k = in.Byte() % 8; k > 0; --k) {
+            Rigid3d pose;
+            pose.rotation = Eigen::Quaterniond(in.Byte() / 128.0 - 1.0, in.Byte() / 128.0 - 1.0, 0.0, 0.0);
+            if (how & 64) pose.rotation.normalize();
+            pose.translation = Eigen::Vector3d(in.Byte() / 16.0, in.Byte() / 16.0, 1.5);
+            commit.views.world_from_camera.push_back(pose);
+          }
+        }
         s.service->OnCommit(commit);
         break;
       }

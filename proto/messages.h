@@ -11,6 +11,7 @@
 
 #include "common/box3.h"
 #include "common/object_state.h"
+#include "common/tour_views.h"
 
 namespace smnet::proto {
 
@@ -42,6 +43,8 @@ struct TourCommit {
   // Id of the upload, and whether it replaces the tour, as its chunks'.
   uint64_t upload = 0;
   bool replace = false;
+  // The camera and its poses over the tour; empty for a plain cloud.
+  TourViews views;
 };
 
 enum class TourState : uint8_t { kReceiving, kQueued, kDetecting, kMatching, kDone, kFailed, kBusy };

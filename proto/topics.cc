@@ -1,5 +1,6 @@
 #include "proto/topics.h"
 
+#include <algorithm>
 #include <cstring>
 #include <limits>
 #include <string>
@@ -179,7 +180,7 @@ TourChunk FromC(const smnet_proto_TourChunk& in) {
   return out;
 }
 
-void ToC(const TourCommit& in, smnet_proto_TourCommit* out, WriteScratch*) {
+void ToC(const TourCommit& in, smnet_proto_TourCommit* out, WriteScratch* scratch) {
   CopyBounded(in.environment, "TourCommit.environment", out->environment);
   CopyBounded(in.tour, "TourCommit.tour", out->tour);
   out->chunk_count = in.chunk_count;
@@ -187,6 +188,21 @@ void ToC(const TourCommit& in, smnet_proto_TourCommit* out, WriteScratch*) {
   out->checksum = in.checksum;
   out->upload = in.upload;
   out->replace = in.replace;
+  const PinholeCamera& camera = in.views.camera;
+  out->camera = smnet_proto_Camera{static_cast<uint32_t>(std::max(0, camera.width)),
+                                   static_cast<uint32_t>(std::max(0, camera.height)), camera.fx, camera.fy, camera.cx,
+                                   camera.cy};
+  scratch->poses.assign(in.views.world_from_camera.size(), smnet_proto_CameraPose{});
+  for (size_t i = 0; i < in.views.world_from_camera.size(); ++i) {
+    const Rigid3d& pose = in.views.world_from_camera[i];
+    smnet_proto_CameraPose& c = scratch->poses[i];
+    for (int k = 0; k < 3; ++k) c.translation[k] = pose.translation[k];
+    c.rotation[0] = pose.rotation.w();
+    c.rotation[1] = pose.rotation.x();
+    c.rotation[2] = pose.rotation.y();
+    c.rotation[3] = pose.rotation.z();
+  }
+  PointSequence(scratch->poses.data(), scratch->poses.size(), "TourCommit.views", &out->views);
 }
 
 TourCommit FromC(const smnet_proto_TourCommit& in) {
@@ -198,6 +214,24 @@ TourCommit FromC(const smnet_proto_TourCommit& in) {
   out.checksum = in.checksum;
   out.upload = in.upload;
   out.replace = in.replace;
+  // Sizes beyond int stay out of range, so that TourViews::Check names them.
+  out.views.camera.width = static_cast<int>(std::min<uint32_t>(in.camera.width, 1u << 30));
+  out.views.camera.height = static_cast<int>(std::min<uint32_t>(in.camera.height, 1u << 30));
+  out.views.camera.fx = in.camera.fx;
+  out.views.camera.fy = in.camera.fy;
+  out.views.camera.cx = in.camera.cx;
+  out.views.camera.cy = in.camera.cy;
+  // At most one pose past the limit is kept, so that a sample with millions of poses costs nothing more
+  // and still fails TourViews::Check.
+  const uint32_t count = std::min<uint32_t>(in.views._length, static_cast<uint32_t>(kMaxTourViews) + 1);
+  out.views.world_from_camera.resize(count);
+  for (uint32_t i = 0; i < count; ++i) {
+    const smnet_proto_CameraPose& c = in.views._buffer[i];
+    Rigid3d& pose = out.views.world_from_camera[i];
+    // Assigned as sent, not normalised, so that TourViews::Check sees a rotation that is not a unit quaternion.
+    pose.rotation = Eigen::Quaterniond(c.rotation[0], c.rotation[1], c.rotation[2], c.rotation[3]);
+    pose.translation = Eigen::Vector3d(c.translation[0], c.translation[1], c.translation[2]);
+  }
   return out;
 }
 

@@ -118,6 +118,7 @@ struct Topic<ServerHealth> {
 // The arrays a C sample built for one write points into, besides the message's own buffers.
 struct WriteScratch {
   std::vector<smnet_proto_ObjectChange> changes;
+  std::vector<smnet_proto_CameraPose> poses;
   std::vector<smnet_proto_ObjectLocation> locations;
   std::vector<char*> strings;
   std::unique_ptr<char[][kBoundedChars + 1]> names;

@@ -90,7 +90,8 @@ TourRecord RenderTour(const Scene& scene, const EmbreeRenderer& renderer, const 
   if (sensor.enabled) sensor.seed = static_cast<uint32_t>((*rng)());
   drift.seed = sensor.enabled ? static_cast<uint32_t>((*rng)()) : 0u;
   // The device fuses its frames with the poses it estimated.
-  const std::vector<Rigid3d> estimated = DriftPoses(record.world_from_camera, drift, 0);
+  record.device_world_from_camera = DriftPoses(record.world_from_camera, drift, 0);
+  const std::vector<Rigid3d>& estimated = record.device_world_from_camera;
   const bool fused = options.delivery == "fused";
   std::unique_ptr<TsdfFusion> fusion;
   if (fused) fusion = std::make_unique<TsdfFusion>(options.camera, options.fusion);
@@ -300,6 +301,13 @@ Episode GenerateEpisode(const EpisodeOptions& options, const AssetLibrary& asset
   for (auto& [uid, truth] : truths) episode.objects.push_back(std::move(truth));
   if (progress) progress(1.0);
   return episode;
+}
+
+TourViews TourViewsOf(const Episode& episode, const TourRecord& tour) {
+  TourViews views;
+  views.camera = episode.camera;
+  views.world_from_camera = tour.device_world_from_camera;
+  return views;
 }
 
 }  // namespace smnet::sim

@@ -11,6 +11,7 @@
 #include "common/point_cloud.h"
 #include "common/point_cloud_ops.h"
 #include "common/rigid_transform.h"
+#include "common/tour_views.h"
 #include "sim/assets.h"
 #include "sim/environment.h"
 #include "sim/layout.h"
@@ -73,6 +74,10 @@ struct TourRecord {
   // The agent's poses and the matching camera poses (world_from_camera, layout frame), one per step.
   std::vector<AgentPose> agent;
   std::vector<Rigid3d> world_from_camera;
+  // The poses the device estimated (world_from_camera with the capture's tracking drift), with which it
+  // fused `cloud` and which it uploads with it; the same as world_from_camera for the ideal capture and in
+  // episodes written before them.
+  std::vector<Rigid3d> device_world_from_camera;
   // The rendered frames, only when EpisodeOptions::keep_frames.
   std::vector<RgbdFrame> frames;
 };
@@ -112,13 +117,16 @@ struct Episode {
   std::string preset;
   double floor_area_m2 = 0.0;
   int num_rooms = 0;
-  PinholeCamera camera;
+  PinholeCamera camera = PinholeCamera::FromFov(320, 240, 90.0);
   // The transform from layout A's frame to layout B's (the random motion of the modified environment).
   Yaw3d b_from_a;
   std::vector<ObjectTruth> objects;
   TourRecord a;
   TourRecord b;
 };
+
+// The camera and poses of one of `episode`'s tours (its `a` or `b`), as a client uploads them with the tour.
+TourViews TourViewsOf(const Episode& episode, const TourRecord& tour);
 
 // The two scenes of an episode before any rendering: the environment, both layouts, and the
 // environment with each layout's objects in that layout's frame.

@@ -36,9 +36,13 @@ json PoseJson(const Rigid3d& pose) {
 json TourJson(const TourRecord& tour) {
   json agent = json::array(), cameras = json::array();
   for (const AgentPose& pose : tour.agent) agent.push_back({pose.xy.x(), pose.xy.y(), pose.heading});
+  json device = json::array();
   for (const Rigid3d& pose : tour.world_from_camera) cameras.push_back(PoseJson(pose));
-  return json{{"steps", tour.agent.size()}, {"points", tour.num_points}, {"agent", agent},
-              {"world_from_camera", cameras}};
+  for (const Rigid3d& pose : tour.device_world_from_camera) device.push_back(PoseJson(pose));
+  json out{{"steps", tour.agent.size()}, {"points", tour.num_points}, {"agent", agent},
+           {"world_from_camera", cameras}};
+  if (!tour.device_world_from_camera.empty()) out["device_world_from_camera"] = device;
+  return out;
 }
 
 // One layout's presence of an object; `place_seen_key` names its place-seen flag, written when `has_place_seen`.
@@ -74,14 +78,22 @@ TourRecord ReadTour(const JsonReader& reader, const json& value, const std::stri
     pose.heading = reader.Number(a[2], p);
     tour.agent.push_back(pose);
   }
-  const json& cameras = reader.Array(reader.Field(value, path, "world_from_camera"), path + ".world_from_camera");
-  if (cameras.size() != agent.size()) reader.Fail(path + ".world_from_camera", "not one pose per agent step");
-  for (size_t i = 0; i < cameras.size(); ++i) {
-    const std::string p = path + ".world_from_camera[" + std::to_string(i) + "]";
-    const json& c = reader.Array(cameras[i], p, 7);
-    double v[7];
-    for (int k = 0; k < 7; ++k) v[k] = reader.Number(c[k], p);
-    tour.world_from_camera.emplace_back(Eigen::Quaterniond(v[3], v[4], v[5], v[6]), Eigen::Vector3d(v[0], v[1], v[2]));
+  const auto read_poses = [&](const char* key, std::vector<Rigid3d>* poses) {
+    const json& cameras = reader.Array(reader.Field(value, path, key), path + "." + key);
+    if (cameras.size() != agent.size()) reader.Fail(path + "." + key, "not one pose per agent step");
+    for (size_t i = 0; i < cameras.size(); ++i) {
+      const std::string p = path + "." + key + "[" + std::to_string(i) + "]";
+      const json& c = reader.Array(cameras[i], p, 7);
+      double v[7];
+      for (int k = 0; k < 7; ++k) v[k] = reader.Number(c[k], p);
+      poses->emplace_back(Eigen::Quaterniond(v[3], v[4], v[5], v[6]), Eigen::Vector3d(v[0], v[1], v[2]));
+    }
+  };
+  read_poses("world_from_camera", &tour.world_from_camera);
+  if (value.contains("device_world_from_camera")) {
+    read_poses("device_world_from_camera", &tour.device_world_from_camera);
+  } else {
+    tour.device_world_from_camera = tour.world_from_camera;
   }
   return tour;
 }

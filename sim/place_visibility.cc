@@ -9,41 +9,6 @@
 #include "common/error.h"
 
 namespace smnet::sim {
-namespace {
-
-// The parameter in [0, 1] at which the segment from `from` to `to` (a point inside or on `box`)
-// enters the box; 0 when `from` is inside it.
-double BoxEntry(const Box3& box, const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
-  const Eigen::Vector3d a = box.ToBoxFrame(from);
-  const Eigen::Vector3d d = box.ToBoxFrame(to) - a;
-  double entry = 0.0;
-  for (int k = 0; k < 3; ++k) {
-    if (std::abs(d[k]) < 1e-12) continue;
-    const double half = 0.5 * box.size[k];
-    const double t0 = (-half - a[k]) / d[k];
-    const double t1 = (half - a[k]) / d[k];
-    entry = std::max(entry, std::min(t0, t1));
-  }
-  return std::min(entry, 1.0);
-}
-
-}  // namespace
-
-std::array<Eigen::Vector3d, kNumPlaceSamples> PlaceSamplePoints(const Box3& box) {
-  const double c = std::cos(box.yaw), s = std::sin(box.yaw);
-  const auto to_frame = [&](const Eigen::Vector3d& local) {
-    return Eigen::Vector3d(box.center.x() + c * local.x() - s * local.y(),
-                           box.center.y() + s * local.x() + c * local.y(), box.center.z() + local.z());
-  };
-  std::array<Eigen::Vector3d, kNumPlaceSamples> points;
-  points[0] = box.center;
-  for (int octant = 0; octant < 8; ++octant) {
-    const Eigen::Vector3d sign((octant & 1) ? 1.0 : -1.0, (octant & 2) ? 1.0 : -1.0, (octant & 4) ? 1.0 : -1.0);
-    points[1 + octant] = to_frame(0.25 * sign.cwiseProduct(box.size));
-  }
-  points[9] = to_frame(Eigen::Vector3d(0.0, 0.0, -0.5 * box.size.z()));
-  return points;
-}
 
 PlaceVisibility::PlaceVisibility(const EmbreeRenderer& renderer, const PinholeCamera& camera,
                                  const std::vector<Rigid3d>& world_from_camera)
@@ -59,14 +24,10 @@ PlaceVisibility::PlaceVisibility(const EmbreeRenderer& renderer, const PinholeCa
 
 bool PlaceVisibility::SampleSeen(const Box3& place, const Eigen::Vector3d& point) const {
   for (size_t i = 0; i < centers_.size(); ++i) {
-    const Eigen::Vector3d p = camera_from_world_rotations_[i] * (point - centers_[i]);
-    if (!(p.z() > 0.0)) continue;
-    const double u = camera_.fx * p.x() / p.z() + camera_.cx;
-    const double v = camera_.fy * p.y() / p.z() + camera_.cy;
-    if (u < -0.5 || u >= camera_.width - 0.5 || v < -0.5 || v >= camera_.height - 0.5) continue;
+    if (!camera_.InImage(camera_from_world_rotations_[i] * (point - centers_[i]))) continue;
     const Eigen::Vector3d ray = point - centers_[i];
     const double distance = ray.norm();
-    const double max_t = BoxEntry(place, centers_[i], point) * distance - kPlaceEntryMargin;
+    const double max_t = SegmentEntry(place, centers_[i], point) * distance - kPlaceEntryMargin;
     // A camera at or inside the place sees it whatever stands there.
     if (max_t <= 0.0 || !renderer_.Occluded(centers_[i], ray / distance, max_t)) return true;
   }

@@ -13,17 +13,9 @@
 
 namespace smnet::sim {
 
-// Number of points PlaceSamplePoints gives per place.
-constexpr int kNumPlaceSamples = 10;
-
 // Distance before a place's box at which its occlusion rays stop, metres (so that the surfaces of
 // an object filling its box do not count as occluders).
 constexpr double kPlaceEntryMargin = 0.01;
-
-// The sample points of a place `box`, in its frame: the centre, the centres of its 8 octants (at
-// -1/4 or +1/4 of the size along each of the box's axes, yaw included; x fastest, then y, then z),
-// and the centre of its bottom face, in that order.
-std::array<Eigen::Vector3d, kNumPlaceSamples> PlaceSamplePoints(const Box3& box);
 
 // The views of one tour over the scene it was rendered in. A sample point of a place is seen when
 // some pose has it in front of the camera (the renderer has no near or far limit) and within the

@@ -13,11 +13,11 @@
 
 namespace smnet {
 class OptionsNode;
+struct PinholeCamera;
 }  // namespace smnet
 
 namespace smnet::sim {
 
-struct PinholeCamera;
 struct RgbdFrame;
 
 struct FusionOptions {

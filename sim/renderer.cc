@@ -58,27 +58,6 @@ struct PixelHit {
 
 }  // namespace
 
-PinholeCamera PinholeCamera::FromFov(int width, int height, double hfov_degrees) {
-  CheckOptionRange("PinholeCamera", "hfov_degrees", hfov_degrees, 1e-3, 179.0);
-  PinholeCamera camera;
-  camera.width = width;
-  camera.height = height;
-  camera.fx = 0.5 * width / std::tan(0.5 * hfov_degrees * kPi / 180.0);
-  camera.fy = camera.fx;
-  camera.cx = 0.5 * (width - 1);
-  camera.cy = 0.5 * (height - 1);
-  return camera;
-}
-
-void PinholeCamera::Check() const {
-  CheckOptionRange("PinholeCamera", "width", width, 1, 8192);
-  CheckOptionRange("PinholeCamera", "height", height, 1, 8192);
-  CheckOptionPositive("PinholeCamera", "fx", fx);
-  CheckOptionPositive("PinholeCamera", "fy", fy);
-  CheckOptionRange("PinholeCamera", "cx", cx, -1e6, 1e6);
-  CheckOptionRange("PinholeCamera", "cy", cy, -1e6, 1e6);
-}
-
 struct EmbreeRenderer::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;

@@ -8,24 +8,11 @@
 
 #include "common/point_cloud.h"
 #include "common/rigid_transform.h"
+#include "common/tour_views.h"
 #include "sim/mesh.h"
 #include "sim/sensor.h"
 
 namespace smnet::sim {
-
-struct PinholeCamera {
-  int width = 320;
-  int height = 240;
-  // Focal lengths and principal point, pixels.
-  double fx = 160.0;
-  double fy = 160.0;
-  double cx = 159.5;
-  double cy = 119.5;
-  // A camera of `width` x `height` pixels with horizontal field of view `hfov_degrees`, square pixels.
-  static PinholeCamera FromFov(int width, int height, double hfov_degrees);
-  // Throws OptionsError naming the bad field (sizes > 0 and <= 8192, focal lengths > 0).
-  void Check() const;
-};
 
 struct RgbdFrame {
   int width = 0;

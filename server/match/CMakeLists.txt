@@ -11,6 +11,7 @@ smnet_add_library(smnet_match_core
     object_evidence.cc
     optimal_transport.cc
     reid_metrics.cc
+    sight_lines.cc
     tour_geometry.cc
     tour_registration.cc
   LINKS smnet_common smnet_dense smnet_detect_metrics

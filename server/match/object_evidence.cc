@@ -26,6 +26,7 @@ void ReadOptions(const OptionsNode& node, EvidenceOptions* options) {
   node.Get("seen_margin_m", &options->seen_margin_m);
   node.Get("seen_below_m", &options->seen_below_m);
   node.Get("min_seen_fraction", &options->min_seen_fraction);
+  node.Get("use_sight_lines", &options->use_sight_lines);
 }
 
 const char* PlaceVerdictName(PlaceVerdict verdict) {
@@ -61,10 +62,12 @@ PlaceEvidence LookAtPlace(const Box3& own_box, const TourGeometry& own, const Bo
   evidence.seen_fraction = other.FootprintCoverage(other_box, options.seen_margin_m,
                                                    other_box.ZMin() - options.seen_below_m, other_box.ZMax(),
                                                    options.seen_cell_m);
+  evidence.by_sight_lines = options.use_sight_lines && other.has_views();
   if (evidence.ratio >= options.present_ratio &&
       evidence.color_distance <= options.max_color_distance) {
     evidence.verdict = PlaceVerdict::kStillThere;
-  } else if (evidence.seen_fraction >= options.min_seen_fraction) {
+  } else if (evidence.by_sight_lines ? other.SawPlace(other_box)
+                                     : evidence.seen_fraction >= options.min_seen_fraction) {
     evidence.verdict = PlaceVerdict::kSeenEmpty;
   } else {
     evidence.verdict = PlaceVerdict::kNotSeen;

@@ -34,6 +34,9 @@ struct EvidenceOptions {
   double seen_margin_m = 0.2;
   double seen_below_m = 0.15;
   double min_seen_fraction = 0.1;
+  // When the other tour came with its camera poses, its sight lines (TourGeometry::SawPlace) decide instead
+  // whether it saw the place; the point coverage above is then only the fallback of a plain cloud.
+  bool use_sight_lines = true;
 
   // Throws OptionsError naming the field that is out of range.
   void Check() const;
@@ -62,6 +65,8 @@ struct PlaceEvidence {
   double color_distance = 0.0;
   // Share of the footprint's columns where the other tour has points (EvidenceOptions).
   double seen_fraction = 0.0;
+  // Whether the other tour's sight lines, not its point coverage, decided that it saw the place or not.
+  bool by_sight_lines = false;
 };
 
 // `box` with its bottom raised by `lift_m` metres (its height at least 1 cm): the part above the surface

@@ -48,6 +48,7 @@ void TourGeometryOptions::Check() const {
   CheckOptionRange("TourGeometryOptions", "structure_max_height_m", structure_max_height_m, 0.0, 3.2);
   CheckOptionRange("TourGeometryOptions", "structure_min_slabs", structure_min_slabs, 1, 32);
   CheckOptionPositive("TourGeometryOptions", "coverage_cell_m", coverage_cell_m);
+  sight.Check();
 }
 
 void ReadOptions(const OptionsNode& node, TourGeometryOptions* options) {
@@ -58,10 +59,13 @@ void ReadOptions(const OptionsNode& node, TourGeometryOptions* options) {
   node.Get("structure_max_height_m", &options->structure_max_height_m);
   node.Get("structure_min_slabs", &options->structure_min_slabs);
   node.Get("coverage_cell_m", &options->coverage_cell_m);
+  if (node.Has("sight")) ReadOptions(node.Child("sight"), &options->sight);
 }
 
-TourGeometry::TourGeometry(const PointCloud& cloud, const TourGeometryOptions& options) : options_(options) {
+TourGeometry::TourGeometry(const PointCloud& cloud, const TourGeometryOptions& options, const TourViews& views)
+    : options_(options) {
   options.Check();
+  views.Check();
   cloud.CheckConsistent();
   if (const int64_t bad = cloud.FirstNonFinite(); bad >= 0) {
     throw InputError("point " + std::to_string(bad) + " of the tour cloud is not finite");
@@ -69,7 +73,12 @@ TourGeometry::TourGeometry(const PointCloud& cloud, const TourGeometryOptions& o
   cell_m_ = options.cell_m;
   coverage_cell_m_ = options.coverage_cell_m;
   offsets_.assign(1, 0);
-  if (cloud.empty()) return;
+  if (cloud.empty()) {
+    if (!views.empty()) {
+      sight_.emplace(positions_, Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones(), views, options.sight);
+    }
+    return;
+  }
 
   // Robust bounds from strided samples.
   const size_t stride = std::max<size_t>(1, cloud.size() / kQuantileSamples);
@@ -165,6 +174,12 @@ TourGeometry::TourGeometry(const PointCloud& cloud, const TourGeometryOptions& o
     const int64_t iy = static_cast<int64_t>((p.y() - coverage_origin_.y()) / coverage_cell_m_);
     if (ix >= 0 && iy >= 0 && ix < coverage_nx_ && iy < coverage_ny_) coverage_[static_cast<size_t>(iy * coverage_nx_ + ix)] = 1;
   }
+  if (!views.empty()) sight_.emplace(positions_, lo.cast<double>(), hi.cast<double>(), views, options.sight);
+}
+
+bool TourGeometry::SawPlace(const Box3& place) const {
+  SMNET_CHECK_MSG(sight_.has_value(), "SawPlace needs a tour with views");
+  return sight_->PlaceSeen(place);
 }
 
 int64_t TourGeometry::ColumnOf(double x, double y) const {

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -14,6 +15,8 @@
 #include "common/box3.h"
 #include "common/options.h"
 #include "common/point_cloud.h"
+#include "common/tour_views.h"
+#include "server/match/sight_lines.h"
 
 namespace smnet::match {
 
@@ -32,11 +35,13 @@ struct TourGeometryOptions {
   int structure_min_slabs = 3;
   // Edge of the cells of the coverage map (where the tour has any point), metres.
   double coverage_cell_m = 0.25;
+  // The sight lines of a tour uploaded with its camera poses (SightLines).
+  SightOptions sight;
 
   // Throws OptionsError naming the field that is out of range.
   void Check() const;
 };
-// Reads the fields above under their names.
+// Reads the fields above under their names, and the mapping sight.
 void ReadOptions(const OptionsNode& node, TourGeometryOptions* options);
 
 // What a tour holds inside one box.
@@ -52,8 +57,9 @@ struct BoxContents {
 
 class TourGeometry {
  public:
-  // Throws OptionsError for bad options and InputError for a cloud with non-finite positions.
-  TourGeometry(const PointCloud& cloud, const TourGeometryOptions& options);
+  // `views` are the tour's camera poses, empty for a plain cloud. Throws OptionsError for bad options and
+  // InputError for a cloud with non-finite positions or bad views (TourViews::Check).
+  TourGeometry(const PointCloud& cloud, const TourGeometryOptions& options, const TourViews& views = {});
 
   // Height of the floor, metres: the densest 2 cm height slab within 1 m above the cloud's lowest points
   // (its outlier tail dropped), refined to the mean of the points within 3 cm of it. 0 for an empty cloud.
@@ -64,6 +70,11 @@ class TourGeometry {
   bool has_colors() const { return !colors_.empty(); }
   // One xy point per structure column: the mean of its points in the structure band, metres.
   const std::vector<Eigen::Vector2d>& structure() const { return structure_; }
+
+  // Whether the tour came with camera poses, so that SawPlace can answer.
+  bool has_views() const { return sight_.has_value(); }
+  // Whether the tour saw `place` (SightLines::PlaceSeen); only with has_views().
+  bool SawPlace(const Box3& place) const;
 
   // Whether the tour has a point, at any height, in the coverage cell of `xy` or one of its 8 neighbours.
   bool Covers(const Eigen::Vector2d& xy) const;
@@ -97,6 +108,7 @@ class TourGeometry {
   int64_t coverage_nx_ = 0, coverage_ny_ = 0;
   double coverage_cell_m_ = 0.25;
   std::vector<char> coverage_;
+  std::optional<SightLines> sight_;
 };
 
 }  // namespace smnet::match

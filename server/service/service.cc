@@ -150,6 +150,8 @@ struct Service::Impl {
     try {
       bool has_detections;
       uint32_t chunk_count, checksum;
+      // The camera poses of this tour and of the previous one, for the change step's sight lines.
+      TourViews views_a, views_b;
       std::map<uint32_t, std::shared_ptr<const PointCloud>> held;
       std::shared_ptr<TourStream> stream;
       int64_t tour_points = 0;
@@ -159,6 +161,7 @@ struct Service::Impl {
         has_detections = tour.has_detections;
         chunk_count = tour.commit->commit.chunk_count;
         checksum = tour.commit->commit.checksum;
+        views_b = tour.commit->commit.views;
         held.swap(tour.decoded);  // released once the cloud is built
         stream = std::move(tour.stream);
         tour.stream_ready = false;
@@ -210,15 +213,20 @@ struct Service::Impl {
         Environment& env = environments[env_name];
         previous = env.latest_map;
         max_uid = env.max_uid();
-        if (previous) previous_chunks = env.tours[previous->tour.str()].commit->commit.chunk_count;
+        if (previous) {
+          const proto::TourCommit& previous_commit = env.tours[previous->tour.str()].commit->commit;
+          previous_chunks = previous_commit.chunk_count;
+          views_a = previous_commit.views;
+        }
       }
       // Both tours' clouds, read from their chunks, for the change step's alignment and evidence.
       const auto start = Clock::now();
       std::optional<match::TourGeometry> geometry_a, geometry_b;
       if (previous) {
         const match::TourGeometryOptions& geometry = options.change_step.geometry;
-        geometry_a.emplace(LoadCloud(env_id, previous->tour, previous_chunks), geometry);
-        geometry_b.emplace(cloud ? std::move(*cloud) : LoadCloud(env_id, tour_id, chunk_count, held), geometry);
+        geometry_a.emplace(LoadCloud(env_id, previous->tour, previous_chunks), geometry, views_a);
+        geometry_b.emplace(cloud ? std::move(*cloud) : LoadCloud(env_id, tour_id, chunk_count, held), geometry,
+                           views_b);
       }
       cloud.reset();
       held.clear();
@@ -230,8 +238,13 @@ struct Service::Impl {
                                       worker_stages.class_names(), reidentify, options.change_step,
                                       geometry_a ? &*geometry_a : nullptr, geometry_b ? &*geometry_b : nullptr,
                                       max_uid, proto::NowNs());
-      spdlog::info("{}/{}: change step in {:.2f} s", env_name, name,
-                   std::chrono::duration<double>(Clock::now() - start).count());
+      // Which tours' places were judged along their camera poses' sight lines, not by point coverage.
+      const auto seen_from = [](const std::optional<match::TourGeometry>& g) {
+        return g && g->has_views() ? "poses" : "points";
+      };
+      spdlog::info("{}/{}: change step in {:.2f} s (what each tour saw from its {} / {})", env_name, name,
+                   std::chrono::duration<double>(Clock::now() - start).count(), seen_from(geometry_a),
+                   seen_from(geometry_b));
       matched.report.checksum_b = checksum;
       store.WriteResult(env_id, tour_id, matched.map, matched.report);
       std::lock_guard<std::mutex> guard(mutex);

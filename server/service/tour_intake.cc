@@ -591,6 +591,12 @@ void TourIntake::Accept(const std::string& env_name, const std::string& name, En
          pending);
     return;
   }
+  try {
+    commit.views.Check();
+  } catch (const InputError& e) {
+    Fail(env_name, name, tour, std::string("the commit's ") + e.what(), pending);
+    return;
+  }
   if (stopping_) {
     tour.reason = "the server is shutting down; commit again later";
     tour.state = TourState::kBusy;

@@ -376,8 +376,9 @@ int EvalChanges(const ChangesArgs& args) {
                                          reidentify, options.change_step, nullptr, nullptr, 0, 0)
                           .map;
     const auto start = std::chrono::steady_clock::now();
-    const match::TourGeometry geometry_a(episode.a.cloud, options.change_step.geometry);
-    const match::TourGeometry geometry_b(episode.b.cloud, options.change_step.geometry);
+    const match::TourGeometryOptions& geometry = options.change_step.geometry;
+    const match::TourGeometry geometry_a(episode.a.cloud, geometry, sim::TourViewsOf(episode, episode.a));
+    const match::TourGeometry geometry_b(episode.b.cloud, geometry, sim::TourViewsOf(episode, episode.b));
     const service::MatchedTour matched = service::MatchTour(&map_a, env, TourId("b"), confident(b->second->detections),
                                                             maps.classes, reidentify, options.change_step,
                                                             &geometry_a, &geometry_b, map_a.objects.size(), 0);

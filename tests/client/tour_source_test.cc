@@ -77,7 +77,8 @@ TEST(TourSourceTest, ReadsEpisodeToursFromFramesOrTheirCloud) {
       << R"({"schema": "smnet.episode", "version": 1, "frames": true,
             "camera": {"width": 6, "height": 4, "fx": 3.0, "fy": 12.0, "cx": 2.5, "cy": 1.5},
             "tours": {"a": {"world_from_camera": [[1, 2, 1.2, 0.5, -0.5, 0.5, -0.5]]},
-                      "b": {"world_from_camera": []}}})";
+                      "b": {"world_from_camera": [[0, 0, 1.5, 1, 0, 0, 0], [0, 0, 1.5, 1, 0, 0, 0]],
+                            "device_world_from_camera": [[0, 0, 1.5, 1, 0, 0, 0], [0.1, 0, 1.5, 1, 0, 0, 0]]}}})";
   const TourSource a = ResolveTourSource(episode + "/a");
   EXPECT_EQ(a.kind, TourSource::Kind::kEpisodeFrames);
   ASSERT_EQ(a.frames.size(), 1u);
@@ -89,6 +90,13 @@ TEST(TourSourceTest, ReadsEpisodeToursFromFramesOrTheirCloud) {
   const TourSource b = ResolveTourSource(episode + "/b");
   EXPECT_EQ(b.kind, TourSource::Kind::kEpisodeCloud);
   EXPECT_EQ(ReadSourceCloud(b).size(), 2u);
+  // Each tour's views go with its upload: the frames' poses, and for a cloud the poses the device fused it with.
+  EXPECT_EQ(a.Views().world_from_camera.size(), 1u);
+  const TourViews b_views = b.Views();
+  ASSERT_EQ(b_views.world_from_camera.size(), 2u);
+  EXPECT_EQ(b_views.world_from_camera[1].translation.x(), 0.1);
+  EXPECT_EQ(b_views.camera.fy, 12.0);
+  EXPECT_TRUE(ResolveTourSource(episode + "/b.drc").Views().empty());
   EXPECT_THAT([&] { ResolveTourSource(episode); }, ThrowsMessage<InputError>(HasSubstr("is an episode: name one of its tours")));
   fs::remove(episode + "/frames_a/000000_color.png");
   EXPECT_THAT([&] { ResolveTourSource(episode + "/a"); },

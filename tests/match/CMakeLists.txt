@@ -6,6 +6,7 @@ smnet_add_test(smnet_match_test
     matching_test.cc
     optimal_transport_test.cc
     reid_metrics_test.cc
+    sight_lines_test.cc
   LINKS smnet_match_core smnet_testing)
 
 smnet_add_test(smnet_match_nets_test

@@ -25,7 +25,7 @@ const fs::path& DatasetDir() {
     fs::remove_all(d);
     fs::create_directories(d);
     sim::EpisodeOptions options = sim::LoadEpisodeOptions("configs/sim.yaml", "small");
-    options.camera = sim::PinholeCamera::FromFov(96, 72, 90.0);
+    options.camera = PinholeCamera::FromFov(96, 72, 90.0);
     options.tour.max_steps = 160;
     options.min_observed_voxels = 5;
     const sim::AssetLibrary assets(sim::DefaultCatalogOptions());

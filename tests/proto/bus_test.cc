@@ -89,7 +89,16 @@ TEST_F(BusTest, TourCommitRoundTrips) {
   commit.checksum = 0xDEADBEEF;
   commit.upload = 42;
   commit.replace = true;
+  commit.views.camera = PinholeCamera{320, 240, 160.0, 161.0, 159.5, 119.5};
+  const Rigid3d turned(Eigen::Quaterniond(0.6, 0.0, 0.0, 0.8), Eigen::Vector3d(1, 2, 1.5));
+  commit.views.world_from_camera = {Rigid3d(), turned};
   const TourCommit got = RoundTrip(bus_, commit);
+  ASSERT_EQ(got.views.world_from_camera.size(), 2u);
+  EXPECT_EQ(got.views.camera.width, 320);
+  EXPECT_EQ(got.views.camera.fy, 161.0);
+  EXPECT_EQ(got.views.camera.cy, 119.5);
+  EXPECT_TRUE(got.views.world_from_camera[1].translation.isApprox(Eigen::Vector3d(1, 2, 1.5)));
+  EXPECT_NEAR(got.views.world_from_camera[1].rotation.angularDistance(turned.rotation), 0.0, 1e-12);
   EXPECT_EQ(got.upload, 42u);
   EXPECT_TRUE(got.replace);
   EXPECT_EQ(got.environment, commit.environment);

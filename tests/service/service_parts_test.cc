@@ -99,6 +99,32 @@ TEST_F(TourIntakeTest, ACommitWaitsForItsMissingChunkThenQueuesTheTour) {
   EXPECT_EQ(ActiveTours(environments_), 1);
 }
 
+TEST_F(TourIntakeTest, TheCommitsCameraPosesAreStoredAndBadOnesFailTheTour) {
+  proto::EncodedTour tour = ThreeChunks("e", "t");
+  tour.commit.views.camera = PinholeCamera{320, 240, 160.0, 160.0, 159.5, 119.5};
+  tour.commit.views.world_from_camera = {Rigid3d(Eigen::Quaterniond(0.6, 0.0, 0.0, 0.8), Eigen::Vector3d(1, 2, 1.5))};
+  for (const proto::TourChunk& chunk : tour.chunks) EXPECT_TRUE(Receive(chunk));
+  intake_.OnCommit(tour.commit, pending_);
+  EXPECT_EQ(environments_.at("e").tours.at("t").state, TourState::kQueued);
+  const std::optional<StoredCommit> stored = store_.ReadCommit(EnvId("e"), TourId("t"));
+  ASSERT_TRUE(stored.has_value());
+  ASSERT_EQ(stored->commit.views.world_from_camera.size(), 1u);
+  EXPECT_EQ(stored->commit.views.camera.fx, 160.0);
+  EXPECT_TRUE(stored->commit.views.world_from_camera[0].translation.isApprox(Eigen::Vector3d(1, 2, 1.5)));
+  EXPECT_NEAR(stored->commit.views.world_from_camera[0].rotation.z(), 0.8, 1e-12);
+
+  // A pose whose rotation is not a unit quaternion fails its tour, naming the pose; nothing is stored.
+  proto::EncodedTour bad = ThreeChunks("e", "u");
+  bad.commit.views = tour.commit.views;
+  bad.commit.views.world_from_camera.push_back(Rigid3d());
+  bad.commit.views.world_from_camera.back().rotation = Eigen::Quaterniond(2.0, 0.0, 0.0, 0.0);
+  for (const proto::TourChunk& chunk : bad.chunks) EXPECT_TRUE(Receive(chunk));
+  intake_.OnCommit(bad.commit, pending_);
+  EXPECT_EQ(LastStatus().state, TourState::kFailed);
+  EXPECT_THAT(LastStatus().reason, HasSubstr("pose 1 has a rotation that is not a unit quaternion"));
+  EXPECT_FALSE(store_.ReadCommit(EnvId("e"), TourId("u")).has_value());
+}
+
 TEST_F(TourIntakeTest, AnotherUploadIsRefusedWhileTheFirstIsHeardFrom) {
   const proto::EncodedTour tour = ThreeChunks("e", "t");
   EXPECT_TRUE(Receive(tour.chunks[0]));

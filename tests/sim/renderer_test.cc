@@ -381,8 +381,15 @@ TEST(PinholeCamera, FromFovGivesTheFieldOfViewAndCheckNamesBadFields) {
   bad.width = 0;
   EXPECT_THROW(bad.Check(), OptionsError);
   bad = camera;
-  bad.height = 9000;
+  bad.height = 17000;
   EXPECT_THROW(bad.Check(), OptionsError);
+  // InImage: in front of the camera and within the pixels' outer edges.
+  EXPECT_TRUE(camera.InImage(Eigen::Vector3d(0.0, 0.0, 1.0)));
+  EXPECT_FALSE(camera.InImage(Eigen::Vector3d(0.0, 0.0, -1.0)));
+  EXPECT_TRUE(camera.InImage(Eigen::Vector3d(0.99, 0.0, 1.0)));    // u = 317.9
+  EXPECT_FALSE(camera.InImage(Eigen::Vector3d(1.001, 0.0, 1.0)));  // u = 319.66, past 319.5
+  EXPECT_TRUE(camera.InImage(Eigen::Vector3d(0.0, -0.74, 1.0)));   // v = 1.1, in the top row
+  EXPECT_FALSE(camera.InImage(Eigen::Vector3d(0.0, -0.76, 1.0)));  // v = -2.1
   bad = camera;
   bad.fy = -1.0;
   try {
