@@ -37,6 +37,17 @@ service:
     structure_max_height_m: 2.0
     structure_min_slabs: 3
     coverage_cell_m: 0.25
+    sight:                                 # which places a tour with camera poses saw (server/match/sight_lines.h)
+      voxel_m: 0.05
+      min_points: 2                        # a lone point (a flying pixel) blocks no sight line
+      max_voxels: 268435456
+      box_margin_m: 0.1
+      max_sight_m: 10.0
+      require_surface: false
+      min_samples: 3                       # of 10 sample points per place, as the generator's truth
+      pose_spacing_m: 0.1
+      pose_spacing_degrees: 5.0
+      max_poses: 4000
   alignment:                               # the objects' proposal (server/match/alignment.h)
     inlier_threshold_m: 0.3
     iterations: 5000
@@ -78,15 +89,16 @@ service:
       seen_margin_m: 0.2
       seen_below_m: 0.15
       min_seen_fraction: 0.1
+      use_sight_lines: true                # sight lines decide "seen" when the tour has poses, not the coverage above
     confidence:                            # right share per basis, below and above a detection score of
       score_edges: [0.98]                  #   0.98, on a calibration split nothing else was tuned on:
       in_place: [0.494, 0.948]             #   smnet-eval changes --split val on data/calib-homes-val
       still_there: [0.161, 0.250]          #   (smnet-sim generate --split val --episodes 24 --seed 9304
-      not_seen: [0.400, 0.659]             #   --preset homes --capture realistic with the furniture
-      reidentified: [0.622, 0.841]         #   catalogues; models/matchers.md); still_there with
-      gone: [0.539, 0.603]                 #   drop_single_static false; unaligned, which no tour of the
-      appeared: [0.359, 0.644]             #   split was, not_seen's
-      unaligned: [0.400, 0.659]
+      not_seen: [0.464, 0.659]             #   --preset homes --capture realistic with the furniture
+      reidentified: [0.614, 0.841]         #   catalogues; models/matchers.md); still_there with
+      gone: [0.539, 0.585]                 #   drop_single_static false; unaligned, which no tour of the
+      appeared: [0.356, 0.674]             #   split was, not_seen's
+      unaligned: [0.464, 0.659]
 
 bus:
   domain_id: 0
