@@ -52,35 +52,6 @@ void CheckKeys(const JsonReader& reader, const json& value, const std::string& p
   }
 }
 
-PinholeCamera ReadCamera(const JsonReader& reader, const json& value, const std::string& path) {
-  PinholeCamera camera;
-  const auto integer = [&](const char* key) {
-    const int64_t v = reader.Integer(reader.Field(value, path, key), path + "." + key);
-    if (v < 1 || v > 16384) reader.Fail(path + "." + key, "must be in [1, 16384]");
-    return static_cast<int>(v);
-  };
-  const auto number = [&](const char* key) { return reader.Number(reader.Field(value, path, key), path + "." + key); };
-  camera.width = integer("width");
-  camera.height = integer("height");
-  camera.fx = number("fx");
-  camera.fy = number("fy");
-  camera.cx = number("cx");
-  camera.cy = number("cy");
-  if (camera.fx <= 0.0) reader.Fail(path + ".fx", "must be > 0");
-  if (camera.fy <= 0.0) reader.Fail(path + ".fy", "must be > 0");
-  return camera;
-}
-
-// [tx, ty, tz, qw, qx, qy, qz], the episode format's pose.
-Rigid3d ReadPose(const JsonReader& reader, const json& value, const std::string& path) {
-  const json& array = reader.Array(value, path, 7);
-  double v[7];
-  for (int k = 0; k < 7; ++k) v[k] = reader.Number(array[k], path + "[" + std::to_string(k) + "]");
-  const Eigen::Quaterniond rotation(v[3], v[4], v[5], v[6]);
-  if (rotation.norm() < 1e-6) reader.Fail(path, "the rotation quaternion is zero");
-  return Rigid3d(rotation, Eigen::Vector3d(v[0], v[1], v[2]));
-}
-
 void CheckFrameFilesExist(const JsonReader& reader, const FrameFiles& files, const std::string& path) {
   if (!IsFile(files.depth_png)) reader.Fail(path + ".depth", "no such file '" + files.depth_png + "'");
   if (!IsFile(files.color_image)) reader.Fail(path + ".color", "no such file '" + files.color_image + "'");
@@ -94,7 +65,7 @@ TourSource ReadEpisodeTour(const fs::path& dir, const std::string& tour) {
   reader.CheckSchema(doc, "smnet.episode", 1);
   const fs::path frames_dir = dir / ("frames_" + tour);
   TourSource source;
-  source.camera = ReadCamera(reader, reader.Field(doc, "$", "camera"), "$.camera");
+  source.camera = reader.Camera(reader.Field(doc, "$", "camera"), "$.camera");
   // The poses the device estimated and built its cloud with; episodes written before them have only the
   // true ones.
   const std::string tour_path = "$.tours." + tour;
@@ -112,7 +83,7 @@ TourSource ReadEpisodeTour(const fs::path& dir, const std::string& tour) {
       files.depth_png = (frames_dir / name).string();
       std::snprintf(name, sizeof(name), "%06zu_color.png", i);
       files.color_image = (frames_dir / name).string();
-      files.world_from_camera = ReadPose(reader, poses[i], poses_path + "[" + std::to_string(i) + "]");
+      files.world_from_camera = reader.Pose(poses[i], poses_path + "[" + std::to_string(i) + "]");
       if (!IsFile(files.depth_png)) throw InputError(files.depth_png + ": no such file (frame " + std::to_string(i) + ")");
       if (!IsFile(files.color_image)) throw InputError(files.color_image + ": no such file (frame " + std::to_string(i) + ")");
       source.frames.push_back(std::move(files));
@@ -124,7 +95,7 @@ TourSource ReadEpisodeTour(const fs::path& dir, const std::string& tour) {
   }
   source.kind = TourSource::Kind::kEpisodeCloud;
   for (size_t i = 0; i < poses.size(); ++i) {
-    source.cloud_world_from_camera.push_back(ReadPose(reader, poses[i], poses_path + "[" + std::to_string(i) + "]"));
+    source.cloud_world_from_camera.push_back(reader.Pose(poses[i], poses_path + "[" + std::to_string(i) + "]"));
   }
   source.cloud_path = (dir / (tour + ".drc")).string();
   if (!IsFile(source.cloud_path)) throw InputError(source.cloud_path + ": no such file (the episode's tour " + tour + ")");
@@ -351,7 +322,7 @@ TourSource ReadFramesJson(const std::string& path) {
   source.kind = TourSource::Kind::kFrames;
   const json& camera = reader.Field(doc, "$", "camera");
   CheckKeys(reader, camera, "$.camera", {"width", "height", "fx", "fy", "cx", "cy"});
-  source.camera = ReadCamera(reader, camera, "$.camera");
+  source.camera = reader.Camera(camera, "$.camera");
   const fs::path base = fs::path(path).parent_path();
   const json& frames = reader.Array(reader.Field(doc, "$", "frames"), "$.frames");
   if (frames.empty()) reader.Fail("$.frames", "no frames");
@@ -361,7 +332,7 @@ TourSource ReadFramesJson(const std::string& path) {
     FrameFiles files;
     files.depth_png = (base / reader.String(reader.Field(frames[i], p, "depth"), p + ".depth")).string();
     files.color_image = (base / reader.String(reader.Field(frames[i], p, "color"), p + ".color")).string();
-    files.world_from_camera = ReadPose(reader, reader.Field(frames[i], p, "world_from_camera"), p + ".world_from_camera");
+    files.world_from_camera = reader.Pose(reader.Field(frames[i], p, "world_from_camera"), p + ".world_from_camera");
     CheckFrameFilesExist(reader, files, p);
     source.frames.push_back(std::move(files));
   }

@@ -83,6 +83,49 @@ void JsonReader::CheckSchema(const json& doc, const char* schema, int version) c
   }
 }
 
+Rigid3d JsonReader::Pose(const json& value, const std::string& path) const {
+  const json& array = Array(value, path, 7);
+  double v[7];
+  for (int k = 0; k < 7; ++k) v[k] = Number(array[k], path + "[" + std::to_string(k) + "]");
+  const Eigen::Quaterniond rotation(v[3], v[4], v[5], v[6]);
+  if (rotation.norm() < 1e-6) Fail(path, "the rotation quaternion is zero");
+  return Rigid3d(rotation, Eigen::Vector3d(v[0], v[1], v[2]));
+}
+
+PinholeCamera JsonReader::Camera(const json& value, const std::string& path) const {
+  const auto size = [&](const char* key) {
+    const int64_t v = Integer(Field(value, path, key), path + "." + key);
+    if (v < 1 || v > 16384) Fail(path + "." + key, "must be in [1, 16384]");
+    return static_cast<int>(v);
+  };
+  const auto number = [&](const char* key) { return Number(Field(value, path, key), path + "." + key); };
+  PinholeCamera camera;
+  camera.width = size("width");
+  camera.height = size("height");
+  camera.fx = number("fx");
+  camera.fy = number("fy");
+  camera.cx = number("cx");
+  camera.cy = number("cy");
+  if (camera.fx <= 0.0) Fail(path + ".fx", "must be > 0");
+  if (camera.fy <= 0.0) Fail(path + ".fy", "must be > 0");
+  try {
+    camera.Check();
+  } catch (const OptionsError& e) {
+    Fail(path, e.what());
+  }
+  return camera;
+}
+
+nlohmann::json PoseToJsonValue(const Rigid3d& pose) {
+  return nlohmann::json::array({pose.translation.x(), pose.translation.y(), pose.translation.z(), pose.rotation.w(),
+                                pose.rotation.x(), pose.rotation.y(), pose.rotation.z()});
+}
+
+nlohmann::json CameraToJsonValue(const PinholeCamera& camera) {
+  return nlohmann::json{{"width", camera.width}, {"height", camera.height}, {"fx", camera.fx},
+                        {"fy", camera.fy},       {"cx", camera.cx},         {"cy", camera.cy}};
+}
+
 nlohmann::json BoxToJsonValue(const Box3& box) {
   return nlohmann::json{{"center", {box.center.x(), box.center.y(), box.center.z()}},
                         {"size", {box.size.x(), box.size.y(), box.size.z()}},

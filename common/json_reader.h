@@ -9,6 +9,8 @@
 #include <nlohmann/json.hpp>
 
 #include "common/box3.h"
+#include "common/rigid_transform.h"
+#include "common/tour_views.h"
 
 namespace smnet {
 
@@ -36,6 +38,10 @@ class JsonReader {
   Eigen::Vector3d Vector3(const json& value, const std::string& path) const;
   // A Box3 {"center": [3], "size": [3] all > 0, "yaw": radians}.
   Box3 Box(const json& value, const std::string& path) const;
+  // A pose [tx, ty, tz, qw, qx, qy, qz] (metres, then a non-zero quaternion, normalised on reading).
+  Rigid3d Pose(const json& value, const std::string& path) const;
+  // A camera {"width", "height", "fx", "fy", "cx", "cy"} (pixels) that passes PinholeCamera::Check.
+  PinholeCamera Camera(const json& value, const std::string& path) const;
   // Checks "schema" and "version" of a smnet document.
   void CheckSchema(const json& doc, const char* schema, int version) const;
 
@@ -45,5 +51,8 @@ class JsonReader {
 
 // The JSON object of a Box3 that JsonReader::Box reads back exactly.
 nlohmann::json BoxToJsonValue(const Box3& box);
+// The JSON arrays and objects that JsonReader::Pose and JsonReader::Camera read back exactly.
+nlohmann::json PoseToJsonValue(const Rigid3d& pose);
+nlohmann::json CameraToJsonValue(const PinholeCamera& camera);
 
 }  // namespace smnet

@@ -28,17 +28,12 @@ DracoEncodeOptions StoredCloudEncoding() {
   return options;
 }
 
-json PoseJson(const Rigid3d& pose) {
-  return json::array({pose.translation.x(), pose.translation.y(), pose.translation.z(), pose.rotation.w(),
-                      pose.rotation.x(), pose.rotation.y(), pose.rotation.z()});
-}
-
 json TourJson(const TourRecord& tour) {
   json agent = json::array(), cameras = json::array();
   for (const AgentPose& pose : tour.agent) agent.push_back({pose.xy.x(), pose.xy.y(), pose.heading});
   json device = json::array();
-  for (const Rigid3d& pose : tour.world_from_camera) cameras.push_back(PoseJson(pose));
-  for (const Rigid3d& pose : tour.device_world_from_camera) device.push_back(PoseJson(pose));
+  for (const Rigid3d& pose : tour.world_from_camera) cameras.push_back(PoseToJsonValue(pose));
+  for (const Rigid3d& pose : tour.device_world_from_camera) device.push_back(PoseToJsonValue(pose));
   json out{{"steps", tour.agent.size()}, {"points", tour.num_points}, {"agent", agent},
            {"world_from_camera", cameras}};
   if (!tour.device_world_from_camera.empty()) out["device_world_from_camera"] = device;
@@ -82,11 +77,7 @@ TourRecord ReadTour(const JsonReader& reader, const json& value, const std::stri
     const json& cameras = reader.Array(reader.Field(value, path, key), path + "." + key);
     if (cameras.size() != agent.size()) reader.Fail(path + "." + key, "not one pose per agent step");
     for (size_t i = 0; i < cameras.size(); ++i) {
-      const std::string p = path + "." + key + "[" + std::to_string(i) + "]";
-      const json& c = reader.Array(cameras[i], p, 7);
-      double v[7];
-      for (int k = 0; k < 7; ++k) v[k] = reader.Number(c[k], p);
-      poses->emplace_back(Eigen::Quaterniond(v[3], v[4], v[5], v[6]), Eigen::Vector3d(v[0], v[1], v[2]));
+      poses->push_back(reader.Pose(cameras[i], path + "." + key + "[" + std::to_string(i) + "]"));
     }
   };
   read_poses("world_from_camera", &tour.world_from_camera);
@@ -167,7 +158,6 @@ void WriteEpisode(const Episode& episode, const std::string& dir) {
                                               "place_seen_in_a", o.place_seen_in_a)}});
     if (o.in_a && o.in_b) matches.push_back(o.uid);
   }
-  const PinholeCamera& c = episode.camera;
   const json doc{{"schema", kEpisodeSchema},
                  {"version", kFormatVersion},
                  {"id", episode.id},
@@ -176,7 +166,7 @@ void WriteEpisode(const Episode& episode, const std::string& dir) {
                  {"preset", episode.preset},
                  {"floor_area_m2", episode.floor_area_m2},
                  {"num_rooms", episode.num_rooms},
-                 {"camera", {{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}}},
+                 {"camera", CameraToJsonValue(episode.camera)},
                  {"b_from_a",
                   {{"yaw", episode.b_from_a.yaw},
                    {"translation", {episode.b_from_a.translation.x(), episode.b_from_a.translation.y(),
@@ -209,18 +199,7 @@ Episode ReadEpisode(const std::string& dir, bool load_clouds, bool load_frames) 
   episode.preset = reader.String(reader.Field(doc, "$", "preset"), "$.preset");
   episode.floor_area_m2 = reader.Number(reader.Field(doc, "$", "floor_area_m2"), "$.floor_area_m2");
   episode.num_rooms = static_cast<int>(reader.Integer(reader.Field(doc, "$", "num_rooms"), "$.num_rooms"));
-  const json& camera = reader.Field(doc, "$", "camera");
-  episode.camera.width = static_cast<int>(reader.Integer(reader.Field(camera, "$.camera", "width"), "$.camera.width"));
-  episode.camera.height = static_cast<int>(reader.Integer(reader.Field(camera, "$.camera", "height"), "$.camera.height"));
-  episode.camera.fx = reader.Number(reader.Field(camera, "$.camera", "fx"), "$.camera.fx");
-  episode.camera.fy = reader.Number(reader.Field(camera, "$.camera", "fy"), "$.camera.fy");
-  episode.camera.cx = reader.Number(reader.Field(camera, "$.camera", "cx"), "$.camera.cx");
-  episode.camera.cy = reader.Number(reader.Field(camera, "$.camera", "cy"), "$.camera.cy");
-  try {
-    episode.camera.Check();
-  } catch (const OptionsError& e) {
-    reader.Fail("$.camera", e.what());
-  }
+  episode.camera = reader.Camera(reader.Field(doc, "$", "camera"), "$.camera");
   const json& b_from_a = reader.Field(doc, "$", "b_from_a");
   episode.b_from_a.yaw = reader.Number(reader.Field(b_from_a, "$.b_from_a", "yaw"), "$.b_from_a.yaw");
   const json& t = reader.Array(reader.Field(b_from_a, "$.b_from_a", "translation"), "$.b_from_a.translation", 3);

@@ -79,7 +79,7 @@ int64_t SightLines::VoxelOf(const Eigen::Vector3d& p) const {
   if (!(g >= 0.0).all()) return -1;
   const Eigen::Array3i c = g.floor().cast<int>();
   if (!(c < dims_).all()) return -1;
-  return (int64_t{c.z()} * dims_.y() + c.y()) * dims_.x() + c.x();
+  return Index(c);
 }
 
 double SightLines::FirstHit(const Eigen::Vector3d& from, const Eigen::Vector3d& direction, double begin,
@@ -103,10 +103,7 @@ double SightLines::FirstHit(const Eigen::Vector3d& from, const Eigen::Vector3d& 
   double t = 0.0;
   const double length = end - begin;
   while (t <= length) {
-    if ((cell >= 0).all() && (cell < dims_).all()) {
-      const int64_t v = (int64_t{cell.z()} * dims_.y() + cell.y()) * dims_.x() + cell.x();
-      if (Occupied(v)) return begin + t;
-    }
+    if ((cell >= 0).all() && (cell < dims_).all() && Occupied(Index(cell))) return begin + t;
     int k = 0;
     if (next[1] < next[k]) k = 1;
     if (next[2] < next[k]) k = 2;
@@ -117,9 +114,7 @@ double SightLines::FirstHit(const Eigen::Vector3d& from, const Eigen::Vector3d& 
   return -1.0;
 }
 
-bool SightLines::SampleSeen(const Box3& place, const Eigen::Vector3d& point) const {
-  Box3 grown = place;
-  grown.size.array() += 2.0 * options_.box_margin_m;
+bool SightLines::SampleSeen(const Box3& grown, const Eigen::Vector3d& point) const {
   for (size_t i = 0; i < centers_.size(); ++i) {
     if (!camera_.InImage(camera_from_world_[i] * (point - centers_[i]))) continue;
     const Eigen::Vector3d ray = point - centers_[i];
@@ -137,9 +132,11 @@ bool SightLines::SampleSeen(const Box3& place, const Eigen::Vector3d& point) con
 
 bool SightLines::PlaceSeen(const Box3& place) const {
   const std::array<Eigen::Vector3d, kNumPlaceSamples> points = PlaceSamplePoints(place);
+  Box3 grown = place;
+  grown.size.array() += 2.0 * options_.box_margin_m;
   int seen = 0;
   for (int k = 0; k < kNumPlaceSamples; ++k) {
-    if (SampleSeen(place, points[k])) ++seen;
+    if (SampleSeen(grown, points[k])) ++seen;
     if (seen >= options_.min_samples) return true;
     if (seen + (kNumPlaceSamples - 1 - k) < options_.min_samples) return false;
   }

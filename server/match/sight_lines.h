@@ -62,18 +62,22 @@ class SightLines {
              const TourViews& views, const SightOptions& options);
 
   double voxel_m() const { return voxel_m_; }
-  // Whether `point`, inside or on `place`, was seen from some pose.
-  bool SampleSeen(const Box3& place, const Eigen::Vector3d& point) const;
   // Whether at least min_samples of PlaceSamplePoints(place) were seen; it stops once the answer is known.
   bool PlaceSeen(const Box3& place) const;
 
  private:
   // The voxel of `p`, or -1 outside the bounds.
   int64_t VoxelOf(const Eigen::Vector3d& p) const;
+  // The flat index of a cell inside the bounds.
+  int64_t Index(const Eigen::Array3i& cell) const {
+    return (int64_t{cell.z()} * dims_.y() + cell.y()) * dims_.x() + cell.x();
+  }
   bool Occupied(int64_t voxel) const { return (occupied_[static_cast<size_t>(voxel) >> 6] >> (voxel & 63)) & 1u; }
   // The distance (metres) of the first blocking voxel that the segment from `from` along unit `direction`
   // meets between distances begin and end; negative when there is none.
   double FirstHit(const Eigen::Vector3d& from, const Eigen::Vector3d& direction, double begin, double end) const;
+  // Whether `point`, inside or on `grown` (a place grown by box_margin_m), was seen from some pose.
+  bool SampleSeen(const Box3& grown, const Eigen::Vector3d& point) const;
 
   SightOptions options_;
   PinholeCamera camera_;

@@ -60,24 +60,24 @@ StoredCommit CommitFromJson(const std::string& text, const std::string& source) 
   // Commits stored before tours had views read as a plain cloud's.
   if (doc.contains("views")) {
     const json& views = doc["views"];
-    const json& camera = reader.Array(reader.Field(views, "$.views", "camera"), "$.views.camera", 6);
+    const json& camera = reader.Field(views, "$.views", "camera");
     PinholeCamera& c = stored.commit.views.camera;
-    c.width = static_cast<int>(reader.Integer(camera[0], "$.views.camera[0]"));
-    c.height = static_cast<int>(reader.Integer(camera[1], "$.views.camera[1]"));
-    c.fx = reader.Number(camera[2], "$.views.camera[2]");
-    c.fy = reader.Number(camera[3], "$.views.camera[3]");
-    c.cx = reader.Number(camera[4], "$.views.camera[4]");
-    c.cy = reader.Number(camera[5], "$.views.camera[5]");
+    if (camera.is_array()) {
+      // The first servers with views (2026-12-24) stored the camera as [width, height, fx, fy, cx, cy].
+      reader.Array(camera, "$.views.camera", 6);
+      c.width = static_cast<int>(reader.Integer(camera[0], "$.views.camera[0]"));
+      c.height = static_cast<int>(reader.Integer(camera[1], "$.views.camera[1]"));
+      c.fx = reader.Number(camera[2], "$.views.camera[2]");
+      c.fy = reader.Number(camera[3], "$.views.camera[3]");
+      c.cx = reader.Number(camera[4], "$.views.camera[4]");
+      c.cy = reader.Number(camera[5], "$.views.camera[5]");
+    } else {
+      c = reader.Camera(camera, "$.views.camera");
+    }
     const json& poses = reader.Array(reader.Field(views, "$.views", "world_from_camera"), "$.views.world_from_camera");
     for (size_t i = 0; i < poses.size(); ++i) {
-      const std::string path = "$.views.world_from_camera[" + std::to_string(i) + "]";
-      const json& p = reader.Array(poses[i], path, 7);
-      double v[7];
-      for (int k = 0; k < 7; ++k) v[k] = reader.Number(p[k], path);
-      Rigid3d pose;
-      pose.translation = Eigen::Vector3d(v[0], v[1], v[2]);
-      pose.rotation = Eigen::Quaterniond(v[3], v[4], v[5], v[6]);
-      stored.commit.views.world_from_camera.push_back(pose);
+      stored.commit.views.world_from_camera.push_back(
+          reader.Pose(poses[i], "$.views.world_from_camera[" + std::to_string(i) + "]"));
     }
     try {
       stored.commit.views.Check();
@@ -129,13 +129,9 @@ void TourStore::WriteCommit(const EnvId& env, const TourId& tour, const StoredCo
                  {"committed_ns", stored.committed_ns}};
   const TourViews& views = stored.commit.views;
   if (!views.empty()) {
-    const PinholeCamera& c = views.camera;
     json poses = json::array();
-    for (const Rigid3d& pose : views.world_from_camera) {
-      poses.push_back({pose.translation.x(), pose.translation.y(), pose.translation.z(), pose.rotation.w(),
-                       pose.rotation.x(), pose.rotation.y(), pose.rotation.z()});
-    }
-    doc["views"] = {{"camera", {c.width, c.height, c.fx, c.fy, c.cx, c.cy}}, {"world_from_camera", poses}};
+    for (const Rigid3d& pose : views.world_from_camera) poses.push_back(PoseToJsonValue(pose));
+    doc["views"] = {{"camera", CameraToJsonValue(views.camera)}, {"world_from_camera", poses}};
   }
   MakeDirectories(TourDir(env, tour));
   WriteFileAtomically((fs::path(TourDir(env, tour)) / "commit.json").string(), doc.dump(1));

@@ -1,6 +1,7 @@
 #include "common/json_io.h"
 
 #include <filesystem>
+#include <functional>
 #include <random>
 
 #include <gmock/gmock.h>
@@ -8,6 +9,7 @@
 
 #include "common/error.h"
 #include "common/file_io.h"
+#include "common/json_reader.h"
 
 namespace smnet {
 namespace {
@@ -74,6 +76,46 @@ TEST(JsonIo, BoxRoundTripsAndRejectsBadSizes) {
   EXPECT_EQ(back.yaw, box.yaw);
   EXPECT_THROW(BoxFromJson(R"({"center":[0,0,0],"size":[1,0,1],"yaw":0})"), InputError);
   EXPECT_THROW(BoxFromJson(R"({"center":[0,0],"size":[1,1,1],"yaw":0})"), InputError);
+}
+
+TEST(JsonIo, PosesAndCamerasRoundTripAndBadOnesNameTheirPath) {
+  const JsonReader reader("views.json");
+  const Rigid3d pose(Eigen::Quaterniond(0.6, 0.0, 0.0, 0.8), Eigen::Vector3d(1.0 / 3.0, -2.0, 1.5));
+  const Rigid3d back = reader.Pose(PoseToJsonValue(pose), "$.pose");
+  EXPECT_EQ(back.translation, pose.translation);
+  EXPECT_EQ(back.rotation.coeffs(), pose.rotation.coeffs());
+  const PinholeCamera camera{320, 240, 160.0, 161.0, 159.5, 119.5};
+  const PinholeCamera camera_back = reader.Camera(CameraToJsonValue(camera), "$.camera");
+  EXPECT_EQ(camera_back.width, 320);
+  EXPECT_EQ(camera_back.height, 240);
+  EXPECT_EQ(camera_back.fy, 161.0);
+  EXPECT_EQ(camera_back.cy, 119.5);
+
+  const auto error = [&](const std::function<void()>& read) {
+    try {
+      read();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(error([&] { reader.Pose(nlohmann::json::array({0, 0, 0, 0, 0, 0, 0}), "$.p"); }),
+            "views.json: $.p: the rotation quaternion is zero");
+  EXPECT_EQ(error([&] { reader.Pose(nlohmann::json::array({0, 0, 0, 1, 0, 0}), "$.p"); }),
+            "views.json: $.p: expected an array of 7 items");
+  EXPECT_EQ(error([&] { reader.Pose(nlohmann::json::array({0, "x", 0, 1, 0, 0, 0}), "$.p"); }),
+            "views.json: $.p[1]: expected a number");
+  nlohmann::json bad = CameraToJsonValue(camera);
+  bad["width"] = 0;
+  EXPECT_EQ(error([&] { reader.Camera(bad, "$.camera"); }), "views.json: $.camera.width: must be in [1, 16384]");
+  bad = CameraToJsonValue(camera);
+  bad["fx"] = -1.0;
+  EXPECT_EQ(error([&] { reader.Camera(bad, "$.camera"); }), "views.json: $.camera.fx: must be > 0");
+  bad = CameraToJsonValue(camera);
+  bad["cx"] = 1e7;
+  EXPECT_THAT(error([&] { reader.Camera(bad, "$.camera"); }), HasSubstr("views.json: $.camera: "));
+  bad.erase("cx");
+  EXPECT_EQ(error([&] { reader.Camera(bad, "$.camera"); }), "views.json: $.camera: missing field 'cx'");
 }
 
 TEST(JsonIo, ErrorsNameTheSourceAndThePath) {

@@ -2,6 +2,7 @@
 // directory, recovery from what the intake stored, and the scheduler's order of work.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <unistd.h>
 
 #include <filesystem>
@@ -11,6 +12,7 @@
 
 #include "common/draco_codec.h"
 #include "common/error.h"
+#include "common/file_io.h"
 #include "proto/tour_chunks.h"
 #include "server/service/environment_state.h"
 #include "server/service/recovery.h"
@@ -112,6 +114,16 @@ TEST_F(TourIntakeTest, TheCommitsCameraPosesAreStoredAndBadOnesFailTheTour) {
   EXPECT_EQ(stored->commit.views.camera.fx, 160.0);
   EXPECT_TRUE(stored->commit.views.world_from_camera[0].translation.isApprox(Eigen::Vector3d(1, 2, 1.5)));
   EXPECT_NEAR(stored->commit.views.world_from_camera[0].rotation.z(), 0.8, 1e-12);
+  // A commit that the first servers with views stored, its camera as [width, height, fx, fy, cx, cy], reads.
+  const std::string commit_json = store_.TourDir(EnvId("e"), TourId("t")) + "/commit.json";
+  nlohmann::json doc = nlohmann::json::parse(ReadFileToString(commit_json));
+  ASSERT_TRUE(doc["views"]["camera"].is_object());
+  doc["views"]["camera"] = {320, 240, 160.0, 160.0, 159.5, 119.5};
+  WriteFileAtomically(commit_json, doc.dump());
+  const std::optional<StoredCommit> legacy = store_.ReadCommit(EnvId("e"), TourId("t"));
+  ASSERT_TRUE(legacy.has_value());
+  EXPECT_EQ(legacy->commit.views.camera.cy, 119.5);
+  EXPECT_EQ(legacy->commit.views.world_from_camera.size(), 1u);
 
   // A pose whose rotation is not a unit quaternion fails its tour, naming the pose; nothing is stored.
   proto::EncodedTour bad = ThreeChunks("e", "u");
