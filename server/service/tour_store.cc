@@ -118,15 +118,15 @@ std::vector<uint8_t> TourStore::ReadChunk(const EnvId& env, const TourId& tour, 
 
 void TourStore::WriteCommit(const EnvId& env, const TourId& tour, const StoredCommit& stored) {
   json doc{{"schema", kCommitSchema},
-                 {"version", kCommitVersion},
-                 {"environment", stored.commit.environment},
-                 {"tour", stored.commit.tour},
-                 {"chunk_count", stored.commit.chunk_count},
-                 {"point_count", stored.commit.point_count},
-                 {"checksum", stored.commit.checksum},
-                 {"upload", stored.commit.upload},
-                 {"order", stored.order},
-                 {"committed_ns", stored.committed_ns}};
+           {"version", kCommitVersion},
+           {"environment", stored.commit.environment},
+           {"tour", stored.commit.tour},
+           {"chunk_count", stored.commit.chunk_count},
+           {"point_count", stored.commit.point_count},
+           {"checksum", stored.commit.checksum},
+           {"upload", stored.commit.upload},
+           {"order", stored.order},
+           {"committed_ns", stored.committed_ns}};
   const TourViews& views = stored.commit.views;
   if (!views.empty()) {
     json poses = json::array();
