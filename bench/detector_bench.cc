@@ -3,7 +3,8 @@
 // the lean engine, the lean engine on a window's mirrored views (which share their sampling), and the
 // shipped model's sliding-window detection with the product's options over a whole ~2M-point tour of
 // 24 x 18 m (a 3 x 3 grid of the seeded synthetic room) with its peak memory, on each engine. Compare the
-// engines' windows per second within one run.
+// engines' windows per second within one run. Also the scan preparation of that tour, at its own spacing and
+// at 10 cm, with and without filling.
 // Run from the repository root: ./build/bin/detector_bench --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
@@ -11,9 +12,12 @@
 
 #include "bench/process_memory.h"
 #include "common/options.h"
+#include "common/point_cloud_ops.h"
+#include "common/rigid_transform.h"
 #include "server/detect/cpu_allocator.h"
 #include "server/detect/detector.h"
 #include "server/detect/detector_model.h"
+#include "server/detect/scan_preparation.h"
 #include "server/detect/votenet_model.h"
 #include "tests/testing/synthetic.h"
 
@@ -120,6 +124,37 @@ void BM_WholeTour(benchmark::State& state) {
   state.counters["Mpoints_per_s"] = static_cast<double>(summary.input_points) / summary.seconds / 1e6;
 }
 BENCHMARK(BM_WholeTour)->Arg(0)->Arg(1)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(2);
+
+// The scan preparation of that tour as it is (3 cm voxels) and in 10 cm voxels, as a sparser tool writes
+// it, with filling off and on (the wider cell margin that filling needs costs every tour, the fill only
+// the sparse one); range(0): spacing in cm (0: as is); range(1): 0 no filling, 1 the default filling.
+void BM_ScanPreparation(benchmark::State& state) {
+  static const PointCloud tour = testing::MakeGridTourCloud(222222, 5);
+  VoxelGridOptions grid;
+  grid.voxel_size = 0.01 * static_cast<double>(state.range(0));
+  // Shifted by half a voxel first, so that the floor and walls (at whole metres) lie inside the voxels, not
+  // on their faces, where each would give two layers of means.
+  const Rigid3d shift(Eigen::Quaterniond::Identity(), Eigen::Vector3d::Constant(0.5 * grid.voxel_size));
+  const PointCloud cloud = state.range(0) == 0 ? tour : VoxelDownsample(shift.Apply(tour), grid);
+  ScanPreparationOptions options;
+  if (state.range(1) == 0) options.fill_above_spacing = 0.0;
+  const ScanFrame frame = EstimateScanFrame(cloud, options, 1);
+  PreparedScan scan;
+  for (auto _ : state) {
+    scan = PrepareScan(cloud, frame, options);
+    benchmark::DoNotOptimize(scan.cloud.positions.data());
+  }
+  state.SetLabel(scan.filled ? "filled" : "not filled");
+  state.counters["input_points"] = static_cast<double>(cloud.size());
+  state.counters["prepared_points"] = static_cast<double>(scan.prepared_points);
+}
+BENCHMARK(BM_ScanPreparation)
+    ->Args({0, 0})
+    ->Args({0, 1})
+    ->Args({10, 0})
+    ->Args({10, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace smnet::detect

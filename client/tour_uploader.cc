@@ -456,16 +456,11 @@ struct TourUploader::Impl {
   void AddViews(const TourViews& more) {
     more.Check();
     if (more.empty()) return;
-    const PinholeCamera& a = views.camera;
-    const PinholeCamera& b = more.camera;
-    if (!views.empty() && (a.width != b.width || a.height != b.height || a.fx != b.fx || a.fy != b.fy ||
-                           a.cx != b.cx || a.cy != b.cy)) {
-      throw InputError("the views of one tour must share one camera");
-    }
+    if (!views.empty() && views.camera != more.camera) throw InputError("the views of one tour must share one camera");
     if (views.world_from_camera.size() + more.world_from_camera.size() > kMaxTourViews) {
       throw InputError("a tour has at most " + std::to_string(kMaxTourViews) + " camera poses");
     }
-    views.camera = b;
+    views.camera = more.camera;
     views.world_from_camera.insert(views.world_from_camera.end(), more.world_from_camera.begin(),
                                    more.world_from_camera.end());
   }

@@ -20,6 +20,11 @@ PinholeCamera PinholeCamera::FromFov(int width, int height, double hfov_degrees)
   return camera;
 }
 
+bool PinholeCamera::operator==(const PinholeCamera& other) const {
+  return width == other.width && height == other.height && fx == other.fx && fy == other.fy && cx == other.cx &&
+         cy == other.cy;
+}
+
 bool PinholeCamera::InImage(const Eigen::Vector3d& p_camera) const {
   if (!(p_camera.z() > 0.0)) return false;
   const double u = fx * p_camera.x() / p_camera.z() + cx;

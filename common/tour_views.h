@@ -32,6 +32,9 @@ struct PinholeCamera {
   // Throws OptionsError naming the field that is out of range (sizes 1-16384, focal lengths > 0, finite
   // principal point).
   void Check() const;
+  // Every field equal, to the last bit.
+  bool operator==(const PinholeCamera& other) const;
+  bool operator!=(const PinholeCamera& other) const { return !(*this == other); }
 };
 
 // Most poses one tour may declare: an hour of frames at 30 Hz, 2.7 MB on the wire.

@@ -103,6 +103,8 @@ detector:
     outlier_radius: 0.08        # metres
     min_neighbours: 3
     cell_size: 2.0              # metres: points are prepared cell by cell, each from the points near it
+    fill_above_spacing: 0.06    # metres: a scan whose points lie farther apart is filled between neighbours
+    fill_reach: 1.8             # segments up to this many spacings long are filled
   # Detection while a tour arrives (DetectionStream in server/detect/detector.h): the floor is taken from
   # the first frame_points points and kept unless the whole tour's floor is more than floor_tolerance off;
   # a window runs once no point has arrived in its cells for settle_points points.

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <random>
 #include <sstream>
 #include <unordered_map>
@@ -216,6 +217,11 @@ std::vector<size_t> KeepConnected(const PointCloud& cloud, double radius, int mi
   return keep;
 }
 
+// Whether a cell whose raw points are `spacing` apart is filled (never when the points are kept as they are).
+bool Fills(const ScanPreparationOptions& options, double spacing) {
+  return options.voxel_size > 0.0 && options.fill_above_spacing > 0.0 && spacing > options.fill_above_spacing;
+}
+
 // The isolation radius of a cell whose raw points are `spacing` apart, metres; 0 when isolation is off.
 double IsolationRadius(const ScanPreparationOptions& options, double spacing) {
   if (options.outlier_radius <= 0.0 || options.min_neighbours <= 0) return 0.0;
@@ -248,6 +254,12 @@ void ScanPreparationOptions::Check() const {
   CheckOptionRange("ScanPreparationOptions", "outlier_radius", outlier_radius, 0.0, 1.0);
   CheckOptionRange("ScanPreparationOptions", "min_neighbours", min_neighbours, 0, 1000);
   CheckOptionRange("ScanPreparationOptions", "cell_size", cell_size, 0.25, 100.0);
+  CheckOptionRange("ScanPreparationOptions", "fill_above_spacing", fill_above_spacing, 0.0, 1.0);
+  if (fill_above_spacing > 0.0 && voxel_size > 0.0 && fill_above_spacing < voxel_size) {
+    throw OptionsError("ScanPreparationOptions.fill_above_spacing = " + std::to_string(fill_above_spacing) +
+                       ": must be 0 or at least voxel_size (" + std::to_string(voxel_size) + ")");
+  }
+  CheckOptionRange("ScanPreparationOptions", "fill_reach", fill_reach, 1.0, 3.0);
 }
 
 void ReadOptions(const OptionsNode& node, ScanPreparationOptions* options) {
@@ -263,6 +275,8 @@ void ReadOptions(const OptionsNode& node, ScanPreparationOptions* options) {
   node.Get("outlier_radius", &options->outlier_radius);
   node.Get("min_neighbours", &options->min_neighbours);
   node.Get("cell_size", &options->cell_size);
+  node.Get("fill_above_spacing", &options->fill_above_spacing);
+  node.Get("fill_reach", &options->fill_reach);
   node.CheckNoUnknownKeys();
   options->Check();
 }
@@ -272,8 +286,41 @@ std::string PreparedScan::BriefReport() const {
   out.precision(3);
   out << "scan: " << input_points << " points, spacing " << input_spacing * 100.0 << " cm, floor z " << frame.floor_z
       << " m, tilt " << frame.tilt_degrees << " deg" << (frame.levelled ? " (levelled)" : "") << ", dropped " << dropped_isolated << " isolated, " << dropped_below_floor
-      << " below the floor, " << dropped_above_ceiling << " above; " << prepared_points << " points prepared";
+      << " below the floor, " << dropped_above_ceiling << " above; " << (filled ? "filled, " : "") << prepared_points
+      << " points prepared";
   return out.str();
+}
+
+PointCloud FillBetweenNeighbours(const PointCloud& cloud, double reach, double step) {
+  SMNET_CHECK(reach > 0.0 && step > 0.0);
+  const bool colored = cloud.HasColors();
+  PointCloud filled = cloud;
+  if (cloud.size() < 2) return filled;
+  const CellIndex index(cloud.positions, reach);
+  const float r2 = static_cast<float>(reach * reach);
+  const Rgb black(0, 0, 0);
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.positions[i];
+    index.ForNeighbourCells(p, [&](uint32_t j) {
+      const Eigen::Vector3f d = cloud.positions[j] - p;
+      const float d2 = d.squaredNorm();
+      if (j <= i || d2 > r2 || d2 == 0.0f) return true;
+      const int pieces = static_cast<int>(std::ceil(std::sqrt(d2) / step));
+      for (int k = 1; k < pieces; ++k) {
+        const float t = static_cast<float>(k) / static_cast<float>(pieces);
+        Rgb color = black;
+        if (colored) {
+          const Eigen::Vector3f blend =
+              (1.0f - t) * cloud.colors[i].cast<float>() + t * cloud.colors[j].cast<float>();
+          color = (blend.array() + 0.5f).cast<uint8_t>().matrix();
+        }
+        filled.Add(p + t * d, color);
+      }
+      return true;
+    });
+  }
+  if (!colored) filled.colors.clear();
+  return filled;
 }
 
 double MedianSpacing(const PointCloud& cloud, int samples, double max_distance) {
@@ -312,7 +359,9 @@ double MedianSpacing(const PointCloud& cloud, int samples, double max_distance) 
 }
 
 double PreparationMargin(const ScanPreparationOptions& options) {
-  return options.voxel_size + IsolationRadius(options, kMaxPreparationSpacing) + 1e-3;
+  const bool fills = options.voxel_size > 0.0 && options.fill_above_spacing > 0.0;
+  const double fill = fills ? options.fill_reach * kMaxPreparationSpacing : 0.0;
+  return options.voxel_size + IsolationRadius(options, kMaxPreparationSpacing) + fill + 1e-3;
 }
 
 double ScanFrame::FloorGap(const ScanFrame& other, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) const {
@@ -347,6 +396,15 @@ ScanFrame EstimateScanFrame(const std::vector<const PointCloud*>& parts, size_t 
     }
   }
   if (index == 0) return frame;
+  PointCloud head;  // the points the spacing is measured on
+  const size_t head_points = std::min(index, kSpacingPoints);
+  head.positions.reserve(head_points);
+  for (const PointCloud* part : parts) {
+    const size_t take = std::min(part->size(), head_points - head.size());
+    head.positions.insert(head.positions.end(), part->positions.begin(),
+                          part->positions.begin() + static_cast<std::ptrdiff_t>(take));
+  }
+  frame.spacing = MedianSpacing(head, 2000, 0.25);
   if (lo_xy != nullptr) *lo_xy = lo.head<2>().cast<double>();
   if (hi_xy != nullptr) *hi_xy = hi.head<2>().cast<double>();
   const Eigen::Vector3d centre = (0.5f * (lo + hi)).cast<double>();
@@ -378,7 +436,7 @@ bool ScanFrame::operator==(const ScanFrame& o) const {
   return levelled_from_scan.rotation.coeffs() == o.levelled_from_scan.rotation.coeffs() &&
          levelled_from_scan.translation == o.levelled_from_scan.translation && floor_normal == o.floor_normal &&
          floor_offset == o.floor_offset && floor_z == o.floor_z && tilt_degrees == o.tilt_degrees &&
-         levelled == o.levelled;
+         levelled == o.levelled && spacing == o.spacing;
 }
 
 CellKey CellOf(const Eigen::Vector3f& p, double cell_size) {
@@ -494,7 +552,27 @@ PreparedCell PrepareCell(const PointCloud& region, const CellKey& key, const Sca
   if (options.voxel_size > 0.0 && !kept.empty()) kept = VoxelDownsample(kept, grid);
   const double radius = IsolationRadius(options, cell.spacing);
   std::vector<size_t> keep;
-  if (radius > 0.0 && !kept.empty()) {
+  if (Fills(options, frame.spacing) && !kept.empty()) {
+    // Every connected point of the region joins the fill, so that segments crossing the cell's edge are
+    // filled as in its neighbour; the filled cloud is averaged in voxels again.
+    std::vector<size_t> connected;
+    if (radius > 0.0) {
+      connected = KeepConnected(kept, radius, options.min_neighbours, [](const Eigen::Vector3f&) { return true; });
+    } else {
+      connected.resize(kept.size());
+      std::iota(connected.begin(), connected.end(), size_t{0});
+    }
+    int64_t candidates = 0, survivors = 0;
+    for (const Eigen::Vector3f& p : kept.positions) candidates += owned(p) ? 1 : 0;
+    for (const size_t n : connected) survivors += owned(kept.positions[n]) ? 1 : 0;
+    cell.dropped_isolated = candidates - survivors;
+    const double reach = options.fill_reach * std::min(frame.spacing, kMaxPreparationSpacing);
+    kept = VoxelDownsample(FillBetweenNeighbours(kept.Select(connected), reach, options.voxel_size), grid);
+    cell.filled = true;
+    for (size_t n = 0; n < kept.size(); ++n) {
+      if (owned(kept.positions[n])) keep.push_back(n);
+    }
+  } else if (radius > 0.0 && !kept.empty()) {
     keep = KeepConnected(kept, radius, options.min_neighbours, owned);
     int64_t candidates = 0;
     for (const Eigen::Vector3f& p : kept.positions) candidates += owned(p) ? 1 : 0;
@@ -519,6 +597,7 @@ PreparedScan MergeCells(const std::vector<const PreparedCell*>& cells, const Sca
     total += cell->cloud.size();
     colored |= cell->cloud.HasColors();
     if (cell->raw_points >= 2) spacings.push_back(cell->spacing);
+    scan.filled |= cell->filled;
     scan.dropped_isolated += cell->dropped_isolated;
     scan.dropped_below_floor += cell->dropped_below_floor;
     scan.dropped_above_ceiling += cell->dropped_above_ceiling;

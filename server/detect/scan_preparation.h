@@ -1,9 +1,9 @@
 // Makes a cloud from any reconstruction tool look like the tours the detector was trained on: 3 cm voxels
 // of a gravity-aligned scan whose floor is known. It finds the floor as a plane (not a height quantile),
 // levels a scan tilted by a few degrees, drops isolated points and points far below the floor or above the
-// ceiling, and averages denser clouds in the training tours' 3 cm voxels. Sparser clouds (up to 10 cm)
-// keep their points: each window resamples to a fixed count, and filling them in tangent patches scored
-// lower (models/detector-cpu-2024.md, "Clouds from other tools").
+// ceiling, and averages denser clouds in the training tours' 3 cm voxels. Clouds near 10 cm spacing are
+// filled along the segments between neighbouring points before those voxels; sparser clouds up to 8 cm keep
+// their points, which the network copes with (models/detector-homes-2026.md, "Clouds from other tools").
 //
 // Only the floor (the ScanFrame) needs the whole cloud. Everything else is done in square cells of the
 // levelled frame, each from the raw points within PreparationMargin of it, so that a cell's prepared
@@ -57,6 +57,14 @@ struct ScanPreparationOptions {
   // dropped as isolated (metres); 0 keeps every point.
   double outlier_radius = 0.08;
   int min_neighbours = 3;
+  // A scan whose points lie more than fill_above_spacing apart (ScanFrame::spacing, metres; 0, or voxel_size
+  // 0, never fills) gets points every voxel_size along each segment between two of its points at most
+  // fill_reach x that spacing apart (the spacing capped at kMaxPreparationSpacing), colours blended: it fills
+  // a sampled surface without reaching past its samples. Voxel means 10 cm apart measure 6.6 cm and score
+  // 0.025 mAP higher filled; 8 cm ones measure 5.6 cm and score 0.04 lower filled; tours measure 2.2 cm.
+  // Cost: about 15 points per raw point at 10 cm, and a wider margin per cell for every cloud.
+  double fill_above_spacing = 0.06;
+  double fill_reach = 1.8;
   // Edge of the square cells the points are prepared in (x and y of the levelled frame, anchored at its
   // origin), metres. Any edge gives the same points; smaller cells re-read more margin points (about
   // (1 + 2 margin / cell_size)^2 reads per point), larger ones give a streamed tour's cells later.
@@ -68,12 +76,16 @@ struct ScanPreparationOptions {
 // Reads the fields above from the detector's `scan` mapping.
 void ReadOptions(const OptionsNode& node, ScanPreparationOptions* options);
 
+// How many of a scan's first points ScanFrame::spacing is measured on.
+constexpr size_t kSpacingPoints = 300000;
+
 // The spacing used for the isolation radius is capped here, metres: the sparsest clouds the detector
 // takes are 10 cm apart.
 constexpr double kMaxPreparationSpacing = 0.1;
 
 // How far beyond its cell a cell's preparation reads raw points, metres: one voxel (a voxel's mean may lie
-// in the cell while some of its points do not) plus the largest isolation radius.
+// in the cell while some of its points do not) plus the largest isolation radius, plus the longest filled
+// segment when filling is on.
 double PreparationMargin(const ScanPreparationOptions& options);
 
 // The whole-cloud part of a preparation: the floor plane and the levelling it implies.
@@ -87,6 +99,10 @@ struct ScanFrame {
   // Angle between the scan's z axis and the floor's normal, degrees (0 when it was not levelled).
   double tilt_degrees = 0.0;
   bool levelled = false;
+  // Median nearest-neighbour distance of the first kSpacingPoints points the frame was estimated from
+  // (MedianSpacing of 2000 of them within 0.25 m), metres: whether the scan is filled (fill_above_spacing)
+  // and how far. The first points only, so that a streamed tour measures it once.
+  double spacing = 0.0;
 
   // The largest height difference between this frame's floor plane and `other`'s over the scan-frame
   // rectangle [lo, hi] (x, y), metres; infinity when one frame levels the scan and the other does not.
@@ -153,6 +169,8 @@ struct PreparedCell {
   // Median nearest-neighbour distance of the cell's raw points, metres.
   double spacing = 0.0;
   int64_t raw_points = 0;
+  // Whether the cell was filled (fill_above_spacing).
+  bool filled = false;
   int64_t dropped_isolated = 0;
   int64_t dropped_below_floor = 0;
   int64_t dropped_above_ceiling = 0;
@@ -160,7 +178,8 @@ struct PreparedCell {
 
 // Prepares cell `key` from `region` (ScanCells::Region): drops the points below the floor or above the
 // ceiling, averages voxels, drops isolated points (within max(outlier_radius, 2 x max(cell spacing,
-// voxel)), the spacing capped at kMaxPreparationSpacing) and keeps the points of the cell.
+// voxel)), the spacing capped at kMaxPreparationSpacing), fills a sparse scan's cell (fill_above_spacing),
+// averages voxels again and keeps the points of the cell.
 PreparedCell PrepareCell(const PointCloud& region, const CellKey& key, const ScanFrame& frame,
                          const ScanPreparationOptions& options);
 
@@ -171,6 +190,8 @@ struct PreparedScan {
   // Median over the cells of their raw points' nearest-neighbour distance, metres.
   double input_spacing = 0.0;
   int64_t input_points = 0;
+  // Whether its cells were filled (fill_above_spacing).
+  bool filled = false;
   int64_t dropped_isolated = 0;
   int64_t dropped_below_floor = 0;
   int64_t dropped_above_ceiling = 0;
@@ -199,6 +220,10 @@ Box3 ToLevelledFrame(const ScanFrame& frame, const Box3& scan_box);
 // when `on_floor`, else on the floor or on points of `cloud` under its footprint from max_gap below its
 // bottom to max_gap / 2 above it (the top of a table, a shelf, or the object's own base).
 bool RestsOnSupport(const PointCloud& cloud, double floor_z, const Box3& box, bool on_floor, double max_gap);
+
+// Adds a point every `step` metres along each segment between two points of `cloud` at most `reach` metres
+// apart, its colour blended between theirs; the cloud's own points come first. Exposed for tests.
+PointCloud FillBetweenNeighbours(const PointCloud& cloud, double reach, double step);
 
 // Median distance from each of up to `samples` points (a fixed stride through the cloud) to its nearest
 // other point within `max_distance` metres; max_distance when none is that close. Exposed for tests.

@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
+#include <map>
 #include <random>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -55,6 +58,58 @@ std::vector<std::array<float, 6>> SortedPoints(const PointCloud& cloud) {
   }
   std::sort(points.begin(), points.end());
   return points;
+}
+
+// The points of `cloud` keyed by their `voxel` (one point each after VoxelDownsample), to compare clouds
+// whose voxel means were summed in another order.
+std::map<std::array<int, 3>, std::pair<Eigen::Vector3f, Rgb>> ByVoxel(const PointCloud& cloud, double voxel) {
+  std::map<std::array<int, 3>, std::pair<Eigen::Vector3f, Rgb>> points;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.positions[i];
+    const auto cell = [voxel](float v) { return static_cast<int>(std::floor(v / voxel)); };
+    const std::array<int, 3> key = {cell(p.x()), cell(p.y()), cell(p.z())};
+    EXPECT_TRUE(points.emplace(key, std::make_pair(p, cloud.colors[i])).second) << "two points in one voxel";
+  }
+  return points;
+}
+
+// Brute force: every point, then every segment of points at most `reach` apart cut into pieces of at most
+// `step`, with blended colours.
+PointCloud BruteFill(const PointCloud& cloud, double reach, double step) {
+  PointCloud filled = cloud;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    for (size_t j = i + 1; j < cloud.size(); ++j) {
+      const Eigen::Vector3f d = cloud.positions[j] - cloud.positions[i];
+      if (d.squaredNorm() > static_cast<float>(reach * reach) || d.squaredNorm() == 0.0f) continue;
+      const int pieces = static_cast<int>(std::ceil(d.norm() / step));
+      for (int k = 1; k < pieces; ++k) {
+        const float t = static_cast<float>(k) / static_cast<float>(pieces);
+        const Eigen::Vector3f c = (1.0f - t) * cloud.colors[i].cast<float>() + t * cloud.colors[j].cast<float>();
+        filled.Add(cloud.positions[i] + t * d, (c.array() + 0.5f).cast<uint8_t>().matrix());
+      }
+    }
+  }
+  return filled;
+}
+
+TEST(ScanPreparation, FillBetweenNeighboursMatchesBruteForce) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  PointCloud cloud;
+  for (int i = 0; i < 300; ++i) {
+    cloud.Add(Eigen::Vector3f(u(rng), u(rng), 0.3f * u(rng)), Rgb(static_cast<uint8_t>(255 * u(rng)), 0, 90));
+  }
+  cloud.Add(cloud.positions[7], cloud.colors[7]);  // a duplicate adds no segment to its twin
+  const PointCloud fast = FillBetweenNeighbours(cloud, 0.12, 0.03);
+  const PointCloud slow = BruteFill(cloud, 0.12, 0.03);
+  ASSERT_GT(slow.size(), 3 * cloud.size());
+  EXPECT_EQ(SortedPoints(fast), SortedPoints(slow));
+  // The cloud's own points come first, and a cloud without colours stays without.
+  for (size_t i = 0; i < cloud.size(); ++i) EXPECT_EQ(fast.positions[i], cloud.positions[i]);
+  cloud.colors.clear();
+  const PointCloud plain = FillBetweenNeighbours(cloud, 0.12, 0.03);
+  EXPECT_FALSE(plain.HasColors());
+  EXPECT_EQ(plain.size(), fast.size());
 }
 
 TEST(ScanPreparation, MedianSpacingMatchesBruteForce) {
@@ -129,6 +184,7 @@ TEST(ScanPreparation, CellByCellEqualsTheWholeCloudAtOnceWhateverTheCellsAndPart
   ScanPreparationOptions options;
   // An isolation radius above twice the largest spacing, so that it is one radius for every cell.
   options.outlier_radius = 0.25;
+  options.fill_above_spacing = 0.0;  // the reference does not fill; filled cells have the test below
   const ScanFrame frame = EstimateScanFrame(cloud, options, 1);
   ASSERT_FALSE(frame.levelled);
   const auto want = SortedPoints(ReferencePreparation(cloud, frame.floor_z, options, 0.25));
@@ -162,6 +218,30 @@ TEST(ScanPreparation, CellByCellEqualsTheWholeCloudAtOnceWhateverTheCellsAndPart
   // Replacing a part by an empty one takes its points out of every cell.
   const std::vector<CellKey> changed = shuffled.Add(4, PointCloud());
   EXPECT_FALSE(changed.empty());
+}
+
+TEST(ScanPreparation, AFilledScanCellByCellEqualsItInOneCell) {
+  // A room 10 cm apart is filled; its 6 x 5 m fit one 10 m cell, which is the whole cloud at once.
+  const PointCloud cloud = MakeRoom(0.1);
+  ScanPreparationOptions options;
+  options.outlier_radius = 0.25;  // one isolation radius for every cell, as above
+  const ScanFrame frame = EstimateScanFrame(cloud, options, 1);
+  options.cell_size = 10.0;
+  const PreparedScan whole = PrepareScan(cloud, frame, options);
+  ASSERT_GT(whole.cloud.size(), 3 * cloud.size());
+  const auto want = ByVoxel(whole.cloud, options.voxel_size);
+  for (double cell : {0.5, 1.0, 2.0}) {
+    SCOPED_TRACE(cell);
+    options.cell_size = cell;
+    const auto got = ByVoxel(PrepareScan(cloud, frame, options).cloud, options.voxel_size);
+    ASSERT_EQ(got.size(), want.size());
+    for (const auto& [key, point] : want) {
+      const auto it = got.find(key);
+      ASSERT_NE(it, got.end());
+      EXPECT_LT((it->second.first - point.first).norm(), 1e-4f);
+      EXPECT_LE((it->second.second.cast<int>() - point.second.cast<int>()).cwiseAbs().maxCoeff(), 1);
+    }
+  }
 }
 
 TEST(ScanPreparation, FloorGapComparesFloorsOverAnExtent) {
@@ -248,7 +328,7 @@ TEST(ScanPreparation, DropsIsolatedPointsAndPointsBelowTheFloorOrAboveTheCeiling
   EXPECT_EQ(scan.cloud.size(), room);
 }
 
-TEST(ScanPreparation, AveragesDenseScansInTheTrainingVoxelsAndKeepsSparseOnes) {
+TEST(ScanPreparation, AveragesDenseScansInTheTrainingVoxelsAndFillsSparseOnes) {
   VoxelGridOptions grid;
   const size_t reference = VoxelDownsample(MakeRoom(0.01), grid).size();
   for (double spacing : {0.01, 0.05, 0.1}) {
@@ -259,10 +339,30 @@ TEST(ScanPreparation, AveragesDenseScansInTheTrainingVoxelsAndKeepsSparseOnes) {
     EXPECT_EQ(scan.prepared_points, static_cast<int64_t>(scan.cloud.size()));
     if (spacing < 0.03) {
       EXPECT_EQ(scan.cloud.size(), reference);
+    } else if (spacing > ScanPreparationOptions().fill_above_spacing) {
+      // Filled to about the training voxels' density, and only between samples: no prepared point lies
+      // farther from a raw point than half the longest filled segment plus a voxel's diagonal (its mean
+      // joins points near different samples), checked on every 7th.
+      EXPECT_NEAR(static_cast<double>(scan.cloud.size()), static_cast<double>(reference), 0.2 * reference);
+      EXPECT_EQ(scan.dropped_isolated, 0);
+      EXPECT_TRUE(scan.filled);
+      EXPECT_NEAR(scan.frame.spacing, spacing, 0.25 * spacing);
+      const ScanPreparationOptions defaults;
+      const float bound =
+          static_cast<float>(0.5 * defaults.fill_reach * spacing + std::sqrt(3.0) * defaults.voxel_size);
+      for (size_t i = 0; i < scan.cloud.size(); i += 7) {
+        float nearest = std::numeric_limits<float>::infinity();
+        for (const Eigen::Vector3f& q : cloud.positions) {
+          nearest = std::min(nearest, (q - scan.cloud.positions[i]).norm());
+        }
+        ASSERT_LE(nearest, bound) << scan.cloud.positions[i].transpose();
+      }
     } else {
       // About one point per voxel already (only the walls' bottom rows share voxels with the floor's edge):
       // nearly nothing merges, nothing is isolated.
       EXPECT_NEAR(static_cast<double>(scan.cloud.size()), static_cast<double>(cloud.size()), 0.03 * cloud.size());
+      EXPECT_FALSE(scan.filled);
+      EXPECT_NEAR(scan.frame.spacing, spacing, 0.25 * spacing);
       EXPECT_EQ(scan.dropped_isolated, 0);
     }
   }
@@ -299,6 +399,17 @@ TEST(ScanPreparation, OptionsNameTheBadField) {
   }
   options = {};
   options.max_height = -1.0;
+  EXPECT_THROW(options.Check(), OptionsError);
+  options = {};
+  options.fill_above_spacing = 0.02;  // below the voxels: every tour would be filled
+  try {
+    options.Check();
+    FAIL() << "expected OptionsError";
+  } catch (const OptionsError& e) {
+    EXPECT_NE(std::string(e.what()).find("fill_above_spacing"), std::string::npos) << e.what();
+  }
+  options = {};
+  options.fill_reach = 5.0;
   EXPECT_THROW(options.Check(), OptionsError);
 }
 

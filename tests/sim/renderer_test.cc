@@ -378,6 +378,9 @@ TEST(PinholeCamera, FromFovGivesTheFieldOfViewAndCheckNamesBadFields) {
   EXPECT_NEAR(2.0 * std::atan((narrow.cx + 0.5) / narrow.fx) * 180.0 / kPi, 60.0, 1e-9);
   camera.Check();
   PinholeCamera bad = camera;
+  EXPECT_TRUE(bad == camera);
+  bad.cy += 1e-9;  // equality is to the last bit: a tour's views share one camera exactly
+  EXPECT_TRUE(bad != camera);
   bad.width = 0;
   EXPECT_THROW(bad.Check(), OptionsError);
   bad = camera;
