@@ -217,7 +217,8 @@ std::vector<size_t> KeepConnected(const PointCloud& cloud, double radius, int mi
   return keep;
 }
 
-// Whether a cell whose raw points are `spacing` apart is filled (never when the points are kept as they are).
+// Whether a scan whose first points are `spacing` apart (ScanFrame::spacing) is filled; never when the
+// points are kept as they are (voxel_size 0).
 bool Fills(const ScanPreparationOptions& options, double spacing) {
   return options.voxel_size > 0.0 && options.fill_above_spacing > 0.0 && spacing > options.fill_above_spacing;
 }
