@@ -217,10 +217,15 @@ std::vector<size_t> KeepConnected(const PointCloud& cloud, double radius, int mi
   return keep;
 }
 
-// Whether a scan whose first points are `spacing` apart (ScanFrame::spacing) is filled; never when the
-// points are kept as they are (voxel_size 0).
+// Whether any scan is filled: never when fill_above_spacing is 0 or the points are kept as they are
+// (voxel_size 0).
+bool FillingOn(const ScanPreparationOptions& options) {
+  return options.voxel_size > 0.0 && options.fill_above_spacing > 0.0;
+}
+
+// Whether a scan whose first points are `spacing` apart (ScanFrame::spacing) is filled.
 bool Fills(const ScanPreparationOptions& options, double spacing) {
-  return options.voxel_size > 0.0 && options.fill_above_spacing > 0.0 && spacing > options.fill_above_spacing;
+  return FillingOn(options) && spacing > options.fill_above_spacing;
 }
 
 // The isolation radius of a cell whose raw points are `spacing` apart, metres; 0 when isolation is off.
@@ -360,8 +365,7 @@ double MedianSpacing(const PointCloud& cloud, int samples, double max_distance) 
 }
 
 double PreparationMargin(const ScanPreparationOptions& options) {
-  const bool fills = options.voxel_size > 0.0 && options.fill_above_spacing > 0.0;
-  const double fill = fills ? options.fill_reach * kMaxPreparationSpacing : 0.0;
+  const double fill = FillingOn(options) ? options.fill_reach * kMaxPreparationSpacing : 0.0;
   return options.voxel_size + IsolationRadius(options, kMaxPreparationSpacing) + fill + 1e-3;
 }
 
