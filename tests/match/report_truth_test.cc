@@ -81,7 +81,7 @@ TEST(ReportTruthTest, PairsObjectsByPlaceAndScoresStateAndIdentity) {
   EXPECT_TRUE(agreement.rows[4].unobserved_right);
   EXPECT_TRUE(agreement.rows[4].agrees);
   EXPECT_EQ(agreement.num_phantoms(), 1);
-  EXPECT_TRUE(agreement.reported[3].phantom);
+  EXPECT_EQ(agreement.reported[3].cause, PhantomCause::kOnNothing);
   EXPECT_EQ(agreement.num_agree(), 4);
   EXPECT_DOUBLE_EQ(agreement.Fraction(), 0.8);
   EXPECT_DOUBLE_EQ(agreement.FractionByState()[static_cast<size_t>(ObjectState::kAdded)], 0.0);
@@ -104,6 +104,38 @@ TEST(ReportTruthTest, AMoveNeedsBothPlacesAndUnobservedIsRightOnlyWhereThePlaceW
   agreement = CompareReportWithTruth(report, episode);
   EXPECT_TRUE(agreement.rows[1].found);
   EXPECT_FALSE(agreement.rows[1].agrees);
+}
+
+TEST(ReportTruthTest, NamesWhyEachPhantomMatchesNoObservedObject) {
+  sim::Episode episode = SmallEpisode();
+  episode.objects.back().in_a = true;  // object 5, which neither tour observed, stood at (9, 9) in A
+  const Box3 moved_from = episode.b_from_a.Apply(BoxAt(3, 0)), moved_to = BoxAt(5, 5);
+  const Box3 off_added = BoxAt(-5.8, -5), unobserved = episode.b_from_a.Apply(BoxAt(9, 9)), nothing = BoxAt(20, 20);
+  proto::ChangeReport report;
+  report.objects = {Change(11, ObjectState::kRemoved, &moved_from, nullptr),  // a move reported twice
+                    Change(12, ObjectState::kAdded, nullptr, &moved_to),
+                    Change(13, ObjectState::kAdded, nullptr, &off_added),  // IoU 0.11 with object 4
+                    Change(14, ObjectState::kRemoved, &unobserved, nullptr),
+                    Change(15, ObjectState::kAdded, nullptr, &nothing)};
+  const ReportAgreement agreement = CompareReportWithTruth(report, episode);
+  ASSERT_EQ(agreement.reported.size(), 5u);
+  const bool first_paired = !agreement.reported[0].phantom();
+  EXPECT_NE(first_paired, !agreement.reported[1].phantom());  // the moved object takes one of its two reports
+  EXPECT_EQ(agreement.reported[first_paired ? 1 : 0].cause, PhantomCause::kSecondReport);
+  EXPECT_EQ(agreement.reported[2].cause, PhantomCause::kMisplaced);
+  EXPECT_EQ(agreement.reported[3].cause, PhantomCause::kUnobservedObject);
+  EXPECT_EQ(agreement.reported[4].cause, PhantomCause::kOnNothing);
+  EXPECT_EQ(agreement.num_phantoms(), 4);
+  ChangeScore score;
+  score.Add(agreement);
+  EXPECT_EQ(score.Phantoms(PhantomCause::kMisplaced, ObjectState::kAdded), 1);
+  EXPECT_EQ(score.Phantoms(PhantomCause::kUnobservedObject, ObjectState::kRemoved), 1);
+  EXPECT_EQ(score.Phantoms(PhantomCause::kOnNothing, ObjectState::kAdded), 1);
+  EXPECT_EQ(score.Phantoms(PhantomCause::kNotPhantom, ObjectState::kRemoved) +
+                score.Phantoms(PhantomCause::kNotPhantom, ObjectState::kAdded),
+            1);
+  EXPECT_THAT(score.Markdown("test"), ::testing::HasSubstr("| on nothing | 0 | 0 | 1 | 0 | 0 | 1 |"));
+  EXPECT_THAT(score.Json(), ::testing::HasSubstr("\"second_report\""));
 }
 
 TEST(ChangeScoreTest, AccuracyPrecisionRecallPhantomsAndReliability) {

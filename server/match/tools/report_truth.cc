@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <limits>
 #include <sstream>
+#include <string>
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
@@ -41,14 +42,46 @@ bool Agrees(const ReportAgreement::Row& row, const proto::ObjectChange& o, doubl
   }
 }
 
+// The best IoU of either of a report object's places with `place`, 0 when none overlaps.
+double BestPlaceIoU(const proto::ObjectChange& o, const Box3& place) {
+  return std::max({0.0, PlaceIoU(o.has_before, o.before, true, place), PlaceIoU(o.has_after, o.after, true, place)});
+}
+
+// Why unpaired report object `o` is a phantom, against every true place of the episode (B's frame).
+PhantomCause CauseOfPhantom(const proto::ObjectChange& o, const sim::Episode& episode, double min_iou) {
+  double best_observed = 0.0, best_unobserved = 0.0;
+  for (const sim::ObjectTruth& truth : episode.objects) {
+    double best = 0.0;
+    if (truth.in_a) best = std::max(best, BestPlaceIoU(o, episode.b_from_a.Apply(truth.box_a)));
+    if (truth.in_b) best = std::max(best, BestPlaceIoU(o, truth.box_b));
+    double& into = truth.observed_a || truth.observed_b ? best_observed : best_unobserved;
+    into = std::max(into, best);
+  }
+  if (best_observed >= min_iou) return PhantomCause::kSecondReport;
+  if (best_unobserved >= min_iou) return PhantomCause::kUnobservedObject;
+  if (std::max(best_observed, best_unobserved) > 0.0) return PhantomCause::kMisplaced;
+  return PhantomCause::kOnNothing;
+}
+
 }  // namespace
+
+const char* PhantomCauseName(PhantomCause cause) {
+  switch (cause) {
+    case PhantomCause::kNotPhantom: return "not a phantom";
+    case PhantomCause::kSecondReport: return "second report";
+    case PhantomCause::kUnobservedObject: return "unobserved object";
+    case PhantomCause::kMisplaced: return "misplaced";
+    case PhantomCause::kOnNothing: return "on nothing";
+  }
+  return "?";
+}
 
 int ReportAgreement::num_agree() const {
   return static_cast<int>(std::count_if(rows.begin(), rows.end(), [](const Row& row) { return row.agrees; }));
 }
 
 int ReportAgreement::num_phantoms() const {
-  return static_cast<int>(std::count_if(reported.begin(), reported.end(), [](const Reported& r) { return r.phantom; }));
+  return static_cast<int>(std::count_if(reported.begin(), reported.end(), [](const Reported& r) { return r.phantom(); }));
 }
 
 double ReportAgreement::Fraction() const {
@@ -160,7 +193,7 @@ ReportAgreement CompareReportWithTruth(const proto::ChangeReport& report, const 
     ReportAgreement::Reported& r = agreement.reported[j];
     r.state = report.objects[j].state;
     r.confidence = report.objects[j].confidence;
-    r.phantom = !paired[j];
+    if (!paired[j]) r.cause = CauseOfPhantom(report.objects[j], episode, min_iou);
   }
   return agreement;
 }
@@ -181,7 +214,8 @@ void ChangeScore::Add(const ReportAgreement& agreement) {
   }
   for (const ReportAgreement::Reported& r : agreement.reported) {
     ++reported_;
-    phantoms_ += r.phantom ? 1 : 0;
+    phantoms_ += r.phantom() ? 1 : 0;
+    ++phantom_causes_[static_cast<size_t>(r.cause)][static_cast<size_t>(r.state)];
     ++reported_total_[static_cast<size_t>(r.state)];
     reported_right_[static_cast<size_t>(r.state)] += r.right ? 1 : 0;
     const size_t bin = static_cast<size_t>(std::clamp(static_cast<int>(r.confidence * 10.0), 0, 9));
@@ -242,6 +276,21 @@ std::string ChangeScore::Markdown(const std::string& title) const {
     for (int s = 0; s <= kNumObjectStates; ++s) out << " " << confusion_[static_cast<size_t>(t)][static_cast<size_t>(s)] << " |";
     out << "\n";
   }
+  out << "\n| phantoms by cause \\ reported |";
+  for (int s = 0; s < kNumObjectStates; ++s) out << " " << ObjectStateName(static_cast<ObjectState>(s)) << " |";
+  out << " all |\n|---|";
+  for (int s = 0; s <= kNumObjectStates; ++s) out << "---|";
+  out << "\n";
+  for (int c = 1; c < kNumPhantomCauses; ++c) {
+    const PhantomCause cause = static_cast<PhantomCause>(c);
+    out << "| " << PhantomCauseName(cause) << " |";
+    int64_t all = 0;
+    for (int s = 0; s < kNumObjectStates; ++s) {
+      out << " " << Phantoms(cause, static_cast<ObjectState>(s)) << " |";
+      all += Phantoms(cause, static_cast<ObjectState>(s));
+    }
+    out << " " << all << " |\n";
+  }
   out << "\n| confidence | reported | right |\n|---|---|---|\n";
   for (size_t k = 0; k < bin_total_.size(); ++k) {
     if (bin_total_[k] == 0) continue;
@@ -263,6 +312,17 @@ std::string ChangeScore::Json() const {
                                       {"reported", reported_total_[static_cast<size_t>(s)]},
                                       {"precision", number(Precision(state))}};
   }
+  nlohmann::json phantoms = nlohmann::json::object();
+  for (int c = 1; c < kNumPhantomCauses; ++c) {
+    nlohmann::json by_state = nlohmann::json::object();
+    for (int s = 0; s < kNumObjectStates; ++s) {
+      const ObjectState state = static_cast<ObjectState>(s);
+      by_state[ObjectStateName(state)] = Phantoms(static_cast<PhantomCause>(c), state);
+    }
+    std::string key = PhantomCauseName(static_cast<PhantomCause>(c));
+    std::replace(key.begin(), key.end(), ' ', '_');
+    phantoms[key] = by_state;
+  }
   nlohmann::json bins = nlohmann::json::array();
   for (size_t k = 0; k < bin_total_.size(); ++k) {
     bins.push_back({{"from", 0.1 * static_cast<double>(k)},
@@ -276,6 +336,7 @@ std::string ChangeScore::Json() const {
                         {"reported", reported_},
                         {"accuracy", number(Accuracy())},
                         {"phantom_fraction", number(PhantomFraction())},
+                        {"phantoms", phantoms},
                         {"calibration_error", number(CalibrationError())},
                         {"brier_score", number(BrierScore())},
                         {"states", states},

@@ -3,8 +3,8 @@
 // 3D IoU of their places (the report's `before` box against the true place in A carried into B's frame by
 // the true b_from_a, its `after` box against the true place in B), and is right when the reported state is
 // its true state with every reported place on the true one, or "unobserved" when the other tour never saw
-// its place. Report objects paired with no observed object are phantoms. The demo prints it, the server's
-// tests check it, and `smnet-eval changes` sums it over a split.
+// its place. Report objects paired with no observed object are phantoms, each with its cause. The demo
+// prints it, the server's tests check it, and `smnet-eval changes` sums it over a split.
 #pragma once
 
 #include <array>
@@ -17,6 +17,24 @@
 #include "sim/episode.h"
 
 namespace smnet::match {
+
+// Why a report object is paired with no observed object, from its places' best IoU with any true place
+// (before and after, against the object's places in A and in B, every object of the episode).
+enum class PhantomCause {
+  kNotPhantom,
+  // It lies on an observed object (IoU min_iou or more) that another report object is paired with: one
+  // object reported twice, most often a move reported as removed at its old place and added at its new one.
+  kSecondReport,
+  // It lies on an object that neither tour observed enough for the truth to count it.
+  kUnobservedObject,
+  // It overlaps a true object by less than min_iou: a box off its object.
+  kMisplaced,
+  // It overlaps no true object: a false detection.
+  kOnNothing,
+};
+constexpr int kNumPhantomCauses = 5;
+// "second report", "unobserved object", "misplaced", "on nothing" ("not a phantom" for kNotPhantom).
+const char* PhantomCauseName(PhantomCause cause);
 
 struct ReportAgreement {
   struct Row {
@@ -43,7 +61,8 @@ struct ReportAgreement {
     ObjectState state = ObjectState::kUnchanged;
     double confidence = 0.0;
     bool right = false;
-    bool phantom = false;
+    PhantomCause cause = PhantomCause::kNotPhantom;
+    bool phantom() const { return cause != PhantomCause::kNotPhantom; }
   };
   std::vector<Reported> reported;
 
@@ -78,6 +97,10 @@ class ChangeScore {
   double Recall(ObjectState state) const;
   // Phantoms over all report objects.
   double PhantomFraction() const;
+  // Phantoms of one cause (kNotPhantom: the paired report objects) in one reported state.
+  int64_t Phantoms(PhantomCause cause, ObjectState reported) const {
+    return phantom_causes_[static_cast<size_t>(cause)][static_cast<size_t>(reported)];
+  }
   // Per confidence decile [k/10, (k+1)/10): report objects and the right ones among them.
   const std::array<int64_t, 10>& confidence_counts() const { return bin_total_; }
   const std::array<int64_t, 10>& confidence_right() const { return bin_right_; }
@@ -106,6 +129,7 @@ class ChangeScore {
   std::array<double, 10> bin_confidence_{};
   double squared_error_ = 0.0;
   std::array<std::array<int64_t, kNumObjectStates + 1>, kNumObjectStates> confusion_{};
+  std::array<std::array<int64_t, kNumObjectStates>, kNumPhantomCauses> phantom_causes_{};
 };
 
 }  // namespace smnet::match
