@@ -26,11 +26,13 @@ Box3 BoxFromJson(const std::string& text) {
 std::string ObjectMapToJson(const ObjectMap& map, int indent) {
   json objects = json::array();
   for (const MapObject& o : map.objects) {
-    objects.push_back(json{{"uid", o.uid.value()},
-                           {"label", o.label},
-                           {"score", o.score},
-                           {"box", BoxToJsonValue(o.box)},
-                           {"descriptor", o.descriptor}});
+    json object{{"uid", o.uid.value()},
+                {"label", o.label},
+                {"score", o.score},
+                {"box", BoxToJsonValue(o.box)},
+                {"descriptor", o.descriptor}};
+    if (!o.class_probabilities.empty()) object["class_probabilities"] = o.class_probabilities;
+    objects.push_back(std::move(object));
   }
   const json doc{{"schema", kObjectMapSchema},
                  {"version", kObjectMapVersion},
@@ -86,6 +88,16 @@ ObjectMap ObjectMapFromJson(const std::string& text, const std::string& source) 
     for (size_t k = 0; k < descriptor.size(); ++k) {
       object.descriptor.push_back(
           static_cast<float>(reader.Number(descriptor[k], path + ".descriptor[" + std::to_string(k) + "]")));
+    }
+    if (o.contains("class_probabilities")) {
+      const json& probabilities = o["class_probabilities"];
+      const std::string where = path + ".class_probabilities";
+      if (!probabilities.is_array()) reader.Fail(where, "expected an array of numbers");
+      for (size_t k = 0; k < probabilities.size(); ++k) {
+        const double p = reader.Number(probabilities[k], where + "[" + std::to_string(k) + "]");
+        if (!(p >= 0.0 && p <= 1.0)) reader.Fail(where + "[" + std::to_string(k) + "]", "must be in [0, 1]");
+        object.class_probabilities.push_back(static_cast<float>(p));
+      }
     }
     map.objects.push_back(std::move(object));
   }

@@ -21,6 +21,9 @@ void ObjectMap::Check() const {
     for (float v : o.descriptor) {
       if (!std::isfinite(v)) throw InputError(where + ": descriptor has a non-finite value");
     }
+    for (float p : o.class_probabilities) {
+      if (!(p >= 0.0f && p <= 1.0f)) throw InputError(where + ": class_probabilities has a value outside [0, 1]");
+    }
   }
 }
 

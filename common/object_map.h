@@ -23,6 +23,9 @@ struct MapObject {
   double score = 1.0;
   // Re-identification descriptor; its length is the owning map's descriptor_dim.
   std::vector<float> descriptor;
+  // The detector's probability of each of its classes, in its class list's order, each in [0, 1]; empty
+  // when unknown (the change step then pairs only objects of one label).
+  std::vector<float> class_probabilities;
 };
 
 struct ObjectMap {
@@ -33,7 +36,8 @@ struct ObjectMap {
   std::vector<MapObject> objects;
 
   // Throws InputError naming the first object whose box is invalid, whose score is outside [0, 1],
-  // whose label is empty, or whose descriptor length differs from descriptor_dim or is non-finite.
+  // whose label is empty, whose descriptor length differs from descriptor_dim or is non-finite, or one of
+  // whose class probabilities is outside [0, 1].
   void Check() const;
 };
 

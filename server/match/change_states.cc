@@ -47,8 +47,21 @@ bool ColorsAgree(const ObjectLook& x, const ObjectLook& y, const ChangeOptions& 
          std::max(bx / by, by / bx) <= options.reid_max_brightness_ratio;
 }
 
+// Whether `x` and `y` may be one object by their labels (ChangeOptions::reid_same_label and
+// reid_other_label_probability).
+bool LabelsAgree(const Detection& x, const Detection& y, const ChangeOptions& options) {
+  if (!options.reid_same_label || x.label == y.label) return true;
+  if (options.reid_other_label_probability <= 0.0) return false;
+  auto probability = [](const Detection& d, int label) {
+    return label >= 0 && static_cast<size_t>(label) < d.class_probabilities.size()
+               ? static_cast<double>(d.class_probabilities[static_cast<size_t>(label)])
+               : 0.0;
+  };
+  return std::max(probability(x, y.label), probability(y, x.label)) >= options.reid_other_label_probability;
+}
+
 // Step 5's second pass: what left A and what appeared in B, one to one by the matcher's scores (the
-// Hungarian method on their sum) among the pairs of one label whose sizes and colours agree
+// Hungarian method on their sum) among the pairs whose labels (LabelsAgree), sizes and colours agree
 // (ChangeOptions::reid_max_size_ratio, ColorsAgree) and whose score reaches reid_min_score.
 std::vector<std::pair<int, int>> AssignLeftToAppeared(const std::vector<Detection>& left, const std::vector<ObjectLook>& left_looks,
                                                       const std::vector<Detection>& appeared,
@@ -64,7 +77,7 @@ std::vector<std::pair<int, int>> AssignLeftToAppeared(const std::vector<Detectio
     const double size_ratio = (x.size.array() / y.size.array()).max(y.size.array() / x.size.array()).maxCoeff();
     return match.scores(i, j) >= options.reid_min_score && size_ratio <= options.reid_max_size_ratio &&
            ColorsAgree(x, y, options) &&
-           (!options.reid_same_label || left[static_cast<size_t>(i)].label == appeared[static_cast<size_t>(j)].label);
+           LabelsAgree(left[static_cast<size_t>(i)], appeared[static_cast<size_t>(j)], options);
   };
   // A pair that is not allowed costs more than every allowed pair together gains, so the assignment takes
   // one only where nothing allowed is left, and it is dropped below.
@@ -147,6 +160,7 @@ void ChangeOptions::Check() const {
   CheckOptionRange("ChangeOptions", "static_pair_iou", static_pair_iou, 0.0, 1.0);
   CheckOptionRange("ChangeOptions", "in_place_distance_m", in_place_distance_m, 0.0, 5.0);
   CheckOptionRange("ChangeOptions", "reid_min_score", reid_min_score, -1e6, 1e6);
+  CheckOptionRange("ChangeOptions", "reid_other_label_probability", reid_other_label_probability, 0.0, 1.0);
   CheckOptionRange("ChangeOptions", "reid_max_size_ratio", reid_max_size_ratio, 1.0, 100.0);
   CheckOptionRange("ChangeOptions", "reid_max_chroma_distance", reid_max_chroma_distance, 0.0, 2.0);
   CheckOptionRange("ChangeOptions", "reid_max_brightness_ratio", reid_max_brightness_ratio, 1.0, 100.0);
@@ -159,6 +173,7 @@ void ReadOptions(const OptionsNode& node, ChangeOptions* options) {
   node.Get("static_pair_iou", &options->static_pair_iou);
   node.Get("in_place_distance_m", &options->in_place_distance_m);
   node.Get("reid_same_label", &options->reid_same_label);
+  node.Get("reid_other_label_probability", &options->reid_other_label_probability);
   node.Get("reid_not_seen", &options->reid_not_seen);
   node.Get("reid_min_score", &options->reid_min_score);
   node.Get("reid_max_size_ratio", &options->reid_max_size_ratio);
@@ -263,7 +278,7 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
     c.confidence = change.confidence.Of(basis, c.score);
     out.changes.push_back(c);
   };
-  // Step 5's matcher on a subset, its pairs restricted to shared labels; indices are the subsets' own.
+  // Step 5's matcher on a subset, its pairs restricted to labels that agree; indices are the subsets' own.
   auto match_subsets = [&](const std::vector<int>& ia, const std::vector<int>& ib) {
     std::vector<std::pair<int, int>> pairs;
     if (ia.empty() || ib.empty()) return pairs;
@@ -272,7 +287,7 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
     for (const auto& [x, y] : match.pairs) {
       const Detection& da = a[static_cast<size_t>(ia[static_cast<size_t>(x)])];
       const Detection& db = b[static_cast<size_t>(ib[static_cast<size_t>(y)])];
-      if (!change.reid_same_label || da.label == db.label) pairs.emplace_back(x, y);
+      if (LabelsAgree(da, db, change)) pairs.emplace_back(x, y);
     }
     return pairs;
   };
@@ -363,8 +378,10 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
     reidentified.emplace_back(i, j);
   };
   for (const auto& [i, j] : first.pairs) {
-    const bool labels_agree = !change.reid_same_label || a[static_cast<size_t>(i)].label == b[static_cast<size_t>(j)].label;
-    if (open_a[static_cast<size_t>(i)] && open_b[static_cast<size_t>(j)] && labels_agree) take(i, j);
+    if (open_a[static_cast<size_t>(i)] && open_b[static_cast<size_t>(j)] &&
+        LabelsAgree(a[static_cast<size_t>(i)], b[static_cast<size_t>(j)], change)) {
+      take(i, j);
+    }
   }
   // The indices of `indices` still open.
   auto open_of = [](const std::vector<int>& indices, const std::vector<char>& open) {

@@ -91,8 +91,13 @@ struct ChangeOptions {
   // this 3D IoU, or when they share a label and their centres are within in_place_distance_m in plan view.
   double static_pair_iou = 0.25;
   double in_place_distance_m = 0.3;
-  // Re-identified pairs must share a label (the detector's labels are right for 88% of the objects).
+  // Re-identified pairs must share a label (the detector's labels are right for 88% of the objects), or
+  // one of the two detections gives the other's label at least reid_other_label_probability (its class
+  // probabilities; 0 never): the detector's confusions, such as lotion and supplement or couch and bed,
+  // split a move into a removal and an addition. On the calibration split 0.1 made 0.602 -> 0.609 of the
+  // objects right, on a fresh homes val split 0.666 -> 0.675 (models/matchers.md).
   bool reid_same_label = true;
+  double reid_other_label_probability = 0.1;
   // After the matcher's own pairs, what is left of the objects that left A and of those that appeared in B
   // is paired one to one (the Hungarian method on the matcher's scores) where a pair's score reaches
   // reid_min_score, in the matcher's scale (3D-SMNet and Sinkhorn: the assignment probability, 0 to 1;

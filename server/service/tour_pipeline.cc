@@ -98,6 +98,12 @@ std::vector<detect::Detection> MapToDetections(const ObjectMap& map, const std::
     d.label = static_cast<int>(it - class_names.begin());
     d.score = object.score;
     d.descriptor = object.descriptor;
+    if (!object.class_probabilities.empty() && object.class_probabilities.size() != class_names.size()) {
+      throw InputError("object map of " + map.env.str() + "/" + map.tour.str() + ": an object has " +
+                       std::to_string(object.class_probabilities.size()) + " class probabilities for the detector's " +
+                       std::to_string(class_names.size()) + " classes");
+    }
+    d.class_probabilities = object.class_probabilities;
     detections.push_back(std::move(d));
   }
   return detections;
@@ -119,6 +125,7 @@ ObjectMap DetectionsToMap(const EnvId& env, const TourId& tour, const std::vecto
     object.label = class_names[static_cast<size_t>(d.label)];
     object.score = std::clamp(d.score, 0.0, 1.0);
     object.descriptor = d.descriptor;
+    object.class_probabilities = d.class_probabilities;
     map.objects.push_back(std::move(object));
   }
   map.Check();

@@ -32,6 +32,7 @@ ObjectMap ExampleMap(int dim, uint32_t seed) {
     o.box.size = Eigen::Vector3d(0.5 + i, 0.25, 1.0 / 3.0);
     o.box.yaw = 0.1 * i - 0.2;
     for (int k = 0; k < dim; ++k) o.descriptor.push_back(n(rng));
+    if (i != 2) o.class_probabilities = {0.125f * static_cast<float>(i), 1.0f - 0.125f * static_cast<float>(i), 1.0f / 3.0f};
     map.objects.push_back(o);
   }
   return map;
@@ -62,6 +63,7 @@ TEST(JsonIo, ObjectMapRoundTripsExactly) {
     EXPECT_EQ(a.box.size, b.box.size);
     EXPECT_EQ(a.box.yaw, b.box.yaw);
     EXPECT_EQ(a.descriptor, b.descriptor);
+    EXPECT_EQ(a.class_probabilities, b.class_probabilities);  // object 2 has none, and none is written
   }
 }
 
@@ -134,6 +136,12 @@ TEST(JsonIo, ErrorsNameTheSourceAndThePath) {
   bad = text;
   bad.replace(bad.find("\"label\":\"shoe\""), 14, "\"label\":3");
   EXPECT_THAT(ErrorOf(bad), HasSubstr("$.objects[0].label: expected a string"));
+  bad = text;
+  bad.replace(bad.find("\"class_probabilities\":[0.0"), 26, "\"class_probabilities\":[1.5");
+  EXPECT_THAT(ErrorOf(bad), HasSubstr("$.objects[0].class_probabilities[0]: must be in [0, 1]"));
+  bad = text;
+  bad.replace(bad.find("\"class_probabilities\":[0.0"), 26, "\"class_probabilities\":7,\"y\":[0.0");
+  EXPECT_THAT(ErrorOf(bad), HasSubstr("$.objects[0].class_probabilities: expected an array of numbers"));
   bad = text;
   bad.replace(bad.find("\"version\":1"), 11, "\"version\":2");
   EXPECT_THAT(ErrorOf(bad), HasSubstr("unsupported version"));

@@ -276,6 +276,55 @@ TEST(DetectChangesTest, PairsWhatLeftWithWhatAppearedByLabelSizeAndColour) {
   EXPECT_THROW(options.Check(), OptionsError);
 }
 
+// One object moves, and the detector calls it label 0 in tour A and label 1 in tour B. It is moved when one
+// of the detections gives the other's label reid_other_label_probability or more, else removed and added.
+TEST(DetectChangesTest, PairsObjectsOfTwoLabelsOnlyWhereTheDetectorGivesBoth) {
+  const Yaw3d b_from_a(0.6, Eigen::Vector3d(2.0, -1.0, 0.0));
+  const Box3 from = Cube(2.0, 3.0), to = Cube(6.5, 3.0);
+  PointCloud cloud_a = testing::MakeFlatCloud(true), b = testing::MakeFlatCloud(false);
+  testing::AddBoxSurface(from, 0.03, Rgb(200, 60, 30), &cloud_a);
+  testing::AddBoxSurface(to, 0.03, Rgb(200, 60, 30), &b);
+  for (const Box3& furniture : {Cube(1.5, 1.0), Cube(5.0, 1.0)}) {  // structure that tells the flat's ends apart
+    testing::AddBoxSurface(furniture, 0.03, Rgb(90, 90, 90), &cloud_a);
+    testing::AddBoxSurface(furniture, 0.03, Rgb(90, 90, 90), &b);
+  }
+  const PointCloud cloud_b = b_from_a.Apply(b);
+  std::vector<Detection> a_objects = {Object(from, 0, 0)}, b_objects = {Object(b_from_a.Apply(to), 1, 0)};
+  const Reidentifier blind = [](const std::vector<Detection>& x, const std::vector<Detection>& y) {
+    return MakeMatchResult(Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(x.size()), static_cast<Eigen::Index>(y.size()), 0.5), {});
+  };
+  ChangeStepOptions options;
+  const TourGeometry geometry_a(cloud_a, options.geometry), geometry_b(cloud_b, options.geometry);
+  auto states = [&]() {
+    std::vector<ObjectState> out;
+    const TourChanges changes = DetectChanges(a_objects, b_objects, blind, &geometry_a, &geometry_b, options);
+    EXPECT_TRUE(changes.aligned) << changes.registration.BriefReport();
+    for (const ObjectChange& c : changes.changes) out.push_back(c.state);
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  std::vector<ObjectState> split = {ObjectState::kAdded, ObjectState::kRemoved};
+  std::sort(split.begin(), split.end());
+  EXPECT_EQ(states(), split);  // no class probabilities: the labels alone, which differ
+  a_objects[0].class_probabilities = {0.7f, 0.3f, 0.0f};
+  EXPECT_EQ(states(), std::vector<ObjectState>{ObjectState::kMoved});
+  a_objects[0].class_probabilities = {0.95f, 0.05f, 0.0f};
+  EXPECT_EQ(states(), split);
+  b_objects[0].class_probabilities = {0.2f, 0.8f, 0.0f};  // B's detection gives A's label 0.2
+  EXPECT_EQ(states(), std::vector<ObjectState>{ObjectState::kMoved});
+  options.change.reid_other_label_probability = 0.0;
+  EXPECT_EQ(states(), split);
+  options.change.reid_same_label = false;
+  EXPECT_EQ(states(), std::vector<ObjectState>{ObjectState::kMoved});
+  options.change.reid_other_label_probability = 1.5;
+  try {
+    options.Check();
+    ADD_FAILURE() << "expected an OptionsError";
+  } catch (const OptionsError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("ChangeOptions.reid_other_label_probability"));
+  }
+}
+
 // The first tour never enters the wing; between the tours one object moves from the hall into the wing,
 // where the second tour detects it. Its old place is seen empty and its new place was never seen by the
 // first tour: it is moved, and without reid_not_seen it was removed and, in the wing, unobserved.

@@ -254,6 +254,7 @@ TEST(TourPipelineTest, DetectionsAndTheirStoredMapConvertBothWays) {
   bed.label = 1;
   bed.score = 0.97;
   bed.descriptor = {0.5f, -1.0f, 2.0f};
+  bed.class_probabilities = {0.25f, 0.75f};
   const ObjectMap map = DetectionsToMap(EnvId("e"), TourId("t"), {bed}, classes);
   ASSERT_EQ(map.objects.size(), 1u);
   EXPECT_EQ(map.objects[0].label, "bed");
@@ -262,12 +263,19 @@ TEST(TourPipelineTest, DetectionsAndTheirStoredMapConvertBothWays) {
   EXPECT_EQ(back[0].label, 1);
   EXPECT_EQ(back[0].box.center, bed.box.center);
   EXPECT_EQ(back[0].descriptor, bed.descriptor);
+  EXPECT_EQ(back[0].class_probabilities, bed.class_probabilities);
   EXPECT_DOUBLE_EQ(back[0].score, bed.score);
   try {
     MapToDetections(map, {"chair", "couch"});
     FAIL() << "a label the detector does not know was taken";
   } catch (const InputError& e) {
     EXPECT_THAT(e.what(), HasSubstr("label 'bed' is not one of the detector's 2 classes"));
+  }
+  try {
+    MapToDetections(map, {"chair", "bed", "couch"});
+    FAIL() << "class probabilities of another class list were taken";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("an object has 2 class probabilities for the detector's 3 classes"));
   }
 }
 
