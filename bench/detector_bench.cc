@@ -156,6 +156,35 @@ BENCHMARK(BM_ScanPreparation)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+// The whole-cloud part of a preparation of that tour: the floor plane from a sample and the spacing of its
+// first kSpacingPoints points (BM_MedianSpacing); the frame procedure takes it 4 times for a 2M-point tour.
+void BM_ScanFrame(benchmark::State& state) {
+  static const PointCloud tour = testing::MakeGridTourCloud(222222, 5);
+  const ScanPreparationOptions options;
+  ScanFrame frame;
+  for (auto _ : state) {
+    frame = EstimateScanFrame(tour, options, 1);
+    benchmark::DoNotOptimize(frame);
+  }
+  state.counters["points"] = static_cast<double>(tour.size());
+  state.counters["spacing_cm"] = 100.0 * frame.spacing;
+}
+BENCHMARK(BM_ScanFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The spacing part of it alone: MedianSpacing of 2000 of the tour's first kSpacingPoints points.
+void BM_MedianSpacing(benchmark::State& state) {
+  static const PointCloud tour = testing::MakeGridTourCloud(222222, 5);
+  PointCloud head;
+  head.positions.assign(tour.positions.begin(), tour.positions.begin() + static_cast<std::ptrdiff_t>(kSpacingPoints));
+  double spacing = 0.0;
+  for (auto _ : state) {
+    spacing = MedianSpacing(head, 2000, 0.25);
+    benchmark::DoNotOptimize(&spacing);
+  }
+  state.counters["spacing_cm"] = 100.0 * spacing;
+}
+BENCHMARK(BM_MedianSpacing)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 }  // namespace
 }  // namespace smnet::detect
 
