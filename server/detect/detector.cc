@@ -608,6 +608,13 @@ struct DetectionStream::Impl {
   // since (then Finish runs the procedure again from the start).
   int64_t next_check = 0;
   bool steps_stale = false;
+  // HeadSpacing of the first `first` points, which every later step of the procedure measures again while
+  // no part among them is replaced (ScanFrame::spacing).
+  struct MeasuredSpacing {
+    size_t first = 0;
+    double spacing = 0.0;
+  };
+  mutable std::optional<MeasuredSpacing> head_spacing;
   // Grows with every Rebin, so that cells prepared in an older frame are not kept.
   uint64_t generation = 0;
   // The highest point added (scan frame), metres.
@@ -652,8 +659,11 @@ struct DetectionStream::Impl {
   ScanFrame Step(const std::optional<ScanFrame>& current, int64_t count) const {
     std::vector<const PointCloud*> list;
     for (const auto& [index, part] : parts) list.push_back(part.get());
+    const size_t first = std::min(static_cast<size_t>(count), kSpacingPoints);
+    if (!head_spacing || head_spacing->first != first) head_spacing = MeasuredSpacing{first, HeadSpacing(list, first)};
     Eigen::Vector2d lo = Eigen::Vector2d::Zero(), hi = Eigen::Vector2d::Zero();
-    const ScanFrame next = EstimateScanFrame(list, static_cast<size_t>(count), options.scan, options.seed, &lo, &hi);
+    const ScanFrame next = EstimateScanFrame(list, static_cast<size_t>(count), options.scan, options.seed, &lo, &hi,
+                                             head_spacing->spacing);
     if (current && current->FloorGap(next, lo, hi) <= options.stream.floor_tolerance) return *current;
     return next;
   }
@@ -757,6 +767,7 @@ void DetectionStream::Add(uint32_t index, std::shared_ptr<const PointCloud> part
   if (const auto it = s.parts.find(index); it != s.parts.end()) {
     s.total_points -= static_cast<int64_t>(it->second->size());
     s.steps_stale = true;
+    s.head_spacing.reset();
   }
   s.total_points += static_cast<int64_t>(part->size());
   s.arrived += static_cast<int64_t>(part->size());

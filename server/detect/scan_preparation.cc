@@ -382,9 +382,21 @@ double ScanFrame::FloorGap(const ScanFrame& other, const Eigen::Vector2d& lo, co
   return gap;
 }
 
+double HeadSpacing(const std::vector<const PointCloud*>& parts, size_t count) {
+  PointCloud head;
+  const size_t head_points = std::min(count, kSpacingPoints);
+  head.positions.reserve(head_points);
+  for (const PointCloud* part : parts) {
+    const size_t take = std::min(part->size(), head_points - head.size());
+    head.positions.insert(head.positions.end(), part->positions.begin(),
+                          part->positions.begin() + static_cast<std::ptrdiff_t>(take));
+  }
+  return MedianSpacing(head, 2000, 0.25);
+}
+
 ScanFrame EstimateScanFrame(const std::vector<const PointCloud*>& parts, size_t count,
                             const ScanPreparationOptions& options, uint64_t seed, Eigen::Vector2d* lo_xy,
-                            Eigen::Vector2d* hi_xy) {
+                            Eigen::Vector2d* hi_xy, std::optional<double> head_spacing) {
   options.Check();
   ScanFrame frame;
   // The bounds of the points and a sample of every stride-th one (by its index among the first `count`).
@@ -401,15 +413,7 @@ ScanFrame EstimateScanFrame(const std::vector<const PointCloud*>& parts, size_t 
     }
   }
   if (index == 0) return frame;
-  PointCloud head;  // the points the spacing is measured on
-  const size_t head_points = std::min(index, kSpacingPoints);
-  head.positions.reserve(head_points);
-  for (const PointCloud* part : parts) {
-    const size_t take = std::min(part->size(), head_points - head.size());
-    head.positions.insert(head.positions.end(), part->positions.begin(),
-                          part->positions.begin() + static_cast<std::ptrdiff_t>(take));
-  }
-  frame.spacing = MedianSpacing(head, 2000, 0.25);
+  frame.spacing = head_spacing ? *head_spacing : HeadSpacing(parts, index);
   if (lo_xy != nullptr) *lo_xy = lo.head<2>().cast<double>();
   if (hi_xy != nullptr) *hi_xy = hi.head<2>().cast<double>();
   const Eigen::Vector3d centre = (0.5f * (lo + hi)).cast<double>();

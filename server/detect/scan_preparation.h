@@ -18,6 +18,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -114,10 +115,14 @@ struct ScanFrame {
 // The frame of `cloud` (finite points): of the near-horizontal RANSAC planes with enough support, the
 // best supported of those lying lowest, `seed` drawing the samples; without one, the plane z = lowest point.
 ScanFrame EstimateScanFrame(const PointCloud& cloud, const ScanPreparationOptions& options, uint64_t seed);
-// The same for the first `count` points of `parts` taken in order (read in place), with their xy bounds.
+// The same for the first `count` points of `parts` taken in order (read in place), with their xy bounds;
+// `head_spacing`, when given, is HeadSpacing(parts, count), measured before on the same points.
 ScanFrame EstimateScanFrame(const std::vector<const PointCloud*>& parts, size_t count,
                             const ScanPreparationOptions& options, uint64_t seed, Eigen::Vector2d* lo_xy = nullptr,
-                            Eigen::Vector2d* hi_xy = nullptr);
+                            Eigen::Vector2d* hi_xy = nullptr, std::optional<double> head_spacing = std::nullopt);
+// ScanFrame::spacing of the first `count` points of `parts` taken in order: the MedianSpacing of their first
+// min(count, kSpacingPoints), metres.
+double HeadSpacing(const std::vector<const PointCloud*>& parts, size_t count);
 
 // A preparation cell: the column [i, i + 1) x [j, j + 1) cell_size of the levelled frame.
 struct CellKey {

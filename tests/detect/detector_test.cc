@@ -586,6 +586,35 @@ TEST(DetectionStream, AFloorThatMovesRunsEveryWindowAgainInTheWholeCloudsFrame) 
   ExpectSameDetections(got, want);
 }
 
+// The frame procedure measures the spacing of the first kSpacingPoints points once and reuses it at its
+// later steps; a part replaced among those points is measured again, so the stream's frame stays Detect's.
+TEST(DetectionStream, APartReplacedAmongTheMeasuredPointsIsMeasuredAgain) {
+  const LabeledScene scene = MakeBoxScene(6, 700000, 11);
+  std::vector<std::shared_ptr<const PointCloud>> parts = WalkedParts(scene.cloud, 8);
+  DetectorOptions options = StreamedOptions();
+  options.stream.frame_points = 300000;  // steps at 300k and 600k points, then the whole cloud
+  const Detector detector(TinyModel(4), options);
+  DetectionSummary before;
+  detector.Detect(Concatenate(parts), &before);
+  auto sparse = std::make_shared<PointCloud>();
+  for (size_t i = 0; i < parts[0]->size(); i += 9) sparse->Add(parts[0]->positions[i], parts[0]->colors[i]);
+  DetectionStream stream(detector);
+  for (uint32_t k = 0; k < parts.size(); ++k) {
+    stream.Add(k, parts[k]);
+    stream.RunReady(4);
+  }
+  stream.Add(0, sparse);
+  parts[0] = sparse;
+  DetectionSummary whole_summary;
+  const std::vector<Detection> want = detector.Detect(Concatenate(parts), &whole_summary);
+  ASSERT_NE(whole_summary.scan.frame.spacing, before.scan.frame.spacing);
+  DetectionSummary summary;
+  const std::vector<Detection> got = stream.Finish(&summary);
+  EXPECT_EQ(summary.scan.frame.spacing, whole_summary.scan.frame.spacing);
+  EXPECT_TRUE(summary.scan.frame == whole_summary.scan.frame);
+  ExpectSameDetections(got, want);
+}
+
 TEST(DetectionStream, RejectsBadPartsAndOptions) {
   const Detector detector(TinyModel(4), StreamedOptions());
   DetectionStream stream(detector);
