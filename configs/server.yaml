@@ -72,8 +72,8 @@ service:
     moved_threshold_m: 0.5
     static_pair_iou: 0.25                  # detections at the same place after alignment are unchanged
     in_place_distance_m: 0.3
-    reid_same_label: true
-    reid_other_label_probability: 0.1      #   or one detection gives the other's label this probability
+    reid_same_label: true                  # re-identified pairs share a label, or one detection
+    reid_other_label_probability: 0.1      #   gives the other's label this probability or more
     reid_not_seen: true                    # then what left or appeared against what the other tour never saw
     reid_min_score: 0                      # what left against what appeared: matcher score (3D-SMNet: probability),
     reid_max_size_ratio: 1.3               #   box extents within this ratio, mean colours' chromaticities
