@@ -89,16 +89,7 @@ ObjectMap ObjectMapFromJson(const std::string& text, const std::string& source) 
       object.descriptor.push_back(
           static_cast<float>(reader.Number(descriptor[k], path + ".descriptor[" + std::to_string(k) + "]")));
     }
-    if (o.contains("class_probabilities")) {
-      const json& probabilities = o["class_probabilities"];
-      const std::string where = path + ".class_probabilities";
-      if (!probabilities.is_array()) reader.Fail(where, "expected an array of numbers");
-      for (size_t k = 0; k < probabilities.size(); ++k) {
-        const double p = reader.Number(probabilities[k], where + "[" + std::to_string(k) + "]");
-        if (!(p >= 0.0 && p <= 1.0)) reader.Fail(where + "[" + std::to_string(k) + "]", "must be in [0, 1]");
-        object.class_probabilities.push_back(static_cast<float>(p));
-      }
-    }
+    object.class_probabilities = reader.OptionalFloats(o, path, "class_probabilities", 0, 0.0, 1.0, "must be in [0, 1]");
     map.objects.push_back(std::move(object));
   }
   map.Check();

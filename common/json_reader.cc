@@ -59,6 +59,24 @@ const JsonReader::json& JsonReader::Array(const json& value, const std::string& 
   return value;
 }
 
+std::vector<float> JsonReader::OptionalFloats(const json& object, const std::string& path, const char* key,
+                                              size_t size, double lo, double hi, const char* range) const {
+  std::vector<float> floats;
+  const auto it = object.find(key);
+  if (it == object.end()) return floats;
+  const std::string array_path = path + "." + key;
+  if (!it->is_array()) Fail(array_path, "expected an array of numbers");
+  const json& array = Array(*it, array_path, size);
+  floats.reserve(array.size());
+  for (size_t k = 0; k < array.size(); ++k) {
+    const std::string item_path = array_path + "[" + std::to_string(k) + "]";
+    const double v = Number(array[k], item_path);
+    if (!(v >= lo && v <= hi)) Fail(item_path, range);
+    floats.push_back(static_cast<float>(v));
+  }
+  return floats;
+}
+
 Eigen::Vector3d JsonReader::Vector3(const json& value, const std::string& path) const {
   if (!value.is_array() || value.size() != 3) Fail(path, "expected an array of 3 numbers");
   return Eigen::Vector3d(Number(value[0], path + "[0]"), Number(value[1], path + "[1]"), Number(value[2], path + "[2]"));

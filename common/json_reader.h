@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
@@ -36,6 +37,10 @@ class JsonReader {
   // `value` as an array, of exactly `size` items when size > 0.
   const json& Array(const json& value, const std::string& path, size_t size = 0) const;
   Eigen::Vector3d Vector3(const json& value, const std::string& path) const;
+  // The optional array member `key` of `object` as floats, of exactly `size` values when size > 0, each in
+  // [lo, hi] (else the error at its index says `range`); empty when the member is absent.
+  std::vector<float> OptionalFloats(const json& object, const std::string& path, const char* key, size_t size,
+                                    double lo, double hi, const char* range) const;
   // A Box3 {"center": [3], "size": [3] all > 0, "yaw": radians}.
   Box3 Box(const json& value, const std::string& path) const;
   // A pose [tx, ty, tz, qw, qx, qy, qz] (metres, then a non-zero quaternion, normalised on reading).

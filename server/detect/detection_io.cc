@@ -142,24 +142,6 @@ std::string ReadSceneId(const JsonReader& reader, const json& scene, const std::
   return id;
 }
 
-// The optional array member `key` of `value` as floats, of exactly `size` values when size > 0, each in
-// [lo, hi] (else the error says `range`); empty when the member is absent.
-std::vector<float> ReadFloats(const JsonReader& reader, const json& value, const std::string& path, const char* key,
-                              size_t size, double lo, double hi, const char* range) {
-  std::vector<float> floats;
-  const auto it = value.find(key);
-  if (it == value.end()) return floats;
-  const std::string array_path = path + "." + key;
-  const json& array = reader.Array(*it, array_path, size);
-  floats.reserve(array.size());
-  for (size_t k = 0; k < array.size(); ++k) {
-    const double v = reader.Number(array[k], Index(array_path, k));
-    if (!(v >= lo && v <= hi)) reader.Fail(Index(array_path, k), range);
-    floats.push_back(static_cast<float>(v));
-  }
-  return floats;
-}
-
 const json& ReadScenes(const JsonReader& reader, const json& doc) {
   return reader.Array(reader.Field(doc, "$", "scenes"), "$.scenes");
 }
@@ -233,9 +215,9 @@ DetectionSet DetectionSetFromJson(const std::string& text, const std::string& so
       d.label = ReadLabel(reader, entry, path, class_index);
       d.score = reader.Number(reader.Field(entry, path, "score"), path + ".score");
       d.class_probabilities =
-          ReadFloats(reader, entry, path, "class_probabilities", num_classes, 0.0, 1.0, "must be in [0, 1]");
+          reader.OptionalFloats(entry, path, "class_probabilities", num_classes, 0.0, 1.0, "must be in [0, 1]");
       d.descriptor =
-          ReadFloats(reader, entry, path, "descriptor", 0, -FLT_MAX, FLT_MAX, "is outside the range of a float");
+          reader.OptionalFloats(entry, path, "descriptor", 0, -FLT_MAX, FLT_MAX, "is outside the range of a float");
       scene.detections.push_back(std::move(d));
     }
     set.scenes.push_back(std::move(scene));

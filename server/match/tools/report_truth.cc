@@ -63,6 +63,15 @@ PhantomCause CauseOfPhantom(const proto::ObjectChange& o, const sim::Episode& ep
   return PhantomCause::kOnNothing;
 }
 
+// A Markdown table's header and rule: `first`, a column per object state, then `last`.
+std::string StateColumnsHeader(const char* first, const char* last) {
+  std::string header = std::string("| ") + first + " |";
+  for (int s = 0; s < kNumObjectStates; ++s) header += std::string(" ") + ObjectStateName(static_cast<ObjectState>(s)) + " |";
+  header += std::string(" ") + last + " |\n|---|";
+  for (int s = 0; s <= kNumObjectStates; ++s) header += "---|";
+  return header + "\n";
+}
+
 }  // namespace
 
 const char* PhantomCauseName(PhantomCause cause) {
@@ -214,7 +223,6 @@ void ChangeScore::Add(const ReportAgreement& agreement) {
   }
   for (const ReportAgreement::Reported& r : agreement.reported) {
     ++reported_;
-    phantoms_ += r.phantom() ? 1 : 0;
     ++phantom_causes_[static_cast<size_t>(r.cause)][static_cast<size_t>(r.state)];
     ++reported_total_[static_cast<size_t>(r.state)];
     reported_right_[static_cast<size_t>(r.state)] += r.right ? 1 : 0;
@@ -233,7 +241,13 @@ double ChangeScore::Precision(ObjectState state) const {
 double ChangeScore::Recall(ObjectState state) const {
   return Ratio(truth_right_[static_cast<size_t>(state)], truth_total_[static_cast<size_t>(state)]);
 }
-double ChangeScore::PhantomFraction() const { return Ratio(phantoms_, reported_); }
+double ChangeScore::PhantomFraction() const {
+  int64_t phantoms = 0;
+  for (size_t c = 1; c < phantom_causes_.size(); ++c) {
+    for (const int64_t n : phantom_causes_[c]) phantoms += n;
+  }
+  return Ratio(phantoms, reported_);
+}
 
 double ChangeScore::CalibrationError() const {
   double error = 0.0;
@@ -264,11 +278,7 @@ std::string ChangeScore::Markdown(const std::string& title) const {
                   static_cast<long long>(reported_total_[static_cast<size_t>(s)]), Precision(state));
     out << line;
   }
-  out << "\n| true state \\ reported |";
-  for (int s = 0; s < kNumObjectStates; ++s) out << " " << ObjectStateName(static_cast<ObjectState>(s)) << " |";
-  out << " not reported |\n|---|";
-  for (int s = 0; s <= kNumObjectStates; ++s) out << "---|";
-  out << "\n";
+  out << "\n" << StateColumnsHeader("true state \\ reported", "not reported");
   for (int t = 0; t < kNumObjectStates; ++t) {
     const auto& counts = confusion_[static_cast<size_t>(t)];
     if (std::all_of(counts.begin(), counts.end(), [](int64_t c) { return c == 0; })) continue;
@@ -276,11 +286,7 @@ std::string ChangeScore::Markdown(const std::string& title) const {
     for (int s = 0; s <= kNumObjectStates; ++s) out << " " << confusion_[static_cast<size_t>(t)][static_cast<size_t>(s)] << " |";
     out << "\n";
   }
-  out << "\n| phantoms by cause \\ reported |";
-  for (int s = 0; s < kNumObjectStates; ++s) out << " " << ObjectStateName(static_cast<ObjectState>(s)) << " |";
-  out << " all |\n|---|";
-  for (int s = 0; s <= kNumObjectStates; ++s) out << "---|";
-  out << "\n";
+  out << "\n" << StateColumnsHeader("phantoms by cause \\ reported", "all");
   for (int c = 1; c < kNumPhantomCauses; ++c) {
     const PhantomCause cause = static_cast<PhantomCause>(c);
     out << "| " << PhantomCauseName(cause) << " |";

@@ -97,7 +97,7 @@ class ChangeScore {
   double Recall(ObjectState state) const;
   // Phantoms over all report objects.
   double PhantomFraction() const;
-  // Phantoms of one cause (kNotPhantom: the paired report objects) in one reported state.
+  // Report objects of one cause (kNotPhantom: the paired ones) in one reported state.
   int64_t Phantoms(PhantomCause cause, ObjectState reported) const {
     return phantom_causes_[static_cast<size_t>(cause)][static_cast<size_t>(reported)];
   }
@@ -123,7 +123,7 @@ class ChangeScore {
 
  private:
   int episodes_ = 0;
-  int64_t rows_ = 0, right_ = 0, reported_ = 0, phantoms_ = 0;
+  int64_t rows_ = 0, right_ = 0, reported_ = 0;
   std::array<int64_t, kNumObjectStates> truth_total_{}, truth_right_{}, reported_total_{}, reported_right_{};
   std::array<int64_t, 10> bin_total_{}, bin_right_{};
   std::array<double, 10> bin_confidence_{};
