@@ -24,22 +24,26 @@ Box3 BoxFromJson(const std::string& text) {
 }
 
 std::string ObjectMapToJson(const ObjectMap& map, int indent) {
-  json objects = json::array();
-  for (const MapObject& o : map.objects) {
-    json object{{"uid", o.uid.value()},
-                {"label", o.label},
-                {"score", o.score},
-                {"box", BoxToJsonValue(o.box)},
-                {"descriptor", o.descriptor}};
-    if (!o.class_probabilities.empty()) object["class_probabilities"] = o.class_probabilities;
-    objects.push_back(std::move(object));
-  }
-  const json doc{{"schema", kObjectMapSchema},
-                 {"version", kObjectMapVersion},
-                 {"env", map.env.str()},
-                 {"tour", map.tour.str()},
-                 {"descriptor_dim", map.descriptor_dim},
-                 {"objects", std::move(objects)}};
+  auto objects_of = [](const std::vector<MapObject>& list) {
+    json objects = json::array();
+    for (const MapObject& o : list) {
+      json object{{"uid", o.uid.value()},
+                  {"label", o.label},
+                  {"score", o.score},
+                  {"box", BoxToJsonValue(o.box)},
+                  {"descriptor", o.descriptor}};
+      if (!o.class_probabilities.empty()) object["class_probabilities"] = o.class_probabilities;
+      objects.push_back(std::move(object));
+    }
+    return objects;
+  };
+  json doc{{"schema", kObjectMapSchema},
+           {"version", kObjectMapVersion},
+           {"env", map.env.str()},
+           {"tour", map.tour.str()},
+           {"descriptor_dim", map.descriptor_dim},
+           {"objects", objects_of(map.objects)}};
+  if (!map.candidates.empty()) doc["candidates"] = objects_of(map.candidates);
   return doc.dump(indent);
 }
 
@@ -61,37 +65,42 @@ ObjectMap ObjectMapFromJson(const std::string& text, const std::string& source) 
     reader.Fail("$.descriptor_dim", "expected an integer in [0, 65536]");
   }
   map.descriptor_dim = dim.get<int>();
-  const json& objects = reader.Field(doc, "$", "objects");
-  if (!objects.is_array()) reader.Fail("$.objects", "expected an array");
-  map.objects.reserve(objects.size());
-  for (size_t i = 0; i < objects.size(); ++i) {
-    const std::string path = "$.objects[" + std::to_string(i) + "]";
-    const json& o = objects[i];
-    MapObject object;
-    const json& uid = reader.Field(o, path, "uid");
-    if (!uid.is_number_unsigned() && !(uid.is_number_integer() && uid.get<int64_t>() >= 0)) {
-      reader.Fail(path + ".uid", "expected a non-negative integer");
+  auto read_objects = [&](const json& objects, const std::string& name, std::vector<MapObject>* out) {
+    if (!objects.is_array()) reader.Fail("$." + name, "expected an array");
+    out->reserve(objects.size());
+    for (size_t i = 0; i < objects.size(); ++i) {
+      const std::string path = "$." + name + "[" + std::to_string(i) + "]";
+      const json& o = objects[i];
+      MapObject object;
+      const json& uid = reader.Field(o, path, "uid");
+      if (!uid.is_number_unsigned() && !(uid.is_number_integer() && uid.get<int64_t>() >= 0)) {
+        reader.Fail(path + ".uid", "expected a non-negative integer");
+      }
+      object.uid = ObjectUid(uid.get<uint64_t>());
+      object.label = reader.String(reader.Field(o, path, "label"), path + ".label");
+      if (object.label.empty()) reader.Fail(path + ".label", "must not be empty");
+      object.score = reader.Number(reader.Field(o, path, "score"), path + ".score");
+      if (object.score < 0.0 || object.score > 1.0) reader.Fail(path + ".score", "must be in [0, 1]");
+      object.box = reader.Box(reader.Field(o, path, "box"), path + ".box");
+      const json& descriptor = reader.Field(o, path, "descriptor");
+      if (!descriptor.is_array()) reader.Fail(path + ".descriptor", "expected an array of numbers");
+      if (descriptor.size() != static_cast<size_t>(map.descriptor_dim)) {
+        reader.Fail(path + ".descriptor", "has " + std::to_string(descriptor.size()) + " values, descriptor_dim is " +
+                                              std::to_string(map.descriptor_dim));
+      }
+      object.descriptor.reserve(descriptor.size());
+      for (size_t k = 0; k < descriptor.size(); ++k) {
+        object.descriptor.push_back(
+            static_cast<float>(reader.Number(descriptor[k], path + ".descriptor[" + std::to_string(k) + "]")));
+      }
+      object.class_probabilities =
+          reader.OptionalFloats(o, path, "class_probabilities", 0, 0.0, 1.0, "must be in [0, 1]");
+      out->push_back(std::move(object));
     }
-    object.uid = ObjectUid(uid.get<uint64_t>());
-    object.label = reader.String(reader.Field(o, path, "label"), path + ".label");
-    if (object.label.empty()) reader.Fail(path + ".label", "must not be empty");
-    object.score = reader.Number(reader.Field(o, path, "score"), path + ".score");
-    if (object.score < 0.0 || object.score > 1.0) reader.Fail(path + ".score", "must be in [0, 1]");
-    object.box = reader.Box(reader.Field(o, path, "box"), path + ".box");
-    const json& descriptor = reader.Field(o, path, "descriptor");
-    if (!descriptor.is_array()) reader.Fail(path + ".descriptor", "expected an array of numbers");
-    if (descriptor.size() != static_cast<size_t>(map.descriptor_dim)) {
-      reader.Fail(path + ".descriptor", "has " + std::to_string(descriptor.size()) + " values, descriptor_dim is " +
-                                            std::to_string(map.descriptor_dim));
-    }
-    object.descriptor.reserve(descriptor.size());
-    for (size_t k = 0; k < descriptor.size(); ++k) {
-      object.descriptor.push_back(
-          static_cast<float>(reader.Number(descriptor[k], path + ".descriptor[" + std::to_string(k) + "]")));
-    }
-    object.class_probabilities = reader.OptionalFloats(o, path, "class_probabilities", 0, 0.0, 1.0, "must be in [0, 1]");
-    map.objects.push_back(std::move(object));
-  }
+  };
+  read_objects(reader.Field(doc, "$", "objects"), "objects", &map.objects);
+  // Candidates are optional: maps written before them have none.
+  if (doc.contains("candidates")) read_objects(doc["candidates"], "candidates", &map.candidates);
   map.Check();
   return map;
 }

@@ -34,8 +34,12 @@ struct ObjectMap {
   // Length of every object's descriptor; 0 when the map carries none.
   int descriptor_dim = kDefaultDescriptorDim;
   std::vector<MapObject> objects;
+  // The detector's weaker detections (below its score threshold, above DetectorOptions::candidate_min_score):
+  // never objects of the map or of a report, only what may complete a pair in a later change step
+  // (match::DetectChanges, step 6). Their uids stay 0.
+  std::vector<MapObject> candidates;
 
-  // Throws InputError naming the first object whose box is invalid, whose score is outside [0, 1],
+  // Throws InputError naming the first object (or candidate) whose box is invalid, whose score is outside [0, 1],
   // whose label is empty, whose descriptor length differs from descriptor_dim or is non-finite, or one of
   // whose class probabilities is outside [0, 1].
   void Check() const;

@@ -85,6 +85,7 @@ detector:
   mirror_views: 2           # 1, 2 or 4 views of each window (identity and mirrors), each a forward pass
   fusion_iou: 0.25          # 0: no box fusion
   fusion_min_score: 0.5     # proposals from this score join the fusion, not the detections
+  candidate_min_score: 0.5  # weaker detections kept as candidates, which only complete a moved pair
   batch_size: 4
   score_threshold: 0.9
   nms: {iou_threshold: 0.05, class_aware: false}

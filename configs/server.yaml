@@ -80,6 +80,8 @@ service:
     reid_max_chroma_distance: 0.06         #   within this distance and brightnesses within this ratio
     reid_max_brightness_ratio: 1.6         #   (exposure drifts); measured in models/matchers.md
     drop_single_static: true               # one tour's detection on structure both tours hold: a false detection
+    pair_candidates: true                  # a weaker detection (detector.candidate_min_score) completes a move
+    candidate_min_match_score: 0.3         #   where the matcher's score reaches this
     evidence:                              # server/match/object_evidence.h
       box_margin_m: 0.05
       support_clearance_m: 0.08
@@ -95,11 +97,11 @@ service:
       score_edges: [0.98]                  #   0.98, on a calibration split nothing else was tuned on:
       in_place: [0.494, 0.948]             #   smnet-eval changes --split val on data/calib-homes-val
       still_there: [0.161, 0.250]          #   (smnet-sim generate --split val --episodes 24 --seed 9304
-      not_seen: [0.464, 0.659]             #   --preset homes --capture realistic with the furniture
-      reidentified: [0.614, 0.841]         #   catalogues; models/matchers.md); still_there with
-      gone: [0.539, 0.585]                 #   drop_single_static false; unaligned, which no tour of the
-      appeared: [0.356, 0.674]             #   split was, not_seen's
-      unaligned: [0.464, 0.659]
+      not_seen: [0.464, 0.643]             #   --preset homes --capture realistic with the furniture
+      reidentified: [0.582, 0.980]         #   catalogues; models/matchers.md); still_there with
+      gone: [0.556, 0.557]                 #   drop_single_static false; unaligned, which no tour of the
+      appeared: [0.375, 0.664]             #   split was, not_seen's
+      unaligned: [0.464, 0.643]
 
 bus:
   domain_id: 0

@@ -22,6 +22,9 @@ struct Detection {
   // Re-identification descriptor (paper 4.1): the mean PointNet++ feature of the seeds that voted for
   // this proposal, 256 values for the shipped model; empty when not computed.
   std::vector<float> descriptor;
+  // Scored below the detector's threshold but at least DetectorOptions::candidate_min_score: not an object,
+  // only what may complete a pair in the change step (ObjectMap::candidates).
+  bool candidate = false;
 };
 
 }  // namespace smnet::detect

@@ -161,6 +161,7 @@ std::string DetectionSetToJson(const DetectionSet& set, int indent) {
       json entry{{"box", BoxToJsonValue(d.box)}, {"label", set.classes[d.label]}, {"score", d.score}};
       if (!d.class_probabilities.empty()) entry["class_probabilities"] = FloatsToJson(d.class_probabilities);
       if (!d.descriptor.empty()) entry["descriptor"] = FloatsToJson(d.descriptor);
+      if (d.candidate) entry["candidate"] = true;
       detections.push_back(std::move(entry));
     }
     scenes.push_back(json{{"id", set.scenes[s].id}, {"detections", std::move(detections)}});
@@ -218,6 +219,7 @@ DetectionSet DetectionSetFromJson(const std::string& text, const std::string& so
           reader.OptionalFloats(entry, path, "class_probabilities", num_classes, 0.0, 1.0, "must be in [0, 1]");
       d.descriptor =
           reader.OptionalFloats(entry, path, "descriptor", 0, -FLT_MAX, FLT_MAX, "is outside the range of a float");
+      if (entry.contains("candidate")) d.candidate = reader.Bool(entry["candidate"], path + ".candidate");
       scene.detections.push_back(std::move(d));
     }
     set.scenes.push_back(std::move(scene));

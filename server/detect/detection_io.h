@@ -3,7 +3,8 @@
 //
 // Detections:   {"schema": "smnet.detections", "version": 1, "classes": ["chair", ...],
 //                "scenes": [{"id": "test-00000/a", "detections": [{"box": Box3, "label": "chair",
-//                 "score": 0.97, "class_probabilities": [...], "descriptor": [...]}]}]}
+//                 "score": 0.97, "class_probabilities": [...], "descriptor": [...], "candidate": true}]}]}
+//               ("candidate" only on a detection below the detector's threshold: Detection::candidate)
 // Ground truth: {"schema": "smnet.boxes", "version": 1, "classes": [...],
 //                "scenes": [{"id": "test-00000/a", "boxes": [{"box": Box3, "label": "chair"}]}]}
 //

@@ -225,6 +225,12 @@ void DetectorOptions::Check() const {
   nms.Check();
   CheckOptionRange("DetectorOptions", "fusion_iou", fusion_iou, 0.0, 1.0);
   CheckOptionRange("DetectorOptions", "fusion_min_score", fusion_min_score, 0.0, 1.0);
+  CheckOptionRange("DetectorOptions", "candidate_min_score", candidate_min_score, 0.0, 1.0);
+  if (candidate_min_score < std::min(score_threshold, fusion_min_score)) {
+    throw OptionsError("DetectorOptions.candidate_min_score " + std::to_string(candidate_min_score) +
+                       " is below both score_threshold and fusion_min_score: candidates come from the proposals "
+                       "that the box fusion keeps");
+  }
   scan.Check();
   stream.Check();
   for (const std::string& name : floor_classes) {
@@ -261,6 +267,7 @@ void ReadOptions(const OptionsNode& node, DetectorOptions* options) {
   if (node.Has("nms")) ReadOptions(node.Child("nms"), &options->nms);
   node.Get("fusion_iou", &options->fusion_iou);
   node.Get("fusion_min_score", &options->fusion_min_score);
+  node.Get("candidate_min_score", &options->candidate_min_score);
   if (node.Has("scan")) ReadOptions(node.Child("scan"), &options->scan);
   if (node.Has("stream")) {
     const OptionsNode stream = node.Child("stream");
@@ -287,7 +294,8 @@ std::string DetectionSummary::BriefReport() const {
   out.precision(3);
   out << "detector: " << input_points << " points, " << windows_run << " of " << windows_planned
       << " windows run (" << windows_reused << " while the cloud arrived), " << proposals << " proposals, " << above_threshold << " above threshold, "
-      << detections + dropped_floating << " after NMS, " << dropped_floating << " dropped as resting on nothing, "
+      << detections + candidates + dropped_floating << " after NMS, " << dropped_floating
+      << " dropped as resting on nothing, " << candidates << " candidates, "
       << seconds << " s (" << prepare_seconds << " s preparing cells); " << scan.BriefReport();
   return out.str();
 }
@@ -437,12 +445,17 @@ struct Detector::Impl {
     }
     // Greedy NMS takes the higher scores first, so a fusion-only proposal never suppresses a detection.
     std::vector<size_t> survivors;
+    // Survivors between candidate_min_score and the threshold are candidates.
+    const double lowest = std::min(options.score_threshold, options.candidate_min_score);
     for (const size_t i : NonMaxSuppression3D(boxes, scores, options.nms, &labels)) {
-      if (scores[i] >= options.score_threshold) survivors.push_back(i);
+      if (scores[i] >= lowest) survivors.push_back(i);
     }
     std::vector<Detection> result;
     result.reserve(survivors.size());
-    for (size_t i : survivors) result.push_back(std::move(kept[i]));
+    for (size_t i : survivors) {
+      result.push_back(std::move(kept[i]));
+      result.back().candidate = scores[i] < options.score_threshold;
+    }
     if (options.fusion_iou > 0.0) {
       const std::vector<std::vector<size_t>> groups =
           FusionGroups(boxes, survivors, options.fusion_iou, options.nms.class_aware ? &labels : nullptr);
@@ -926,7 +939,9 @@ std::vector<Detection> DetectionStream::Finish(DetectionSummary* summary, const 
     detections = s.detector.Merge(stats.scan, in_order, &stats);
     stats.scan.cloud = PointCloud();
   }
-  stats.detections = static_cast<int>(detections.size());
+  stats.candidates = static_cast<int>(
+      std::count_if(detections.begin(), detections.end(), [](const Detection& d) { return d.candidate; }));
+  stats.detections = static_cast<int>(detections.size()) - stats.candidates;
   stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (summary != nullptr) *summary = stats;
   return detections;

@@ -78,6 +78,13 @@ struct DetectorOptions {
   // above-threshold ones. At 0.5 the change step gets 1.6-1.7 points more objects right with fewer
   // phantoms on two fresh homes val splits (models/matchers.md); it costs the NMS of the extra proposals.
   double fusion_min_score = 1.0;
+  // Detections scoring at least this but below score_threshold come back too, marked as candidates
+  // (Detection::candidate): never objects, only what may complete a moved object's pair in the change step
+  // (match::ChangeOptions::pair_candidates). At least min(score_threshold, fusion_min_score), since they
+  // come from the proposals the fusion keeps; 1 gives none. At 0.5 (with the change step's first pass of
+  // the time left out) the change step gets 0.2-0.6 points more objects right on two fresh homes val splits
+  // (models/matchers.md), for no more windows and the NMS of the proposals the fusion keeps anyway.
+  double candidate_min_score = 1.0;
   // How a cloud from any tool is brought to the training data's form first: floor plane, levelling,
   // isolated points, height limits and voxels (scan_preparation.h).
   ScanPreparationOptions scan;
@@ -119,6 +126,7 @@ struct DetectionSummary {
   int proposals = 0;        // over all windows, before the threshold
   int above_threshold = 0;  // after the threshold, before NMS (fusion's weaker proposals not counted)
   int detections = 0;
+  int candidates = 0;        // below the threshold, kept as candidates (candidate_min_score)
   int dropped_floating = 0;  // kept by NMS, then dropped as resting on nothing
   PreparedScan scan;        // what the preparation did (its cloud released)
   double seconds = 0.0;     // wall time of the call

@@ -160,6 +160,7 @@ void ChangeOptions::Check() const {
   CheckOptionRange("ChangeOptions", "static_pair_iou", static_pair_iou, 0.0, 1.0);
   CheckOptionRange("ChangeOptions", "in_place_distance_m", in_place_distance_m, 0.0, 5.0);
   CheckOptionRange("ChangeOptions", "reid_min_score", reid_min_score, -1e6, 1e6);
+  CheckOptionRange("ChangeOptions", "candidate_min_match_score", candidate_min_match_score, -1e6, 1e6);
   CheckOptionRange("ChangeOptions", "reid_other_label_probability", reid_other_label_probability, 0.0, 1.0);
   CheckOptionRange("ChangeOptions", "reid_max_size_ratio", reid_max_size_ratio, 1.0, 100.0);
   CheckOptionRange("ChangeOptions", "reid_max_chroma_distance", reid_max_chroma_distance, 0.0, 2.0);
@@ -180,6 +181,8 @@ void ReadOptions(const OptionsNode& node, ChangeOptions* options) {
   node.Get("reid_max_chroma_distance", &options->reid_max_chroma_distance);
   node.Get("reid_max_brightness_ratio", &options->reid_max_brightness_ratio);
   node.Get("drop_single_static", &options->drop_single_static);
+  node.Get("pair_candidates", &options->pair_candidates);
+  node.Get("candidate_min_match_score", &options->candidate_min_match_score);
   if (node.Has("evidence")) LoadOptions(node.Child("evidence"), &options->evidence);
   if (node.Has("confidence")) LoadOptions(node.Child("confidence"), &options->confidence);
 }
@@ -260,10 +263,18 @@ std::vector<std::pair<int, int>> PairInPlace(const std::vector<Detection>& a, co
 
 TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Detection>& b,
                           const Reidentifier& reidentify, const TourGeometry* geometry_a,
-                          const TourGeometry* geometry_b, const ChangeStepOptions& options) {
+                          const TourGeometry* geometry_b, const ChangeStepOptions& options,
+                          const std::vector<Detection>& candidates_a, const std::vector<Detection>& candidates_b) {
   options.Check();
   const ChangeOptions& change = options.change;
   const int num_a = static_cast<int>(a.size()), num_b = static_cast<int>(b.size());
+  // A change's index names a detection, or past the detections a candidate (ObjectChange).
+  auto object_a = [&](int i) -> const Detection& {
+    return i < num_a ? a[static_cast<size_t>(i)] : candidates_a[static_cast<size_t>(i - num_a)];
+  };
+  auto object_b = [&](int j) -> const Detection& {
+    return j < num_b ? b[static_cast<size_t>(j)] : candidates_b[static_cast<size_t>(j - num_b)];
+  };
   TourChanges out;
   auto add = [&](int i, int j, ObjectState state, ChangeBasis basis) {
     ObjectChange c;
@@ -271,10 +282,8 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
     c.index_b = j;
     c.state = state;
     c.basis = basis;
-    if (i >= 0 && j >= 0) {
-      c.displacement = b[static_cast<size_t>(j)].box.center - out.b_from_a * a[static_cast<size_t>(i)].box.center;
-    }
-    c.score = std::min(i >= 0 ? a[static_cast<size_t>(i)].score : 1.0, j >= 0 ? b[static_cast<size_t>(j)].score : 1.0);
+    if (i >= 0 && j >= 0) c.displacement = object_b(j).box.center - out.b_from_a * object_a(i).box.center;
+    c.score = std::min(i >= 0 ? object_a(i).score : 1.0, j >= 0 ? object_b(j).score : 1.0);
     c.confidence = change.confidence.Of(basis, c.score);
     out.changes.push_back(c);
   };
@@ -367,22 +376,19 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
     if (!done_b[static_cast<size_t>(j)]) sort(false, j, out.evidence_b[static_cast<size_t>(j)]);
   }
 
-  // 5. Re-identify what left against what appeared: the pairs the matcher made among all objects (in
-  // their full context, as it was trained), then the matcher on what is still left.
+  // 5. Re-identify what left against what appeared: the matcher on those two sets alone, one to one among
+  // the pairs whose labels, sizes and colours agree. (Taking first the pairs that step 1's match of all
+  // objects made, as before, skipped those tests and got fewer objects right: models/matchers.md.)
   std::vector<char> open_a(static_cast<size_t>(num_a), 0), open_b(static_cast<size_t>(num_b), 0);
   for (const int i : left) open_a[static_cast<size_t>(i)] = 1;
   for (const int j : appeared) open_b[static_cast<size_t>(j)] = 1;
   std::vector<std::pair<int, int>> reidentified;
+  // Indices past the detections are candidates (step 6), which have no open flag.
   auto take = [&](int i, int j) {
-    open_a[static_cast<size_t>(i)] = open_b[static_cast<size_t>(j)] = 0;
+    if (i < num_a) open_a[static_cast<size_t>(i)] = 0;
+    if (j < num_b) open_b[static_cast<size_t>(j)] = 0;
     reidentified.emplace_back(i, j);
   };
-  for (const auto& [i, j] : first.pairs) {
-    if (open_a[static_cast<size_t>(i)] && open_b[static_cast<size_t>(j)] &&
-        LabelsAgree(a[static_cast<size_t>(i)], b[static_cast<size_t>(j)], change)) {
-      take(i, j);
-    }
-  }
   // The indices of `indices` still open.
   auto open_of = [](const std::vector<int>& indices, const std::vector<char>& open) {
     std::vector<int> kept;
@@ -391,16 +397,15 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
     }
     return kept;
   };
-  const std::vector<int> still_left = open_of(left, open_a), still_appeared = open_of(appeared, open_b);
   auto looks = [&](const std::vector<Detection>& objects, const std::vector<int>& indices, const TourGeometry& own) {
     std::vector<ObjectLook> out_looks;
     for (const int k : indices) out_looks.push_back(LookOf(objects[static_cast<size_t>(k)].box, own, change.evidence));
     return out_looks;
   };
   const std::vector<std::pair<int, int>> assigned =
-      AssignLeftToAppeared(Subset(a, still_left), looks(a, still_left, *geometry_a), Subset(b, still_appeared),
-                           looks(b, still_appeared, *geometry_b), reidentify, change);
-  for (const auto& [x, y] : assigned) take(still_left[static_cast<size_t>(x)], still_appeared[static_cast<size_t>(y)]);
+      AssignLeftToAppeared(Subset(a, left), looks(a, left, *geometry_a), Subset(b, appeared),
+                           looks(b, appeared, *geometry_b), reidentify, change);
+  for (const auto& [x, y] : assigned) take(left[static_cast<size_t>(x)], appeared[static_cast<size_t>(y)]);
   // Then what is still left against what B has where A never looked, and what A has where B never looked
   // against what still appeared: a moved object whose one place the other tour did not see.
   std::vector<char> open_unseen_a(static_cast<size_t>(num_a), 0), open_unseen_b(static_cast<size_t>(num_b), 0);
@@ -424,8 +429,39 @@ TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Det
       take(i, j);
     }
   }
+  // 6. Complete a pair with the other tour's candidates: what is still left of A against B's candidates at
+  // places A saw empty, then A's candidates at places B saw empty against what still appeared in B.
+  if (change.pair_candidates) {
+    ChangeOptions strict = change;
+    strict.reid_min_score = std::max(change.reid_min_score, change.candidate_min_match_score);
+    // The candidates whose place the other tour saw empty.
+    auto seen_empty = [&](const std::vector<Detection>& candidates, const TourGeometry& own,
+                          const Yaw3d& other_from_own, const TourGeometry& other) {
+      std::vector<int> kept;
+      for (size_t k = 0; k < candidates.size(); ++k) {
+        const Box3& box = candidates[k].box;
+        const PlaceEvidence evidence = LookAtPlace(box, own, other_from_own.Apply(box), other, change.evidence);
+        if (evidence.verdict == PlaceVerdict::kSeenEmpty) kept.push_back(static_cast<int>(k));
+      }
+      return kept;
+    };
+    const std::vector<int> left_now = open_of(left, open_a);
+    const std::vector<int> in_b = seen_empty(candidates_b, *geometry_b, a_from_b, *geometry_a);
+    for (const auto& [x, y] : AssignLeftToAppeared(Subset(a, left_now), looks(a, left_now, *geometry_a),
+                                                   Subset(candidates_b, in_b), looks(candidates_b, in_b, *geometry_b),
+                                                   reidentify, strict)) {
+      take(left_now[static_cast<size_t>(x)], num_b + in_b[static_cast<size_t>(y)]);
+    }
+    const std::vector<int> appeared_now = open_of(appeared, open_b);
+    const std::vector<int> in_a = seen_empty(candidates_a, *geometry_a, out.b_from_a, *geometry_b);
+    for (const auto& [x, y] : AssignLeftToAppeared(Subset(candidates_a, in_a), looks(candidates_a, in_a, *geometry_a),
+                                                   Subset(b, appeared_now), looks(b, appeared_now, *geometry_b),
+                                                   reidentify, strict)) {
+      take(num_a + in_a[static_cast<size_t>(x)], appeared_now[static_cast<size_t>(y)]);
+    }
+  }
   for (const auto& [i, j] : reidentified) {
-    const double distance = (b[static_cast<size_t>(j)].box.center - out.b_from_a * a[static_cast<size_t>(i)].box.center).norm();
+    const double distance = (object_b(j).box.center - out.b_from_a * object_a(i).box.center).norm();
     add(i, j, distance > change.moved_threshold_m ? ObjectState::kMoved : ObjectState::kUnchanged,
         ChangeBasis::kReidentified);
   }

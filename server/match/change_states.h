@@ -9,10 +9,11 @@
 //      detector missed it), or dropped as a likely false detection on static structure
 //      (ChangeOptions::drop_single_static); one whose place the other tour never saw is set aside as unobserved;
 //      the others left their place (A) or appeared (B);
-//   5. re-identify only those that left against those that appeared (the learned matcher, same label, then
-//      one to one among those whose sizes and colours agree, then against what the other tour has where
-//      this tour never looked): a pair is moved (or unchanged when it barely moved); the rest are removed
-//      (A), added (B) or unobserved.
+//   5. re-identify only those that left against those that appeared (the learned matcher, one to one among
+//      those whose labels, sizes and colours agree, then against what the other tour has where this tour
+//      never looked): a pair is moved (or unchanged when it barely moved);
+//   6. complete a pair with the other tour's candidates (weaker detections at places this tour saw empty);
+//      the rest are removed (A), added (B) or unobserved.
 // Every change carries the basis it was decided on and a confidence calibrated per basis and detection
 // score (ChangeConfidence).
 #pragma once
@@ -98,10 +99,9 @@ struct ChangeOptions {
   // objects right, on a fresh homes val split 0.666 -> 0.675 (models/matchers.md).
   bool reid_same_label = true;
   double reid_other_label_probability = 0.1;
-  // After the matcher's own pairs, what is left of the objects that left A and of those that appeared in B
-  // is paired one to one (the Hungarian method on the matcher's scores) where a pair's score reaches
-  // reid_min_score, in the matcher's scale (3D-SMNet and Sinkhorn: the assignment probability, 0 to 1;
-  // H-L2: minus the descriptor distance), no extent of one box (footprint sides sorted, height) is more
+  // The objects that left A and those that appeared in B are paired one to one (the Hungarian method on
+  // the matcher's scores) where a pair's score reaches reid_min_score, in the matcher's scale (3D-SMNet
+  // and Sinkhorn: the assignment probability, 0 to 1; H-L2: minus the descriptor distance), no extent of one box (footprint sides sorted, height) is more
   // than reid_max_size_ratio times the other's, and the mean colours of their points agree (ColorsAgree).
   // Colours are compared as chromaticity and brightness, because a tour's exposure drifts by up to
   // +-0.35 stops and its white balance by 6% (the realistic sensor, sim/sensor.h), which moves a mean RGB
@@ -124,6 +124,14 @@ struct ChangeOptions {
   // the map) rather than called unchanged: on val 73 of 95 such detections were false detections on static
   // furniture and walls, 10 were objects the other tour's detector missed (models/matchers.md).
   bool drop_single_static = true;
+  // Step 6: a candidate (a weaker detection, never reported alone) completes a pair with an object of the
+  // other tour that left or appeared and is still unpaired, when the other tour saw the candidate's place
+  // empty, the tests above pass and the matcher's score reaches candidate_min_match_score (in its scale):
+  // a moved object that one tour's detector saw only weakly. On the calibration split / a fresh homes val
+  // split, candidates from 0.5 made 0.612 -> 0.614 / 0.698 -> 0.704 of the objects right at 0.3, 0.605 /
+  // 0.711 at 0 (models/matchers.md).
+  bool pair_candidates = true;
+  double candidate_min_match_score = 0.3;
   EvidenceOptions evidence;
   ChangeConfidence confidence;
 
@@ -135,7 +143,8 @@ void ReadOptions(const OptionsNode& node, ChangeOptions* options);
 
 struct ObjectChange {
   // The object's index in map A and in map B; -1 when it is not in that map (for example removed: no B;
-  // still there but missed by B's detector: no B either).
+  // still there but missed by B's detector: no B either). An index past the tour's detections names its
+  // candidate (DetectChanges) at index minus the detections' count, one that completed a pair.
   int index_a = -1;
   int index_b = -1;
   ObjectState state = ObjectState::kUnchanged;
@@ -193,10 +202,13 @@ struct TourChanges {
 
 // The change step of tour B against tour A: `a` and `b` are the detections (A's frame, B's frame), and
 // `geometry_a` / `geometry_b` the tours' clouds (nullptr when unknown: then nothing can be verified and
-// the tours are not aligned). Throws InputError when the matcher's results do not fit its inputs,
-// OptionsError for bad options.
+// the tours are not aligned). `candidates_a` / `candidates_b` are the tours' weaker detections, each in
+// its tour's frame, which only step 6 uses: a change names one at an index past its tour's detections.
+// Throws InputError when the matcher's results do not fit its inputs, OptionsError for bad options.
 TourChanges DetectChanges(const std::vector<Detection>& a, const std::vector<Detection>& b,
                           const Reidentifier& reidentify, const TourGeometry* geometry_a,
-                          const TourGeometry* geometry_b, const ChangeStepOptions& options);
+                          const TourGeometry* geometry_b, const ChangeStepOptions& options,
+                          const std::vector<Detection>& candidates_a = {},
+                          const std::vector<Detection>& candidates_b = {});
 
 }  // namespace smnet::match

@@ -201,8 +201,11 @@ struct Service::Impl {
         stream.reset();
         store.WriteDetections(env_id, tour_id,
                               DetectionsToMap(env_id, tour_id, detections, worker_stages.class_names()));
-        spdlog::info("{}/{}: {} objects detected in {} points ({:.1f} s after the commit)", env_name, name,
-                     detections.size(), tour_points, std::chrono::duration<double>(Clock::now() - start).count());
+        const auto candidates = std::count_if(detections.begin(), detections.end(),
+                                              [](const detect::Detection& d) { return d.candidate; });
+        spdlog::info("{}/{}: {} objects and {} candidates detected in {} points ({:.1f} s after the commit)", env_name,
+                     name, static_cast<int64_t>(detections.size()) - candidates, candidates, tour_points,
+                     std::chrono::duration<double>(Clock::now() - start).count());
       }
       SetState(env_name, name, TourState::kMatching, 0.0f, false);
       std::optional<ObjectMap> previous;

@@ -84,14 +84,19 @@ std::vector<std::string> ModelVersions(const ServiceOptions& options) {
   return versions;
 }
 
-std::vector<detect::Detection> MapToDetections(const ObjectMap& map, const std::vector<std::string>& class_names) {
+namespace {
+
+// The detections of `objects` (an object map's objects or candidates), `where` naming the map in errors.
+std::vector<detect::Detection> ObjectsToDetections(const std::vector<MapObject>& objects, bool candidates,
+                                                   const std::string& where,
+                                                   const std::vector<std::string>& class_names) {
   std::vector<detect::Detection> detections;
-  detections.reserve(map.objects.size());
-  for (const MapObject& object : map.objects) {
+  detections.reserve(objects.size());
+  for (const MapObject& object : objects) {
     const auto it = std::find(class_names.begin(), class_names.end(), object.label);
     if (it == class_names.end()) {
-      throw InputError("object map of " + map.env.str() + "/" + map.tour.str() + ": label '" + object.label +
-                       "' is not one of the detector's " + std::to_string(class_names.size()) + " classes");
+      throw InputError("object map of " + where + ": label '" + object.label + "' is not one of the detector's " +
+                       std::to_string(class_names.size()) + " classes");
     }
     detect::Detection d;
     d.box = object.box;
@@ -99,11 +104,45 @@ std::vector<detect::Detection> MapToDetections(const ObjectMap& map, const std::
     d.score = object.score;
     d.descriptor = object.descriptor;
     if (!object.class_probabilities.empty() && object.class_probabilities.size() != class_names.size()) {
-      throw InputError("object map of " + map.env.str() + "/" + map.tour.str() + ": an object has " +
+      throw InputError("object map of " + where + ": an object has " +
                        std::to_string(object.class_probabilities.size()) + " class probabilities for the detector's " +
                        std::to_string(class_names.size()) + " classes");
     }
     d.class_probabilities = object.class_probabilities;
+    d.candidate = candidates;
+    detections.push_back(std::move(d));
+  }
+  return detections;
+}
+
+MapObject ToMapObject(const detect::Detection& d, const std::vector<std::string>& class_names) {
+  if (d.label < 0 || d.label >= static_cast<int>(class_names.size())) {
+    throw InputError("detection label " + std::to_string(d.label) + " is not one of the detector's " +
+                     std::to_string(class_names.size()) + " classes");
+  }
+  MapObject object;
+  object.box = d.box;
+  object.label = class_names[static_cast<size_t>(d.label)];
+  object.score = std::clamp(d.score, 0.0, 1.0);
+  object.descriptor = d.descriptor;
+  object.class_probabilities = d.class_probabilities;
+  return object;
+}
+
+// `detections` split into objects and candidates (Detection::candidate), each in its order.
+std::pair<std::vector<detect::Detection>, std::vector<detect::Detection>> SplitCandidates(
+    const std::vector<detect::Detection>& detections) {
+  std::pair<std::vector<detect::Detection>, std::vector<detect::Detection>> split;
+  for (const detect::Detection& d : detections) (d.candidate ? split.second : split.first).push_back(d);
+  return split;
+}
+
+}  // namespace
+
+std::vector<detect::Detection> MapToDetections(const ObjectMap& map, const std::vector<std::string>& class_names) {
+  const std::string where = map.env.str() + "/" + map.tour.str();
+  std::vector<detect::Detection> detections = ObjectsToDetections(map.objects, false, where, class_names);
+  for (detect::Detection& d : ObjectsToDetections(map.candidates, true, where, class_names)) {
     detections.push_back(std::move(d));
   }
   return detections;
@@ -116,17 +155,7 @@ ObjectMap DetectionsToMap(const EnvId& env, const TourId& tour, const std::vecto
   map.tour = tour;
   map.descriptor_dim = detections.empty() ? 0 : static_cast<int>(detections.front().descriptor.size());
   for (const detect::Detection& d : detections) {
-    if (d.label < 0 || d.label >= static_cast<int>(class_names.size())) {
-      throw InputError("detection label " + std::to_string(d.label) + " is not one of the detector's " +
-                       std::to_string(class_names.size()) + " classes");
-    }
-    MapObject object;
-    object.box = d.box;
-    object.label = class_names[static_cast<size_t>(d.label)];
-    object.score = std::clamp(d.score, 0.0, 1.0);
-    object.descriptor = d.descriptor;
-    object.class_probabilities = d.class_probabilities;
-    map.objects.push_back(std::move(object));
+    (d.candidate ? map.candidates : map.objects).push_back(ToMapObject(d, class_names));
   }
   map.Check();
   return map;
@@ -138,29 +167,33 @@ MatchedTour MatchTour(const ObjectMap* map_a, const EnvId& env, const TourId& to
                       const match::TourGeometry* geometry_a, const match::TourGeometry* geometry_b, uint64_t max_uid,
                       uint64_t stamp_ns) {
   MatchedTour out;
-  out.map = DetectionsToMap(env, tour_b, detections_b, class_names);
+  const auto [objects_b, candidates_b] = SplitCandidates(detections_b);
+  out.map = DetectionsToMap(env, tour_b, objects_b, class_names);
   proto::ChangeReport& report = out.report;
   report.environment = env.str();
   report.tour_b = tour_b.str();
   report.stamp_ns = stamp_ns;
   uint64_t next_uid = max_uid;
 
-  std::vector<match::Detection> objects_a;
+  std::vector<match::Detection> objects_a, candidates_a;
   if (map_a != nullptr) {
     report.tour_a = map_a->tour.str();
-    objects_a = MapToDetections(*map_a, class_names);
+    const std::string where = map_a->env.str() + "/" + map_a->tour.str();
+    objects_a = ObjectsToDetections(map_a->objects, false, where, class_names);
+    candidates_a = ObjectsToDetections(map_a->candidates, true, where, class_names);
   }
   match::TourChanges detected;
   if (map_a != nullptr) {
-    detected = match::DetectChanges(objects_a, detections_b, reidentify, geometry_a, geometry_b, step);
+    detected = match::DetectChanges(objects_a, objects_b, reidentify, geometry_a, geometry_b, step, candidates_a,
+                                    candidates_b);
     spdlog::info("{}: {}", report.tour_b, detected.registration.BriefReport());
   } else {
-    for (int j = 0; j < static_cast<int>(detections_b.size()); ++j) {
+    for (int j = 0; j < static_cast<int>(objects_b.size()); ++j) {
       match::ObjectChange c;
       c.index_b = j;
       c.state = ObjectState::kAdded;
       c.basis = match::ChangeBasis::kAppeared;
-      c.score = detections_b[static_cast<size_t>(j)].score;
+      c.score = objects_b[static_cast<size_t>(j)].score;
       c.confidence = 1.0;
       detected.changes.push_back(c);
     }
@@ -170,6 +203,19 @@ MatchedTour MatchTour(const ObjectMap* map_a, const EnvId& env, const TourId& to
   report.b_from_a_yaw = out.b_from_a.yaw;
   report.b_from_a_translation = out.b_from_a.translation;
 
+  // Candidates of B that completed a pair become objects of B's map, after its detections; the others stay
+  // candidates. A change names them past the detections (match::ObjectChange).
+  const size_t num_a = objects_a.size(), num_b = objects_b.size();
+  std::vector<int> object_of_candidate(candidates_b.size(), -1);
+  for (const match::ObjectChange& c : detected.changes) {
+    if (c.index_b < static_cast<int>(num_b)) continue;
+    const size_t k = static_cast<size_t>(c.index_b) - num_b;
+    object_of_candidate[k] = static_cast<int>(out.map.objects.size());
+    out.map.objects.push_back(ToMapObject(candidates_b[k], class_names));
+  }
+  for (size_t k = 0; k < candidates_b.size(); ++k) {
+    if (object_of_candidate[k] < 0) out.map.candidates.push_back(ToMapObject(candidates_b[k], class_names));
+  }
   // Detections of B that the change step dropped leave B's map.
   std::vector<char> dropped(out.map.objects.size(), 0);
   for (const int j : detected.dropped_b) dropped[static_cast<size_t>(j)] = 1;
@@ -179,7 +225,8 @@ MatchedTour MatchTour(const ObjectMap* map_a, const EnvId& env, const TourId& to
     o.confidence = c.confidence;
     o.displacement = c.displacement;
     if (c.index_a >= 0) {
-      const MapObject& a = map_a->objects[static_cast<size_t>(c.index_a)];
+      const size_t i = static_cast<size_t>(c.index_a);
+      const MapObject& a = i < num_a ? map_a->objects[i] : map_a->candidates[i - num_a];
       o.uid = a.uid.value();
       o.label = a.label;
       if (detected.aligned) {
@@ -199,7 +246,8 @@ MatchedTour MatchTour(const ObjectMap* map_a, const EnvId& env, const TourId& to
       }
     }
     if (c.index_b >= 0) {
-      MapObject& b = out.map.objects[static_cast<size_t>(c.index_b)];
+      const size_t j = static_cast<size_t>(c.index_b);
+      MapObject& b = out.map.objects[j < num_b ? j : static_cast<size_t>(object_of_candidate[j - num_b])];
       if (o.uid == 0) o.uid = ++next_uid;
       b.uid = ObjectUid(o.uid);
       o.label = b.label;

@@ -62,12 +62,13 @@ std::unique_ptr<TourStages> MakeModelStages(const ServiceOptions& options);
 // "file-name crc32" of each model `options` names, for the health topic.
 std::vector<std::string> ModelVersions(const ServiceOptions& options);
 
-// The object map of detections (uids unassigned); labels by `class_names`. Throws InputError for a label
-// that is not one of them.
+// The object map of detections (uids unassigned), candidates (detect::Detection::candidate) in its
+// candidates; labels by `class_names`. Throws InputError for a label that is not one of them.
 ObjectMap DetectionsToMap(const EnvId& env, const TourId& tour, const std::vector<detect::Detection>& detections,
                           const std::vector<std::string>& class_names);
-// The detections of an object map (a stored one), labels by their index in `class_names`. Throws InputError
-// for a label that is not one of them (a map written by another detector).
+// The detections of an object map (a stored one), then its candidates marked as such; labels by their index
+// in `class_names`. Throws InputError for a label that is not one of them (a map written by another
+// detector).
 std::vector<detect::Detection> MapToDetections(const ObjectMap& map, const std::vector<std::string>& class_names);
 
 struct MatchedTour {
@@ -87,7 +88,9 @@ struct MatchedTour {
 // change step (match::DetectChanges) on the tours' geometries (nullptr when a cloud is unknown: then the
 // tours are not aligned). An object of B keeps the uid of the A object it was paired with; every other
 // object of B gets the next uid after `max_uid`. Objects of A that B did not detect but are still there, or
-// whose place B never saw, are carried into B's map at their place in B's frame. Report confidences are
+// whose place B never saw, are carried into B's map at their place in B's frame. `detections_b` may hold
+// candidates, and `map_a` its own: one that completes a pair (match::DetectChanges, step 6) becomes an
+// object of the report and of B's map; B's others stay candidates of B's map. Report confidences are
 // the change step's calibrated ones. `class_names` name the detector's labels and `reidentify` is the
 // matcher (TourStages::Match). Throws InputError when the matcher rejects the maps or a label is unknown.
 MatchedTour MatchTour(const ObjectMap* map_a, const EnvId& env, const TourId& tour_b,

@@ -288,6 +288,7 @@ struct ChangesArgs {
   double min_agreement = 0.0;
   // Detections below this score are left out of the maps (a sweep of the object map's threshold).
   double min_score = 0.0;
+  double candidate_min_score = 1.0;
 };
 
 // changes.md (the score's tables, then `extra`), changes.json and reliability.png, the diagram of the mean
@@ -368,7 +369,12 @@ int EvalChanges(const ChangesArgs& args) {
     auto confident = [&](const std::vector<Detection>& all) {
       std::vector<Detection> kept;
       for (const Detection& d : all) {
-        if (d.score >= args.min_score) kept.push_back(d);
+        if (d.score >= args.min_score) {
+          kept.push_back(d);
+        } else if (d.score >= args.candidate_min_score) {
+          kept.push_back(d);
+          kept.back().candidate = true;
+        }
       }
       return kept;
     };
@@ -517,6 +523,9 @@ int main(int argc, char** argv) {
   ccmd->add_option("--reports", changes.reports,
                    "with --dataset: a folder of EPISODE_ID.json reports (smnet watch --json) to score instead of --maps")
       ->check(CLI::ExistingDirectory);
+  ccmd->add_option("--candidate-min-score", changes.candidate_min_score,
+                   "detections below --min-score but at least this are candidates (DetectorOptions::candidate_min_score)")
+      ->check(CLI::Range(0.0, 1.0));
   ccmd->add_option("--min-score", changes.min_score, "leave out detections below this score (sweeps the map's threshold)")
       ->check(CLI::Range(0.0, 1.0));
   ccmd->add_option("--min-agreement", changes.min_agreement, "exit 1 when fewer objects than this fraction are right")

@@ -35,6 +35,10 @@ ObjectMap ExampleMap(int dim, uint32_t seed) {
     if (i != 2) o.class_probabilities = {0.125f * static_cast<float>(i), 1.0f - 0.125f * static_cast<float>(i), 1.0f / 3.0f};
     map.objects.push_back(o);
   }
+  // The last object again as a weaker detection, a candidate (uid 0).
+  map.candidates.push_back(map.objects.back());
+  map.candidates.back().uid = ObjectUid();
+  map.candidates.back().score = 0.25;
   return map;
 }
 
@@ -65,6 +69,15 @@ TEST(JsonIo, ObjectMapRoundTripsExactly) {
     EXPECT_EQ(a.descriptor, b.descriptor);
     EXPECT_EQ(a.class_probabilities, b.class_probabilities);  // object 2 has none, and none is written
   }
+  ASSERT_EQ(back.candidates.size(), 1u);
+  EXPECT_EQ(back.candidates[0].score, 0.25);
+  EXPECT_EQ(back.candidates[0].descriptor, map.candidates[0].descriptor);
+  // A map without candidates writes none and reads none back.
+  ObjectMap plain = map;
+  plain.candidates.clear();
+  const std::string text = ObjectMapToJson(plain, -1);
+  EXPECT_EQ(text.find("candidates"), std::string::npos);
+  EXPECT_TRUE(ObjectMapFromJson(text, "map.json").candidates.empty());
 }
 
 TEST(JsonIo, BoxRoundTripsAndRejectsBadSizes) {
@@ -123,7 +136,10 @@ TEST(JsonIo, PosesAndCamerasRoundTripAndBadOnesNameTheirPath) {
 TEST(JsonIo, ErrorsNameTheSourceAndThePath) {
   EXPECT_THAT(ErrorOf("{"), HasSubstr("map.json: not valid JSON"));
   EXPECT_THAT(ErrorOf(R"({"schema":"other"})"), HasSubstr("$.schema"));
-  std::string text = ObjectMapToJson(ExampleMap(4, 2), -1);
+  ObjectMap without_candidates = ExampleMap(4, 2);
+  without_candidates.candidates.clear();
+  std::string text = ObjectMapToJson(without_candidates, -1);
+  const std::string with_candidates = ObjectMapToJson(ExampleMap(4, 2), -1);
   std::string bad = text;
   bad.replace(bad.find("\"score\":"), 8, "\"score\":7,\"x\":");
   EXPECT_THAT(ErrorOf(bad), HasSubstr("$.objects[0].score: must be in [0, 1]"));
@@ -136,6 +152,12 @@ TEST(JsonIo, ErrorsNameTheSourceAndThePath) {
   bad = text;
   bad.replace(bad.find("\"label\":\"shoe\""), 14, "\"label\":3");
   EXPECT_THAT(ErrorOf(bad), HasSubstr("$.objects[0].label: expected a string"));
+  bad = with_candidates;
+  bad.replace(bad.find("\"score\":0.25"), 12, "\"score\":-1");
+  EXPECT_THAT(ErrorOf(bad), HasSubstr("$.candidates[0].score: must be in [0, 1]"));
+  bad = with_candidates;
+  bad.replace(bad.find("\"candidates\":["), 14, "\"candidates\":7,\"x\":[");
+  EXPECT_THAT(ErrorOf(bad), HasSubstr("$.candidates: expected an array"));
   bad = text;
   bad.replace(bad.find("\"class_probabilities\":[0.0"), 26, "\"class_probabilities\":[1.5");
   EXPECT_THAT(ErrorOf(bad), HasSubstr("$.objects[0].class_probabilities[0]: must be in [0, 1]"));

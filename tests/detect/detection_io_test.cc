@@ -42,6 +42,7 @@ DetectionSet ExampleDetections(uint32_t seed) {
       d.score = unit(rng) / 3.0;
       if (i % 2 == 0) d.class_probabilities = {unit(rng), unit(rng), unit(rng)};
       if (i % 3 == 1) d.descriptor = {unit(rng) - 0.5f, 1e-30f, -3e30f, 1e-40f, unit(rng)};
+      d.candidate = i == 2;
       scene.detections.push_back(d);
     }
     set.scenes.push_back(scene);
@@ -118,6 +119,7 @@ TEST(DetectionIo, FilesRoundTripExactly) {
       EXPECT_EQ(a.score, b.score);
       EXPECT_EQ(a.class_probabilities, b.class_probabilities);
       EXPECT_EQ(a.descriptor, b.descriptor);
+      EXPECT_EQ(a.candidate, b.candidate);
     }
   }
 

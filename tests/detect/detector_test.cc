@@ -347,15 +347,21 @@ TEST(Detector, BoxFusionMovesBoxesAndKeepsScoresLabelsAndDescriptors) {
   EXPECT_THROW(Detector(TinyModel(4), options), OptionsError);
 }
 
+// The scores of the tiny model's detections of `scene` under `options`, ascending.
+std::vector<double> SortedScores(const LabeledScene& scene, const DetectorOptions& options) {
+  std::vector<double> scores;
+  for (const Detection& d : Detector(TinyModel(4), options).Detect(scene.cloud)) scores.push_back(d.score);
+  std::sort(scores.begin(), scores.end());
+  return scores;
+}
+
 // Proposals between fusion_min_score and score_threshold move the fused boxes and nothing else: the
 // detections are those above the threshold, in order, with their scores, labels and descriptors.
 TEST(Detector, FusionMinScoreLetsWeakerProposalsMoveBoxesButNotBecomeDetections) {
   const LabeledScene scene = MakeBoxScene(4, 20000, 7);
   DetectorOptions options = TinyDetectorOptions();
-  std::vector<double> scores;
-  for (const Detection& d : Detector(TinyModel(4), options).Detect(scene.cloud)) scores.push_back(d.score);
+  const std::vector<double> scores = SortedScores(scene, options);
   ASSERT_GE(scores.size(), 4u);
-  std::sort(scores.begin(), scores.end());
   options.score_threshold = scores[scores.size() / 2];
   options.fusion_iou = 0.1;
   const std::vector<Detection> strong_only = Detector(TinyModel(4), options).Detect(scene.cloud);
@@ -386,6 +392,50 @@ TEST(Detector, FusionMinScoreLetsWeakerProposalsMoveBoxesButNotBecomeDetections)
   }
   options.fusion_min_score = -0.1;
   EXPECT_THROW(Detector(TinyModel(4), options), OptionsError);
+}
+
+// Candidates are the detections a threshold of candidate_min_score gives, those below score_threshold
+// marked: the others are the detections of score_threshold alone, unchanged.
+TEST(Detector, CandidatesAreTheDetectionsOfTheLowerThresholdMarked) {
+  const LabeledScene scene = MakeBoxScene(4, 20000, 7);
+  DetectorOptions options = TinyDetectorOptions();
+  const std::vector<double> scores = SortedScores(scene, options);
+  ASSERT_GE(scores.size(), 4u);
+  const double threshold = scores[scores.size() / 2], lower = scores.front();
+  options.fusion_iou = 0.1;
+  options.fusion_min_score = lower;
+  options.score_threshold = lower;
+  const std::vector<Detection> all = Detector(TinyModel(4), options).Detect(scene.cloud);
+  options.score_threshold = threshold;
+  const std::vector<Detection> strong = Detector(TinyModel(4), options).Detect(scene.cloud);
+  options.candidate_min_score = lower;
+  DetectionSummary summary;
+  const std::vector<Detection> marked = Detector(TinyModel(4), options).Detect(scene.cloud, &summary);
+  ASSERT_EQ(marked.size(), all.size());
+  ASSERT_LT(strong.size(), all.size());
+  std::vector<const Detection*> objects;
+  for (size_t i = 0; i < marked.size(); ++i) {
+    EXPECT_EQ(marked[i].candidate, all[i].score < threshold);
+    EXPECT_EQ(marked[i].score, all[i].score);
+    EXPECT_NEAR((marked[i].box.center - all[i].box.center).norm(), 0.0, 1e-12);
+    if (!marked[i].candidate) objects.push_back(&marked[i]);
+  }
+  ASSERT_EQ(objects.size(), strong.size());
+  for (size_t i = 0; i < strong.size(); ++i) {
+    EXPECT_FALSE(strong[i].candidate);
+    EXPECT_EQ(objects[i]->score, strong[i].score);
+    EXPECT_NEAR((objects[i]->box.center - strong[i].box.center).norm(), 0.0, 1e-12);
+  }
+  EXPECT_EQ(summary.detections, static_cast<int>(strong.size()));
+  EXPECT_EQ(summary.candidates, static_cast<int>(all.size() - strong.size()));
+  // Candidates come from the proposals the fusion keeps.
+  options.fusion_min_score = 1.0;
+  try {
+    Detector(TinyModel(4), options);
+    ADD_FAILURE() << "expected an OptionsError";
+  } catch (const OptionsError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("DetectorOptions.candidate_min_score"));
+  }
 }
 
 TEST(Detector, NumProposalsOverridesTheModelsVoteClusters) {

@@ -166,12 +166,12 @@ TEST(DetectChangesTest, AlignsLooksThenReidentifiesWhatIsLeft) {
   ASSERT_TRUE(changes.aligned) << changes.registration.BriefReport();
   EXPECT_LT(CompareTransforms(changes.b_from_a, r.b_from_a).yaw_rad, 0.01);
   EXPECT_LT(CompareTransforms(changes.b_from_a, r.b_from_a).translation_m, 0.05);
-  // The matcher saw every object once (the objects' proposal, whose pair of the moved object is kept),
-  // then only what was still left (3) and still appeared (the added object), then the object in the wing,
-  // which B never saw, against the added object (another label: no pair).
+  // The matcher saw every object once (the objects' proposal), then only what left (2 and 3) against what
+  // appeared (the moved and the added object), then the object in the wing, which B never saw, against
+  // the added object (another label: no pair).
   ASSERT_EQ(asked.size(), 3u);
   EXPECT_EQ(asked[0], std::make_pair(size_t{5}, size_t{3}));
-  EXPECT_EQ(asked[1], std::make_pair(size_t{1}, size_t{1}));
+  EXPECT_EQ(asked[1], std::make_pair(size_t{2}, size_t{2}));
   EXPECT_EQ(asked[2], std::make_pair(size_t{1}, size_t{1}));
 
   std::map<int, ObjectChange> of_a, of_b;
@@ -210,6 +210,54 @@ TEST(DetectChangesTest, AlignsLooksThenReidentifiesWhatIsLeft) {
   EXPECT_TRUE(dropping.dropped_b.empty());
   EXPECT_EQ(dropping.changes.size(), 5u);
   for (const ObjectChange& c : dropping.changes) EXPECT_NE(c.index_a, 1);
+}
+
+// Tour B's detector sees the moved object only weakly: as a candidate it completes the move, and names it
+// past B's detections. A candidate never stands alone, and pairs only where the other tour saw its place
+// empty.
+TEST(DetectChangesTest, ACandidateCompletesAMoveOnlyFromAPlaceTheOtherTourSawEmpty) {
+  const Revisit r = MakeRevisit();
+  ChangeStepOptions options;
+  options.change.candidate_min_match_score = -1e6;  // H-L2's scores are minus the descriptor distance
+  const TourGeometry geometry_a(r.cloud_a, options.geometry), geometry_b(r.cloud_b, options.geometry);
+  const std::vector<Detection> b = {r.b[0], r.b[2]}, weak = {r.b[1]};
+  auto state_of_a = [&](int index, const TourChanges& changes) {
+    for (const ObjectChange& c : changes.changes) {
+      if (c.index_a == index) return std::make_pair(c.state, c.index_b);
+    }
+    return std::make_pair(ObjectState::kUnobserved, -2);
+  };
+  const TourChanges with = DetectChanges(r.a, b, L2(), &geometry_a, &geometry_b, options, {}, weak);
+  EXPECT_EQ(state_of_a(2, with), std::make_pair(ObjectState::kMoved, 2));
+  EXPECT_EQ(with.changes.size(), 5u);  // four objects of A (one dropped), the added one of B
+  const TourChanges without = DetectChanges(r.a, b, L2(), &geometry_a, &geometry_b, options);
+  EXPECT_EQ(state_of_a(2, without), std::make_pair(ObjectState::kRemoved, -1));
+  options.change.pair_candidates = false;
+  EXPECT_EQ(state_of_a(2, DetectChanges(r.a, b, L2(), &geometry_a, &geometry_b, options, {}, weak)),
+            std::make_pair(ObjectState::kRemoved, -1));
+  options.change.pair_candidates = true;
+  options.change.candidate_min_match_score = 0.01;  // above every H-L2 score (at most 0)
+  EXPECT_EQ(state_of_a(2, DetectChanges(r.a, b, L2(), &geometry_a, &geometry_b, options, {}, weak)),
+            std::make_pair(ObjectState::kRemoved, -1));
+
+  // A's candidates of B's added object's label, without the size and colour tests: one at removed object
+  // 3's place, which B saw empty, pairs with it; one at object 1's place, whose surface B holds, never.
+  options.change.candidate_min_match_score = -1e6;
+  options.change.reid_max_size_ratio = 100.0;
+  options.change.reid_max_chroma_distance = 2.0;
+  options.change.reid_max_brightness_ratio = 100.0;
+  auto added_pair = [&](const Box3& place) {
+    Detection candidate = Object(place, 2, 5);
+    candidate.score = 0.6;
+    const TourChanges changes = DetectChanges(r.a, r.b, L2(), &geometry_a, &geometry_b, options, {candidate}, {});
+    for (const ObjectChange& c : changes.changes) {
+      if (c.index_b == 2) return std::make_pair(c.state, c.index_a);
+    }
+    return std::make_pair(ObjectState::kUnobserved, -2);
+  };
+  const auto moved = added_pair(r.a[3].box);
+  EXPECT_EQ(moved, std::make_pair(ObjectState::kMoved, 5));  // A's candidate 0, past A's five detections
+  EXPECT_EQ(added_pair(r.a[1].box), std::make_pair(ObjectState::kAdded, -1));
 }
 
 // Two objects of one label leave their places and two of that label appear elsewhere, and the matcher tells
@@ -269,6 +317,28 @@ TEST(DetectChangesTest, PairsWhatLeftWithWhatAppearedByLabelSizeAndColour) {
     moved += c.state == ObjectState::kMoved;
   }
   EXPECT_EQ(moved, 3);
+  // A matcher sure of the repainted pair, in its match of all objects and of those that left: the gates
+  // still hold it apart.
+  const Reidentifier sure = [](const std::vector<Detection>& x, const std::vector<Detection>& y) {
+    Eigen::MatrixXd scores =
+        Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(x.size()), static_cast<Eigen::Index>(y.size()), 0.1);
+    std::vector<std::pair<int, int>> pairs;
+    for (size_t i = 0; i < x.size(); ++i) {
+      for (size_t j = 0; j < y.size(); ++j) {
+        if (x[i].box.size.x() == 0.5 && y[j].box.size.x() == 0.5) {
+          scores(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = 1.0;
+          pairs.emplace_back(static_cast<int>(i), static_cast<int>(j));
+        }
+      }
+    }
+    return MakeMatchResult(scores, pairs);
+  };
+  options.change = ChangeOptions();
+  for (const ObjectChange& c : DetectChanges(a_objects, b_objects, sure, &geometry_a, &geometry_b, options).changes) {
+    if (c.index_a == 2) {
+      EXPECT_EQ(c.state, ObjectState::kRemoved);
+    }
+  }
   options.change.reid_max_size_ratio = 0.5;
   EXPECT_THROW(options.Check(), OptionsError);
   options.change.reid_max_size_ratio = 1.3;
@@ -280,16 +350,10 @@ TEST(DetectChangesTest, PairsWhatLeftWithWhatAppearedByLabelSizeAndColour) {
 // of the detections gives the other's label reid_other_label_probability or more, else removed and added.
 TEST(DetectChangesTest, PairsObjectsOfTwoLabelsOnlyWhereTheDetectorGivesBoth) {
   const Yaw3d b_from_a(0.6, Eigen::Vector3d(2.0, -1.0, 0.0));
-  const Box3 from = Cube(2.0, 3.0), to = Cube(6.5, 3.0);
-  PointCloud cloud_a = testing::MakeFlatCloud(true), b = testing::MakeFlatCloud(false);
-  testing::AddBoxSurface(from, 0.03, Rgb(200, 60, 30), &cloud_a);
-  testing::AddBoxSurface(to, 0.03, Rgb(200, 60, 30), &b);
-  for (const Box3& furniture : {Cube(1.5, 1.0), Cube(5.0, 1.0)}) {  // structure that tells the flat's ends apart
-    testing::AddBoxSurface(furniture, 0.03, Rgb(90, 90, 90), &cloud_a);
-    testing::AddBoxSurface(furniture, 0.03, Rgb(90, 90, 90), &b);
-  }
-  const PointCloud cloud_b = b_from_a.Apply(b);
-  std::vector<Detection> a_objects = {Object(from, 0, 0)}, b_objects = {Object(b_from_a.Apply(to), 1, 0)};
+  const testing::MovedCubeFlat flat = testing::MakeMovedCubeFlat(false);
+  const PointCloud& cloud_a = flat.cloud_a;
+  const PointCloud cloud_b = b_from_a.Apply(flat.cloud_b);
+  std::vector<Detection> a_objects = {Object(flat.from, 0, 0)}, b_objects = {Object(b_from_a.Apply(flat.to), 1, 0)};
   const Reidentifier blind = [](const std::vector<Detection>& x, const std::vector<Detection>& y) {
     return MakeMatchResult(Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(x.size()), static_cast<Eigen::Index>(y.size()), 0.5), {});
   };

@@ -17,8 +17,11 @@
 #include "server/service/environment_state.h"
 #include "server/service/recovery.h"
 #include "server/service/tour_intake.h"
+#include "server/match/hungarian_matchers.h"
+#include "server/service/tour_pipeline.h"
 #include "server/service/tour_scheduler.h"
 #include "server/service/tour_store.h"
+#include "tests/testing/synthetic.h"
 
 namespace smnet::service {
 namespace {
@@ -265,6 +268,20 @@ TEST(TourPipelineTest, DetectionsAndTheirStoredMapConvertBothWays) {
   EXPECT_EQ(back[0].descriptor, bed.descriptor);
   EXPECT_EQ(back[0].class_probabilities, bed.class_probabilities);
   EXPECT_DOUBLE_EQ(back[0].score, bed.score);
+  EXPECT_FALSE(back[0].candidate);
+  // A candidate goes to the map's candidates and comes back after the objects, marked.
+  detect::Detection weak = bed;
+  weak.score = 0.6;
+  weak.candidate = true;
+  const ObjectMap with = DetectionsToMap(EnvId("e"), TourId("t"), {weak, bed}, classes);
+  ASSERT_EQ(with.objects.size(), 1u);
+  ASSERT_EQ(with.candidates.size(), 1u);
+  EXPECT_DOUBLE_EQ(with.candidates[0].score, 0.6);
+  const std::vector<detect::Detection> both = MapToDetections(with, classes);
+  ASSERT_EQ(both.size(), 2u);
+  EXPECT_FALSE(both[0].candidate);
+  EXPECT_TRUE(both[1].candidate);
+  EXPECT_DOUBLE_EQ(both[1].score, 0.6);
   try {
     MapToDetections(map, {"chair", "couch"});
     FAIL() << "a label the detector does not know was taken";
@@ -277,6 +294,55 @@ TEST(TourPipelineTest, DetectionsAndTheirStoredMapConvertBothWays) {
   } catch (const InputError& e) {
     EXPECT_THAT(e.what(), HasSubstr("an object has 2 class probabilities for the detector's 3 classes"));
   }
+}
+
+// An object of A moves; B's detector sees it only as a candidate, and sees another candidate on nothing
+// that changed. The first completes the move: the report's moved object keeps A's uid and B's map holds it
+// as an object. The second is in neither the report nor the map's objects, only its candidates.
+TEST(TourPipelineTest, ACandidateThatCompletesAMoveBecomesAnObjectOfTheMap) {
+  const std::vector<std::string> classes = {"chair", "bed"};
+  const testing::MovedCubeFlat flat = testing::MakeMovedCubeFlat(true);
+  const Box3& from = flat.from;
+  const Box3& to = flat.to;
+  ObjectMap map_a;
+  map_a.env = EnvId("e");
+  map_a.tour = TourId("a");
+  map_a.descriptor_dim = 2;
+  MapObject chair;
+  chair.uid = ObjectUid(7);
+  chair.box = from;
+  chair.label = "chair";
+  chair.score = 0.95;
+  chair.descriptor = {1.0f, 0.0f};
+  map_a.objects.push_back(chair);
+  detect::Detection moved, on_furniture;
+  moved.box = to;
+  moved.score = 0.6;
+  moved.descriptor = {1.0f, 0.0f};
+  moved.candidate = true;
+  on_furniture = moved;
+  on_furniture.box = to;
+  on_furniture.box.center = Eigen::Vector3d(1.5, 1.0, 0.3);  // on the grey cube both tours hold
+  on_furniture.score = 0.55;
+  match::ChangeStepOptions step;
+  step.change.candidate_min_match_score = -1e6;  // H-L2's scores are minus the descriptor distance
+  const match::TourGeometry geometry_a(flat.cloud_a, step.geometry), geometry_b(flat.cloud_b, step.geometry);
+  const match::Reidentifier l2 = [](const std::vector<detect::Detection>& a, const std::vector<detect::Detection>& b) {
+    return match::HungarianL2Matcher().Match(a, b);
+  };
+  const MatchedTour matched = MatchTour(&map_a, EnvId("e"), TourId("b"), {on_furniture, moved}, classes, l2, step,
+                                        &geometry_a, &geometry_b, 7, 0);
+  ASSERT_TRUE(matched.report.aligned);
+  ASSERT_EQ(matched.report.objects.size(), 1u);
+  EXPECT_EQ(matched.report.objects[0].state, ObjectState::kMoved);
+  EXPECT_EQ(matched.report.objects[0].uid, 7u);
+  EXPECT_LT((matched.report.objects[0].after.center - to.center).norm(), 1e-9);
+  ASSERT_EQ(matched.map.objects.size(), 1u);
+  EXPECT_EQ(matched.map.objects[0].uid, ObjectUid(7));
+  EXPECT_DOUBLE_EQ(matched.map.objects[0].score, 0.6);
+  ASSERT_EQ(matched.map.candidates.size(), 1u);
+  EXPECT_DOUBLE_EQ(matched.map.candidates[0].score, 0.55);
+  EXPECT_EQ(matched.map.candidates[0].uid, ObjectUid());
 }
 
 TEST(TourSchedulerTest, TakesEnvironmentsInTurnOneTourEachThenStreams) {

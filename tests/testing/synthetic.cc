@@ -186,4 +186,25 @@ void AddBoxSurface(const Box3& box, double spacing, const Rgb& color, PointCloud
   }
 }
 
+MovedCubeFlat MakeMovedCubeFlat(bool with_wing_b) {
+  auto cube = [](double x, double y) {
+    Box3 box;
+    box.center = Eigen::Vector3d(x, y, 0.3);
+    box.size = Eigen::Vector3d(0.6, 0.6, 0.6);
+    return box;
+  };
+  MovedCubeFlat flat;
+  flat.from = cube(2.0, 3.0);
+  flat.to = cube(6.5, 3.0);
+  flat.cloud_a = MakeFlatCloud(true);
+  flat.cloud_b = MakeFlatCloud(with_wing_b);
+  AddBoxSurface(flat.from, 0.03, Rgb(200, 60, 30), &flat.cloud_a);
+  AddBoxSurface(flat.to, 0.03, Rgb(200, 60, 30), &flat.cloud_b);
+  for (const Box3& furniture : {cube(1.5, 1.0), cube(5.0, 1.0)}) {
+    AddBoxSurface(furniture, 0.03, Rgb(90, 90, 90), &flat.cloud_a);
+    AddBoxSurface(furniture, 0.03, Rgb(90, 90, 90), &flat.cloud_b);
+  }
+  return flat;
+}
+
 }  // namespace smnet::testing

@@ -36,4 +36,13 @@ PointCloud MakeFlatCloud(bool with_wing = true);
 // Adds the surface of `box` (faces other than the bottom), one point every `spacing` metres, in `color`.
 void AddBoxSurface(const Box3& box, double spacing, const Rgb& color, PointCloud* cloud);
 
+// Two tours of the flat (MakeFlatCloud, with_wing_b for the second) in the flat's frame, in which a 0.6 m
+// cube painted (200, 60, 30) stands at (2, 3) in the first and at (6.5, 3) in the second; two grey cubes
+// that both hold, at (1.5, 1) and (5, 1), tell the flat's ends apart for registration.
+struct MovedCubeFlat {
+  Box3 from, to;
+  PointCloud cloud_a, cloud_b;
+};
+MovedCubeFlat MakeMovedCubeFlat(bool with_wing_b);
+
 }  // namespace smnet::testing
