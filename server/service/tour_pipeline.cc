@@ -115,20 +115,6 @@ std::vector<detect::Detection> ObjectsToDetections(const std::vector<MapObject>&
   return detections;
 }
 
-MapObject ToMapObject(const detect::Detection& d, const std::vector<std::string>& class_names) {
-  if (d.label < 0 || d.label >= static_cast<int>(class_names.size())) {
-    throw InputError("detection label " + std::to_string(d.label) + " is not one of the detector's " +
-                     std::to_string(class_names.size()) + " classes");
-  }
-  MapObject object;
-  object.box = d.box;
-  object.label = class_names[static_cast<size_t>(d.label)];
-  object.score = std::clamp(d.score, 0.0, 1.0);
-  object.descriptor = d.descriptor;
-  object.class_probabilities = d.class_probabilities;
-  return object;
-}
-
 // `detections` split into objects and candidates (Detection::candidate), each in its order.
 std::pair<std::vector<detect::Detection>, std::vector<detect::Detection>> SplitCandidates(
     const std::vector<detect::Detection>& detections) {
@@ -155,7 +141,17 @@ ObjectMap DetectionsToMap(const EnvId& env, const TourId& tour, const std::vecto
   map.tour = tour;
   map.descriptor_dim = detections.empty() ? 0 : static_cast<int>(detections.front().descriptor.size());
   for (const detect::Detection& d : detections) {
-    (d.candidate ? map.candidates : map.objects).push_back(ToMapObject(d, class_names));
+    if (d.label < 0 || d.label >= static_cast<int>(class_names.size())) {
+      throw InputError("detection label " + std::to_string(d.label) + " is not one of the detector's " +
+                       std::to_string(class_names.size()) + " classes");
+    }
+    MapObject object;
+    object.box = d.box;
+    object.label = class_names[static_cast<size_t>(d.label)];
+    object.score = std::clamp(d.score, 0.0, 1.0);
+    object.descriptor = d.descriptor;
+    object.class_probabilities = d.class_probabilities;
+    (d.candidate ? map.candidates : map.objects).push_back(std::move(object));
   }
   map.Check();
   return map;
@@ -168,7 +164,7 @@ MatchedTour MatchTour(const ObjectMap* map_a, const EnvId& env, const TourId& to
                       uint64_t stamp_ns) {
   MatchedTour out;
   const auto [objects_b, candidates_b] = SplitCandidates(detections_b);
-  out.map = DetectionsToMap(env, tour_b, objects_b, class_names);
+  out.map = DetectionsToMap(env, tour_b, detections_b, class_names);
   proto::ChangeReport& report = out.report;
   report.environment = env.str();
   report.tour_b = tour_b.str();
@@ -211,11 +207,13 @@ MatchedTour MatchTour(const ObjectMap* map_a, const EnvId& env, const TourId& to
     if (c.index_b < static_cast<int>(num_b)) continue;
     const size_t k = static_cast<size_t>(c.index_b) - num_b;
     object_of_candidate[k] = static_cast<int>(out.map.objects.size());
-    out.map.objects.push_back(ToMapObject(candidates_b[k], class_names));
+    out.map.objects.push_back(out.map.candidates[k]);
   }
+  std::vector<MapObject> still_candidates;
   for (size_t k = 0; k < candidates_b.size(); ++k) {
-    if (object_of_candidate[k] < 0) out.map.candidates.push_back(ToMapObject(candidates_b[k], class_names));
+    if (object_of_candidate[k] < 0) still_candidates.push_back(std::move(out.map.candidates[k]));
   }
+  out.map.candidates = std::move(still_candidates);
   // Detections of B that the change step dropped leave B's map.
   std::vector<char> dropped(out.map.objects.size(), 0);
   for (const int j : detected.dropped_b) dropped[static_cast<size_t>(j)] = 1;

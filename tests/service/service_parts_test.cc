@@ -343,6 +343,12 @@ TEST(TourPipelineTest, ACandidateThatCompletesAMoveBecomesAnObjectOfTheMap) {
   ASSERT_EQ(matched.map.candidates.size(), 1u);
   EXPECT_DOUBLE_EQ(matched.map.candidates[0].score, 0.55);
   EXPECT_EQ(matched.map.candidates[0].uid, ObjectUid());
+  // B detected nothing above its threshold: its map still carries the candidates' descriptor length.
+  const ObjectMap only_candidates =
+      MatchTour(nullptr, EnvId("e"), TourId("b"), {on_furniture}, classes, l2, step, nullptr, nullptr, 0, 0).map;
+  EXPECT_TRUE(only_candidates.objects.empty());
+  EXPECT_EQ(only_candidates.descriptor_dim, 2);
+  EXPECT_NO_THROW(only_candidates.Check());
 }
 
 TEST(TourSchedulerTest, TakesEnvironmentsInTurnOneTourEachThenStreams) {
