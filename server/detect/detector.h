@@ -81,9 +81,9 @@ struct DetectorOptions {
   // Detections scoring at least this but below score_threshold come back too, marked as candidates
   // (Detection::candidate): never objects, only what may complete a moved object's pair in the change step
   // (match::ChangeOptions::pair_candidates). At least min(score_threshold, fusion_min_score), since they
-  // come from the proposals the fusion keeps; 1 gives none. At 0.5 (with the change step's first pass of
-  // the time left out) the change step gets 0.2-0.6 points more objects right on two fresh homes val splits
-  // (models/matchers.md), for no more windows and the NMS of the proposals the fusion keeps anyway.
+  // come from the proposals the fusion keeps; 1 gives none. At 0.5 the change step gets 0.2-0.6 points
+  // more objects right offline on two fresh homes val splits, and 0-2 more of about 300 objects per split
+  // through the server (models/matchers.md); it runs no more windows, only the NMS of those proposals.
   double candidate_min_score = 1.0;
   // How a cloud from any tool is brought to the training data's form first: floor plane, levelling,
   // isolated points, height limits and voxels (scan_preparation.h).
@@ -126,7 +126,7 @@ struct DetectionSummary {
   int proposals = 0;        // over all windows, before the threshold
   int above_threshold = 0;  // after the threshold, before NMS (fusion's weaker proposals not counted)
   int detections = 0;
-  int candidates = 0;        // below the threshold, kept as candidates (candidate_min_score)
+  int candidates = 0;       // below the threshold, kept as candidates (candidate_min_score)
   int dropped_floating = 0;  // kept by NMS, then dropped as resting on nothing
   PreparedScan scan;        // what the preparation did (its cloud released)
   double seconds = 0.0;     // wall time of the call

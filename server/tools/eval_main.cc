@@ -96,7 +96,12 @@ int EvalDetect(const DetectArgs& args) {
       for (LabeledScene& scene : EpisodeScenes(dataset.Load(entries[i].id))) {
         ApplyScanVariant(variant, &scene);
         DetectionSummary summary;
-        predictions.scenes.push_back({scene.id, detector.Detect(scene.cloud, &summary)});
+        // The section's detections: a candidate (below its threshold) is no object of the product.
+        std::vector<Detection> detections;
+        for (Detection& d : detector.Detect(scene.cloud, &summary)) {
+          if (!d.candidate) detections.push_back(std::move(d));
+        }
+        predictions.scenes.push_back({scene.id, std::move(detections)});
         spdlog::debug("{}: {}", scene.id, summary.BriefReport());
         seconds += summary.seconds;
         points += summary.input_points;
