@@ -79,6 +79,8 @@ service:
     reid_max_size_ratio: 1.3               #   box extents within this ratio, mean colours' chromaticities
     reid_max_chroma_distance: 0.06         #   within this distance and brightnesses within this ratio
     reid_max_brightness_ratio: 1.6         #   (exposure drifts); measured in models/matchers.md
+    reid_sure_score: 0.9                   # a pair the matcher scores this or more passes the three tests
+    reid_sure_widening: 2.0                #   widened: ratios squared, chroma distance doubled
     drop_single_static: true               # one tour's detection on structure both tours hold: a false detection
     pair_candidates: true                  # a weaker detection (detector.candidate_min_score) completes a move
     candidate_min_match_score: 0.3         #   where the matcher's score reaches this
@@ -97,11 +99,11 @@ service:
       score_edges: [0.98]                  #   0.98, on a calibration split nothing else was tuned on:
       in_place: [0.494, 0.948]             #   smnet-eval changes --split val on data/calib-homes-val
       still_there: [0.161, 0.250]          #   (smnet-sim generate --split val --episodes 24 --seed 9304
-      not_seen: [0.464, 0.643]             #   --preset homes --capture realistic with the furniture
-      reidentified: [0.582, 0.980]         #   catalogues; models/matchers.md); still_there with
-      gone: [0.556, 0.557]                 #   drop_single_static false; unaligned, which no tour of the
-      appeared: [0.375, 0.664]             #   split was, not_seen's
-      unaligned: [0.464, 0.643]
+      not_seen: [0.481, 0.643]             #   --preset homes --capture realistic with the furniture
+      reidentified: [0.603, 0.981]         #   catalogues; models/matchers.md); still_there with
+      gone: [0.561, 0.577]                 #   drop_single_static false; unaligned, which no tour of the
+      appeared: [0.387, 0.683]             #   split was, not_seen's
+      unaligned: [0.481, 0.643]
 
 bus:
   domain_id: 0

@@ -1,6 +1,7 @@
 #include "server/match/change_states.h"
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "common/box_iou.h"
@@ -35,16 +36,19 @@ ObjectLook LookOf(const Box3& box, const TourGeometry& own, const EvidenceOption
   return look;
 }
 
-// Whether two looks' mean colours agree in chromaticity and brightness (ChangeOptions); true when either
-// has no colour. The brightness is floored at 30 (0-765), so that the chromaticity of a near-black
-// object is not its sensor noise.
-bool ColorsAgree(const ObjectLook& x, const ObjectLook& y, const ChangeOptions& options) {
+// Whether two looks may be one object: their extents within reid_max_size_ratio and their mean colours in
+// chromaticity and brightness (ChangeOptions), each tolerance widened by `widening` (ratios raised to it,
+// the chroma distance multiplied by it); the colours agree when either has none. The brightness is floored
+// at 30 (0-765), so that the chromaticity of a near-black object is not its sensor noise.
+bool LooksAgree(const ObjectLook& x, const ObjectLook& y, double widening, const ChangeOptions& options) {
+  const double size_ratio = (x.size.array() / y.size.array()).max(y.size.array() / x.size.array()).maxCoeff();
+  if (size_ratio > std::pow(options.reid_max_size_ratio, widening)) return false;
   if (!x.has_color || !y.has_color) return true;
   constexpr double kMinBrightness = 30.0;
   const double bx = std::max(x.mean_rgb.sum(), kMinBrightness), by = std::max(y.mean_rgb.sum(), kMinBrightness);
   const double chroma_distance = (x.mean_rgb / bx - y.mean_rgb / by).norm();
-  return chroma_distance <= options.reid_max_chroma_distance &&
-         std::max(bx / by, by / bx) <= options.reid_max_brightness_ratio;
+  return chroma_distance <= options.reid_max_chroma_distance * widening &&
+         std::max(bx / by, by / bx) <= std::pow(options.reid_max_brightness_ratio, widening);
 }
 
 // Whether `x` and `y` may be one object by their labels (ChangeOptions::reid_same_label and
@@ -60,10 +64,11 @@ bool LabelsAgree(const Detection& x, const Detection& y, const ChangeOptions& op
   return std::max(probability(x, y.label), probability(y, x.label)) >= options.reid_other_label_probability;
 }
 
-// Step 5's second pass: what left A and what appeared in B, one to one by the matcher's scores (the
+// Steps 5 and 6: what left A and what appeared in B, one to one by the matcher's scores (the
 // Hungarian method on their sum) among the pairs whose labels (LabelsAgree), sizes and colours agree
-// (ChangeOptions::reid_max_size_ratio, ColorsAgree) and whose score reaches reid_min_score.
-std::vector<std::pair<int, int>> AssignLeftToAppeared(const std::vector<Detection>& left, const std::vector<ObjectLook>& left_looks,
+// (LooksAgree, widened for the pairs the matcher is sure of) and whose score reaches reid_min_score.
+std::vector<std::pair<int, int>> AssignLeftToAppeared(const std::vector<Detection>& left,
+                                                      const std::vector<ObjectLook>& left_looks,
                                                       const std::vector<Detection>& appeared,
                                                       const std::vector<ObjectLook>& appeared_looks,
                                                       const Reidentifier& reidentify, const ChangeOptions& options) {
@@ -72,11 +77,11 @@ std::vector<std::pair<int, int>> AssignLeftToAppeared(const std::vector<Detectio
   const MatchResult match = reidentify(left, appeared);
   match.Check(static_cast<int>(left.size()), static_cast<int>(appeared.size()));
   auto allowed = [&](Eigen::Index i, Eigen::Index j) {
-    const ObjectLook& x = left_looks[static_cast<size_t>(i)];
-    const ObjectLook& y = appeared_looks[static_cast<size_t>(j)];
-    const double size_ratio = (x.size.array() / y.size.array()).max(y.size.array() / x.size.array()).maxCoeff();
-    return match.scores(i, j) >= options.reid_min_score && size_ratio <= options.reid_max_size_ratio &&
-           ColorsAgree(x, y, options) &&
+    const double score = match.scores(i, j);
+    const double widening = score >= options.reid_sure_score ? options.reid_sure_widening : 1.0;
+    return score >= options.reid_min_score &&
+           LooksAgree(left_looks[static_cast<size_t>(i)], appeared_looks[static_cast<size_t>(j)], widening,
+                      options) &&
            LabelsAgree(left[static_cast<size_t>(i)], appeared[static_cast<size_t>(j)], options);
   };
   // A pair that is not allowed costs more than every allowed pair together gains, so the assignment takes
@@ -165,6 +170,8 @@ void ChangeOptions::Check() const {
   CheckOptionRange("ChangeOptions", "reid_max_size_ratio", reid_max_size_ratio, 1.0, 100.0);
   CheckOptionRange("ChangeOptions", "reid_max_chroma_distance", reid_max_chroma_distance, 0.0, 2.0);
   CheckOptionRange("ChangeOptions", "reid_max_brightness_ratio", reid_max_brightness_ratio, 1.0, 100.0);
+  CheckOptionRange("ChangeOptions", "reid_sure_score", reid_sure_score, -1e6, 1e6);
+  CheckOptionRange("ChangeOptions", "reid_sure_widening", reid_sure_widening, 1.0, 10.0);
   evidence.Check();
   confidence.Check();
 }
@@ -180,6 +187,8 @@ void ReadOptions(const OptionsNode& node, ChangeOptions* options) {
   node.Get("reid_max_size_ratio", &options->reid_max_size_ratio);
   node.Get("reid_max_chroma_distance", &options->reid_max_chroma_distance);
   node.Get("reid_max_brightness_ratio", &options->reid_max_brightness_ratio);
+  node.Get("reid_sure_score", &options->reid_sure_score);
+  node.Get("reid_sure_widening", &options->reid_sure_widening);
   node.Get("drop_single_static", &options->drop_single_static);
   node.Get("pair_candidates", &options->pair_candidates);
   node.Get("candidate_min_match_score", &options->candidate_min_match_score);
@@ -207,7 +216,8 @@ std::vector<ObjectChange> ClassifyChanges(const std::vector<Box3>& boxes_a, cons
     change.index_b = j;
     change.basis = ChangeBasis::kReidentified;
     change.displacement = boxes_b[static_cast<size_t>(j)].center - b_from_a * boxes_a[static_cast<size_t>(i)].center;
-    change.state = change.displacement.norm() > options.moved_threshold_m ? ObjectState::kMoved : ObjectState::kUnchanged;
+    change.state =
+        change.displacement.norm() > options.moved_threshold_m ? ObjectState::kMoved : ObjectState::kUnchanged;
     changes.push_back(change);
   }
   for (const int i : match.unmatched_a) {

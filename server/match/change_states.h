@@ -101,8 +101,9 @@ struct ChangeOptions {
   double reid_other_label_probability = 0.1;
   // The objects that left A and those that appeared in B are paired one to one (the Hungarian method on
   // the matcher's scores) where a pair's score reaches reid_min_score, in the matcher's scale (3D-SMNet
-  // and Sinkhorn: the assignment probability, 0 to 1; H-L2: minus the descriptor distance), no extent of one box (footprint sides sorted, height) is more
-  // than reid_max_size_ratio times the other's, and the mean colours of their points agree (ColorsAgree).
+  // and Sinkhorn: the assignment probability, 0 to 1; H-L2: minus the descriptor distance), no extent of
+  // one box (footprint sides sorted, height) is more than reid_max_size_ratio times the other's, and the
+  // mean colours of their points agree (LooksAgree).
   // Colours are compared as chromaticity and brightness, because a tour's exposure drifts by up to
   // +-0.35 stops and its white balance by 6% (the realistic sensor, sim/sensor.h), which moves a mean RGB
   // by 40 units and more but keeps its chromaticity: the chromaticities (RGB over its sum) differ by at
@@ -120,6 +121,14 @@ struct ChangeOptions {
   double reid_max_size_ratio = 1.3;
   double reid_max_chroma_distance = 0.06;
   double reid_max_brightness_ratio = 1.6;
+  // A pair whose matcher score reaches reid_sure_score (in its scale) passes wider tests: both ratios raised
+  // to reid_sure_widening and the chroma distance multiplied by it (1: no widening; 2: sizes within 1.69,
+  // brightnesses within 2.56, chromaticities within 0.12). A detector's box of a small object takes in some
+  // of what it stands on, which differs between two places. On the calibration split 0.9 / 2 made 0.614 ->
+  // 0.622 of the objects right; through the server 0.669 -> 0.682 on val 9302, 0.664 -> 0.664 on test 9303
+  // and 0.612 -> 0.619 on test 9305 (models/matchers.md).
+  double reid_sure_score = 0.9;
+  double reid_sure_widening = 2.0;
   // A detection of one tour only whose surface the other tour holds is dropped (neither reported nor kept in
   // the map) rather than called unchanged: on val 73 of 95 such detections were false detections on static
   // furniture and walls, 10 were objects the other tour's detector missed (models/matchers.md).

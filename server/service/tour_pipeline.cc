@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <tuple>
 
 #include "common/draco_codec.h"
 #include "common/error.h"
@@ -174,9 +175,7 @@ MatchedTour MatchTour(const ObjectMap* map_a, const EnvId& env, const TourId& to
   std::vector<match::Detection> objects_a, candidates_a;
   if (map_a != nullptr) {
     report.tour_a = map_a->tour.str();
-    const std::string where = map_a->env.str() + "/" + map_a->tour.str();
-    objects_a = ObjectsToDetections(map_a->objects, false, where, class_names);
-    candidates_a = ObjectsToDetections(map_a->candidates, true, where, class_names);
+    std::tie(objects_a, candidates_a) = SplitCandidates(MapToDetections(*map_a, class_names));
   }
   match::TourChanges detected;
   if (map_a != nullptr) {

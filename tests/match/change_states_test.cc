@@ -17,6 +17,7 @@ namespace smnet::match {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::ThrowsMessage;
 
 Box3 BoxAt(double x, double y, double z) {
   Box3 box;
@@ -344,6 +345,52 @@ TEST(DetectChangesTest, PairsWhatLeftWithWhatAppearedByLabelSizeAndColour) {
   options.change.reid_max_size_ratio = 1.3;
   options.change.reid_max_brightness_ratio = 0.9;
   EXPECT_THROW(options.Check(), OptionsError);
+}
+
+// One object moves, and its box in tour B is 1.5 times as tall and its points' chromaticity 0.09 off (what
+// it stands on taken in): beyond the tests, within them widened. A matcher sure of the pair (score at least
+// reid_sure_score) makes it moved; a blind one, or no widening, leaves it removed and added.
+TEST(DetectChangesTest, WidensTheSizeAndColourTestsForAPairTheMatcherIsSureOf) {
+  const Yaw3d b_from_a(-0.3, Eigen::Vector3d(1.0, 2.0, 0.0));
+  Box3 from, to;
+  from.center = Eigen::Vector3d(2.0, 3.0, 0.2);
+  from.size = Eigen::Vector3d(0.4, 0.4, 0.4);
+  to.center = Eigen::Vector3d(6.5, 1.5, 0.3);
+  to.size = Eigen::Vector3d(0.4, 0.4, 0.6);
+  PointCloud cloud_a = testing::MakeFlatCloud(true), b = testing::MakeFlatCloud(false);
+  testing::AddBoxSurface(from, 0.03, Rgb(220, 30, 30), &cloud_a);
+  testing::AddBoxSurface(to, 0.03, Rgb(200, 45, 35), &b);
+  const PointCloud cloud_b = b_from_a.Apply(b);
+  const std::vector<Detection> a_objects = {Object(from, 0, 0)}, b_objects = {Object(b_from_a.Apply(to), 0, 0)};
+  auto scoring = [](double score) -> Reidentifier {
+    return [score](const std::vector<Detection>& x, const std::vector<Detection>& y) {
+      return MakeMatchResult(
+          Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(x.size()), static_cast<Eigen::Index>(y.size()), score),
+          {});
+    };
+  };
+  ChangeStepOptions options;
+  const TourGeometry geometry_a(cloud_a, options.geometry), geometry_b(cloud_b, options.geometry);
+  auto states = [&](double score) {
+    const TourChanges changes = DetectChanges(a_objects, b_objects, scoring(score), &geometry_a, &geometry_b, options);
+    EXPECT_TRUE(changes.aligned) << changes.registration.BriefReport();
+    std::vector<ObjectState> out;
+    for (const ObjectChange& c : changes.changes) out.push_back(c.state);
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  std::vector<ObjectState> split = {ObjectState::kAdded, ObjectState::kRemoved};
+  std::sort(split.begin(), split.end());
+  EXPECT_EQ(states(0.95), std::vector<ObjectState>{ObjectState::kMoved});
+  EXPECT_EQ(states(0.5), split);
+  options.change.reid_sure_widening = 1.0;
+  EXPECT_EQ(states(0.95), split);
+  options.change.reid_sure_widening = 2.0;
+  options.change.reid_sure_score = 0.99;
+  EXPECT_EQ(states(0.95), split);
+  options.change.reid_sure_widening = 0.5;
+  EXPECT_THAT([&] { options.Check(); },
+              ThrowsMessage<OptionsError>(HasSubstr("ChangeOptions.reid_sure_widening")));
 }
 
 // One object moves, and the detector calls it label 0 in tour A and label 1 in tour B. It is moved when one
