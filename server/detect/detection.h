@@ -2,6 +2,7 @@
 // Torch-free, so that the server and the evaluation include it without LibTorch.
 #pragma once
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -26,5 +27,12 @@ struct Detection {
   // only what may complete a pair in the change step (ObjectMap::candidates).
   bool candidate = false;
 };
+
+// `detections` without its candidates (Detection::candidate): the objects, in their order.
+inline std::vector<Detection> WithoutCandidates(std::vector<Detection> detections) {
+  detections.erase(std::remove_if(detections.begin(), detections.end(), [](const Detection& d) { return d.candidate; }),
+                   detections.end());
+  return detections;
+}
 
 }  // namespace smnet::detect

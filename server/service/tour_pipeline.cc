@@ -124,15 +124,20 @@ std::pair<std::vector<detect::Detection>, std::vector<detect::Detection>> SplitC
   return split;
 }
 
+// The detections of an object map's objects and of its candidates (marked as such), each in its order.
+std::pair<std::vector<detect::Detection>, std::vector<detect::Detection>> MapObjectsAndCandidates(
+    const ObjectMap& map, const std::vector<std::string>& class_names) {
+  const std::string where = map.env.str() + "/" + map.tour.str();
+  return {ObjectsToDetections(map.objects, false, where, class_names),
+          ObjectsToDetections(map.candidates, true, where, class_names)};
+}
+
 }  // namespace
 
 std::vector<detect::Detection> MapToDetections(const ObjectMap& map, const std::vector<std::string>& class_names) {
-  const std::string where = map.env.str() + "/" + map.tour.str();
-  std::vector<detect::Detection> detections = ObjectsToDetections(map.objects, false, where, class_names);
-  for (detect::Detection& d : ObjectsToDetections(map.candidates, true, where, class_names)) {
-    detections.push_back(std::move(d));
-  }
-  return detections;
+  auto split = MapObjectsAndCandidates(map, class_names);
+  for (detect::Detection& d : split.second) split.first.push_back(std::move(d));
+  return std::move(split.first);
 }
 
 ObjectMap DetectionsToMap(const EnvId& env, const TourId& tour, const std::vector<detect::Detection>& detections,
@@ -175,7 +180,7 @@ MatchedTour MatchTour(const ObjectMap* map_a, const EnvId& env, const TourId& to
   std::vector<match::Detection> objects_a, candidates_a;
   if (map_a != nullptr) {
     report.tour_a = map_a->tour.str();
-    std::tie(objects_a, candidates_a) = SplitCandidates(MapToDetections(*map_a, class_names));
+    std::tie(objects_a, candidates_a) = MapObjectsAndCandidates(*map_a, class_names);
   }
   match::TourChanges detected;
   if (map_a != nullptr) {

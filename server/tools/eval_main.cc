@@ -97,11 +97,7 @@ int EvalDetect(const DetectArgs& args) {
         ApplyScanVariant(variant, &scene);
         DetectionSummary summary;
         // The section's detections: a candidate (below its threshold) is no object of the product.
-        std::vector<Detection> detections;
-        for (Detection& d : detector.Detect(scene.cloud, &summary)) {
-          if (!d.candidate) detections.push_back(std::move(d));
-        }
-        predictions.scenes.push_back({scene.id, std::move(detections)});
+        predictions.scenes.push_back({scene.id, WithoutCandidates(detector.Detect(scene.cloud, &summary))});
         spdlog::debug("{}: {}", scene.id, summary.BriefReport());
         seconds += summary.seconds;
         points += summary.input_points;

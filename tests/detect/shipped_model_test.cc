@@ -37,10 +37,7 @@ TEST(ShippedDetector, FindsTheObjectsOfAGeneratedTestEpisode) {
   int truth = 0, found = 0, detections = 0, correct = 0;
   for (const LabeledScene& scene : EpisodeScenes(episode)) {
     // The map's objects: the candidates below the threshold are not detections of the product.
-    std::vector<Detection> detected;
-    for (Detection& d : detector.Detect(scene.cloud)) {
-      if (!d.candidate) detected.push_back(std::move(d));
-    }
+    const std::vector<Detection> detected = WithoutCandidates(detector.Detect(scene.cloud));
     detections += static_cast<int>(detected.size());
     std::vector<char> used(detected.size(), 0);
     for (const LabeledBox& box : scene.boxes) {
